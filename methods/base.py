@@ -1,0 +1,226 @@
+"""The method interface: a tiny base class and a plain result object.
+
+A method is one small module in ``methods/`` holding a :class:`Method` subclass with a ``name``,
+documented ``params`` and a ``run`` implementation. :meth:`Method.solve` (not overridable in
+spirit) wraps ``run``: it times it, takes nfev/njev from the problem's counters, recomputes
+Delta itself and decides ``status`` and ``success`` honestly, whatever the solver claimed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from problem import model
+from problem.dk import DKProblem
+from problem.errors import CdprError
+from problem.robot import Robot
+
+CONVERGED = "converged"
+MAX_ITERATIONS = "max-iterations"
+TIME_LIMIT = "time-limit"
+FAILED = "failed"
+ERROR = "error"
+STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED, ERROR)
+
+
+class MethodError(CdprError):
+    """Unknown method, unknown or ill-typed parameter."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A documented method parameter: default, type, help text and optional allowed values."""
+
+    default: Any
+    help: str
+    choices: tuple[Any, ...] | None = None
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+    def convert(self, name: str, value: Any) -> Any:
+        """Convert ``value`` (possibly a CLI string) to this parameter's type or raise MethodError."""
+        kind = self.kind
+        try:
+            if kind is bool and isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError
+                converted: Any = value.lower() in ("true", "1", "yes")
+            elif kind is int and isinstance(value, float) and value != int(value):
+                raise ValueError
+            elif kind is int and isinstance(value, bool) or kind is float and isinstance(value, bool):
+                raise ValueError
+            else:
+                converted = kind(value)
+        except (TypeError, ValueError):
+            raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {value!r}") from None
+        if self.choices is not None and converted not in self.choices:
+            raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {value!r}")
+        if kind in (int, float) and not math.isfinite(converted):
+            raise MethodError(f"parameter '{name}' must be finite, got {value!r}")
+        return converted
+
+
+@dataclass
+class Budget:
+    """Per-run limits. ``max_iterations``: generations (GAs) or solver iterations (local
+    methods), ``None`` for the method's own default; ``time_limit``: seconds of wall time."""
+
+    max_iterations: int | None = None
+    time_limit: float | None = None
+
+    def deadline(self, start: float) -> float:
+        return math.inf if self.time_limit is None else start + self.time_limit
+
+
+@dataclass
+class RunOutcome:
+    """What a method's ``run`` returns; :meth:`Method.solve` turns it into a :class:`Solution`.
+
+    ``claimed_status`` is the solver's own verdict (converged / max-iterations / time-limit /
+    failed); ``history`` the best Delta after each iteration with ``history_nfev`` the problem's
+    nfev at that moment.
+    """
+
+    z: np.ndarray
+    iterations: int
+    claimed_status: str
+    message: str = ""
+    history: list[float] = field(default_factory=list)
+    history_nfev: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Solution:
+    """The plain result of one solve (in the spirit of ``scipy.optimize.OptimizeResult``)."""
+
+    method: str
+    params: dict[str, Any]
+    z: np.ndarray
+    delta: float
+    status: str
+    success: bool
+    message: str
+    iterations: int
+    nfev: int
+    njev: int
+    wall_time: float
+    setup_time: float
+    history: list[float]
+    history_nfev: list[int]
+    in_bounds: bool
+    tolerance: float
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.z[:3]
+
+    @property
+    def euler(self) -> np.ndarray:
+        return self.z[3:6]
+
+    @property
+    def tensions(self) -> np.ndarray:
+        return self.z[6:]
+
+    @property
+    def converged(self) -> bool:
+        return self.status == CONVERGED
+
+
+class Method:
+    """Base class of a direct-kinematics method. Subclasses set ``name``, ``summary``,
+    ``iteration_meaning``, ``params`` and implement :meth:`run` (and optionally :meth:`setup`)."""
+
+    name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+    iteration_meaning: ClassVar[str] = "iterations"
+    params: ClassVar[dict[str, Param]] = {}
+    #: Delta below which an answer counts as solved (overridable by a ``tol`` parameter)
+    tolerance: ClassVar[float] = 1e-4
+
+    def __init__(self, **params: Any):
+        unknown = sorted(set(params) - set(self.params))
+        if unknown:
+            known = ", ".join(self.params) or "none"
+            raise MethodError(f"method '{self.name}' has no parameter {', '.join(map(repr, unknown))} (known: {known})")
+        self.config = {key: spec.default for key, spec in self.params.items()}
+        self.config.update({key: self.params[key].convert(key, value) for key, value in params.items()})
+        self._prepared_for: Robot | None = None
+
+    @property
+    def tol(self) -> float:
+        return float(self.config.get("tol", self.tolerance))
+
+    def setup(self, robot: Robot) -> None:
+        """One-off work per robot (e.g. building an NLP); timed separately as setup time."""
+
+    def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
+        """Solve ``problem``; use only ``rng`` for randomness and stop by ``deadline``
+        (a ``time.perf_counter()`` value) or ``budget.max_iterations``."""
+        raise NotImplementedError
+
+    def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
+        """Run the method once and report honestly (see the module docstring)."""
+        budget = budget or Budget()
+        setup_time = 0.0
+        if self._prepared_for is not problem.robot:
+            t0 = time.perf_counter()
+            self.setup(problem.robot)
+            setup_time = time.perf_counter() - t0
+            self._prepared_for = problem.robot
+        problem.reset_counts()
+        start = time.perf_counter()
+        outcome = self.run(problem, rng=np.random.default_rng(seed), budget=budget, deadline=budget.deadline(start))
+        wall = time.perf_counter() - start
+        return self._judge(problem, outcome, wall, setup_time)
+
+    def _judge(self, problem: DKProblem, outcome: RunOutcome, wall: float, setup_time: float) -> Solution:
+        z = np.asarray(outcome.z, dtype=float).reshape(-1)
+        if z.shape != (problem.n_unknowns,) or not np.all(np.isfinite(z)):
+            delta, inside, status = math.inf, False, FAILED
+            message = f"the method returned a non-finite or malformed answer ({outcome.message})"
+        else:
+            delta = float(model.deltas(problem.robot, z, problem.lengths))
+            inside = problem.in_bounds(z)
+            status, message = outcome.claimed_status, outcome.message
+            solved = delta < self.tol and inside and bool(np.all(z[6:] >= 0))
+            if status == CONVERGED and not solved:
+                status = FAILED
+                why = f"Delta {delta:.3g} >= tolerance {self.tol:g}" if delta >= self.tol else "answer outside the bounds"
+                message = f"solver claimed convergence but {why}; {message}".rstrip("; ")
+            elif status != CONVERGED and solved and status == FAILED:
+                status = CONVERGED
+        success = status == CONVERGED and delta < self.tol and inside
+        if status not in STATUSES:
+            raise RuntimeError(f"method '{self.name}' returned unknown status {status!r}")
+        return Solution(
+            method=self.name,
+            params=dict(self.config),
+            z=z,
+            delta=delta,
+            status=status,
+            success=success,
+            message=message,
+            iterations=int(outcome.iterations),
+            nfev=problem.nfev,
+            njev=problem.njev,
+            wall_time=wall,
+            setup_time=setup_time,
+            history=[float(h) for h in outcome.history],
+            history_nfev=[int(h) for h in outcome.history_nfev],
+            in_bounds=inside,
+            tolerance=self.tol,
+        )
+
+    @classmethod
+    def describe(cls) -> str:
+        """One line: name, summary and parameters with defaults."""
+        params = " ".join(f"{k}={v.default}" for k, v in cls.params.items())
+        return f"{cls.name:<14} {cls.summary} [{params}]"

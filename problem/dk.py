@@ -1,0 +1,164 @@
+"""The direct-kinematics problem object every method solves: robot + given lengths + bounds.
+
+It is the only door to the equations a method uses, and it counts every evaluation so that
+methods can be compared by function evaluations as well as by time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import model
+from .errors import LengthsError
+from .robot import Bounds, Robot
+
+
+@dataclass
+class EvaluationCounts:
+    """How often the equations were evaluated.
+
+    ``nfev`` counts residual evaluations (one per single call, one per row of a batch);
+    ``njev`` counts Jacobian evaluations the same way.
+    """
+
+    residual_calls: int = 0
+    jacobian_calls: int = 0
+    batch_calls: int = 0
+    batch_rows: int = 0
+    jacobian_rows: int = 0
+    external_fev: int = 0
+    external_jev: int = 0
+
+    @property
+    def nfev(self) -> int:
+        return self.residual_calls + self.batch_rows + self.external_fev
+
+    @property
+    def njev(self) -> int:
+        return self.jacobian_calls + self.jacobian_rows + self.external_jev
+
+
+def validate_lengths(robot: Robot, lengths) -> np.ndarray:
+    """Return the lengths as a float array or raise :class:`LengthsError` naming the problem.
+
+    Checks the count, NaN/inf, positivity, and two necessary reachability conditions: each
+    cable's length lies between the nearest and farthest distance from its anchor to where its
+    attachment can be (position box grown by |B_i|), and every pair of cables can span the
+    distance between their anchors (|P_i - P_j| <= l_i + l_j + |B_i - B_j|).
+    """
+    try:
+        arr = np.asarray(lengths, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise LengthsError(f"cable lengths must be numbers, got {lengths!r}") from None
+    n = robot.n_cables
+    if arr.size != n:
+        raise LengthsError(f"robot '{robot.name}' has {n} cables but {arr.size} lengths were given")
+    for i, value in enumerate(arr, start=1):
+        if not np.isfinite(value):
+            raise LengthsError(f"cable length l{i} is {value}; lengths must be finite numbers")
+        if value <= 0:
+            raise LengthsError(f"cable length l{i} = {value} must be positive")
+    lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
+    for i in range(n):
+        reach = np.linalg.norm(robot.attachments[i])
+        anchor = robot.anchors[i]
+        nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchor, anchor - hi)))
+        corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
+        farthest = np.max(np.linalg.norm(corners - anchor, axis=1)) + reach
+        if arr[i] > farthest + 1e-9 or arr[i] < nearest - reach - 1e-9:
+            raise LengthsError(
+                f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
+                f"the cable spans {max(nearest - reach, 0.0):.4g} to {farthest:.4g} m"
+            )
+    for i in range(n):
+        for j in range(i + 1, n):
+            gap = np.linalg.norm(robot.anchors[i] - robot.anchors[j])
+            span = arr[i] + arr[j] + np.linalg.norm(robot.attachments[i] - robot.attachments[j])
+            if span < gap - 1e-9:
+                raise LengthsError(
+                    f"cable lengths l{i + 1} = {arr[i]:g} and l{j + 1} = {arr[j]:g} m are unreachable: "
+                    f"their anchors are {gap:.4g} m apart"
+                )
+    return arr
+
+
+class DKProblem:
+    """Find z = [X, angles, tensions] with r(z; lengths) = 0 inside ``bounds``.
+
+    Methods see only this object: the robot, the given lengths and the bounds, never the truth.
+    """
+
+    def __init__(self, robot: Robot, lengths, bounds: Bounds | None = None):
+        self.robot = robot
+        self.lengths = validate_lengths(robot, lengths)
+        self.bounds = bounds if bounds is not None else robot.bounds
+        self.counts = EvaluationCounts()
+
+    @property
+    def n_cables(self) -> int:
+        return self.robot.n_cables
+
+    @property
+    def n_unknowns(self) -> int:
+        return self.robot.n_unknowns
+
+    @property
+    def nfev(self) -> int:
+        return self.counts.nfev
+
+    @property
+    def njev(self) -> int:
+        return self.counts.njev
+
+    def reset_counts(self) -> None:
+        self.counts = EvaluationCounts()
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """r(z), shape (n + 6,): length residuals, force balance, moment balance."""
+        self.counts.residual_calls += 1
+        return model.residuals(self.robot, z, self.lengths)
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        """Analytic dr/dz, shape (n + 6, 6 + n)."""
+        self.counts.jacobian_calls += 1
+        return model.jacobians(self.robot, z)
+
+    def delta(self, z: np.ndarray) -> float:
+        """Delta = r . r at one point."""
+        r = self.residual(z)
+        return float(r @ r)
+
+    def batch_residual(self, population: np.ndarray) -> np.ndarray:
+        """Residuals of a whole population, shape (N, n + 6) for (N, 6 + n)."""
+        population = np.atleast_2d(population)
+        self.counts.batch_calls += 1
+        self.counts.batch_rows += population.shape[0]
+        return model.residuals(self.robot, population, self.lengths)
+
+    def batch_jacobian(self, population: np.ndarray) -> np.ndarray:
+        """Jacobians of a whole population, shape (N, n + 6, 6 + n)."""
+        population = np.atleast_2d(population)
+        self.counts.jacobian_rows += population.shape[0]
+        return model.jacobians(self.robot, population)
+
+    def batch_delta(self, population: np.ndarray) -> np.ndarray:
+        """Delta for every row of a population (N, 6 + n); non-finite values become inf."""
+        r = self.batch_residual(population)
+        d = np.einsum("ij,ij->i", r, r)
+        return np.where(np.isfinite(d), d, np.inf)
+
+    def fitness(self, population: np.ndarray) -> np.ndarray:
+        """The paper's fitness 1 / Delta for every row (inf at an exact solution)."""
+        with np.errstate(divide="ignore"):
+            return 1.0 / self.batch_delta(population)
+
+    def record_external(self, nfev: int = 0, njev: int = 0) -> None:
+        """Count evaluations done by compiled code outside this object (e.g. CasADi's own
+        Function calls inside IPOPT), as reported by that code's call counters."""
+        self.counts.external_fev += int(nfev)
+        self.counts.external_jev += int(njev)
+
+    def in_bounds(self, z: np.ndarray, tol: float = 1e-9) -> bool:
+        return self.bounds.contains(z, tol)

@@ -1,0 +1,111 @@
+"""Numeric front-ends of :mod:`problem.equations`: numpy batches and compiled CasADi functions.
+
+``z`` is ``[X, Y, Z, theta, phi, psi, f_1..f_n]``; every numpy function here accepts one vector
+``(6 + n,)`` or a batch ``(N, 6 + n)`` and returns the matching shape.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import equations
+from .ops import CasadiOps, NumpyOps
+from .robot import Robot
+
+
+def _as_batch(z: np.ndarray, width: int) -> tuple[np.ndarray, bool]:
+    arr = np.asarray(z, dtype=float)
+    single = arr.ndim == 1
+    arr = arr.reshape(-1, width) if single else arr
+    if arr.shape[-1] != width:
+        raise ValueError(f"expected vectors of {width} components, got shape {np.shape(z)}")
+    return arr, single
+
+
+def _pose_components(batch: np.ndarray) -> list[np.ndarray]:
+    return [batch[:, k : k + 1] for k in range(6)]
+
+
+def residuals(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Residual r(z; lengths), shape (n + 6,) or (N, n + 6)."""
+    batch, single = _as_batch(z, robot.n_unknowns)
+    r = equations.residual(NumpyOps, robot, _pose_components(batch), batch[:, 6:], np.asarray(lengths, float))
+    return r[0] if single else r
+
+
+def jacobians(robot: Robot, z: np.ndarray) -> np.ndarray:
+    """Analytic Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n) (it does not depend on
+    the given lengths)."""
+    batch, single = _as_batch(z, robot.n_unknowns)
+    jac = equations.jacobian(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
+    return jac[0] if single else jac
+
+
+def deltas(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray | float:
+    """Delta = r . r (the paper's total deviation)."""
+    r = residuals(robot, z, lengths)
+    return float(r @ r) if r.ndim == 1 else np.einsum("ij,ij->i", r, r)
+
+
+def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
+    """Cable lengths for pose ``[X, Y, Z, theta, phi, psi]`` (shape (6,) or (N, 6))."""
+    batch, single = _as_batch(pose, 6)
+    lengths = equations.cable_lengths(NumpyOps, robot, _pose_components(batch))
+    return lengths[0] if single else lengths
+
+
+def rotation_matrix(angles: np.ndarray) -> np.ndarray:
+    """R = Rx(theta) Ry(phi) Rz(psi), shape (3, 3) or (N, 3, 3)."""
+    batch, single = _as_batch(angles, 3)
+    rot = equations.rotation(NumpyOps, batch[:, 0], batch[:, 1], batch[:, 2])
+    mat = np.stack([np.stack([np.broadcast_to(e, batch.shape[:1]) for e in row], -1) for row in rot], -2)
+    return mat[0] if single else mat
+
+
+def wrench(robot: Robot, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Wrench matrix W (6, n) and gravity wrench w_g (6,) at one pose: balance is W f + w_g = 0."""
+    batch, _ = _as_batch(pose, 6)
+    cols, w_g = equations.wrench_matrix(NumpyOps, robot, _pose_components(batch))
+    return np.vstack([c[0] for c in cols]), np.array([np.ravel(w)[0] for w in w_g])
+
+
+class CasadiModel:
+    """The same equations as CasADi SX expressions and compiled Functions, built once per robot.
+
+    Attributes: ``z`` (SX, 6 + n), ``lengths`` (SX, n) symbols; ``residual_expr``; Functions
+    ``residual(z, lengths)``, ``jacobian(z)`` (the analytic one) and ``ad_jacobian(z, lengths)``
+    (CasADi's algorithmic differentiation of the residual, an independent check).
+    """
+
+    def __init__(self, robot: Robot):
+        n = robot.n_cables
+        self.robot = robot
+        self.z = ca.SX.sym("z", 6 + n)
+        self.lengths = ca.SX.sym("l", n)
+        pose = [self.z[k] for k in range(6)]
+        tensions = self.z[6:].T
+        self.residual_expr = equations.residual(CasadiOps, robot, pose, tensions, self.lengths.T)
+        self.residual = ca.Function("residual", [self.z, self.lengths], [self.residual_expr])
+        self.jacobian = ca.Function("jacobian", [self.z], [equations.jacobian(CasadiOps, robot, pose, tensions)])
+        self.ad_jacobian = ca.Function(
+            "ad_jacobian", [self.z, self.lengths], [ca.jacobian(self.residual_expr, self.z)]
+        )
+        self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
+        # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)
+        f = ca.SX.sym("f", n)
+        cog = equations.rotation(CasadiOps, *pose[3:6])[2]
+        cog_height = self.z[2] + sum(cog[k] * float(robot.center_of_gravity[k]) for k in range(3))
+        lagrangian = robot.weight * cog_height + ca.dot(f, self.cable_lengths_expr)
+        q = self.z[:6]
+        self.length_jacobian = ca.Function("length_jacobian", [self.z], [ca.jacobian(self.cable_lengths_expr, q)])
+        self.lagrangian_hessian = ca.Function("lagrangian_hessian", [self.z, f], [ca.hessian(lagrangian, q)[0]])
+        self.cog_height = ca.Function("cog_height", [self.z], [cog_height])
+
+
+@lru_cache(maxsize=32)
+def casadi_model(robot: Robot) -> CasadiModel:
+    """The cached :class:`CasadiModel` of ``robot`` (robots hash by identity)."""
+    return CasadiModel(robot)

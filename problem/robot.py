@@ -1,0 +1,254 @@
+"""The robot model: geometry, mass, bounds, and its TOML file format.
+
+Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robots/paper.toml``)::
+
+    name = "paper"                       # required, string
+    description = "..."                  # optional, string
+    mass = 0.3                           # required, > 0 (kg)
+    gravity = 9.8                        # optional, > 0 (m/s^2, along -Z); default 9.81
+    center_of_gravity = [0, 0, 0]        # optional, platform frame; default the origin
+    anchors = [[x, y, z], ...]           # required, n rows (3 <= n <= 6), world frame
+    attachments = [[x, y, z], ...]       # required, n rows, platform frame
+
+    [bounds]                             # required
+    position_min = [x, y, z]             # box of the platform origin X
+    position_max = [x, y, z]
+    angle_min = [theta, phi, psi]        # Euler angles, R = Rx(theta) Ry(phi) Rz(psi)
+    angle_max = [theta, phi, psi]
+    tension_min = 0.0                    # >= 0, the same for every cable
+    tension_max = 10.0
+
+    [sampling]                           # optional: where random test poses are drawn
+    position_min = [x, y, z]             # default: the middle 60 % of the position box
+    position_max = [x, y, z]
+    theta_min, theta_max, phi_min, ...   # default: half the angle bounds
+
+The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, f_1 .. f_n]``;
+``Bounds.lower``/``Bounds.upper`` are its box.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import RobotFileError
+
+MIN_CABLES = 3
+MAX_CABLES = 6
+ANGLE_NAMES = ("theta", "phi", "psi")
+
+
+@dataclass(frozen=True, eq=False)
+class Bounds:
+    """Box bounds of the unknown vector z = [X(3), angles(3), tensions(n)]."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def contains(self, z: np.ndarray, tol: float = 1e-9) -> bool:
+        """True when every component of ``z`` lies in the box (up to ``tol``)."""
+        z = np.asarray(z, dtype=float)
+        return bool(np.all(z >= self.lower - tol) and np.all(z <= self.upper + tol))
+
+    @property
+    def width(self) -> np.ndarray:
+        return self.upper - self.lower
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A suspended cable robot with ``n`` cables (3 <= n <= 6)."""
+
+    name: str
+    anchors: np.ndarray  # (n, 3) world frame
+    attachments: np.ndarray  # (n, 3) platform frame
+    mass: float
+    gravity: float
+    center_of_gravity: np.ndarray  # (3,) platform frame
+    bounds: Bounds
+    sampling_position_min: np.ndarray
+    sampling_position_max: np.ndarray
+    sampling_angles: dict[str, tuple[float, float]] = field(default_factory=dict)
+    description: str = ""
+
+    @property
+    def n_cables(self) -> int:
+        return int(self.anchors.shape[0])
+
+    @property
+    def n_unknowns(self) -> int:
+        return 6 + self.n_cables
+
+    @property
+    def weight(self) -> float:
+        """Magnitude m g of the gravity force (N)."""
+        return self.mass * self.gravity
+
+    @property
+    def tension_min(self) -> float:
+        return float(self.bounds.lower[6])
+
+    @property
+    def tension_max(self) -> float:
+        return float(self.bounds.upper[6])
+
+
+def _field_vector(data: dict, key: str, where: str, length: int = 3, default: Any = None) -> np.ndarray:
+    value = data.get(key, default)
+    if value is None:
+        raise RobotFileError(f"{where}: field '{key}' is missing")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RobotFileError(f"{where}: field '{key}' must be a list of {length} numbers, got {value!r}") from None
+    if arr.shape != (length,) or not np.all(np.isfinite(arr)):
+        raise RobotFileError(f"{where}: field '{key}' must be a list of {length} finite numbers, got {value!r}")
+    return arr
+
+
+def _field_number(data: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
+    value = data.get(key, default)
+    if value is None:
+        raise RobotFileError(f"{where}: field '{key}' is missing")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise RobotFileError(f"{where}: field '{key}' must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise RobotFileError(f"{where}: field '{key}' must be > 0, got {value!r}")
+    return float(value)
+
+
+def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
+    value = data.get(key)
+    if value is None:
+        raise RobotFileError(f"{where}: field '{key}' is missing")
+    if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
+        raise RobotFileError(f"{where}: field '{key}' must be a list of [x, y, z] rows")
+    for i, row in enumerate(value, start=1):
+        if len(row) != 3 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row):
+            raise RobotFileError(f"{where}: field '{key}' row {i} must be 3 numbers, got {row!r}")
+    arr = np.asarray(value, dtype=float).reshape(-1, 3)
+    if not np.all(np.isfinite(arr)):
+        raise RobotFileError(f"{where}: field '{key}' has a non-finite entry")
+    if not MIN_CABLES <= len(arr) <= MAX_CABLES:
+        raise RobotFileError(
+            f"{where}: field '{key}' has {len(arr)} rows; a suspended robot here has {MIN_CABLES} to {MAX_CABLES} cables"
+        )
+    return arr
+
+
+def robot_from_dict(data: dict, where: str = "robot") -> Robot:
+    """Build and validate a :class:`Robot` from parsed TOML data; errors name the bad field."""
+    if not isinstance(data, dict):
+        raise RobotFileError(f"{where}: expected a table of fields")
+    name = data.get("name")
+    if not isinstance(name, str) or not name:
+        raise RobotFileError(f"{where}: field 'name' must be a non-empty string")
+    anchors = _field_rows(data, "anchors", where)
+    attachments = _field_rows(data, "attachments", where)
+    if attachments.shape != anchors.shape:
+        raise RobotFileError(
+            f"{where}: field 'attachments' has {len(attachments)} rows but 'anchors' has {len(anchors)}"
+        )
+    mass = _field_number(data, "mass", where, positive=True)
+    gravity = _field_number(data, "gravity", where, default=9.81, positive=True)
+    cog = _field_vector(data, "center_of_gravity", where, default=[0.0, 0.0, 0.0])
+
+    bounds_data = data.get("bounds")
+    if not isinstance(bounds_data, dict):
+        raise RobotFileError(f"{where}: table 'bounds' is missing")
+    bw = f"{where} [bounds]"
+    pmin = _field_vector(bounds_data, "position_min", bw)
+    pmax = _field_vector(bounds_data, "position_max", bw)
+    amin = _field_vector(bounds_data, "angle_min", bw)
+    amax = _field_vector(bounds_data, "angle_max", bw)
+    fmin = _field_number(bounds_data, "tension_min", bw, default=0.0)
+    fmax = _field_number(bounds_data, "tension_max", bw, positive=True)
+    for lo, hi, key in ((pmin, pmax, "position"), (amin, amax, "angle")):
+        if np.any(lo >= hi):
+            raise RobotFileError(f"{bw}: field '{key}_min' must be below '{key}_max' in every component")
+    if np.any(amin < -math.pi - 1e-6) or np.any(amax > math.pi + 1e-6):
+        raise RobotFileError(f"{bw}: fields 'angle_min'/'angle_max' must lie within [-pi, pi]")
+    if fmin < 0:
+        raise RobotFileError(f"{bw}: field 'tension_min' must be >= 0 (cables cannot push), got {fmin}")
+    if fmin >= fmax:
+        raise RobotFileError(f"{bw}: field 'tension_min' must be below 'tension_max'")
+    n = len(anchors)
+    bounds = Bounds(
+        lower=np.concatenate([pmin, amin, np.full(n, fmin)]),
+        upper=np.concatenate([pmax, amax, np.full(n, fmax)]),
+    )
+
+    sampling = data.get("sampling", {})
+    if not isinstance(sampling, dict):
+        raise RobotFileError(f"{where}: 'sampling' must be a table")
+    sw = f"{where} [sampling]"
+    centre, half = (pmin + pmax) / 2, (pmax - pmin) / 2
+    smin = _field_vector(sampling, "position_min", sw, default=centre - 0.6 * half)
+    smax = _field_vector(sampling, "position_max", sw, default=centre + 0.6 * half)
+    if np.any(smin >= smax) or np.any(smin < pmin) or np.any(smax > pmax):
+        raise RobotFileError(f"{sw}: the sampling box must be a non-empty box inside the position bounds")
+    angles = {}
+    for k, angle in enumerate(ANGLE_NAMES):
+        lo = _field_number(sampling, f"{angle}_min", sw, default=amin[k] / 2)
+        hi = _field_number(sampling, f"{angle}_max", sw, default=amax[k] / 2)
+        if not amin[k] <= lo < hi <= amax[k]:
+            raise RobotFileError(f"{sw}: fields '{angle}_min'/'{angle}_max' must be an interval inside the angle bounds")
+        angles[angle] = (lo, hi)
+
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise RobotFileError(f"{where}: field 'description' must be a string")
+    return Robot(
+        name=name,
+        anchors=anchors,
+        attachments=attachments,
+        mass=mass,
+        gravity=gravity,
+        center_of_gravity=cog,
+        bounds=bounds,
+        sampling_position_min=smin,
+        sampling_position_max=smax,
+        sampling_angles=angles,
+        description=description,
+    )
+
+
+def load_robot(source: str | Path | None = None) -> Robot:
+    """Load a robot: ``None`` gives the paper's robot, a bundled name ("paper", "gantry3", "hall6")
+    or a path to a TOML file."""
+    if source is None:
+        source = "paper"
+    source_str = str(source)
+    if source_str in bundled_robot_names():
+        text = resources.files(__package__).joinpath("robots").joinpath(f"{source_str}.toml").read_text()
+        where = f"bundled robot '{source_str}'"
+    else:
+        path = Path(source_str)
+        if not path.is_file():
+            raise RobotFileError(
+                f"robot file '{source_str}' does not exist (bundled robots: {', '.join(bundled_robot_names())})"
+            )
+        text, where = path.read_text(), f"robot file '{source_str}'"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotFileError(f"{where}: not valid TOML ({exc})") from None
+    return robot_from_dict(data, where)
+
+
+def bundled_robot_names() -> list[str]:
+    """Names of the robot files shipped in ``problem/robots``."""
+    folder = resources.files(__package__).joinpath("robots")
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def paper_robot() -> Robot:
+    """The robot of Job & Biju (the default)."""
+    return load_robot("paper")
