@@ -34,11 +34,14 @@ class MethodError(CdprError):
 
 @dataclass(frozen=True)
 class Param:
-    """A documented method parameter: default, type, help text and optional allowed values."""
+    """A documented method parameter: default, type, help text, optional allowed values and
+    optional inclusive numeric range ``low``..``high``."""
 
     default: Any
     help: str
     choices: tuple[Any, ...] | None = None
+    low: float | None = None
+    high: float | None = None
 
     @property
     def kind(self) -> type:
@@ -64,6 +67,10 @@ class Param:
             raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {value!r}")
         if kind in (int, float) and not math.isfinite(converted):
             raise MethodError(f"parameter '{name}' must be finite, got {value!r}")
+        if self.low is not None and converted < self.low or self.high is not None and converted > self.high:
+            low = "-inf" if self.low is None else f"{self.low:g}"
+            high = "inf" if self.high is None else f"{self.high:g}"
+            raise MethodError(f"parameter '{name}' must lie in [{low}, {high}], got {value!r}")
         return converted
 
 
@@ -77,6 +84,10 @@ class Budget:
 
     def deadline(self, start: float) -> float:
         return math.inf if self.time_limit is None else start + self.time_limit
+
+    def iteration_cap(self, default: int) -> int:
+        """``max_iterations`` when set, else the method's own ``default`` cap."""
+        return default if self.max_iterations is None else self.max_iterations
 
 
 @dataclass
