@@ -127,6 +127,9 @@ class Solution:
     history_nfev: list[int]
     in_bounds: bool
     tolerance: float
+    #: square sum of :meth:`Method.judge_residual` at z, the value success was decided on
+    #: (equal to ``delta`` unless the method judges by a slack-aware residual)
+    judged_delta: float = math.nan
 
     @property
     def position(self) -> np.ndarray:
@@ -177,6 +180,13 @@ class Method:
         (a ``time.perf_counter()`` value) or ``budget.max_iterations``."""
         raise NotImplementedError
 
+    def judge_residual(self, problem: DKProblem, z: np.ndarray) -> np.ndarray:
+        """The residual whose square sum, against ``tol``, decides success. Default: the paper's
+        all-taut residual (so the judged value is Delta). A method whose model lets cables go
+        slack overrides it with a complementarity residual (see methods/energy_ipopt.py).
+        Computed from problem.model directly, so judging costs no counted evaluation."""
+        return model.residuals(problem.robot, z, problem.lengths)
+
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
         """Run the method once and report honestly (see the module docstring)."""
         budget = budget or Budget()
@@ -195,20 +205,21 @@ class Method:
     def _judge(self, problem: DKProblem, outcome: RunOutcome, wall: float, setup_time: float) -> Solution:
         z = np.asarray(outcome.z, dtype=float).reshape(-1)
         if z.shape != (problem.n_unknowns,) or not np.all(np.isfinite(z)):
-            delta, inside, status = math.inf, False, FAILED
+            delta, judged, inside, status = math.inf, math.inf, False, FAILED
             message = f"the method returned a non-finite or malformed answer ({outcome.message})"
         else:
             delta = float(model.deltas(problem.robot, z, problem.lengths))
+            judged = float(np.sum(np.square(self.judge_residual(problem, z))))
             inside = problem.in_bounds(z)
             status, message = outcome.claimed_status, outcome.message
-            solved = delta < self.tol and inside and bool(np.all(z[6:] >= 0))
+            solved = judged < self.tol and inside and bool(np.all(z[6:] >= 0))
             if status == CONVERGED and not solved:
                 status = FAILED
-                why = f"Delta {delta:.3g} >= tolerance {self.tol:g}" if delta >= self.tol else "answer outside the bounds"
+                why = f"Delta {judged:.3g} >= tolerance {self.tol:g}" if judged >= self.tol else "answer outside the bounds"
                 message = f"solver claimed convergence but {why}; {message}".rstrip("; ")
             elif status != CONVERGED and solved and status == FAILED:
                 status = CONVERGED
-        success = status == CONVERGED and delta < self.tol and inside
+        success = status == CONVERGED and judged < self.tol and inside
         if status not in STATUSES:
             raise RuntimeError(f"method '{self.name}' returned unknown status {status!r}")
         return Solution(
@@ -228,6 +239,7 @@ class Method:
             history_nfev=[int(h) for h in outcome.history_nfev],
             in_bounds=inside,
             tolerance=self.tol,
+            judged_delta=judged,
         )
 
     @classmethod

@@ -102,6 +102,14 @@ def cable_lengths(ops, robot: Robot, pose: Sequence[Any]) -> Any:
     return _geometry(ops, robot, pose, rot)[2]
 
 
+def squared_cable_lengths(ops, robot: Robot, pose: Sequence[Any]) -> Any:
+    """|L_i|^2 without the square root: smooth everywhere, the constraint of the
+    potential-energy formulation |L_i|^2 <= l_i^2 (problem.energy)."""
+    rot = rotation(ops, *pose[3:6])
+    cable = _geometry(ops, robot, pose, rot)[1]
+    return _dot(cable, cable)  # type: ignore[arg-type]
+
+
 def wrench_matrix(ops, robot: Robot, pose: Sequence[Any]) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
     """Columns of the 6 x n wrench matrix W (force u_i; moment b_i x u_i, about X) and the
     gravity wrench w_g, so that the balance reads W f + w_g = 0."""

@@ -94,6 +94,7 @@ class CasadiModel:
             "ad_jacobian", [self.z, self.lengths], [ca.jacobian(self.residual_expr, self.z)]
         )
         self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
+        self.squared_lengths_expr = equations.squared_cable_lengths(CasadiOps, robot, pose).T
         # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)
         f = ca.SX.sym("f", n)
         cog = equations.rotation(CasadiOps, *pose[3:6])[2]

@@ -1,0 +1,133 @@
+"""Slack-aware equilibrium: the minimum of potential energy, and the residual that judges it.
+
+The pose a suspended platform really takes for given cable lengths is a minimum of its potential
+energy m g z_G(q) (z_G the height of the centre of gravity, q = [X, Y, Z, theta, phi, psi]) over
+the poses at which no cable is stretched, |L_i(q)|^2 <= l_i^2 (paper-notes.md). A cable may go
+slack, which the paper's all-taut equations cannot represent. At the minimum the multipliers
+lambda_i of the constraints are the tensions: stationarity of m g z_G + sum lambda_i (|L_i|^2 -
+l_i^2) is the wrench balance with f_i = 2 lambda_i l_i; inactive (slack) cables get f_i = 0.
+
+:class:`EnergyNLP` builds this NLP once per robot from :func:`problem.model.casadi_model` (the
+equations' single source), with the lengths as parameters, and solves it with IPOPT.
+:func:`complementarity_residual` is the yardstick for such answers (taut: length residual; slack:
+only stretch counts; always the wrench balance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import model
+from .robot import Robot
+
+#: a cable shorter than its given length by more than this (m) counts as slack and carries no tension
+SLACK_GAP = 1e-7
+
+
+def complementarity_residual(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Residual of the slack-aware equilibrium, shape (n + 6,) like :func:`problem.model.residuals`.
+
+    Per cable, ``min(f_i, l_i - |L_i|)``: zero exactly when the cable is taut at its length with
+    f_i >= 0, or slack (|L_i| <= l_i) with f_i = 0; then the force and moment balance. For an
+    all-taut equilibrium it equals the paper's residual up to sign, so its square sum is Delta.
+    """
+    z = np.asarray(z, dtype=float)
+    r = np.array(model.residuals(robot, z, lengths), dtype=float)
+    n = robot.n_cables
+    r[:n] = np.minimum(z[6:], -r[:n])
+    return r
+
+
+def hanging_start(robot: Robot, lengths: np.ndarray) -> np.ndarray:
+    """A start pose that violates no cable: level, below the anchors' centroid, as low as the
+    cables allow (one of them taut), clipped into the position box. Energy minimisation has local
+    minima; starting where a hanging platform would be avoids the far-off ones."""
+    lengths = np.asarray(lengths, dtype=float)
+    lower, upper = robot.bounds.lower[:6], robot.bounds.upper[:6]
+    xy = robot.anchors[:, :2].mean(axis=0)
+    ends = robot.anchors - robot.attachments  # where X would be for each cable at a level pose
+    horizontal = np.linalg.norm(ends[:, :2] - xy, axis=1)
+    drop = np.sqrt(np.maximum(lengths**2 - horizontal**2, 0.0))
+    pose = np.concatenate([xy, [np.max(ends[:, 2] - drop)], np.zeros(3)])
+    return np.clip(pose, lower, upper)
+
+
+@dataclass(frozen=True)
+class EnergyResult:
+    """One IPOPT solve: pose (6), tensions (n) from the multipliers, the energy m g z_G, IPOPT's
+    iterations and return status, and its own call counts of the constraint function
+    (``nfev``) and constraint Jacobian (``njev``)."""
+
+    pose: np.ndarray
+    tensions: np.ndarray
+    energy: float
+    iterations: int
+    solved: bool
+    status: str
+    nfev: int
+    njev: int
+
+    @property
+    def z(self) -> np.ndarray:
+        return np.concatenate([self.pose, self.tensions])
+
+
+class EnergyNLP:
+    """min z_G(q) s.t. |L_i(q)|^2 - l_i^2 <= 0, q in the robot's pose box; lengths are parameters.
+
+    The objective is z_G itself (energy / (m g)), which scales well for any mass; the tensions
+    are rescaled accordingly: f_i = 2 m g lambda_i l_i. IPOPT solvers are cached per
+    (iteration cap, time cap), so the graph is built once and reused for every case.
+    """
+
+    def __init__(self, robot: Robot, tol: float = 1e-12):
+        self.robot = robot
+        self.tol = tol
+        cm = model.casadi_model(robot)
+        q = cm.z[:6]
+        self._nlp = {
+            "x": q,
+            "p": cm.lengths,
+            "f": cm.cog_height(cm.z),
+            "g": cm.squared_lengths_expr - cm.lengths**2,
+        }
+        self._solvers: dict[tuple[int, float], ca.Function] = {}
+
+    def _solver(self, max_iter: int, max_wall_time: float) -> ca.Function:
+        key = (max_iter, max_wall_time)
+        if key not in self._solvers:
+            options = {
+                "print_time": False,
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "ipopt.tol": self.tol,
+                "ipopt.max_iter": max_iter,
+                "ipopt.max_wall_time": max_wall_time,
+            }
+            self._solvers[key] = ca.nlpsol(f"energy_{self.robot.name}", "ipopt", self._nlp, options)
+        return self._solvers[key]
+
+    def solve(self, lengths: np.ndarray, start: np.ndarray, *, max_iter: int = 500, max_wall_time: float = 1e6) -> EnergyResult:
+        """Minimise from the start pose ``start`` (6,) for the cable ``lengths`` (n,)."""
+        lengths = np.asarray(lengths, dtype=float)
+        lower, upper = self.robot.bounds.lower[:6], self.robot.bounds.upper[:6]
+        solver = self._solver(int(max_iter), float(max_wall_time))
+        out = solver(x0=np.clip(start, lower, upper), p=lengths, lbx=lower, ubx=upper, lbg=-np.inf, ubg=0.0)
+        stats = solver.stats()
+        pose = np.array(out["x"], dtype=float).reshape(-1)
+        multipliers = np.maximum(np.array(out["lam_g"], dtype=float).reshape(-1), 0.0)
+        actual = model.inverse_kinematics(self.robot, pose)
+        tensions = np.where(lengths - actual > SLACK_GAP, 0.0, 2.0 * self.robot.weight * multipliers * lengths)
+        return EnergyResult(
+            pose=pose,
+            tensions=tensions,
+            energy=self.robot.weight * float(out["f"]),
+            iterations=int(stats.get("iter_count", 0)),
+            solved=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "unknown")),
+            nfev=int(stats.get("n_call_nlp_g", 0)),
+            njev=int(stats.get("n_call_nlp_jac_g", 0)),
+        )
