@@ -118,12 +118,12 @@ class DKProblem:
     def residual(self, z: np.ndarray) -> np.ndarray:
         """r(z), shape (n + 6,): length residuals, force balance, moment balance."""
         self.counts.residual_calls += 1
-        return model.residuals(self.robot, z, self.lengths)
+        return model.residual_at(self.robot, z, self.lengths)
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
         """Analytic dr/dz, shape (n + 6, 6 + n)."""
         self.counts.jacobian_calls += 1
-        return model.jacobians(self.robot, z)
+        return model.jacobian_at(self.robot, z)
 
     def delta(self, z: np.ndarray) -> float:
         """Delta = r . r at one point."""

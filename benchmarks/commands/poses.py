@@ -1,0 +1,28 @@
+"""``cdpr-bench poses``: write random feasible poses (lengths + ground truth) to a CSV."""
+
+from __future__ import annotations
+
+import argparse
+
+from benchmarks.casefile import write_cases
+from problem.poses import generate_poses
+from problem.robot import load_robot
+
+NAME = "poses"
+HELP = "generate random feasible, stable equilibria (lengths and ground truth) as a case CSV"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--count", type=int, required=True, help="number of poses")
+    parser.add_argument("--seed", type=int, required=True, help="random seed (same seed, same file)")
+    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
+    parser.add_argument("--out", required=True, help="output CSV path")
+    parser.add_argument("--tension-margin", type=float, default=0.01, help="fraction of the tension range kept clear of the limits")
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
+    path = write_cases(cases, args.out)
+    print(f"wrote {len(cases)} poses of robot '{robot.name}' to {path}")
+    return 0

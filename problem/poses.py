@@ -1,0 +1,160 @@
+"""Test cases with known truth: random feasible poses (the inverse geometrico-static problem)
+and the paper's case.
+
+For a robot with n cables, the 6 balance equations fix 6 unknowns at a given pose; so n pose
+coordinates are sampled (X, then psi, phi, theta as n grows: X for 3 cables, X and psi for 4)
+and the remaining 6 - n angles and the n tensions are solved from the balance. A pose is kept
+when its angles lie inside the bounds, its tensions inside the limits with a margin, the
+cvxpy statics certifies it, and it is stable and non-degenerate. Its lengths come from inverse
+kinematics, so the truth satisfies the DK equations to rounding error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from . import model, scoring
+from .errors import PoseGenerationError
+from .robot import ANGLE_NAMES, Robot, load_robot
+from .statics import TensionSolver
+
+#: the paper's rounded lengths (Section III) and its pose and tensions as printed
+PAPER_LENGTHS = (2.3523, 3.4806, 2.9890, 1.6611)
+PAPER_POSE = (0.5, 1.0, 1.5, -0.3489, 0.9071, 0.1279)
+PAPER_TENSIONS = (1.3337, 0.3700, 0.5998, 2.0293)
+
+#: a kept case must balance to this wrench norm and be this far from degenerate
+BALANCE_TOLERANCE = 1e-12
+MIN_STABILITY_EIGENVALUE = 1e-6
+MAX_CONDITION = 1e8
+
+
+@dataclass(frozen=True)
+class Case:
+    """One DK test case: given lengths and the ground truth z = [X, angles, tensions]."""
+
+    case_id: str
+    lengths: np.ndarray
+    truth: np.ndarray
+
+
+def _refine(residual, jacobian, start: np.ndarray, lower=-np.inf, upper=np.inf) -> np.ndarray:
+    """Polish a root with a bounded trust-region solve at the tightest tolerances."""
+    fit = least_squares(residual, start, jac=jacobian, bounds=(lower, upper), method="trf" if np.isfinite(lower).any() else "lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    return fit.x
+
+
+def paper_case(robot: Robot | None = None) -> Case:
+    """The paper's case: its rounded lengths, and as truth the exact equilibrium for them
+    (solved from the paper's printed pose and tensions; paper-notes.md lists the result)."""
+    robot = robot or load_robot("paper")
+    lengths = np.array(PAPER_LENGTHS)
+    start = np.array(PAPER_POSE + PAPER_TENSIONS)
+    truth = _refine(
+        lambda z: model.residual_at(robot, z, lengths), lambda z: model.jacobian_at(robot, z), start
+    )
+    return Case("paper", lengths, truth)
+
+
+def _solved_indices(n_cables: int) -> tuple[list[int], list[int]]:
+    """Indices into z of the sampled pose coordinates and of the solved unknowns."""
+    n_free = 6 - n_cables
+    sampled = [0, 1, 2] + list(range(3 + n_free, 6))
+    solved = list(range(3, 3 + n_free)) + list(range(6, 6 + n_cables))
+    return sampled, solved
+
+
+def equilibrium_at(robot: Robot, z: np.ndarray, solved: list[int]) -> np.ndarray:
+    """Solve the 6 balance equations for the unknowns ``solved`` of z, the rest fixed."""
+    n = robot.n_cables
+
+    def wrench(v: np.ndarray) -> np.ndarray:
+        trial = z.copy()
+        trial[solved] = v
+        return model.residual_at(robot, trial, np.zeros(n))[n:]
+
+    def wrench_jac(v: np.ndarray) -> np.ndarray:
+        trial = z.copy()
+        trial[solved] = v
+        return model.jacobian_at(robot, trial)[n:, solved]
+
+    out = z.copy()
+    out[solved] = _refine(wrench, wrench_jac, z[solved])
+    return out
+
+
+def _acceptable(robot: Robot, z: np.ndarray, statics: TensionSolver, margin: float) -> bool:
+    n = robot.n_cables
+    if not np.all(np.isfinite(z)):
+        return False
+    if np.linalg.norm(model.residuals(robot, z, np.zeros(n))[n:]) > BALANCE_TOLERANCE:
+        return False
+    lo, hi = robot.bounds.lower, robot.bounds.upper
+    span = robot.tension_max - robot.tension_min
+    if np.any(z[3:6] <= lo[3:6]) or np.any(z[3:6] >= hi[3:6]):
+        return False
+    if np.any(z[6:] < robot.tension_min + margin * span) or np.any(z[6:] > robot.tension_max - margin * span):
+        return False
+    stab = scoring.stability(robot, z)
+    if not stab.stable or stab.min_eigenvalue < MIN_STABILITY_EIGENVALUE:
+        return False
+    if np.linalg.cond(model.jacobians(robot, z)) > MAX_CONDITION:
+        return False
+    certificate = statics.solve(z[:6])
+    return certificate.certified and np.allclose(certificate.tensions, z[6:], atol=1e-5 * max(1.0, span))
+
+
+def generate_poses(
+    robot: Robot,
+    count: int,
+    seed: int,
+    tension_margin: float = 0.01,
+    starts_per_pose: int = 2,
+    max_attempts: int | None = None,
+) -> list[Case]:
+    """``count`` random feasible, stable, non-degenerate equilibria of ``robot`` from ``seed``.
+
+    ``tension_margin`` is the fraction of the tension range kept clear of both limits. Each
+    sampled pose tries ``starts_per_pose`` starts for the solved unknowns (the first one the
+    level, evenly loaded platform). The same arguments always give the same cases.
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise PoseGenerationError(f"count must be a non-negative integer, got {count!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise PoseGenerationError(f"seed must be a non-negative integer, got {seed!r}")
+    if not 0 <= tension_margin < 0.5:
+        raise PoseGenerationError(f"tension_margin must be in [0, 0.5), got {tension_margin!r}")
+    rng = np.random.default_rng(seed)
+    n = robot.n_cables
+    sampled, solved = _solved_indices(n)
+    statics = TensionSolver(robot)
+    max_attempts = max_attempts if max_attempts is not None else 200 * max(count, 1)
+    lo, hi = robot.bounds.lower, robot.bounds.upper
+    level = np.concatenate([np.zeros(3), np.full(n, robot.weight / n)])
+    cases: list[Case] = []
+    for _ in range(max_attempts):
+        if len(cases) == count:
+            break
+        z = np.zeros(6 + n)
+        z[:3] = rng.uniform(robot.sampling_position_min, robot.sampling_position_max)
+        for k in sampled[3:]:
+            z[k] = rng.uniform(*robot.sampling_angles[ANGLE_NAMES[k - 3]])
+        for attempt in range(starts_per_pose):
+            start = z.copy()
+            start[solved] = level[[i - 3 for i in solved]]
+            if attempt:
+                start[solved] = rng.uniform(lo[solved], hi[solved])
+            candidate = equilibrium_at(robot, start, solved)
+            if _acceptable(robot, candidate, statics, tension_margin):
+                lengths = model.inverse_kinematics(robot, candidate[:6])
+                cases.append(Case(f"{robot.name}-s{seed}-{len(cases):04d}", lengths, candidate))
+                break
+    if len(cases) < count:
+        raise PoseGenerationError(
+            f"found only {len(cases)} of {count} feasible poses for robot '{robot.name}' in {max_attempts} "
+            "attempts; widen the robot's [sampling] box or the tension limits"
+        )
+    return cases
