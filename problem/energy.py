@@ -41,18 +41,28 @@ def complementarity_residual(robot: Robot, z: np.ndarray, lengths: np.ndarray) -
     return r
 
 
-def hanging_start(robot: Robot, lengths: np.ndarray) -> np.ndarray:
-    """A start pose that violates no cable: level, below the anchors' centroid, as low as the
-    cables allow (one of them taut), clipped into the position box. Energy minimisation has local
-    minima; starting where a hanging platform would be avoids the far-off ones."""
+def hanging_start(robot: Robot, lengths: np.ndarray, sweeps: int = 100) -> np.ndarray:
+    """A level start pose that stretches no cable, as low as the cables allow.
+
+    Energy minimisation has local minima, so the start is where a hanging platform would be:
+    from below the anchors' centroid, alternating projections onto the balls |X - (P_i - B_i)|
+    <= l_i (the reach of each cable at a level pose) find a point reached by every cable, which
+    then drops until a cable is taut; clipped into the position box. If no level pose is reached
+    by all cables, the projections end near the closest one and IPOPT starts infeasible.
+    """
     lengths = np.asarray(lengths, dtype=float)
-    lower, upper = robot.bounds.lower[:6], robot.bounds.upper[:6]
-    xy = robot.anchors[:, :2].mean(axis=0)
     ends = robot.anchors - robot.attachments  # where X would be for each cable at a level pose
-    horizontal = np.linalg.norm(ends[:, :2] - xy, axis=1)
+    point = np.array([*ends[:, :2].mean(axis=0), ends[:, 2].min() - lengths.min()])
+    for _ in range(sweeps):
+        for end, reach in zip(ends, lengths):
+            offset = point - end
+            distance = np.linalg.norm(offset)
+            if distance > reach:
+                point = end + offset * (reach / distance)
+    horizontal = np.linalg.norm(ends[:, :2] - point[:2], axis=1)
     drop = np.sqrt(np.maximum(lengths**2 - horizontal**2, 0.0))
-    pose = np.concatenate([xy, [np.max(ends[:, 2] - drop)], np.zeros(3)])
-    return np.clip(pose, lower, upper)
+    pose = np.concatenate([point[:2], [np.max(ends[:, 2] - drop)], np.zeros(3)])
+    return np.clip(pose, robot.bounds.lower[:6], robot.bounds.upper[:6])
 
 
 @dataclass(frozen=True)

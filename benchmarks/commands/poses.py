@@ -7,6 +7,7 @@ import argparse
 from benchmarks.casefile import write_cases
 from problem.poses import generate_poses
 from problem.robot import load_robot
+from problem.slack import generate_slack_cases
 
 NAME = "poses"
 HELP = "generate random feasible, stable equilibria (lengths and ground truth) as a case CSV"
@@ -18,11 +19,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
     parser.add_argument("--out", required=True, help="output CSV path")
     parser.add_argument("--tension-margin", type=float, default=0.01, help="fraction of the tension range kept clear of the limits")
+    parser.add_argument(
+        "--slack", action="store_true",
+        help="cases whose equilibrium has one slack cable (f = 0), cycling through the cables (problem/slack.py)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
-    cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
+    if args.slack:
+        cases = generate_slack_cases(robot, args.count, args.seed)
+    else:
+        cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
     path = write_cases(cases, args.out)
     print(f"wrote {len(cases)} poses of robot '{robot.name}' to {path}")
     return 0

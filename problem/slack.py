@@ -1,0 +1,64 @@
+"""Seeded cases whose realised equilibrium has one slack cable.
+
+A case is built from a stable equilibrium of the robot with one cable removed (found by
+:func:`problem.poses.generate_poses` on that sub-robot, so it balances with the other cables
+taut, its tensions inside the limits and its reduced Hessian positive definite); the removed
+cable gets its length at that pose plus an extra length, so it hangs slack with zero tension.
+The pose is then still a strict local minimum of the potential energy at the given lengths, but
+the paper's all-taut equations have no solution there with f >= 0: they cannot represent it.
+
+The slack cable cycles through the cables (case k: cable k mod n), the extra length is drawn
+uniformly in ``extra`` from the seed, and the same arguments always give the same cases.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from . import model
+from .errors import PoseGenerationError
+from .poses import Case, generate_poses
+from .robot import Bounds, Robot
+
+
+def without_cable(robot: Robot, index: int) -> Robot:
+    """The same robot with cable ``index`` (0-based) removed: anchors, attachments and bounds."""
+    keep = [i for i in range(robot.n_cables) if i != index]
+    columns = list(range(6)) + [6 + i for i in keep]
+    bounds = Bounds(robot.bounds.lower[columns], robot.bounds.upper[columns])
+    return dataclasses.replace(
+        robot,
+        name=f"{robot.name}-without-{index + 1}",
+        anchors=robot.anchors[keep],
+        attachments=robot.attachments[keep],
+        bounds=bounds,
+    )
+
+
+def generate_slack_cases(
+    robot: Robot, count: int, seed: int, extra: tuple[float, float] = (0.05, 0.3)
+) -> list[Case]:
+    """``count`` cases of ``robot`` with exactly one slack cable each (see the module docstring).
+
+    The truth z has the pose and the tensions of the taut cables, 0 for the slack one; its
+    lengths are the taut cables' inverse kinematics and the slack cable's plus the extra length.
+    """
+    if robot.n_cables - 1 < 3:
+        raise PoseGenerationError(f"robot '{robot.name}' has {robot.n_cables} cables; one slack needs at least 4")
+    if not 0 < extra[0] <= extra[1]:
+        raise PoseGenerationError(f"extra lengths must satisfy 0 < low <= high, got {extra!r}")
+    rng = np.random.default_rng(seed)
+    n = robot.n_cables
+    cases: list[Case] = []
+    for k in range(count):
+        slack = k % n
+        sub = without_cable(robot, slack)
+        (taut_case,) = generate_poses(sub, 1, seed=int(rng.integers(2**31)))
+        pose = taut_case.truth[:6]
+        lengths = model.inverse_kinematics(robot, pose)
+        lengths[slack] += rng.uniform(*extra)
+        tensions = np.insert(taut_case.truth[6:], slack, 0.0)
+        cases.append(Case(f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}", lengths, np.concatenate([pose, tensions])))
+    return cases

@@ -1,0 +1,54 @@
+"""Slack-cable cases: checked against the equations directly, not against the energy solver."""
+
+import numpy as np
+import pytest
+
+from benchmarks.casefile import read_cases
+from benchmarks.cli import main
+from problem import model, scoring
+from problem.errors import PoseGenerationError
+from problem.robot import load_robot
+from problem.slack import generate_slack_cases, without_cable
+from benchmarks.suites import suites_folder
+
+
+def test_slack_truth_is_a_stable_equilibrium_with_one_cable_slack(any_robot):
+    if any_robot.n_cables < 4:
+        with pytest.raises(PoseGenerationError, match="at least 4"):
+            generate_slack_cases(any_robot, 1, seed=0)
+        return
+    cases = generate_slack_cases(any_robot, any_robot.n_cables, seed=9)
+    n = any_robot.n_cables
+    for k, case in enumerate(cases):
+        slack = k % n
+        r = model.residuals(any_robot, case.truth, case.lengths)
+        assert np.linalg.norm(r[n:]) < 1e-9, "wrench balance with f_slack = 0"
+        assert np.max(np.abs(np.delete(r[:n], slack))) < 1e-12, "taut cables at their lengths"
+        assert case.truth[6 + slack] == 0.0 and -r[slack] >= 0.05, "slack cable shorter than given"
+        assert np.all(np.delete(case.truth[6:], slack) > 0)
+        sub = without_cable(any_robot, slack)
+        assert scoring.stability(sub, np.delete(case.truth, 6 + slack)).stable
+
+
+def test_same_seed_same_cases_and_the_slack_cable_cycles(paper):
+    a, b = generate_slack_cases(paper, 5, seed=4), generate_slack_cases(paper, 5, seed=4)
+    assert [c.case_id for c in a] == [c.case_id for c in b]
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.lengths, y.lengths)
+        np.testing.assert_array_equal(x.truth, y.truth)
+    assert [int(np.flatnonzero(c.truth[6:] == 0)[0]) for c in a] == [0, 1, 2, 3, 0]
+
+
+def test_without_cable_keeps_the_other_cables_and_their_tension_bounds():
+    hall = load_robot("hall6")
+    sub = without_cable(hall, 2)
+    np.testing.assert_array_equal(sub.anchors, np.delete(hall.anchors, 2, axis=0))
+    assert sub.n_cables == 5 and sub.bounds.lower.shape == (11,)
+
+
+def test_committed_slack_suite_is_what_its_command_regenerates(tmp_path, paper):
+    out = tmp_path / "slack.csv"
+    assert main(["poses", "--count", "12", "--seed", "2026", "--slack", "--out", str(out)]) == 0
+    committed = suites_folder() / "slack.csv"
+    assert out.read_bytes() == committed.read_bytes()
+    assert len(read_cases(committed, paper)) == 12
