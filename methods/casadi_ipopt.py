@@ -1,0 +1,153 @@
+"""``casadi-ipopt``: IPOPT through CasADi on the problem's own symbolic residual.
+
+The NLP is built once per robot in :meth:`setup` from ``problem.model.casadi_model(robot)``
+with the given lengths as NLP parameters, so one compiled solver serves every case of a robot.
+Two formulations (parameter ``formulation``):
+
+* "least-squares": minimise Delta = r . r subject to the bounds on z;
+* "equality": find z with r(z) = 0 (n + 6 equality constraints, objective 0) inside the bounds.
+
+IPOPT is silent (print_level 0, sb yes, no timing print). Iterations are IPOPT's ``iter_count``.
+The iteration cap and the deadline are enforced by an IPOPT iteration callback that asks IPOPT to
+stop (so one solver per robot serves every budget). Success is decided by Delta and the bounds
+(:meth:`Method.solve`), not by IPOPT's return status.
+
+Evaluation counts come from CasADi's call counters in ``solver.stats()`` and are recorded with
+``problem.record_external``: nfev = n_call_nlp_f + n_call_nlp_g (each evaluates the residual),
+njev = n_call_nlp_grad_f + n_call_nlp_jac_g (each needs its Jacobian); Hessian-of-Lagrangian
+evaluations (n_call_nlp_hess_l) are second derivatives and are not counted as either.
+
+History: the best Delta of the iterates after each IPOPT iteration (iteration 0 = the start),
+read in the iteration callback from what IPOPT already evaluated there: the objective f (=
+Delta) or, for "equality", the constraint values g (= r, so Delta = g . g).
+IPOPT does not report evaluations per iteration, so ``history_nfev`` spreads the start's counted
+evaluations evenly over its iterations (an estimate).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from problem import model
+from problem.dk import DKProblem
+from problem.robot import Robot
+
+from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Param
+from .local import LocalMethod, LocalRun
+
+#: IPOPT's iteration cap when the budget sets none
+DEFAULT_MAX_ITERATIONS = 500
+_STATUS = {
+    "Solve_Succeeded": CONVERGED,
+    "Solved_To_Acceptable_Level": CONVERGED,
+    "Maximum_Iterations_Exceeded": MAX_ITERATIONS,
+}
+#: positions of the objective and the constraints among an iteration callback's inputs
+_F, _G = ca.nlpsol_out().index("f"), ca.nlpsol_out().index("g")
+
+
+class _Watch(ca.Callback):
+    """IPOPT iteration callback: records the Delta of each iterate and asks IPOPT to stop at the
+    iteration cap or the deadline (``stopped_by`` then says which)."""
+
+    def __init__(self, robot: Robot, n_constraints: int):
+        ca.Callback.__init__(self)
+        self.equality = n_constraints > 0
+        self.sizes = {"x": robot.n_unknowns, "lam_x": robot.n_unknowns, "g": n_constraints, "lam_g": n_constraints}
+        self.arm(0, math.inf)
+        self.construct("dk_watch", {})
+
+    def arm(self, cap: int, deadline: float) -> None:
+        """Prepare for one solve."""
+        self.cap, self.deadline = cap, deadline
+        self.history: list[float] = []
+        self.stopped_by: str | None = None
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        return ca.Sparsity.dense(self.sizes[name]) if name in self.sizes else ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list[int]:
+        if self.equality:
+            residual = np.asarray(arg[_G], dtype=float).reshape(-1)
+            delta = float(residual @ residual)
+        else:
+            delta = float(arg[_F])
+        self.history.append(min(delta, self.history[-1]) if self.history else delta)
+        iterations = len(self.history) - 1
+        if iterations >= self.cap:
+            self.stopped_by = MAX_ITERATIONS
+        elif time.perf_counter() >= self.deadline:
+            self.stopped_by = TIME_LIMIT
+        return [int(self.stopped_by is not None)]
+
+
+class CasadiIpopt(LocalMethod):
+    name = "casadi-ipopt"
+    summary = "IPOPT via CasADi: NLP built once per robot, lengths as parameters, least-squares or equality form"
+    iteration_meaning = "IPOPT iterations"
+    params = {
+        **LocalMethod.params,
+        "formulation": Param("least-squares", "minimise Delta with bounds, or r = 0 as equality constraints", ("least-squares", "equality")),
+        "ipopt_tol": Param(1e-16, "IPOPT's convergence tolerance (option tol)", low=0.0),
+    }
+
+    def setup(self, robot: Robot) -> None:
+        cm = model.casadi_model(robot)
+        nlp = {"x": cm.z, "p": cm.lengths}
+        if self.config["formulation"] == "least-squares":
+            nlp["f"] = ca.sumsqr(cm.residual_expr)
+        else:
+            nlp["f"], nlp["g"] = ca.SX(0), cm.residual_expr
+        self._equality = "g" in nlp
+        self._watch = _Watch(robot, int(cm.residual_expr.numel()) if self._equality else 0)
+        options = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": self.config["ipopt_tol"],
+            "ipopt.max_iter": 1_000_000,
+            "iteration_callback": self._watch,
+        }
+        self._solver = ca.nlpsol(f"dk_{robot.name}", "ipopt", nlp, options)
+
+    def solve_from(
+        self, problem: DKProblem, z0: np.ndarray, *, max_iterations: int | None, deadline: float
+    ) -> LocalRun:
+        cap = DEFAULT_MAX_ITERATIONS if max_iterations is None else max_iterations
+        self._watch.arm(cap, deadline)
+        bounds = {"lbx": problem.bounds.lower, "ubx": problem.bounds.upper}
+        if self._equality:
+            bounds.update(lbg=0.0, ubg=0.0)
+        nfev_before = problem.nfev
+        result = self._solver(x0=z0, p=problem.lengths, **bounds)
+        stats = self._solver.stats()
+        problem.record_external(
+            nfev=stats["n_call_nlp_f"] + stats["n_call_nlp_g"],
+            njev=stats["n_call_nlp_grad_f"] + stats["n_call_nlp_jac_g"],
+        )
+        z = np.asarray(result["x"], dtype=float).reshape(-1)
+        status = self._watch.stopped_by or _STATUS.get(stats["return_status"], FAILED)
+        history = self._watch.history
+        spent = problem.nfev - nfev_before
+        spread = np.linspace(spent / len(history), spent, len(history)).round().astype(int) + nfev_before
+        message = f"IPOPT: {stats['return_status']}"
+        return LocalRun(z, int(stats["iter_count"]), status, message, history, spread.tolist())
