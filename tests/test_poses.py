@@ -1,0 +1,71 @@
+"""Random feasible poses: truths are equilibria, within limits, stable; seeds reproduce."""
+
+import numpy as np
+import pytest
+
+from benchmarks.casefile import CaseFileError, read_cases, write_cases
+from problem import model, scoring
+from problem.errors import PoseGenerationError
+from problem.poses import generate_poses
+
+
+def test_every_generated_case_is_a_stable_feasible_equilibrium(any_robot):
+    cases = generate_poses(any_robot, 15, seed=4)
+    assert len({c.case_id for c in cases}) == 15
+    span = any_robot.tension_max - any_robot.tension_min
+    for case in cases:
+        r = model.residuals(any_robot, case.truth, case.lengths)
+        assert np.max(np.abs(r)) < 1e-10
+        np.testing.assert_allclose(model.inverse_kinematics(any_robot, case.truth[:6]), case.lengths, atol=1e-14)
+        f = case.truth[6:]
+        assert np.all(f >= any_robot.tension_min + 0.01 * span) and np.all(f <= any_robot.tension_max - 0.01 * span)
+        assert scoring.is_feasible(any_robot, case.truth)
+        assert scoring.stability(any_robot, case.truth).stable
+        box_lo, box_hi = any_robot.sampling_position_min, any_robot.sampling_position_max
+        assert np.all(case.truth[:3] >= box_lo) and np.all(case.truth[:3] <= box_hi)
+
+
+def test_the_same_seed_gives_an_identical_csv(tmp_path, paper):
+    first = write_cases(generate_poses(paper, 8, seed=21), tmp_path / "a.csv").read_bytes()
+    second = write_cases(generate_poses(paper, 8, seed=21), tmp_path / "b.csv").read_bytes()
+    other = write_cases(generate_poses(paper, 8, seed=22), tmp_path / "c.csv").read_bytes()
+    assert first == second and first != other
+
+
+def test_csv_round_trip_is_exact(tmp_path, any_robot):
+    cases = generate_poses(any_robot, 4, seed=3)
+    back = read_cases(write_cases(cases, tmp_path / "p.csv"), any_robot)
+    for a, b in zip(cases, back):
+        assert a.case_id == b.case_id
+        assert np.array_equal(a.lengths, b.lengths) and np.array_equal(a.truth, b.truth)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda lines: [lines[0].replace(",f3", ",fthree")] + lines[1:], "lacks column"),
+        (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[2], "nan", 1)] + lines[2:], "row 1, column 'l2'"),
+        (lambda lines: lines[:2] + [lines[2].replace(lines[2].split(",")[6], "abc", 1)], "row 2, column 'y'"),
+        (lambda lines: lines + [lines[1]], "duplicate id"),
+    ],
+)
+def test_malformed_case_files_name_row_and_column(tmp_path, paper, edit, message):
+    path = write_cases(generate_poses(paper, 2, seed=3), tmp_path / "p.csv")
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(edit(lines)) + "\n")
+    with pytest.raises(CaseFileError, match=message):
+        read_cases(path, paper)
+
+
+def test_wrong_cable_count_is_named(tmp_path, paper):
+    from problem.robot import load_robot
+
+    path = write_cases(generate_poses(load_robot("gantry3"), 2, seed=3), tmp_path / "g.csv")
+    with pytest.raises(CaseFileError, match="3 length columns but robot 'paper' has 4 cables"):
+        read_cases(path, paper)
+
+
+@pytest.mark.parametrize("count, seed", [(-1, 0), (3, -2), (2.5, 0)])
+def test_bad_generator_arguments(paper, count, seed):
+    with pytest.raises(PoseGenerationError):
+        generate_poses(paper, count, seed)
