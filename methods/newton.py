@@ -31,6 +31,7 @@ import numpy as np
 
 from problem import model
 from problem.dk import DKProblem
+from problem.errors import LengthsError
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_ITERATIONS, Param
@@ -115,6 +116,8 @@ class NewtonSolver:
     def solve(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """Try the poses ``starts`` (rows of at least 6 entries; tensions are ignored) in order
         until one reaches an admissible root; return that, or the best failed descent."""
+        if np.shape(lengths) != (self.robot.n_cables,):
+            raise LengthsError(f"robot '{self.robot.name}' has {self.robot.n_cables} cables, got lengths of shape {np.shape(lengths)}")
         best: Descent | None = None
         iterations = calls = 0
         for tried, start in enumerate(np.atleast_2d(starts), start=1):
