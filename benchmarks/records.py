@@ -1,0 +1,131 @@
+"""What one benchmark run is (:class:`RunSpec`) and the row it leaves behind.
+
+A row holds everything the report needs and nothing it must recompute: the method's own verdict
+(``status``, ``converged``, checked against the recomputed Delta) next to the verdict against the
+truth (``success``: position and orientation within tolerance and feasible), the scores of
+:func:`problem.scoring.score`, the cost counters and a compact convergence history.
+``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from methods.base import CONVERGED, Budget, Method, Solution
+from problem import scoring
+from problem.robot import Robot
+
+#: ``success`` tolerances against the truth (m, rad)
+POSITION_TOLERANCE = 1e-3
+ORIENTATION_TOLERANCE = 1e-3
+#: at most this many points of a run's convergence history are kept
+HISTORY_POINTS = 48
+
+#: statuses the harness adds to the methods' own (methods.base.STATUSES)
+ERROR = "error"
+TIMEOUT = "timeout"
+CRASHED = "crashed"
+
+RECORD_COLUMNS = (
+    "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
+    "status", "message", "converged", "success",
+    "delta", "length_residual", "wrench_residual",
+    "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability",
+    "iterations", "nfev", "njev", "wall_time", "setup_time",
+    "z", "history", "host",
+)
+KEY_COLUMNS = ("case_id", "method", "repeat")
+
+MethodFactory = Callable[..., Method]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a case, a method (factory + parameters), a repeat index, its seed and budget."""
+
+    case_id: str
+    lengths: tuple[float, ...]
+    truth: tuple[float, ...]
+    robot: Robot
+    method: str
+    factory: MethodFactory
+    params: dict[str, Any]
+    repeat: int
+    seed: int
+    budget: Budget
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.case_id, self.method, self.repeat)
+
+    @property
+    def time_limit(self) -> float:
+        return math.inf if self.budget.time_limit is None else float(self.budget.time_limit)
+
+
+def compact_history(history: list[float], history_nfev: list[int]) -> str:
+    """Best Delta so far vs iteration and nfev, thinned to at most HISTORY_POINTS points
+    (log-spaced in the iteration, first and last kept), as JSON ``[[iteration, nfev, delta], ...]``."""
+    if not history:
+        return "[]"
+    best = np.minimum.accumulate(np.asarray(history, dtype=float))
+    nfev = list(history_nfev) + [history_nfev[-1] if history_nfev else 0] * (len(best) - len(history_nfev))
+    picks = np.unique(np.geomspace(1, len(best), num=min(HISTORY_POINTS, len(best))).round().astype(int)) - 1
+    return json.dumps([[int(i + 1), int(nfev[i]), float(best[i])] for i in picks])
+
+
+def _base_row(spec: RunSpec) -> dict[str, Any]:
+    return dict(
+        case_id=spec.case_id,
+        method=spec.method,
+        params=json.dumps(spec.params, sort_keys=True),
+        repeat=spec.repeat,
+        seed=spec.seed,
+        max_iterations=spec.budget.max_iterations,
+        time_limit=spec.budget.time_limit,
+        host=socket.gethostname(),
+    )
+
+
+def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
+    """The record of a run that returned a Solution, scored against the truth."""
+    figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths))
+    converged = solution.status == CONVERGED and float(figures["delta"]) < solution.tolerance
+    success = bool(
+        figures["feasible"]
+        and figures["position_error"] <= POSITION_TOLERANCE
+        and figures["orientation_error"] <= ORIENTATION_TOLERANCE
+    )
+    return _base_row(spec) | figures | dict(
+        params=json.dumps(solution.params, sort_keys=True),
+        status=solution.status,
+        message=solution.message,
+        converged=converged,
+        success=success,
+        iterations=solution.iterations,
+        nfev=solution.nfev,
+        njev=solution.njev,
+        wall_time=solution.wall_time,
+        setup_time=solution.setup_time,
+        z=json.dumps([float(v) for v in solution.z]),
+        history=compact_history(solution.history, solution.history_nfev),
+    )
+
+
+def failure_row(spec: RunSpec, status: str, message: str, wall_time: float) -> dict[str, Any]:
+    """The record of a run that left no Solution: it raised, hung past its limit or crashed."""
+    nan = math.nan
+    return _base_row(spec) | dict(
+        status=status, message=message, converged=False, success=False,
+        delta=math.inf, length_residual=nan, wrench_residual=nan,
+        position_error=nan, orientation_error=nan, tension_error=nan,
+        feasible=False, stable=False, stability="none",
+        iterations=nan, nfev=nan, njev=nan, wall_time=wall_time, setup_time=nan,
+        z="[]", history="[]",
+    )

@@ -1,0 +1,72 @@
+"""What every report section is made of, and the few statistics several sections share.
+
+A section module exposes ``build(runs, meta) -> Section``; :mod:`benchmarks.report.render` turns
+the sections into report.md, report.html and figures/*.png.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+
+@dataclass
+class Section:
+    """One part of the report: a title, a paragraph (markdown), an optional table and figure.
+    ``name`` names the figure file (figures/<name>.png)."""
+
+    name: str
+    title: str
+    text: str
+    table: pd.DataFrame | None = None
+    figure: Figure | None = None
+
+
+def method_order(runs: pd.DataFrame) -> list[str]:
+    """Methods in the order they first appear in the runs (the order they were asked for)."""
+    return list(dict.fromkeys(runs["method"]))
+
+
+def median_iqr(values: pd.Series, fmt: str = "{:.3g}") -> str:
+    """"median [q1, q3]" of the finite values, or "-" when there are none."""
+    finite = values[np.isfinite(values.astype(float))]
+    if finite.empty:
+        return "-"
+    q1, med, q3 = np.percentile(finite.astype(float), [25, 50, 75])
+    return f"{fmt.format(med)} [{fmt.format(q1)}, {fmt.format(q3)}]"
+
+
+def time_to_success(runs: pd.DataFrame) -> pd.Series:
+    """Wall time of each run, infinite for a run that did not succeed (Dolan-More convention)."""
+    return runs["wall_time"].where(runs["success"].astype(bool), np.inf).astype(float)
+
+
+def history_points(history: str) -> np.ndarray:
+    """A stored compact history as an (k, 3) array of [iteration, nfev, best Delta]."""
+    points = json.loads(history) if isinstance(history, str) and history else []
+    return np.asarray(points, dtype=float).reshape(-1, 3)
+
+
+def new_figure(width: float = 7.0, height: float = 4.5, **kwargs: Any) -> tuple[Figure, Any]:
+    """A figure of the report's standard size."""
+    fig, axes = plt.subplots(figsize=(width, height), **kwargs)
+    return fig, axes
+
+
+def describe_failures(runs: pd.DataFrame) -> str:
+    """One sentence counting the runs that did not succeed, by status."""
+    failed = runs[~runs["success"].astype(bool)]
+    if failed.empty:
+        return "Every run succeeded."
+    counts = ", ".join(f"{n} {status}" for status, n in failed["status"].value_counts().items())
+    return f"{len(failed)} of {len(runs)} runs did not succeed (by status: {counts})."

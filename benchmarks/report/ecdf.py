@@ -1,0 +1,32 @@
+"""ECDF of time to success: the share of a method's runs that had found the true pose by time t
+(runs that never succeed keep the curve below 1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .base import Section, method_order, new_figure, time_to_success
+
+
+def build(runs: pd.DataFrame, meta: dict) -> Section:
+    fig, ax = new_figure()
+    times = time_to_success(runs)
+    positive = times[np.isfinite(times) & (times > 0)]
+    low = float(positive.min()) / 2 if not positive.empty else 1e-3
+    high = float(runs["wall_time"].max()) * 2 if runs["wall_time"].notna().any() else 1.0
+    for method in method_order(runs):
+        mine = np.sort(times[runs["method"] == method].to_numpy())
+        reached = mine[np.isfinite(mine)]
+        steps = np.concatenate([[low], np.maximum(reached, low), [max(high, low * 2)]])
+        share = np.concatenate([[0.0], np.arange(1, reached.size + 1), [reached.size]]) / mine.size
+        ax.step(steps, share, where="post", label=f"{method} ({reached.size}/{mine.size})")
+    ax.set_xscale("log")
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("share of runs succeeded")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title("ECDF of time to success")
+    text = "Each curve counts, over all runs of a method, those that succeeded within the time on the x axis."
+    return Section("ecdf_time_to_success", "Time to success (ECDF)", text, figure=fig)

@@ -1,0 +1,152 @@
+"""Benchmark suites: which cases, and what budget each method gets on them.
+
+The named suites are versioned files in ``benchmarks/suites/``: ``quick.csv`` (the paper case and
+10 random poses) and ``standard.csv`` (the paper case and 100 random poses, the first 10 being
+quick's), in the case-file format of :mod:`benchmarks.casefile`; any other CSV put in that folder
+is a named suite too. Per-method budgets live in ``benchmarks/suites/budgets.toml`` (a table per
+suite; suites without one, and any file written by ``cdpr-bench poses`` given as
+``--suite FILE.csv``, get the ``[file]`` budgets). Regenerate quick and standard with::
+
+    python3 -m benchmarks.suites
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from problem.errors import CdprError
+from problem.poses import Case, generate_poses, paper_case
+from problem.robot import Robot, load_robot
+
+from .casefile import read_cases, write_cases
+
+#: generated suite -> number of random poses after the paper case
+GENERATED_SUITES = {"quick": 10, "standard": 100}
+#: the seed of the random poses of the named suites
+SUITE_SEED = 2026
+BUDGETS_FILE = "budgets.toml"
+FILE_SUITE_BUDGETS = "file"
+_BUDGET_KEYS = {"repeats", "max_iterations", "time_limit", "params"}
+
+
+class SuiteError(CdprError):
+    """A suite name, suite file or budget file that cannot be used; the message names it."""
+
+
+@dataclass(frozen=True)
+class MethodBudget:
+    """How one method runs on a suite: repeats (seeds), iteration cap, wall-time limit, parameters."""
+
+    repeats: int = 1
+    max_iterations: int | None = None
+    time_limit: float = 60.0
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Cases of one robot with a content hash, and the per-method budgets to run them with."""
+
+    name: str
+    robot: Robot
+    cases: list[Case]
+    digest: str
+    budgets: dict[str, MethodBudget]
+    default_budget: MethodBudget
+
+    def budget_for(self, method: str) -> MethodBudget:
+        return self.budgets.get(method, self.default_budget)
+
+
+def suites_folder() -> Path:
+    return Path(str(resources.files(__package__).joinpath("suites")))
+
+
+def named_suites() -> list[str]:
+    """Names of the suite files shipped in ``benchmarks/suites/``."""
+    return sorted(path.stem for path in suites_folder().glob("*.csv"))
+
+
+def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
+    if not isinstance(table, dict):
+        raise SuiteError(f"{where} must be a table")
+    unknown = sorted(set(table) - _BUDGET_KEYS)
+    if unknown:
+        raise SuiteError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_BUDGET_KEYS))})")
+    repeats = table.get("repeats", default.repeats)
+    cap = table.get("max_iterations", default.max_iterations)
+    limit = table.get("time_limit", default.time_limit)
+    params = table.get("params", default.params)
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise SuiteError(f"{where}: 'repeats' must be an integer >= 1, got {repeats!r}")
+    if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
+        raise SuiteError(f"{where}: 'max_iterations' must be an integer >= 1, got {cap!r}")
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
+        raise SuiteError(f"{where}: 'time_limit' must be a positive number of seconds, got {limit!r}")
+    if not isinstance(params, dict):
+        raise SuiteError(f"{where}: 'params' must be a table")
+    return MethodBudget(repeats, cap, float(limit), dict(params))
+
+
+def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, MethodBudget], MethodBudget]:
+    """(method -> budget, default budget) of one section of the budget file."""
+    path = path or suites_folder() / BUDGETS_FILE
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SuiteError(f"budget file '{path}' cannot be read: {exc}") from None
+    table = data.get(section, data.get(FILE_SUITE_BUDGETS))
+    if not isinstance(table, dict):
+        raise SuiteError(f"budget file '{path}' has no table [{section}]")
+    defaults = {k: v for k, v in table.items() if not isinstance(v, dict) or k == "params"}
+    default = _budget(defaults, f"{path} [{section}]", MethodBudget())
+    methods = {k: _budget(v, f"{path} [{section}.{k}]", default) for k, v in table.items() if isinstance(v, dict) and k != "params"}
+    return methods, default
+
+
+def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) -> Suite:
+    """A named suite ("quick", "standard") or a case file (path ending in .csv), fully validated
+    before anything runs: bad columns, NaN or a wrong cable count raise with row and column."""
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    text = str(suite)
+    if text in named_suites():
+        path, name, section = suites_folder() / f"{text}.csv", text, text
+    elif text.endswith(".csv"):
+        path, name, section = Path(text), Path(text).stem, FILE_SUITE_BUDGETS
+        if not path.is_file():
+            raise SuiteError(f"suite file '{path}' does not exist")
+    else:
+        raise SuiteError(f"unknown suite '{text}': use {', '.join(named_suites())} or a .csv case file")
+    cases = read_cases(path, robot)
+    if not cases:
+        raise SuiteError(f"suite '{text}' has no cases")
+    ids = [case.case_id for case in cases]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise SuiteError(f"suite '{text}' repeats case_id {', '.join(repeated)}")
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    budgets, default = load_budgets(section)
+    return Suite(name, robot, cases, digest, budgets, default)
+
+
+def regenerate_named_suites(folder: Path | None = None) -> list[Path]:
+    """Rewrite the GENERATED_SUITES (quick.csv, standard.csv) for the paper robot from SUITE_SEED."""
+    folder = folder or suites_folder()
+    robot = load_robot("paper")
+    written = []
+    for name, count in GENERATED_SUITES.items():
+        path = folder / f"{name}.csv"
+        write_cases([paper_case(robot), *generate_poses(robot, count, seed=SUITE_SEED)], path)
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":
+    for written_path in regenerate_named_suites():
+        print(f"wrote {written_path}")

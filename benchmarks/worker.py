@@ -1,0 +1,67 @@
+"""Executing one :class:`~benchmarks.records.RunSpec` inside a worker process.
+
+A worker keeps one method instance per (method, parameters) and one robot object per distinct
+robot, so one-off setup (e.g. building an NLP) is paid once per worker and recorded as the
+``setup_time`` of that worker's first run, as :meth:`methods.base.Method.solve` intends.
+Exceptions never escape: they become a row with status ``error``.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import time
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+from methods.base import Method
+from problem.dk import DKProblem
+from problem.robot import Robot
+
+from .records import ERROR, RunSpec, failure_row, solution_row
+
+_methods: dict[tuple[str, str], Method] = {}
+_robots: dict[bytes, Robot] = {}
+
+
+def _shared_robot(robot: Robot) -> Robot:
+    """The first robot object seen with the same content (methods prepare per robot object)."""
+    return _robots.setdefault(pickle.dumps(robot), robot)
+
+
+def _method(spec: RunSpec) -> Method:
+    key = (spec.method, json.dumps(spec.params, sort_keys=True))
+    if key not in _methods:
+        _methods[key] = spec.factory(**spec.params)
+    return _methods[key]
+
+
+def execute(spec: RunSpec) -> dict[str, Any]:
+    """Run ``spec`` and return its row; an exception anywhere becomes an ``error`` row."""
+    start = time.perf_counter()
+    try:
+        problem = DKProblem(_shared_robot(spec.robot), spec.lengths)
+        solution = _method(spec).solve(problem, seed=spec.seed, budget=spec.budget)
+        return solution_row(spec, solution)
+    except Exception as exc:  # noqa: BLE001 - any failure of a method is a result to record
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        message = f"{type(exc).__name__}: {exc} (at {where.filename}:{where.lineno})"
+        return failure_row(spec, ERROR, message, time.perf_counter() - start)
+
+
+STARTED = "started"
+
+
+def serve(conn: Connection) -> None:
+    """Worker-process loop: receive a spec, answer STARTED (the run's clock starts now, after
+    this process finished starting up), then send its row; stop on ``None`` or a closed pipe."""
+    while True:
+        try:
+            spec = conn.recv()
+            if spec is None:
+                return
+            conn.send(STARTED)
+            conn.send(execute(spec))
+        except (EOFError, OSError):
+            return

@@ -1,0 +1,58 @@
+"""Small Method subclasses for the harness tests: an honest one and three broken ones.
+
+They live in an importable module (not in a test file) so worker processes can unpickle them.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from methods.base import CONVERGED, MAX_ITERATIONS, Method, Param, RunOutcome
+
+
+class Midpoint(Method):
+    """Evaluates a few seeded random points and returns the best; optionally pauses first."""
+
+    name = "toy-midpoint"
+    summary = "best of a few seeded random points in the bounds (test method)"
+    params = {"pause": Param(0.0, "seconds to sleep before answering"), "points": Param(8, "points to try")}
+
+    def run(self, problem, *, rng, budget, deadline):
+        time.sleep(self.config["pause"])
+        lo, hi = problem.bounds.lower, problem.bounds.upper
+        history, history_nfev, best, best_z = [], [], np.inf, None
+        for _ in range(budget.max_iterations or 3):
+            population = rng.uniform(lo, hi, size=(self.config["points"], problem.n_unknowns))
+            deltas = problem.batch_delta(population)
+            if deltas.min() < best:
+                best, best_z = float(deltas.min()), population[int(np.argmin(deltas))]
+            history.append(best)
+            history_nfev.append(problem.nfev)
+        return RunOutcome(best_z, len(history), MAX_ITERATIONS, "tried random points", history, history_nfev)
+
+
+class Raises(Method):
+    name = "toy-raises"
+    summary = "raises inside run (test method)"
+
+    def run(self, problem, *, rng, budget, deadline):
+        raise RuntimeError("deliberate failure inside the method")
+
+
+class ReturnsNan(Method):
+    name = "toy-nan"
+    summary = "claims convergence with a NaN answer (test method)"
+
+    def run(self, problem, *, rng, budget, deadline):
+        return RunOutcome(np.full(problem.n_unknowns, np.nan), 1, CONVERGED, "all good, trust me")
+
+
+class Hangs(Method):
+    name = "toy-hangs"
+    summary = "sleeps far past any time limit (test method)"
+
+    def run(self, problem, *, rng, budget, deadline):
+        time.sleep(600)
+        raise AssertionError("a hung run must have been killed")
