@@ -82,6 +82,14 @@ class Budget:
     max_iterations: int | None = None
     time_limit: float | None = None
 
+    def __post_init__(self) -> None:
+        cap = self.max_iterations
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 0):
+            raise MethodError(f"max_iterations must be a non-negative integer, got {cap!r}")
+        limit = self.time_limit
+        if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0 or not math.isfinite(limit)):
+            raise MethodError(f"time_limit must be a positive finite number of seconds, got {limit!r}")
+
     def deadline(self, start: float) -> float:
         return math.inf if self.time_limit is None else start + self.time_limit
 

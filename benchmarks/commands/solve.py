@@ -1,0 +1,81 @@
+"""``cdpr-bench solve``: solve one direct-kinematics case with one method and print the answer.
+
+``--json`` prints one JSON object with (at least) the keys ``method, status, success, position,
+euler, tensions, delta, iterations, nfev, njev, wall_time_s, stable``; ``stable`` is the verdict
+of :func:`problem.scoring.stability` on the answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from methods.base import Budget, Solution
+from methods.registry import make_method, parse_params
+from problem.dk import DKProblem
+from problem.robot import load_robot
+from problem.scoring import stability
+
+NAME = "solve"
+HELP = "solve the direct kinematics for given cable lengths with one method"
+DEFAULT_METHOD = "scipy-lsq"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)")
+    parser.add_argument("--method", default=DEFAULT_METHOD, help=f"method name (default {DEFAULT_METHOD}; see 'cdpr-bench methods')")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
+    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
+    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)")
+    parser.add_argument("--max-iterations", type=int, default=None, help="iteration cap (generations for GAs)")
+    parser.add_argument("--time-limit", type=float, default=None, help="wall-time limit in seconds")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+
+
+def solution_record(solution: Solution, stable: bool) -> dict[str, object]:
+    """The JSON object of the public contract (extra keys may be added, never renamed)."""
+    return {
+        "method": solution.method,
+        "status": solution.status,
+        "success": solution.success,
+        "position": solution.position.tolist(),
+        "euler": solution.euler.tolist(),
+        "tensions": solution.tensions.tolist(),
+        "delta": solution.delta,
+        "iterations": solution.iterations,
+        "nfev": solution.nfev,
+        "njev": solution.njev,
+        "wall_time_s": solution.wall_time,
+        "stable": stable,
+        "setup_time_s": solution.setup_time,
+        "in_bounds": solution.in_bounds,
+        "message": solution.message,
+        "params": solution.params,
+    }
+
+
+def _summary(record: dict[str, object]) -> str:
+    numbers = lambda values: ", ".join(f"{v:.6g}" for v in values)  # noqa: E731
+    return "\n".join(
+        [
+            f"method {record['method']}: {record['status']} (success: {record['success']}; {record['message']})",
+            f"position [{numbers(record['position'])}] m",
+            f"euler    [{numbers(record['euler'])}] rad",
+            f"tensions [{numbers(record['tensions'])}] N",
+            f"Delta {record['delta']:.3g}, stable {record['stable']}, {record['iterations']} iterations, "
+            f"nfev {record['nfev']}, njev {record['njev']}, {record['wall_time_s']:.4g} s",
+        ]
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    method = make_method(args.method, **parse_params(args.param))
+    problem = DKProblem(load_robot(args.robot), args.lengths)
+    budget = Budget(max_iterations=args.max_iterations, time_limit=args.time_limit)
+    solution = method.solve(problem, seed=args.seed, budget=budget)
+    stable = bool(np.all(np.isfinite(solution.z)) and stability(problem.robot, solution.z).stable)
+    record = solution_record(solution, stable)
+    print(json.dumps(record) if args.json else _summary(record))
+    return 0
