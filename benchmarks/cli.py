@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = ["cdpr-bench", *(sys.argv[1:] if argv is None else argv)]  # recorded by commands that store results
     try:
         return int(args.handler(args) or 0)
     except CdprError as exc:

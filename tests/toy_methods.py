@@ -5,6 +5,7 @@ They live in an importable module (not in a test file) so worker processes can u
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -56,3 +57,17 @@ class Hangs(Method):
     def run(self, problem, *, rng, budget, deadline):
         time.sleep(600)
         raise AssertionError("a hung run must have been killed")
+
+
+class Crashes(Method):
+    name = "toy-crashes"
+    summary = "kills its own process, as a segfaulting extension would (test method)"
+
+    def run(self, problem, *, rng, budget, deadline):
+        os._exit(3)
+
+
+class SecondMidpoint(Midpoint):
+    """The honest toy under a second name, for benchmarks with two methods."""
+
+    name = "toy-midpoint-2"

@@ -5,7 +5,6 @@ under results/."""
 from __future__ import annotations
 
 import argparse
-import sys
 
 from benchmarks.executor import default_jobs
 from benchmarks.report import build_report
@@ -51,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         resume=args.resume,
         progress=not args.no_progress,
-        command=["cdpr-bench", *sys.argv[1:]],
+        command=args.argv,
     )
     written = build_report(folder)
     print(f"results in {folder}; report: {written['html']}")

@@ -48,6 +48,12 @@ def paper_rows() -> list[dict]:
     return rows
 
 
+def _median(values: pd.Series, spec: str, suffix: str = "") -> str:
+    """The median of the finite values formatted with ``spec``, or "-" when there are none."""
+    finite = values.astype(float)[np.isfinite(values.astype(float))]
+    return "-" if finite.empty else f"{finite.median():{spec}}{suffix}"
+
+
 def our_rows(runs: pd.DataFrame) -> list[dict]:
     """One row per method on the paper case: rates and medians over its repeats."""
     rows = []
@@ -58,11 +64,11 @@ def our_rows(runs: pd.DataFrame) -> list[dict]:
             "runs": len(mine),
             "converged": f"{int(mine['converged'].astype(bool).sum())}/{len(mine)}",
             "success": f"{int(mine['success'].astype(bool).sum())}/{len(mine)}",
-            "iterations": f"{mine['iterations'].median():.0f} (median)",
-            "Delta": f"{mine['delta'].median():.2g} (median)",
-            "position error (m)": f"{mine['position_error'].median():.2g}",
-            "orientation error (rad)": f"{mine['orientation_error'].median():.2g}",
-            "wall time (s)": f"{mine['wall_time'].median():.3g}",
+            "iterations": _median(mine["iterations"], ".0f", " (median)"),
+            "Delta": _median(mine["delta"], ".2g", " (median)"),
+            "position error (m)": _median(mine["position_error"], ".2g"),
+            "orientation error (rad)": _median(mine["orientation_error"], ".2g"),
+            "wall time (s)": _median(mine["wall_time"], ".3g"),
         })
     return rows
 

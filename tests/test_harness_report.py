@@ -1,0 +1,73 @@
+"""The report's statistics on hand-made runs whose answers are known."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks.records import compact_history
+from benchmarks.report.base import median_iqr
+from benchmarks.report.cases import case_table
+from benchmarks.report.convergence import best_delta_on_grid
+from benchmarks.report.profile import performance_ratios
+from benchmarks.report.summary import summary_table
+
+
+def _runs(rows):
+    columns = ["case_id", "method", "success", "converged", "wall_time", "position_error", "delta", "iterations", "nfev"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+RUNS = _runs([
+    ("A", "fast", True, True, 1.0, 1e-9, 1e-20, 5, 10),
+    ("A", "slow", True, True, 2.0, 1e-9, 1e-20, 7, 30),
+    ("B", "fast", False, True, 0.5, 5e-3, 5e-5, 9, 50),
+    ("B", "slow", True, True, 3.0, 1e-9, 1e-20, 11, 70),
+    ("C", "fast", False, False, 0.1, math.nan, math.inf, 1, 1),
+    ("C", "slow", False, False, 9.0, 1.0, 1.0, 20, 90),
+])
+
+
+def test_performance_ratios_put_failures_at_infinity():
+    ratios = performance_ratios(RUNS)
+    assert list(ratios.columns) == ["fast", "slow"]
+    assert ratios.loc["A"].tolist() == [1.0, 2.0]
+    assert ratios.loc["B"].tolist() == [math.inf, 1.0]
+    assert ratios.loc["C"].tolist() == [math.inf, math.inf]
+
+
+def test_summary_counts_success_against_the_truth_not_convergence():
+    table = summary_table(RUNS).set_index("method")
+    assert table.loc["fast", "success rate"] == "33%" and table.loc["fast", "converged rate"] == "67%"
+    assert table.loc["slow", "success rate"] == "67%"
+    assert table.loc["slow", "wall time (s)"] == "3 [2.5, 6]"
+
+
+def test_median_iqr_ignores_missing_and_infinite_values():
+    assert median_iqr(pd.Series([1.0, 2.0, 3.0, np.nan, np.inf])) == "2 [1.5, 2.5]"
+    assert median_iqr(pd.Series([np.nan])) == "-"
+
+
+def test_case_table_counts_successes_per_case():
+    table = case_table(RUNS).set_index("case")
+    assert table.loc["B", "fast"] == "0/1 · 0.005 m" and table.loc["C", "fast"] == "0/1 · -"
+
+
+def test_compact_history_keeps_the_best_delta_and_the_end_points():
+    history = [5.0, 7.0, 3.0] + [2.0] * 997
+    points = np.array(json.loads(compact_history(history, list(range(10, 10010, 10)))))
+    assert len(points) <= 48 and points[0].tolist() == [1, 10, 5.0] and points[-1].tolist() == [1000, 10000, 2.0]
+    assert points[1].tolist() == [2, 20, 5.0]  # the best so far, not the worse 7.0
+    assert np.all(np.diff(points[:, 0]) > 0)
+
+
+def test_convergence_grid_holds_the_best_delta_between_points():
+    run = np.array([[1, 10, 1.0], [2, 20, 0.1], [3, 40, 0.01]])
+    grid = np.array([5, 10, 15, 20, 39, 40, 1000])
+    values = best_delta_on_grid([run], grid)[0]
+    assert np.isnan(values[0])
+    assert values[1:].tolist() == pytest.approx([1.0, 1.0, 0.1, 0.1, 0.01, 0.01])
