@@ -12,7 +12,7 @@ not an answer. Starts and restarts are the shared policy of :mod:`methods.local`
 
 Everything the loop needs at a trial point (projection, f*, Delta, the next Newton step) is one
 CasADi Function built from :func:`problem.model.casadi_model` and compiled by
-:mod:`methods.compiled`, so an iteration costs one ctypes call.
+:mod:`problem.compiled`, so an iteration costs one ctypes call.
 
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -32,10 +31,10 @@ import numpy as np
 from problem import model
 from problem.dk import DKProblem
 from problem.errors import LengthsError
+from problem.compiled import Kernel, c_name, thread_kernel
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_ITERATIONS, Param
-from .compiled import Kernel
 from .local import LocalMethod, LocalRun
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
@@ -79,15 +78,10 @@ def step_function(robot: Robot) -> ca.Function:
     low, high = robot.tension_min, robot.tension_max
     admissible = ca.mmin(ca.vertcat(tensions - (low - TENSION_SLACK), (high + TENSION_SLACK) - tensions)) >= 0
     answer = ca.vertcat(trial, ca.fmin(ca.fmax(tensions, low), high))
-    name = f"newton_step_{robot.name}".replace("-", "_")
+    name = c_name("newton_step", robot.name)
     return ca.Function(
         name, [q, d, t, lengths], [answer, ca.dot(r, r), step[:6], admissible], {"cse": True}
     )
-
-
-@lru_cache(maxsize=16)
-def _kernel(robot: Robot) -> Kernel:
-    return Kernel(step_function(robot))
 
 
 @dataclass
@@ -111,7 +105,7 @@ class NewtonSolver:
 
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30):
         self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
-        self.kernel = _kernel(robot)
+        self.kernel: Kernel = thread_kernel(("newton-step", robot), lambda: step_function(robot))
 
     def solve(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """Try the poses ``starts`` (rows of at least 6 entries; tensions are ignored) in order

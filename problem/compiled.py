@@ -8,6 +8,8 @@ machine (correct, much slower) and says so with a :class:`CompilerWarning`.
 
 A :class:`Kernel` owns one numpy buffer per input and output; callers write the inputs in
 place, call :meth:`Kernel.call` and read the outputs in place, so nothing is allocated per call.
+Buffers are state, and ctypes releases the GIL during the call, so :func:`thread_kernel` keeps
+one kernel per thread (threaded Dask workers must not share buffers).
 """
 
 from __future__ import annotations
@@ -15,12 +17,14 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Hashable
 
 import casadi as ca
 import numpy as np
@@ -48,6 +52,11 @@ def find_compiler() -> str | None:
         if name and shutil.which(name):
             return name
     return None
+
+
+def c_name(*parts: str) -> str:
+    """A C identifier made of ``parts`` (robot names may hold characters C forbids)."""
+    return re.sub(r"\W", "_", "_".join(parts))
 
 
 def _generate_source(function: ca.Function) -> str:
@@ -133,3 +142,15 @@ class Kernel:
         results = f.call(args)
         for out, value in zip(self.outputs, results):
             out[:] = np.asarray(value).ravel(order="F")
+
+
+_per_thread = threading.local()
+
+
+def thread_kernel(key: Hashable, build: Callable[[], ca.Function]) -> Kernel:
+    """The calling thread's kernel for ``key``, made from ``build()`` on first use (the shared
+    library itself comes from the on-disk cache, so only the first thread compiles)."""
+    kernels = _per_thread.__dict__.setdefault("kernels", {})
+    if key not in kernels:
+        kernels[key] = Kernel(build())
+    return kernels[key]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from methods.base import MethodError
-from methods.compiled import CompilerWarning, Kernel, cache_dir
+from problem.compiled import CompilerWarning, Kernel, cache_dir
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver, step_function
 from methods.registry import make_method
@@ -87,7 +87,7 @@ def test_virtual_machine_fallback_matches_the_compiled_kernel(paper):
 
 
 def test_without_a_compiler_it_warns_and_still_solves(paper, monkeypatch):
-    monkeypatch.setattr("methods.compiled.find_compiler", lambda: None)
+    monkeypatch.setattr("problem.compiled.find_compiler", lambda: None)
     with pytest.warns(CompilerWarning, match="virtual machine"):
         kernel = Kernel(step_function(paper))
     assert not kernel.compiled
