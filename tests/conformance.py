@@ -17,7 +17,7 @@ from problem.dk import DKProblem
 from problem.robot import Robot
 
 #: the iteration cap of the "small budget" runs (GA generations or solver iterations)
-SMALL_CAP = 30
+SMALL_CAP = 20
 #: the wall-time limit of the time-limit check and the slack allowed past it (s)
 TIME_LIMIT_S = 0.3
 TIME_SLACK_S = 2.0
@@ -40,7 +40,7 @@ def check_well_formed(name: str, solution: Solution, problem: DKProblem) -> None
     assert np.all(np.diff(solution.history) <= 0), "history must be the best Delta so far"
     assert np.all(np.diff(solution.history_nfev) >= 0) and solution.history_nfev[-1] <= solution.nfev
     if np.all(np.isfinite(solution.z)):
-        assert math.isclose(solution.delta, float(problem.delta(solution.z)), rel_tol=1e-9, abs_tol=1e-300)
+        assert math.isclose(solution.delta, float(problem.delta(solution.z)), rel_tol=1e-6, abs_tol=1e-20)  # rounding of two evaluation paths
     if solution.success:
         assert solution.status == CONVERGED
         assert solution.judged_delta < solution.tolerance

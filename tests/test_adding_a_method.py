@@ -1,0 +1,53 @@
+"""The example of docs/adding-a-method.md, saved as one file in a directory of the ``methods``
+package, is registered, listed by ``cdpr-bench methods``, solves through ``cdpr-bench solve``
+and passes the conformance kit."""
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+import methods
+from benchmarks.cli import main
+from methods.registry import available_methods
+from tests import conformance
+from tests.paper_reference import PAPER_LENGTHS
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "adding-a-method.md"
+
+
+@pytest.fixture
+def example_method(tmp_path):
+    """Install the docs' python block as ``methods/gauss_newton.py`` (in a temporary directory
+    appended to the package path) and remove it afterwards."""
+    code = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
+    (tmp_path / "gauss_newton.py").write_text(code)
+    methods.__path__.append(str(tmp_path))
+    available_methods.cache_clear()
+    yield "gauss-newton"
+    methods.__path__.remove(str(tmp_path))
+    sys.modules.pop("methods.gauss_newton", None)
+    available_methods.cache_clear()
+
+
+def test_the_docs_example_appears_in_the_methods_command(example_method, capsys):
+    assert main(["methods"]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines() if line.split()[0] == example_method)
+    assert "restarts=0" in line and "steps=50" in line
+
+
+def test_the_docs_example_solves_the_paper_case(example_method, capsys, the_paper_case):
+    assert main(["solve", "--lengths", *map(str, PAPER_LENGTHS), "--method", example_method, "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["success"] and record["delta"] < 1e-20 and record["stable"]
+
+
+@pytest.mark.parametrize("check", conformance.ALL_CHECKS, ids=lambda check: check.__name__)
+def test_the_docs_example_passes_the_conformance_kit(example_method, check, paper):
+    check(example_method, paper, PAPER_LENGTHS)
+
+
+def test_the_example_is_gone_afterwards():
+    assert "gauss-newton" not in available_methods()

@@ -1,0 +1,193 @@
+"""The four methods of the paper comparison against independent truth: the exact equilibrium of
+paper-notes.md, generated equilibria of every bundled robot (problem.poses), and the GA
+operators' defining properties (roulette frequencies, which genes crossover exchanges)."""
+
+import numpy as np
+import pytest
+
+from methods.base import MAX_ITERATIONS, Budget
+from methods.local import deterministic_start, random_starts
+from methods.paper_ga import crossover_mask
+from methods.registry import make_method
+from problem import scoring
+from problem.dk import DKProblem
+from problem.poses import generate_poses
+from problem.robot import load_robot
+from tests.conformance import check_well_formed
+from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
+
+EXACT_SOLVERS = [
+    ("scipy-lsq", {}),
+    ("casadi-ipopt", {"formulation": "least-squares"}),
+    ("casadi-ipopt", {"formulation": "equality"}),
+]
+GAS = ["paper-ga", "pygad"]
+
+
+def assert_exact(solution, truth):
+    assert solution.success, solution.message
+    assert solution.delta < 1e-20
+    assert scoring.position_error(solution.z, truth) < 1e-8
+    assert scoring.orientation_error(solution.z, truth) < 1e-8
+    assert scoring.tension_error(solution.z, truth) < 1e-8
+
+
+@pytest.mark.parametrize("name, params", EXACT_SOLVERS)
+def test_local_solvers_reach_the_papers_exact_equilibrium(name, params, paper, the_paper_case):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    solution = make_method(name, **params).solve(problem, seed=0)
+    check_well_formed(name, solution, problem)
+    assert_exact(solution, the_paper_case.truth)
+    np.testing.assert_allclose(solution.z, EXACT_EQUILIBRIUM, atol=5e-8)  # the notes print 7 digits
+    assert scoring.stability(paper, solution.z).stable
+    assert 0 < solution.iterations < 100 and solution.nfev >= solution.iterations
+
+
+@pytest.mark.parametrize("name, params", EXACT_SOLVERS + [("scipy-lsq", {"algorithm": "lm"})])
+@pytest.mark.parametrize("robot_name", ["gantry3", "hall6"])
+def test_local_solvers_find_generated_equilibria(name, params, robot_name):
+    robot = load_robot(robot_name)
+    method = make_method(name, **params)
+    for case in generate_poses(robot, 2, seed=5):
+        problem = DKProblem(robot, case.lengths)
+        solution = method.solve(problem, seed=0)
+        check_well_formed(name, solution, problem)
+        assert_exact(solution, case.truth)
+
+
+def test_casadi_ipopt_builds_its_nlp_once_per_robot(paper, the_paper_case):
+    method = make_method("casadi-ipopt")
+    first = method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    other = generate_poses(paper, 1, seed=9)[0]
+    second = method.solve(DKProblem(paper, other.lengths), seed=0)
+    assert first.setup_time > 0 and second.setup_time == 0
+    assert_exact(first, the_paper_case.truth)
+    assert_exact(second, other.truth)  # the reused NLP took the new lengths as parameters
+
+
+def test_casadi_counts_come_from_its_own_call_counters(paper):
+    solution = make_method("casadi-ipopt", formulation="equality").solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    # every IPOPT iteration evaluates the constraints (residual) and their Jacobian at least once
+    assert solution.nfev > solution.iterations and solution.njev >= solution.iterations
+
+
+def test_lm_ignores_the_bounds_and_is_judged_for_it(paper):
+    """From the deterministic start 'lm' wanders off to another stationary point; whatever it
+    returns, success requires Delta below tolerance inside the bounds."""
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    solution = make_method("scipy-lsq", algorithm="lm").solve(problem, seed=0)
+    check_well_formed("scipy-lsq", solution, problem)
+    assert solution.success == (solution.delta < solution.tolerance and problem.in_bounds(solution.z))
+
+
+def test_deterministic_start_is_the_centre_with_shared_weight(paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    np.testing.assert_allclose(deterministic_start(problem), [1.5, 1.5, 1.5, 0, 0, 0] + [0.3 * 9.8 / 4] * 4)
+
+
+def test_random_starts_are_seeded_and_inside_the_bounds(paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    starts = random_starts(problem, np.random.default_rng(4), 50)
+    assert starts.shape == (50, 10) and all(problem.in_bounds(z) for z in starts)
+    np.testing.assert_array_equal(starts, random_starts(problem, np.random.default_rng(4), 50))
+
+
+def test_restarts_recover_from_a_failing_start(paper, the_paper_case):
+    """Unbounded 'lm' fails from the deterministic start; seeded restarts keep going until one
+    start reaches the (unique feasible) equilibrium, and the answer is that best one."""
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    single = make_method("scipy-lsq", algorithm="lm").solve(problem, seed=0)
+    assert not single.success
+    solution = make_method("scipy-lsq", algorithm="lm", restarts=20).solve(problem, seed=0)
+    assert_exact(solution, the_paper_case.truth)
+    assert solution.iterations > single.iterations
+
+
+@pytest.mark.parametrize("name", GAS)
+def test_ga_delta_falls_and_the_cap_is_reported(name, paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    solution = make_method(name).solve(problem, seed=1, budget=Budget(max_iterations=40))
+    check_well_formed(name, solution, problem)
+    assert solution.status == MAX_ITERATIONS and not solution.success
+    assert solution.iterations == 40 and len(solution.history) == 41  # generation 0 and 40 more
+    assert solution.history[-1] < solution.history[0] / 10
+    assert solution.delta == pytest.approx(solution.history[-1])
+    assert solution.nfev == 41 * 200  # one evaluation per chromosome per generation
+
+
+@pytest.mark.parametrize("name", GAS)
+def test_ga_seeds_reproduce_and_differ(name, paper):
+    runs = [
+        make_method(name, population=50).solve(DKProblem(paper, PAPER_LENGTHS), seed=s, budget=Budget(max_iterations=15))
+        for s in (7, 7, 8)
+    ]
+    np.testing.assert_array_equal(runs[0].z, runs[1].z)
+    assert runs[0].history == runs[1].history
+    assert not np.array_equal(runs[0].z, runs[2].z)
+
+
+@pytest.mark.parametrize("name", GAS)
+@pytest.mark.parametrize("robot_name", ["gantry3", "hall6"])
+def test_gas_run_on_every_robot(name, robot_name):
+    robot = load_robot(robot_name)
+    case = generate_poses(robot, 1, seed=2)[0]
+    problem = DKProblem(robot, case.lengths)
+    solution = make_method(name, population=60).solve(problem, seed=0, budget=Budget(max_iterations=25))
+    check_well_formed(name, solution, problem)
+    assert solution.z.shape == (6 + robot.n_cables,) and problem.in_bounds(solution.z)
+    assert solution.history[-1] < solution.history[0]
+
+
+def test_paper_ga_stops_at_the_papers_rule(paper):
+    """The GA stops at the first generation whose best Delta is below the tolerance."""
+    solution = make_method("paper-ga", tol=0.05).solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    assert solution.success and solution.delta < 0.05
+    assert all(h >= 0.05 for h in solution.history[:-1]) and len(solution.history) == solution.iterations + 1
+
+
+def test_roulette_selects_in_proportion_to_fitness():
+    ga = make_method("paper-ga")
+    delta = np.array([1.0, 1.0 / 3.0, np.inf])  # fitness 1, 3, 0
+    picks = ga._select(delta, 200_000, np.random.default_rng(0))
+    shares = np.bincount(picks, minlength=3) / picks.size
+    np.testing.assert_allclose(shares, [0.25, 0.75, 0.0], atol=0.005)
+
+
+@pytest.mark.parametrize("scheme, exchanged", [("orientation-block", [3, 4, 5]), ("split-after-6", [6, 7, 8, 9])])
+def test_crossover_exchanges_exactly_the_papers_genes(scheme, exchanged):
+    ga = make_method("paper-ga", pc=1.0, crossover=scheme)
+    population = np.arange(40, dtype=float).reshape(4, 10) + 100 * np.arange(4)[:, None]
+    children = ga._breed(population, np.ones(4), 4, crossover_mask(10, scheme), np.random.default_rng(1))
+    kept = [k for k in range(10) if k not in exchanged]
+    for child in children:
+        mother = np.flatnonzero(np.all(population[:, kept] == child[kept], axis=1))
+        father = np.flatnonzero(np.all(population[:, exchanged] == child[exchanged], axis=1))
+        assert mother.size == 1 and father.size == 1  # every gene block comes whole from one parent
+
+
+def test_no_crossover_when_pc_is_zero():
+    ga = make_method("paper-ga", pc=0.0)
+    population = np.arange(60, dtype=float).reshape(6, 10)
+    children = ga._breed(population, np.ones(6), 6, crossover_mask(10, "orientation-block"), np.random.default_rng(2))
+    assert all(any(np.array_equal(child, row) for row in population) for child in children)
+
+
+@pytest.mark.parametrize("mutation", ["uniform", "gaussian"])
+def test_mutation_stays_in_range_and_follows_pm(mutation, paper):
+    lower, width = paper.bounds.lower, paper.bounds.width
+    children = np.tile((lower + paper.bounds.upper) / 2, (2000, 1))
+    ga = make_method("paper-ga", pm=0.1, mutation=mutation)
+    mutated = ga._mutate(children.copy(), lower, width, np.random.default_rng(3))
+    changed = mutated != children
+    assert changed.mean() == pytest.approx(0.1, abs=0.01)
+    assert np.all(mutated >= lower) and np.all(mutated <= lower + width)
+    none = make_method("paper-ga", pm=0.0)._mutate(children.copy(), lower, width, np.random.default_rng(3))
+    np.testing.assert_array_equal(none, children)
+
+
+def test_an_all_elite_population_never_changes(paper):
+    """Elites pass unchanged: with elitism = population there are no offspring at all."""
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    solution = make_method("paper-ga", population=20, elitism=20).solve(problem, seed=5, budget=Budget(max_iterations=10))
+    check_well_formed("paper-ga", solution, problem)
+    assert solution.iterations == 10 and len(set(solution.history)) == 1
