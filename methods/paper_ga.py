@@ -38,9 +38,17 @@ import numpy as np
 from problem.dk import DKProblem
 
 from .base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
+from .local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
 PAPER_TOLERANCE = 1e-4
+#: the paper's GA settings, shared with the pygad method
+PAPER_SETTINGS = {
+    "population": Param(200, "chromosomes per generation", low=2),
+    "pc": Param(0.7, "crossover probability", low=0.0, high=1.0),
+    "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
+    "max_generations": Param(20000, "generation cap when the budget sets none", low=0),
+}
 #: how often "distinct" pairing redraws a mate that is the same chromosome
 _REDRAWS = 3
 
@@ -61,10 +69,7 @@ class PaperGA(Method):
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
     params = {
-        "population": Param(200, "chromosomes per generation", low=2),
-        "pc": Param(0.7, "crossover probability of a mating pair", low=0.0, high=1.0),
-        "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
-        "max_generations": Param(20000, "generation cap when the budget sets none", low=0),
+        **PAPER_SETTINGS,
         "crossover": Param("orientation-block", "genes exchanged by crossover", ("orientation-block", "split-after-6")),
         "elitism": Param(0, "best chromosomes copied unchanged into the next generation (paper: silent)", low=0),
         "mutation": Param("uniform", "mutated gene: redrawn uniformly in its range, or Gaussian step clipped", ("uniform", "gaussian")),
@@ -80,8 +85,9 @@ class PaperGA(Method):
         lower, width = problem.bounds.lower, problem.bounds.width
         mask = crossover_mask(problem.n_unknowns, cfg["crossover"])
 
-        population = lower + rng.random((size, problem.n_unknowns)) * width
+        population = random_starts(problem, rng, size)
         delta = problem.batch_delta(population)
+        population, delta = self.after_evaluation(problem, population, delta, 0, rng)
         best = int(np.argmin(delta))
         best_z, best_delta = population[best].copy(), float(delta[best])
         history, history_nfev = [best_delta], [problem.nfev]
@@ -98,6 +104,7 @@ class PaperGA(Method):
             population = np.vstack([elite_rows, self._mutate(children, lower, width, rng)])
             delta = problem.batch_delta(population)
             generation += 1
+            population, delta = self.after_evaluation(problem, population, delta, generation, rng)
             best = int(np.argmin(delta))
             if delta[best] < best_delta:
                 best_z, best_delta = population[best].copy(), float(delta[best])
@@ -105,6 +112,14 @@ class PaperGA(Method):
             history_nfev.append(problem.nfev)
         message = f"best Delta {best_delta:.3g} after {generation} generations"
         return RunOutcome(best_z, generation, status, message, history, history_nfev)
+
+    def after_evaluation(
+        self, problem: DKProblem, population: np.ndarray, delta: np.ndarray, generation: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Called once the population of ``generation`` is evaluated; returns the population and
+        its Delta as the GA continues with them (``rng``: the run's generator). The paper's GA changes nothing here; a subclass
+        may improve chromosomes (methods/memetic_ga.py) or observe the population (the studies)."""
+        return population, delta
 
     def _select(self, delta: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
         """Roulette wheel: ``count`` indices drawn with probability proportional to 1 / Delta."""

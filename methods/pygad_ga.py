@@ -38,7 +38,8 @@ import pygad
 from problem.dk import DKProblem
 
 from .base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
-from .paper_ga import PAPER_TOLERANCE
+from .local import random_starts
+from .paper_ga import PAPER_SETTINGS, PAPER_TOLERANCE
 
 #: stand-in for an infinite fitness, which PyGAD cannot rank
 _FINITE_INF = 1e300
@@ -90,10 +91,7 @@ class PyGadGA(Method):
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
     params = {
-        "population": Param(200, "chromosomes per generation (sol_per_pop)", low=2),
-        "pc": Param(0.7, "PyGAD crossover_probability", low=0.0, high=1.0),
-        "pm": Param(0.1, "PyGAD mutation_probability (per gene)", low=0.0, high=1.0),
-        "max_generations": Param(20000, "generation cap when the budget sets none (num_generations)", low=0),
+        **PAPER_SETTINGS,  # as sol_per_pop, crossover_probability, mutation_probability, num_generations
         "elitism": Param(0, "PyGAD keep_elitism (paper: silent)", low=0),
         "tol": Param(PAPER_TOLERANCE, "stop when the best Delta <= tol (stop_criteria reach_<1/tol>)", low=1e-300),
     }
@@ -101,7 +99,7 @@ class PyGadGA(Method):
     def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
         cfg = self.config
         lower, upper = problem.bounds.lower, problem.bounds.upper
-        initial = lower + rng.random((cfg["population"], problem.n_unknowns)) * (upper - lower)
+        initial = random_starts(problem, rng, cfg["population"])
         cap = budget.iteration_cap(cfg["max_generations"])
         tracker = _Tracker(problem, deadline)
         if cap > 0:
