@@ -51,3 +51,21 @@ def test_the_docs_example_passes_the_conformance_kit(example_method, check, pape
 
 def test_the_example_is_gone_afterwards():
     assert "gauss-newton" not in available_methods()
+
+
+def test_an_entry_point_adds_a_method(monkeypatch, capsys):
+    """An installed package announces a class in the group cdpr_bench.methods."""
+    from importlib.metadata import EntryPoint
+
+    from methods import registry
+
+    point = EntryPoint("toy-midpoint", "tests.toy_methods:Midpoint", registry.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(registry, "entry_points", lambda group: [point] if group == registry.ENTRY_POINT_GROUP else [])
+    available_methods.cache_clear()
+    try:
+        assert main(["methods"]) == 0
+        assert any(line.split()[0] == "toy-midpoint" for line in capsys.readouterr().out.splitlines())
+    finally:
+        monkeypatch.undo()
+        available_methods.cache_clear()
+    assert "toy-midpoint" not in available_methods()

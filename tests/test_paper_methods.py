@@ -191,3 +191,11 @@ def test_an_all_elite_population_never_changes(paper):
     solution = make_method("paper-ga", population=20, elitism=20).solve(problem, seed=5, budget=Budget(max_iterations=10))
     check_well_formed("paper-ga", solution, problem)
     assert solution.iterations == 10 and len(set(solution.history)) == 1
+
+
+@pytest.mark.parametrize("name, params", [("pygad", {}), ("casadi-ipopt", {}), ("casadi-ipopt", {"formulation": "equality"})])
+def test_solvers_are_silent(name, params, paper, capfd):
+    """PyGAD's logging and IPOPT's banner/iteration output must not reach stdout or stderr."""
+    make_method(name, **params).solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=5))
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
