@@ -1,0 +1,83 @@
+"""``memetic-ga``: the paper's GA plus a Levenberg-Marquardt polish of its best chromosomes.
+
+The plain GA finds the basin of the equilibrium quickly but then creeps: mutation redraws genes
+uniformly, so refining the last millimetres is left to chance and Delta < 1e-4 can take tens of
+thousands of generations, or never come (paper-notes.md). Here every ``polish_every``
+generations the ``polish_count`` best chromosomes take ``polish_steps`` projected
+Levenberg-Marquardt steps on the problem's own residual and analytic Jacobian, and the polished
+chromosomes replace their originals in the population (Lamarckian). The GA supplies the global
+search (its starts land in the right basin), the polish the local convergence, so the stop rule
+can be the exact equilibrium, Delta < ``tol`` = 1e-20, instead of the paper's 1e-4.
+
+Everything else is :class:`methods.paper_ga.PaperGA` unchanged (same parameters and defaults);
+the polish hooks into its :meth:`~methods.paper_ga.PaperGA.after_evaluation`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from problem.dk import DKProblem
+
+from .base import Param
+from .paper_ga import PaperGA
+
+#: the memetic stop rule: the exact equilibrium to rounding error
+EXACT_TOLERANCE = 1e-20
+#: initial Marquardt damping, and how it shrinks after a good step and grows after a bad one
+DAMPING, SHRINK, GROW = 1e-3, 1 / 3, 4.0
+#: a polish that lowers the best Delta by less than 1 % sits at a local minimum of Delta in the
+#: box, not at the equilibrium (Delta = 0, where LM converges quadratically): the population has
+#: converged into a wrong basin and is redrawn (the run keeps the best answer seen)
+STALL = 0.99
+
+
+def levenberg_marquardt(problem: DKProblem, rows: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``steps`` projected LM steps on each row of ``rows`` (k, 6 + n) at once, through the
+    problem's counted batch residual and Jacobian. A step is kept only if it lowers that row's
+    Delta; the damping adapts per row (Marquardt's diagonal scaling). Returns rows and Delta."""
+    lower, upper = problem.bounds.lower, problem.bounds.upper
+    z = np.clip(np.array(rows, dtype=float), lower, upper)
+    r = problem.batch_residual(z)
+    delta = np.einsum("ij,ij->i", r, r)
+    damping = np.full(len(z), DAMPING)
+    for _ in range(steps):
+        jac = problem.batch_jacobian(z)
+        normal = np.einsum("kij,kil->kjl", jac, jac)
+        gradient = np.einsum("kij,ki->kj", jac, r)
+        scale = np.einsum("kjj->kj", normal) + 1e-12
+        lhs = normal + damping[:, None, None] * np.einsum("kj,jl->kjl", scale, np.eye(z.shape[1]))
+        trial = np.clip(z - np.linalg.solve(lhs, gradient[..., None])[..., 0], lower, upper)
+        r_trial = problem.batch_residual(trial)
+        d_trial = np.einsum("ij,ij->i", r_trial, r_trial)
+        better = d_trial < delta
+        z[better], r[better], delta[better] = trial[better], r_trial[better], d_trial[better]
+        damping = np.where(better, damping * SHRINK, damping * GROW)
+    return z, delta
+
+
+class MemeticGA(PaperGA):
+    name = "memetic-ga"
+    summary = "the paper's GA with a Levenberg-Marquardt polish of its best chromosomes (Lamarckian), to Delta < 1e-20"
+    tolerance = EXACT_TOLERANCE
+    params = {
+        **PaperGA.params,
+        "polish_every": Param(10, "generations between two polishes (generation 0 is polished)", low=1),
+        "polish_count": Param(4, "best chromosomes polished each time", low=1),
+        "polish_steps": Param(8, "Levenberg-Marquardt steps per polish", low=1),
+        "tol": Param(EXACT_TOLERANCE, "stop when the best Delta is below this", low=0.0),
+    }
+
+    def after_evaluation(
+        self, problem: DKProblem, population: np.ndarray, delta: np.ndarray, generation: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if generation % self.config["polish_every"]:
+            return population, delta
+        best = np.argsort(delta)[: self.config["polish_count"]]
+        population, delta = population.copy(), delta.copy()
+        polished, polished_delta = levenberg_marquardt(problem, population[best], self.config["polish_steps"])
+        if polished_delta[0] >= self.tol and polished_delta[0] > STALL * delta[best[0]]:
+            fresh = problem.bounds.lower + rng.random(population.shape) * problem.bounds.width
+            return fresh, problem.batch_delta(fresh)
+        population[best], delta[best] = polished, polished_delta
+        return population, np.where(np.isfinite(delta), delta, np.inf)
