@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from problem import model
 from problem.dk import DKProblem
 
 from .base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
@@ -93,12 +92,13 @@ class LocalMethod(Method):
                 break
             attempt = self.solve_from(problem, z0, max_iterations=left, deadline=deadline)
             used += attempt.iterations
-            rank = _rank(problem, attempt.z)
+            rank = self._rank(problem, attempt.z)
             if rank < best_rank or best is None:
                 best, best_rank = attempt, rank
+            own = attempt.history or [rank[1]]
             previous = history[-1] if history else math.inf
-            history += np.minimum.accumulate([previous, *(attempt.history or [rank[1]])])[1:].tolist()
-            history_nfev += attempt.history_nfev or [problem.nfev]
+            history += np.minimum.accumulate([previous, *own])[1:].tolist()
+            history_nfev += attempt.history_nfev if attempt.history_nfev else [problem.nfev] * len(own)
             if attempt.claimed_status in (MAX_ITERATIONS, TIME_LIMIT):
                 stopped_by = attempt
             solved = not best_rank[0] and best_rank[1] < self.tol
@@ -109,10 +109,11 @@ class LocalMethod(Method):
         return RunOutcome(best.z, used, report.claimed_status, report.message, history, history_nfev)
 
 
-def _rank(problem: DKProblem, z: np.ndarray) -> tuple[bool, float]:
-    """Sort key of an answer: inside the bounds first (False sorts first), then by Delta.
-    Uses problem.model directly, like the judge in methods.base, so ranking costs no counted evaluation."""
-    z = np.asarray(z, dtype=float)
-    if z.shape != (problem.n_unknowns,) or not np.all(np.isfinite(z)):
-        return True, math.inf
-    return not problem.in_bounds(z), float(model.deltas(problem.robot, z, problem.lengths))
+    def _rank(self, problem: DKProblem, z: np.ndarray) -> tuple[bool, float]:
+        """Sort key of an answer: inside the bounds first (False sorts first), then by the value
+        the judge decides success on (Delta, unless the method overrides ``judge_residual``),
+        which costs no counted evaluation."""
+        z = np.asarray(z, dtype=float)
+        if z.shape != (problem.n_unknowns,) or not np.all(np.isfinite(z)):
+            return True, math.inf
+        return not problem.in_bounds(z), float(np.sum(np.square(self.judge_residual(problem, z))))
