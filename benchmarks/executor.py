@@ -1,10 +1,11 @@
 """Executors: where runs execute. The runner only needs ``executor.run(specs)``, an iterator of
-rows in the order the runs finish, so other back-ends (e.g. Dask) plug in behind the same call.
+rows in the order the runs finish, so other back-ends (:mod:`benchmarks.dask_executor`) plug in
+behind the same call.
 
-:class:`LocalExecutor` keeps ``jobs`` worker processes; each run executes in one of them. A
-worker that exceeds the run's time limit plus ``kill_grace`` seconds is killed (SIGKILL) and
-the run recorded as ``timeout``; a worker that dies is recorded as ``crashed``; either way a
-fresh worker takes its place and the other runs go on.
+Every run executes in a worker process (:class:`IsolatedWorker`). A worker that exceeds the
+run's time limit plus ``kill_grace`` seconds is killed (SIGKILL) and the run recorded as
+``timeout``; a worker that dies is recorded as ``crashed``; either way a fresh worker takes its
+place and the other runs go on. :class:`LocalExecutor` keeps ``jobs`` such workers.
 """
 
 from __future__ import annotations
@@ -17,11 +18,14 @@ from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
 from typing import Any, Protocol
 
+from problem.errors import CdprError
+
 from .records import CRASHED, TIMEOUT, RunSpec, failure_row
 from .worker import STARTED, serve
 
 #: seconds a run may overrun its own time limit (scoring, setup) before it is killed
 DEFAULT_KILL_GRACE = 5.0
+EXECUTORS = ("local", "dask")
 
 
 class Executor(Protocol):
@@ -45,10 +49,12 @@ def _context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("spawn")
 
 
-class _Worker:
+class IsolatedWorker:
     """One worker process, its pipe, and the run it is busy with."""
 
-    def __init__(self, ctx: multiprocessing.context.BaseContext):
+    def __init__(self, kill_grace: float = DEFAULT_KILL_GRACE):
+        ctx = _context()
+        self.kill_grace = kill_grace
         self.conn, child = ctx.Pipe()
         self.process = ctx.Process(target=serve, args=(child,), daemon=True)
         self.process.start()
@@ -57,21 +63,51 @@ class _Worker:
         self.started = 0.0
         self.deadline = float("inf")
 
+    @property
+    def busy(self) -> bool:
+        return self.spec is not None
+
     def assign(self, spec: RunSpec) -> None:
-        """Send a run; its clock starts when the worker answers STARTED (see :meth:`start_clock`)."""
+        """Send a run; its clock starts when the worker answers STARTED, after start-up."""
         self.spec, self.started, self.deadline = spec, time.monotonic(), float("inf")
         self.conn.send(spec)
-
-    def start_clock(self, kill_grace: float) -> None:
-        assert self.spec is not None
-        self.started = time.monotonic()
-        self.deadline = self.started + self.spec.time_limit + kill_grace
 
     def elapsed(self) -> float:
         return time.monotonic() - self.started
 
-    def stop(self, kill: bool) -> None:
-        if not kill and self.process.is_alive():
+    def waitables(self) -> list[Any]:
+        return [self.conn, self.process.sentinel]
+
+    def collect(self) -> tuple[dict[str, Any] | None, bool]:
+        """(the finished run's row or None, whether this worker is dead or killed and must be
+        replaced). Call after :func:`multiprocessing.connection.wait` on :meth:`waitables`."""
+        spec = self.spec
+        if spec is None:
+            return None, False
+        while self.conn.poll():
+            try:
+                message = self.conn.recv()
+            except (EOFError, OSError):
+                break
+            if message == STARTED:
+                self.started = time.monotonic()
+                self.deadline = self.started + spec.time_limit + self.kill_grace
+                continue
+            self.spec = None
+            return message, False
+        if not self.process.is_alive():
+            self.spec = None
+            message = f"the worker process died (exit code {self.process.exitcode})"
+            return failure_row(spec, CRASHED, message, self.elapsed()), True
+        if time.monotonic() >= self.deadline:
+            self.spec = None
+            message = f"killed: the run ignored its time limit of {spec.time_limit:g} s (and {self.kill_grace:g} s of grace)"
+            return failure_row(spec, TIMEOUT, message, self.elapsed()), True
+        return None, False
+
+    def stop(self, force: bool = False) -> None:
+        """End the process: politely when idle, by SIGKILL when ``force``d or busy."""
+        if not force and not self.busy and self.process.is_alive():
             try:
                 self.conn.send(None)
             except OSError:
@@ -83,11 +119,20 @@ class _Worker:
         self.conn.close()
 
 
+def wait_for(workers: list[IsolatedWorker]) -> None:
+    """Block until a busy worker has news or the nearest deadline passes (at most a minute)."""
+    busy = [w for w in workers if w.busy]
+    timeout = min(max(0.0, min(w.deadline for w in busy) - time.monotonic()), 60.0)
+    wait([item for w in busy for item in w.waitables()], timeout=timeout)
+
+
 class LocalExecutor:
     """Runs on ``jobs`` local worker processes (default: all cores)."""
 
     def __init__(self, jobs: int | None = None, kill_grace: float = DEFAULT_KILL_GRACE):
-        self.jobs = max(1, int(jobs or default_jobs()))
+        if jobs is not None and jobs < 1:
+            raise CdprError(f"--jobs must be >= 1, got {jobs}")
+        self.jobs = int(jobs or default_jobs())
         self.kill_grace = kill_grace
 
     def describe(self) -> dict[str, Any]:
@@ -95,52 +140,38 @@ class LocalExecutor:
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[dict[str, Any]]:
         queue = deque(specs)
-        if not queue:
-            return
-        ctx = _context()
-        workers = [_Worker(ctx) for _ in range(min(self.jobs, len(queue)))]
+        workers = [IsolatedWorker(self.kill_grace) for _ in range(min(self.jobs, len(queue)))]
         try:
             while True:
                 for worker in workers:
-                    if worker.spec is None and queue:
+                    if not worker.busy and queue:
                         worker.assign(queue.popleft())
-                busy = [w for w in workers if w.spec is not None]
-                if not busy:
+                if not any(w.busy for w in workers):
                     return
-                timeout = min(max(0.0, min(w.deadline for w in busy) - time.monotonic()), 60.0)
-                wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=timeout)
+                wait_for(workers)
                 for index, worker in enumerate(workers):
-                    row, replace = self._collect(worker)
+                    row, replace = worker.collect()
                     if row is not None:
                         yield row
                     if replace:
-                        worker.stop(kill=True)
-                        workers[index] = _Worker(ctx)
+                        worker.stop(force=True)
+                        workers[index] = IsolatedWorker(self.kill_grace)
         finally:
             for worker in workers:
-                worker.stop(kill=worker.spec is not None)
+                worker.stop()
 
-    def _collect(self, worker: _Worker) -> tuple[dict[str, Any] | None, bool]:
-        """(finished row or None, whether the worker must be replaced)."""
-        spec = worker.spec
-        if spec is None:
-            return None, False
-        while worker.conn.poll():
-            try:
-                message = worker.conn.recv()
-            except (EOFError, OSError):
-                break
-            if message == STARTED:
-                worker.start_clock(self.kill_grace)
-                continue
-            worker.spec = None
-            return message, False
-        if not worker.process.is_alive():
-            worker.spec = None
-            code = worker.process.exitcode
-            return failure_row(spec, CRASHED, f"the worker process died (exit code {code})", worker.elapsed()), True
-        if time.monotonic() >= worker.deadline:
-            worker.spec = None
-            message = f"killed after {worker.elapsed():.1f} s: the run ignored its time limit of {spec.time_limit:g} s"
-            return failure_row(spec, TIMEOUT, message, worker.elapsed()), True
-        return None, False
+
+def make_executor(kind: str = "local", *, jobs: int | None = None, scheduler: str | None = None, workers: int | None = None) -> Executor:
+    """The executor the CLI asks for: ``local`` (``jobs`` processes) or ``dask`` (an existing
+    ``scheduler`` address, or a loopback LocalCluster of ``workers`` workers)."""
+    if kind == "local":
+        if scheduler is not None or workers is not None:
+            raise CdprError("--scheduler and --workers need --executor dask")
+        return LocalExecutor(jobs)
+    if kind == "dask":
+        from .dask_executor import DaskExecutor
+
+        if jobs is not None:
+            raise CdprError("--jobs sets local processes; with --executor dask use --workers")
+        return DaskExecutor(scheduler=scheduler, workers=workers)
+    raise CdprError(f"unknown executor '{kind}'; known executors: {', '.join(EXECUTORS)}")

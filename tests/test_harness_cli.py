@@ -68,6 +68,9 @@ def test_a_bad_suite_file_is_refused_before_any_run(tmp_path, capsys, rows, expe
         (["run", "--methods", "scipy-lsq", "--repeats", "0"], "--repeats must be an integer >= 1"),
         (["run", "--resume"], "--resume needs the --out folder"),
         (["report", "nowhere"], "not a results folder"),
+        (["run", "--executor", "dask", "--jobs", "2"], "with --executor dask use --workers"),
+        (["run", "--scheduler", "tcp://127.0.0.1:1"], "need --executor dask"),
+        (["run", "--jobs", "0"], "--jobs must be >= 1"),
     ],
 )
 def test_bad_arguments_are_one_line_errors(tmp_path, capsys, monkeypatch, argv, expected):

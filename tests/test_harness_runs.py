@@ -3,7 +3,6 @@ and correct, any single run reproduces alone, and an existing folder is never ov
 
 from __future__ import annotations
 
-import dataclasses
 import html
 import json
 import subprocess
@@ -18,27 +17,10 @@ from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.seeds import run_seed
 from benchmarks.storage import ResultsError, load_runs
-from benchmarks.suites import load_suite
 from benchmarks.worker import execute
 from problem import model, scoring
-from tests.toy_methods import Crashes, Hangs, Midpoint, Raises, ReturnsNan
-
-TIME_LIMIT = 0.3
-
-
-@pytest.fixture(scope="module")
-def small_suite():
-    suite = load_suite("quick")
-    return dataclasses.replace(suite, cases=suite.cases[:2])
-
-
-@pytest.fixture(scope="module")
-def broken_run(small_suite, tmp_path_factory):
-    """A benchmark of the honest toy next to four broken ones, on two cases."""
-    folder = tmp_path_factory.mktemp("broken") / "out"
-    entries = method_entries(small_suite, [Midpoint, Raises, ReturnsNan, Hangs, Crashes], time_limit=TIME_LIMIT)
-    run_benchmark(small_suite, entries, folder, executor=LocalExecutor(2, kill_grace=0.5), progress=False, command=["test"])
-    return folder, load_runs(folder)
+from tests.harness_fixtures import TIME_LIMIT, broken_run, small_suite  # noqa: F401 (fixtures)
+from tests.toy_methods import Midpoint
 
 
 def test_each_broken_method_is_recorded_with_its_status(broken_run):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from benchmarks.executor import default_jobs
+from benchmarks.executor import EXECUTORS, default_jobs, make_executor
 from benchmarks.report import build_report
 from benchmarks.runner import run_suite
 from benchmarks.storage import ResultsError
@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="results folder (default: a new results/run-YYYYmmdd-HHMMSS)")
     parser.add_argument("--resume", action="store_true", help="continue the runs of an existing --out folder, skipping completed ones")
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name for a --suite FILE.csv (default: paper)")
+    parser.add_argument("--executor", default="local", choices=EXECUTORS, help="local processes (default) or a Dask cluster")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="with --executor dask: address of a running Dask scheduler")
+    parser.add_argument("--workers", type=int, default=None, help="with --executor dask: workers of a loopback LocalCluster (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -38,8 +41,6 @@ def parse_methods(text: str | None) -> list[str] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.jobs is not None and args.jobs < 1:
-        raise ResultsError(f"--jobs must be >= 1, got {args.jobs}")
     folder = run_suite(
         args.suite,
         parse_methods(args.methods),
@@ -47,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
         robot=args.robot,
         repeats=args.repeats,
         time_limit=args.time_limit,
-        jobs=args.jobs,
         resume=args.resume,
+        executor=make_executor(args.executor, jobs=args.jobs, scheduler=args.scheduler, workers=args.workers),
         progress=not args.no_progress,
         command=args.argv,
     )
