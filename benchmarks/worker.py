@@ -12,6 +12,7 @@ import json
 import pickle
 import time
 import traceback
+from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -41,7 +42,10 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     """Run ``spec`` and return its row; an exception anywhere becomes an ``error`` row."""
     start = time.perf_counter()
     try:
-        problem = DKProblem(_shared_robot(spec.robot), spec.lengths)
+        # every unpickled spec brings its own robot object; scoring it would rebuild the robot's
+        # CasADi model (cached by identity) at every run, ~40 ms, so the shared one is used
+        spec = replace(spec, robot=_shared_robot(spec.robot))
+        problem = DKProblem(spec.robot, spec.lengths)
         solution = _method(spec).solve(problem, seed=spec.seed, budget=spec.budget)
         return solution_row(spec, solution)
     except Exception as exc:  # noqa: BLE001 - any failure of a method is a result to record
