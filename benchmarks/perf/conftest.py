@@ -1,0 +1,51 @@
+"""pytest-benchmark suite of cdpr-bench (docs/performance.md): collects the ``bench_*.py`` files
+of this folder (the default ``pytest`` run never comes here: its testpaths are ``tests``) and
+prints the performance figures of :mod:`benchmarks.perf.figures` after the benchmark table."""
+
+from __future__ import annotations
+
+import pytest
+
+from problem.dk import DKProblem
+from problem.poses import PAPER_LENGTHS
+from problem.robot import load_robot
+
+from .figures import figure_lines
+
+#: the session's benchmark JSON, kept by the pytest-benchmark hook for the terminal summary
+_RESULTS: dict = {}
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "harness: benchmarks of the harness (minutes; run without taskset)")
+
+
+def pytest_collect_file(parent, file_path):
+    explicit = parent.session.isinitpath(file_path)  # pytest collects files named on the command line itself
+    if file_path.name.startswith("bench_") and file_path.suffix == ".py" and not explicit:
+        return pytest.Module.from_parent(parent, path=file_path)
+    return None
+
+
+def pytest_benchmark_update_json(config, benchmarks, output_json):
+    _RESULTS["json"] = output_json
+
+
+def pytest_terminal_summary(terminalreporter):
+    if "json" not in _RESULTS:
+        terminalreporter.write_line("performance figures: run with --benchmark-json=FILE or --benchmark-save=NAME to get them")
+        return
+    terminalreporter.section("performance figures (one run)")
+    for line in figure_lines(_RESULTS["json"]):
+        terminalreporter.write_line(line)
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return load_robot("paper")
+
+
+@pytest.fixture
+def paper_problem(paper) -> DKProblem:
+    """The paper's case: its rounded lengths, nothing else (the methods never see the truth)."""
+    return DKProblem(paper, PAPER_LENGTHS)

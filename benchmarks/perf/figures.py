@@ -1,0 +1,114 @@
+"""The performance figures of issue 5, computed from ONE pytest-benchmark JSON (one run).
+
+* paper-ga vs PyGAD: the cost of one generation at population 200, (t(11) - t(1)) / 10 from the
+  capped runs of test_ga_run, and its ratio (target: paper-ga >= 50x faster);
+* newton: the median solve of the paper case (Method.solve and the fast path), its ratio to
+  scipy-lsq, and how much of the fast path is the compiled arithmetic itself
+  (kernel calls per solve x the median of one kernel call);
+* the harness (bench_harness.py): overhead per run (target <= 1 ms) and the parallel
+  efficiency of 2 workers on the quick suite, T1 / (2 T2) (target >= 90 %).
+
+Run ``python3 -m benchmarks.perf.figures FILE.json``; the benchmark suite prints the same lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+GA_TARGET = 50.0
+OVERHEAD_TARGET = 1e-3
+EFFICIENCY_TARGET = 0.9
+
+
+def _by_figure(results: dict) -> dict[tuple, dict]:
+    """(figure, method, generations) -> the benchmark's stats + extra_info."""
+    table = {}
+    for bench in results.get("benchmarks", []):
+        info = bench.get("extra_info", {})
+        key = (info.get("figure"), info.get("method"), info.get("generations") or info.get("jobs"))
+        table[key] = {**bench["stats"], **info}
+    return table
+
+
+def _us(seconds: float) -> str:
+    return f"{seconds * 1e6:.1f} us" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
+
+
+def ga_generation_costs(table: dict) -> dict[str, float]:
+    """Median cost of one generation per GA method (seconds)."""
+    costs = {}
+    for (figure, method, generations), stats in table.items():
+        if figure == "ga-run" and generations == 1 and ("ga-run", method, 11) in table:
+            costs[method] = (table[("ga-run", method, 11)]["median"] - stats["median"]) / 10
+    return costs
+
+
+def figure_lines(results: dict) -> list[str]:
+    """Human-readable figures; a figure whose benchmarks are missing says so."""
+    table = _by_figure(results)
+    lines = []
+    costs = ga_generation_costs(table)
+    for method, cost in sorted(costs.items()):
+        lines.append(f"one generation at population 200, {method}: {_us(cost)} (median)")
+    if "paper-ga" in costs and "pygad" in costs:
+        ratio = costs["pygad"] / costs["paper-ga"]
+        lines.append(f"paper-ga generation is {ratio:.1f}x faster than a PyGAD generation ({_verdict(ratio >= GA_TARGET)} the {GA_TARGET:g}x target)")
+    else:
+        lines.append("GA generation ratio: missing (need test_ga_run of paper-ga and pygad)")
+    solve = {method: stats for (figure, method, _), stats in table.items() if figure == "local-solve"}
+    fast = table.get(("newton-fast-path", None, None))
+    kernel = table.get(("newton-kernel", None, None))
+    for method, stats in sorted(solve.items()):
+        lines.append(f"local solve of the paper case, {method} (Method.solve): {_us(stats['median'])} median, IQR {_us(stats['iqr'])}")
+    if fast:
+        lines.append(f"newton fast path (NewtonSolver.solve): {_us(fast['median'])} median, IQR {_us(fast['iqr'])}, {fast['calls']} kernel calls")
+    if "scipy-lsq" in solve and "newton" in solve:
+        lines.append(f"newton vs scipy-lsq, both through Method.solve: {solve['scipy-lsq']['median'] / solve['newton']['median']:.1f}x faster")
+        if fast:
+            lines.append(f"newton fast path vs scipy-lsq: {solve['scipy-lsq']['median'] / fast['median']:.0f}x faster")
+    if fast and kernel:
+        arithmetic = fast["calls"] * kernel["median"]
+        lines.append(
+            f"arithmetic ({fast['calls']} kernel calls x {_us(kernel['median'])}) = {_us(arithmetic)}, "
+            f"{100 * arithmetic / fast['median']:.0f} % of the fast-path solve"
+        )
+    lines += _harness_lines(table)
+    return lines
+
+
+def _verdict(ok: bool) -> str:
+    return "meets" if ok else "MISSES"
+
+
+def _harness_lines(table: dict) -> list[str]:
+    lines = []
+    overhead = table.get(("harness-overhead", None, None))
+    if overhead:
+        per_run = overhead["overhead_per_run"]
+        lines.append(
+            f"harness overhead per run: {_us(per_run)} ({_verdict(per_run <= OVERHEAD_TARGET)} the 1 ms target; "
+            f"fixed start-up {overhead['fixed']:.2f} s)"
+        )
+    one, two = table.get(("quick-suite", None, 1)), table.get(("quick-suite", None, 2))
+    if one and two:
+        efficiency = one["median"] / (2 * two["median"])
+        lines.append(
+            f"quick suite ({one['runs']} runs): {one['median']:.1f} s on 1 worker, {two['median']:.1f} s on 2: "
+            f"parallel efficiency {100 * efficiency:.0f} % ({_verdict(efficiency >= EFFICIENCY_TARGET)} the 90 % target)"
+        )
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("json", type=Path, help="a pytest-benchmark JSON (--benchmark-json or --benchmark-save)")
+    args = parser.parse_args(argv)
+    for line in figure_lines(json.loads(args.json.read_text())):
+        print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
