@@ -12,6 +12,7 @@ configured so; for a real cluster start the workers with ``DASK_DISTRIBUTED__WOR
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Iterable, Iterator
 from typing import Any
@@ -77,7 +78,7 @@ class DaskExecutor:
         with dask.config.set({"distributed.worker.daemon": False}):
             cluster = LocalCluster(
                 n_workers=self.workers, threads_per_worker=1, processes=True,
-                host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
             )
         return Client(cluster), cluster
 

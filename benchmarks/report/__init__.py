@@ -2,7 +2,7 @@
 
 ``build_report(folder)`` reads a results folder (runs + meta.json) and writes report.md,
 report.html (self-contained) and figures/*.png. Each section module has
-``build(runs, meta) -> Section``; SECTIONS is their order in the report.
+``build(runs, meta) -> Section | None`` (None: nothing to show); SECTIONS is their order.
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..storage import load_runs, read_meta
-from . import boxplots, cases, convergence, ecdf, environment, paper, profile, summary
+from . import boxplots, cases, convergence, ecdf, environment, paper, profile, scaling, summary
 from .render import write_report
 
-SECTIONS = (summary, paper, profile, ecdf, convergence, boxplots, cases, environment)
+SECTIONS = (summary, paper, profile, ecdf, convergence, boxplots, cases, scaling, environment)
 
 
 def build_report(folder: str | Path) -> dict[str, Path]:
@@ -21,4 +21,5 @@ def build_report(folder: str | Path) -> dict[str, Path]:
     folder = Path(folder)
     runs, meta = load_runs(folder), read_meta(folder)
     title = f"cdpr-bench report: suite {meta.get('suite', {}).get('name', '?')}"
-    return write_report(folder, title, [module.build(runs, meta) for module in SECTIONS])
+    sections = [module.build(runs, meta) for module in SECTIONS]
+    return write_report(folder, title, [section for section in sections if section is not None])
