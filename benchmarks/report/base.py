@@ -63,6 +63,17 @@ def new_figure(width: float = 7.0, height: float = 4.5, **kwargs: Any) -> tuple[
     return fig, axes
 
 
+def finish_share_axes(ax: Any, xlabel: str, ylabel: str, title: str, base: float = 10) -> None:
+    """Label a plot of shares in [0, 1] over a logarithmic x axis (profiles, ECDFs)."""
+    ax.set_xscale("log", base=base)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+
+
 def describe_failures(runs: pd.DataFrame) -> str:
     """One sentence counting the runs that did not succeed, by status."""
     failed = runs[~runs["success"].astype(bool)]

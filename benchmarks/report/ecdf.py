@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .base import Section, method_order, new_figure, time_to_success
+from .base import Section, finish_share_axes, method_order, new_figure, time_to_success
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:
@@ -21,12 +21,6 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         steps = np.concatenate([[low], np.maximum(reached, low), [max(high, low * 2)]])
         share = np.concatenate([[0.0], np.arange(1, reached.size + 1), [reached.size]]) / mine.size
         ax.step(steps, share, where="post", label=f"{method} ({reached.size}/{mine.size})")
-    ax.set_xscale("log")
-    ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("share of runs succeeded")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    ax.set_title("ECDF of time to success")
+    finish_share_axes(ax, "wall time (s)", "share of runs succeeded", "ECDF of time to success")
     text = "Each curve counts, over all runs of a method, those that succeeded within the time on the x axis."
     return Section("ecdf_time_to_success", "Time to success (ECDF)", text, figure=fig)

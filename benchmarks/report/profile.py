@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .base import Section, method_order, new_figure, time_to_success
+from .base import Section, finish_share_axes, method_order, new_figure, time_to_success
 
 
 def performance_ratios(runs: pd.DataFrame) -> pd.DataFrame:
@@ -32,13 +32,10 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
     for method in ratios.columns:
         r = np.sort(ratios[method].to_numpy())
         ax.step(taus, np.searchsorted(r, taus, side="right") / len(r), where="post", label=method)
-    ax.set_xscale("log", base=2)
-    ax.set_xlabel("tau (time relative to the fastest method on the case)")
-    ax.set_ylabel("fraction of cases with ratio <= tau")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    ax.set_title("Performance profile on wall time (failures at infinity)")
+    finish_share_axes(
+        ax, "tau (time relative to the fastest method on the case)", "fraction of cases with ratio <= tau",
+        "Performance profile on wall time (failures at infinity)", base=2,
+    )
     text = (
         f"Over {len(ratios)} cases. A case's time for a method is the median over its repeats of the "
         "wall time to success, a failed run counting as infinite. The curve's value at tau = 1 is "
