@@ -1,0 +1,53 @@
+"""Which equilibrium a DK answer reached, judged against the full set of equilibria.
+
+Comparing an answer with the generating pose alone cannot tell "wrong" from "another valid
+equilibrium". Here the answer is matched to the nearest real root (position error plus
+orientation error, the rotation angle of R_root^T R, so Euler aliases match) and labelled:
+
+* ``generating``            the root nearest to the case's truth;
+* ``other-stable-feasible`` another root that is stable, feasible and in bounds;
+* ``infeasible-root``       another root, but one with a negative tension, outside the bounds or
+  not stable (not an answer the robot can hang in);
+* ``none``                  no root within the tolerances (the method did not converge to a root).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scoring import orientation_error, position_error
+from .solve import EquilibriumSet
+
+GENERATING = "generating"
+OTHER_STABLE_FEASIBLE = "other-stable-feasible"
+INFEASIBLE_ROOT = "infeasible-root"
+NONE = "none"
+LABELS = (GENERATING, OTHER_STABLE_FEASIBLE, INFEASIBLE_ROOT, NONE)
+
+#: an answer within these distances of a root counts as having reached it (m, rad); the paper's
+#: own GA answers sit ~5 mm / ~0.01 rad from the exact equilibrium and still count
+POSITION_TOLERANCE = 0.02
+ORIENTATION_TOLERANCE = 0.05
+
+
+def _nearest(equilibria: EquilibriumSet, z: np.ndarray) -> tuple[int, float, float]:
+    """Index of the root nearest to z and its position and orientation distances."""
+    best = (-1, np.inf, np.inf)
+    for i, root in enumerate(equilibria.solutions):
+        pos, rot = position_error(z, root.z), orientation_error(z, root.z)
+        if pos / POSITION_TOLERANCE + rot / ORIENTATION_TOLERANCE < best[1] / POSITION_TOLERANCE + best[2] / ORIENTATION_TOLERANCE:
+            best = (i, pos, rot)
+    return best
+
+
+def classify_answer(equilibria: EquilibriumSet, answer: np.ndarray, truth: np.ndarray) -> str:
+    """Label ``answer`` (z of a DK method) against ``equilibria`` of its case with truth ``truth``."""
+    answer = np.asarray(answer, dtype=float)
+    if not np.all(np.isfinite(answer[:6])):
+        return NONE
+    index, pos, rot = _nearest(equilibria, answer)
+    if index < 0 or pos > POSITION_TOLERANCE or rot > ORIENTATION_TOLERANCE:
+        return NONE
+    if index == _nearest(equilibria, np.asarray(truth, dtype=float))[0]:
+        return GENERATING
+    return OTHER_STABLE_FEASIBLE if equilibria.solutions[index].physical else INFEASIBLE_ROOT

@@ -1,0 +1,132 @@
+"""Start solutions by monodromy: all complex roots of a QuadraticSystem at one generic parameter.
+
+A random complex point on the parameter-free equations (orthonormality and wrench balance)
+gives one root x0 of F(.; p0), with p0 read off the length equations. Tracking the known roots
+around random triangles p0 -> p1 -> p2 -> p0 permutes them and reveals new ones; a fresh random
+seed point is added on every loop, so several components would be found too. The search stops
+at the ``expected`` root count when one is known (from msolve, see
+:func:`problem.equilibria.startdata.expected_root_count`), else when ``stall_loops`` loops in a
+row add nothing (which can stop a few roots short: the last ones are found slowly). This is offline work: the result is stored
+(:mod:`problem.equilibria.startdata`) and every later solve is one parameter homotopy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .polynomial import QuadraticSystem, UnsupportedRobotError
+from .tracker import track
+
+#: affine points closer than this (relative) are the same root
+SAME_ROOT = 1e-6
+
+
+#: condition number of the Jacobian at a generic seed above which the system has no isolated roots
+SINGULAR_SEED = 1e11
+
+
+@dataclass(frozen=True)
+class StartSystem:
+    """All complex roots ``solutions`` (S, m) of ``system`` at the generic parameter ``parameters``.
+
+    ``degenerate`` marks a system whose roots are never isolated (its Jacobian is singular at a
+    generic root, e.g. two cables whose attachment line passes through the centre of gravity,
+    so the platform may spin about that line); it then has no solutions. ``verified_count`` is
+    msolve's independent root count (-1 when it was not available)."""
+
+    system: QuadraticSystem
+    parameters: np.ndarray
+    solutions: np.ndarray
+    degenerate: bool = False
+    verified_count: int = -1
+
+
+def homogenise(points: np.ndarray) -> np.ndarray:
+    """(B, m) affine points -> (B, m + 1) homogeneous points with h = 1."""
+    return np.concatenate([points, np.ones((len(points), 1), dtype=points.dtype)], axis=1)
+
+
+def dehomogenise(points: np.ndarray) -> np.ndarray:
+    """(B, m + 1) homogeneous points -> (B, m) affine points."""
+    return points[:, :-1] / points[:, -1:]
+
+
+def _length_rows(system: QuadraticSystem) -> np.ndarray:
+    return np.flatnonzero(np.any(system.parameter_matrix != 0, axis=1))
+
+
+def seed_point(system: QuadraticSystem, rng: np.random.Generator, attempts: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """A random complex root x of the parameter-free equations and the parameter p it solves.
+
+    Gauss-Newton with minimum-norm steps on the 9 parameter-free equations in 9 + k unknowns
+    from a random complex rotation; raises UnsupportedRobotError if no attempt converges."""
+    m = system.n_unknowns
+    k = system.parameter_matrix.shape[1]
+    free = np.setdiff1d(np.arange(m), _length_rows(system))
+    for _ in range(attempts):
+        skew = rng.normal(size=(3, 3)) + 1j * rng.normal(size=(3, 3))
+        rot = expm((skew - skew.T) / 2)
+        x = np.concatenate([1.0 + rng.normal(size=3) + 1j * rng.normal(size=3), rot[:, 0], rot[:, 1],
+                            rng.normal(size=k) + 1j * rng.normal(size=k)])
+        for _ in range(60):
+            values, jac = system.evaluate(homogenise(x[None]), np.zeros((1, k), complex))
+            g, dg = values[0, free], jac[0][free][:, :m]
+            if np.linalg.norm(g) < 1e-13 * max(1.0, np.linalg.norm(x)):
+                break
+            x = x - np.linalg.lstsq(dg, g, rcond=None)[0]
+        else:
+            continue
+        values, _ = system.evaluate(homogenise(x[None]), np.zeros((1, k), complex))
+        rows = _length_rows(system)
+        p = np.linalg.solve(system.parameter_matrix[rows], -values[0, rows])
+        return x, p
+    raise UnsupportedRobotError("monodromy could not find a seed point on the equilibrium equations")
+
+
+def merge_roots(known: np.ndarray, found: np.ndarray) -> np.ndarray:
+    """``known`` plus the rows of ``found`` that are new (distinct up to SAME_ROOT)."""
+    for x in found:
+        scale = max(1.0, float(np.linalg.norm(x)))
+        if len(known) == 0 or np.min(np.linalg.norm(known - x, axis=1)) > SAME_ROOT * scale:
+            known = np.vstack([known, x[None]]) if len(known) else x[None]
+    return known
+
+
+def _finite_roots(system: QuadraticSystem, points: np.ndarray, success: np.ndarray) -> np.ndarray:
+    keep = success & (np.abs(points[:, -1]) > 1e-8)
+    return dehomogenise(points[keep])
+
+
+def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Track ``roots`` around a random triangle based at p0; return the finite endpoints."""
+    size = np.abs(p0).mean()
+    corners = [p0 + size * (rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size)) for _ in range(2)]
+    points, success = homogenise(roots), np.ones(len(roots), dtype=bool)
+    for start, end in zip([p0, *corners], [*corners, p0]):
+        ends = track(system, points, start, end)
+        points, success = ends.points, success & ends.success
+    return _finite_roots(system, points, success)
+
+
+def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
+                       stall_loops: int = 15, max_loops: int = 400) -> StartSystem:
+    """All roots of ``system`` at a random generic parameter (see the module docstring)."""
+    x0, p0 = seed_point(system, rng)
+    _, jac = system.evaluate(homogenise(x0[None]), p0[None])
+    if np.linalg.cond(jac[0, :, :-1]) > SINGULAR_SEED:
+        return StartSystem(system, p0, np.zeros((0, system.n_unknowns), complex), degenerate=True)
+    roots = x0[None]
+    stalled = 0
+    for _ in range(max_loops):
+        before = len(roots)
+        x_new, p_new = seed_point(system, rng)
+        fresh = track(system, homogenise(x_new[None]), p_new, p0)
+        roots = merge_roots(roots, _finite_roots(system, fresh.points, fresh.success))
+        roots = merge_roots(roots, _loop(system, roots, p0, rng))
+        stalled = stalled + 1 if len(roots) == before else 0
+        if len(roots) == expected or expected is None and stalled >= stall_loops:
+            break
+    return StartSystem(system, p0, roots)

@@ -1,0 +1,276 @@
+"""``all_equilibria(robot, lengths)``: every equilibrium for the given cable lengths.
+
+For the all-taut system and every subset with one or two slack cables, the stored start roots
+(:mod:`problem.equilibria.startdata`) are tracked to the target squared lengths by a parameter
+homotopy (:mod:`problem.equilibria.tracker`). Finite endpoints are polished by complex Newton;
+real ones become poses z (Euler angles from the rotation, the alias inside the angle bounds
+where one exists) and are refined by Newton on :func:`problem.model.residuals`. The result
+carries a certificate: paths tracked / failed / at infinity, duplicate endpoints (a sign of path
+jumping), the largest residual and condition number, so that a gap is reported, never hidden.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+
+from .. import model, scoring
+from ..dk import validate_lengths
+from ..robot import Bounds, Robot
+from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
+from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
+from .startdata import MAX_SLACK, cable_subsets, start_system
+from .tracker import track
+
+#: a root counts as real when its largest imaginary part is below this (relative to |x|)
+REAL_TOLERANCE = 1e-8
+#: |h| of a unit-norm endpoint below which the root lies at infinity
+INFINITY_TOLERANCE = 1e-8
+#: condition number of a real root's Jacobian above which the lengths count as degenerate
+SINGULAR_CONDITION = 1e10
+#: slack cables may be this much shorter than their straight-line distance (m), for round-off
+SLACK_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """One real root: pose and tensions ``z``, and how it stands physically.
+
+    ``taut`` holds one flag per cable (False: the cable is slack, its tension 0); ``feasible``
+    means every tension >= 0; ``in_bounds`` that z lies in the robot's box (angles, position,
+    tension limits); ``stability`` is the verdict of :func:`problem.scoring.stability` for the
+    taut cables; ``residual`` the largest |r| of the taut cables' equations at z."""
+
+    z: np.ndarray
+    taut: tuple[bool, ...]
+    feasible: bool
+    in_bounds: bool
+    stability: str
+    residual: float
+    condition: float
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.z[:3]
+
+    @property
+    def euler(self) -> np.ndarray:
+        return self.z[3:6]
+
+    @property
+    def tensions(self) -> np.ndarray:
+        return self.z[6:]
+
+    @property
+    def stable(self) -> bool:
+        return self.stability == scoring.STABLE
+
+    @property
+    def physical(self) -> bool:
+        """Stable, feasible and in bounds: an answer a DK method may legitimately return."""
+        return self.stable and self.feasible and self.in_bounds
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """How one taut-cable subset was solved; counts are of homotopy paths."""
+
+    cables: tuple[int, ...]
+    paths_tracked: int
+    paths_failed: int
+    paths_at_infinity: int
+    duplicate_endpoints: int
+    complex_count: int
+    real_count: int
+    max_condition: float
+    degenerate_system: bool = False
+
+
+@dataclass(frozen=True)
+class EquilibriumSet:
+    """Every equilibrium found for ``lengths``: the all-taut real roots (any sign of tension) and
+    the feasible equilibria with one or two slack cables, plus one certificate per subset."""
+
+    lengths: np.ndarray
+    solutions: list[Equilibrium]
+    certificates: list[Certificate]
+    degenerate: bool = False
+    message: str = ""
+    max_residual: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def taut_certificate(self) -> Certificate:
+        return self.certificates[0]
+
+    @property
+    def complex_count(self) -> int:
+        """Finite complex roots of the all-taut system."""
+        return self.taut_certificate.complex_count
+
+    @property
+    def real_count(self) -> int:
+        """Real roots of the all-taut system."""
+        return self.taut_certificate.real_count
+
+    @property
+    def physical(self) -> list[Equilibrium]:
+        """The stable, feasible, in-bounds equilibria."""
+        return [s for s in self.solutions if s.physical]
+
+    @property
+    def ambiguous(self) -> bool:
+        """More than one stable, feasible, in-bounds equilibrium: the DK answer is not unique."""
+        return len(self.physical) > 1
+
+    @property
+    def complete(self) -> bool:
+        """Every path of every subset ended well and no endpoint was reached twice."""
+        return not self.degenerate and all(c.paths_failed == 0 and c.duplicate_endpoints == 0 for c in self.certificates)
+
+
+@lru_cache(maxsize=64)
+def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
+    """The robot with only ``cables`` (cached, so its CasADi model is compiled once)."""
+    if len(cables) == robot.n_cables:
+        return robot
+    idx = list(cables)
+    keep = np.r_[0:6, [6 + i for i in idx]]
+    bounds = Bounds(robot.bounds.lower[keep], robot.bounds.upper[keep])
+    return replace(robot, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
+
+
+def _polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, iterations: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Complex Newton on the affine system; returns the roots and their Jacobians' condition numbers."""
+    if len(x) == 0:
+        return x, np.zeros(0)
+    params = np.broadcast_to(p, (len(x), p.size))
+    with np.errstate(all="ignore"):
+        for _ in range(iterations):
+            values, jac = system.evaluate(homogenise(x), params)
+            x = x - np.linalg.solve(jac[:, :, :-1], values[..., None])[..., 0]
+        _, jac = system.evaluate(homogenise(x), params)
+        cond = np.linalg.cond(jac[:, :, :-1])
+    return x, cond
+
+
+def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...], iterations: int = 4) -> tuple[np.ndarray, float]:
+    """Newton on the taut cables' rows of problem.model.residuals; returns z and max |r|."""
+    sub = _taut_robot(robot, cables)
+    idx = list(cables)
+    cols = np.r_[0:6, [6 + i for i in idx]]
+    w = z[cols]
+    best = w, np.max(np.abs(model.residuals(sub, w, lengths[idx])))
+    for _ in range(iterations):
+        r = model.residuals(sub, w, lengths[idx])
+        try:
+            w = w - np.linalg.solve(model.jacobians(sub, w), r)
+        except np.linalg.LinAlgError:
+            break
+        size = float(np.max(np.abs(model.residuals(sub, w, lengths[idx]))))
+        if np.isfinite(size) and size < best[1]:
+            best = w, size
+    out = z.copy()
+    out[cols] = best[0]
+    return out, float(best[1])
+
+
+def _count_duplicates(x: np.ndarray) -> int:
+    """Endpoints that coincide with another (each pair counted once)."""
+    if len(x) < 2:
+        return 0
+    scale = np.maximum(1.0, np.linalg.norm(x, axis=1))
+    dist = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2) / scale[:, None]
+    return int(np.sum(np.triu(dist < SAME_ROOT, k=1)))
+
+
+def _equilibrium(robot: Robot, x: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...], cond: float) -> Equilibrium:
+    z, residual = _refine(robot, z_from_unknowns(robot, x, lengths, cables), lengths, cables)
+    sub = _taut_robot(robot, cables)
+    idx = list(cables)
+    stab = scoring.stability(sub, np.r_[z[:6], z[6:][idx]])
+    taut = tuple(i in cables for i in range(robot.n_cables))
+    return Equilibrium(
+        z=z,
+        taut=taut,
+        feasible=bool(np.all(z[6:] >= 0.0)),
+        in_bounds=robot.bounds.contains(z),
+        stability=stab.classification,
+        residual=residual,
+        condition=float(cond),
+    )
+
+
+def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> bool:
+    """Every slack cable's straight-line distance is at most its length."""
+    slack = [i for i in range(robot.n_cables) if i not in cables]
+    distance = model.inverse_kinematics(robot, z[:6])
+    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
+
+
+def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
+    system = start.system
+    cables = system.cables
+    if start.degenerate:
+        return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
+    target = lengths[list(cables)] ** 2
+    ends = track(system, homogenise(start.solutions), start.parameters, target)
+    at_infinity = ends.success & (np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE)
+    finite = ends.success & ~at_infinity
+    x, cond = _polish(system, dehomogenise(ends.points[finite]), target)
+    real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
+    roots = [_equilibrium(robot, xi.real, lengths, cables, ci) for xi, ci in zip(x[real], cond[real])]
+    if len(cables) < robot.n_cables:
+        roots = [e for e in roots if e.feasible and _slack_cables_fit(robot, e.z, lengths, cables)]
+    certificate = Certificate(
+        cables=cables,
+        paths_tracked=len(ends.success),
+        paths_failed=int(np.sum(~ends.success)),
+        paths_at_infinity=int(np.sum(at_infinity)),
+        duplicate_endpoints=_count_duplicates(x),
+        complex_count=int(np.sum(finite)),
+        real_count=int(np.sum(real)),
+        max_condition=float(np.max(cond, initial=0.0)),
+    )
+    return roots, certificate
+
+
+def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilibrium]) -> str:
+    """Why the lengths are degenerate, or '' when they are not."""
+    taut = certificates[0]
+    singular = [s for s in solutions if s.condition > SINGULAR_CONDITION]
+    if singular or taut.paths_failed:
+        return (
+            f"degenerate lengths: {len(singular)} real root(s) are singular (condition number up to "
+            f"{max((s.condition for s in singular), default=float('nan')):.2g}) and {taut.paths_failed} path(s) "
+            "failed; the equilibria are not isolated here (e.g. perfectly symmetric lengths, where the tensions "
+            "are statically indeterminate), so no finite list of them exists"
+        )
+    return ""
+
+
+def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumSet:
+    """Every equilibrium of ``robot`` for ``lengths``: all real roots with every cable taut, and
+    (``slack=True``) the feasible equilibria with 1 or 2 slack cables. Raises
+    :class:`problem.errors.LengthsError` for bad lengths and
+    :class:`problem.equilibria.polynomial.UnsupportedRobotError` for robots it cannot solve."""
+    check_supported(robot)
+    lengths = validate_lengths(robot, lengths)
+    subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
+    solutions: list[Equilibrium] = []
+    certificates: list[Certificate] = []
+    for cables in subsets:
+        found, certificate = _solve_subset(robot, start_system(robot, cables), lengths)
+        solutions += found
+        certificates.append(certificate)
+    message = _degeneracy_message(certificates, solutions)
+    return EquilibriumSet(
+        lengths=lengths,
+        solutions=solutions,
+        certificates=certificates,
+        degenerate=bool(message),
+        message=message,
+        max_residual=max((s.residual for s in solutions), default=0.0),
+    )

@@ -1,0 +1,155 @@
+"""Where start systems come from: package data for the bundled robots, a cache for the others.
+
+A start system depends only on the geometry of its taut cables (anchors, attachments) and the
+centre of gravity (the weight scales out of the equations), so it is filed under a fingerprint
+of those numbers. Lookup order: ``problem/equilibria/data/*.npz`` (shipped), then the cache
+directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``), and
+failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. When
+msolve is available its exact root count at a random generic instance tells monodromy when it
+is done (and is stored as ``verified_count``); without msolve the count is monodromy's alone.
+
+Regenerate the shipped data (minutes, single core)::
+
+    python3 -m problem.equilibria.startdata paper gantry3
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import os
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .. import model
+from ..robot import Robot, load_robot
+from .monodromy import StartSystem, solve_by_monodromy
+from .msolve import MsolveError, msolve_binary, solve_with_msolve
+from .polynomial import quadratic_system
+
+#: seed of every monodromy run, so that regenerated data are the same
+MONODROMY_SEED = 20260613
+#: at most this many slack cables are considered (issue: equilibria with 1 or 2 slack cables)
+MAX_SLACK = 2
+
+
+def fingerprint(robot: Robot, cables: tuple[int, ...]) -> str:
+    """A short hash of the numbers the start system of ``cables`` depends on."""
+    idx = list(cables)
+    numbers = np.concatenate([robot.anchors[idx].ravel(), robot.attachments[idx].ravel(), robot.center_of_gravity])
+    return hashlib.sha256(np.round(numbers, 12).tobytes()).hexdigest()[:20]
+
+
+def cable_subsets(robot: Robot, max_slack: int = MAX_SLACK) -> list[tuple[int, ...]]:
+    """All taut-cable subsets: every cable first, then 1 .. max_slack slack cables (at least 2 taut)."""
+    n = robot.n_cables
+    return [c for slack in range(min(max_slack, n - 2) + 1) for c in itertools.combinations(range(n), n - slack)]
+
+
+def cache_dir() -> Path:
+    """The cache folder for start systems of robots not shipped with the package."""
+    root = os.environ.get("CDPR_BENCH_CACHE") or Path.home() / ".cache" / "cdpr-bench"
+    return Path(root) / "equilibria"
+
+
+def expected_root_count(robot: Robot, cables: tuple[int, ...], rng: np.random.Generator) -> int | None:
+    """msolve's exact number of complex roots at the lengths of a random pose (rounded to
+    3 decimals, so generic), or None without msolve or for a positive-dimensional system."""
+    if msolve_binary() is None:
+        return None
+    low, high = robot.sampling_position_min, robot.sampling_position_max
+    pose = np.concatenate([rng.uniform(low, high), rng.uniform(-0.3, 0.3, size=3)])
+    lengths = np.round(model.inverse_kinematics(robot, pose), 3)
+    try:
+        answer = solve_with_msolve(quadratic_system(robot, cables), lengths, timeout=600.0)
+    except MsolveError:
+        return None
+    return None if answer.positive_dimensional else answer.complex_count
+
+
+def compute_start_system(robot: Robot, cables: tuple[int, ...]) -> tuple[StartSystem, int | None]:
+    """Monodromy for ``cables`` (stopped at msolve's count when known) and that count."""
+    rng = np.random.default_rng(MONODROMY_SEED)
+    expected = expected_root_count(robot, cables, rng)
+    return solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected), expected
+
+
+def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.ndarray]) -> StartSystem:
+    return StartSystem(
+        quadratic_system(robot, cables),
+        arrays["parameters"],
+        arrays["solutions"],
+        degenerate=bool(arrays["degenerate"]),
+        verified_count=int(arrays["verified_count"]),
+    )
+
+
+def _start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarray]:
+    return {
+        "parameters": start.parameters,
+        "solutions": start.solutions,
+        "degenerate": np.array(start.degenerate),
+        "verified_count": np.array(-1 if expected is None else expected),
+    }
+
+
+@lru_cache(maxsize=1)
+def _shipped() -> dict[str, dict[str, np.ndarray]]:
+    """Every start system in the package data, by fingerprint."""
+    found: dict[str, dict[str, np.ndarray]] = {}
+    folder = resources.files(__package__).joinpath("data")
+    for entry in folder.iterdir():
+        if entry.name.endswith(".npz"):
+            with entry.open("rb") as handle, np.load(handle) as data:
+                for key in data.files:
+                    fp, _, field = key.partition("/")
+                    found.setdefault(fp, {})[field] = data[key]
+    return found
+
+
+def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
+    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now."""
+    fp = fingerprint(robot, cables)
+    if fp in _shipped():
+        return _arrays_to_start(robot, cables, _shipped()[fp])
+    path = cache_dir() / f"{fp}.npz"
+    if path.is_file():
+        with np.load(path) as data:
+            return _arrays_to_start(robot, cables, dict(data))
+    start, expected = compute_start_system(robot, cables)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, **_start_arrays(start, expected))
+    tmp.replace(path)
+    return _arrays_to_start(robot, cables, _start_arrays(start, expected))
+
+
+def regenerate(robot_name: str, folder: Path) -> Path:
+    """Recompute by monodromy every start system of a bundled robot and write ``<name>.npz``."""
+    robot = load_robot(robot_name)
+    arrays = {}
+    for cables in cable_subsets(robot):
+        start, expected = compute_start_system(robot, cables)
+        state = "degenerate" if start.degenerate else f"{len(start.solutions)} roots (msolve: {expected})"
+        print(f"{robot_name}: cables {[c + 1 for c in cables]} taut: {state}", flush=True)
+        arrays.update({f"{fingerprint(robot, cables)}/{k}": v for k, v in _start_arrays(start, expected).items()})
+    path = folder / f"{robot_name}.npz"
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Regenerate the shipped start systems by monodromy.")
+    parser.add_argument("robots", nargs="+", help="bundled robot names, e.g. paper gantry3")
+    args = parser.parse_args(argv)
+    folder = Path(str(resources.files(__package__).joinpath("data")))
+    for name in args.robots:
+        print(f"wrote {regenerate(name, folder)}")
+
+
+if __name__ == "__main__":
+    main()
