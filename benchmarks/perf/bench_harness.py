@@ -23,14 +23,15 @@ pytestmark = pytest.mark.harness
 OVERHEAD_REPEATS = (1, 5)
 
 
-def _timed_suite(out: Path, **options) -> tuple[float, float, int]:
-    """(wall seconds of run_suite, seconds spent inside Method.solve, number of runs)."""
+def _timed_suite(out: Path, **options) -> tuple[float, float, int, float]:
+    """(wall seconds of run_suite, seconds spent inside Method.solve, number of runs, the
+    longest run's seconds inside Method.solve)."""
     start = time.perf_counter()
     folder = run_suite("quick", out=out, progress=False, command=["bench_harness"], **options)
     wall = time.perf_counter() - start
     runs = load_runs(folder)
-    inside = float(runs["wall_time"].sum() + runs["setup_time"].fillna(0.0).sum())
-    return wall, inside, len(runs)
+    inside = runs["wall_time"] + runs["setup_time"].fillna(0.0)
+    return wall, float(inside.sum()), len(runs), float(inside.max())
 
 
 def test_harness_overhead_per_run(benchmark, tmp_path):
@@ -45,5 +46,5 @@ def test_harness_overhead_per_run(benchmark, tmp_path):
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_quick_suite_wall_time(benchmark, tmp_path, jobs):
-    wall, inside, runs = benchmark.pedantic(_timed_suite, args=(tmp_path / f"jobs{jobs}",), kwargs=dict(jobs=jobs), rounds=1)
-    benchmark.extra_info.update(figure="quick-suite", jobs=jobs, runs=runs, inside=inside)
+    wall, inside, runs, longest = benchmark.pedantic(_timed_suite, args=(tmp_path / f"jobs{jobs}",), kwargs=dict(jobs=jobs), rounds=1)
+    benchmark.extra_info.update(figure="quick-suite", jobs=jobs, runs=runs, inside=inside, longest=longest)

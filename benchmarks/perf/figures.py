@@ -98,6 +98,11 @@ def _harness_lines(table: dict) -> list[str]:
             f"quick suite ({one['runs']} runs): {one['median']:.1f} s on 1 worker, {two['median']:.1f} s on 2: "
             f"parallel efficiency {100 * efficiency:.0f} % ({_verdict(efficiency >= EFFICIENCY_TARGET)} the 90 % target)"
         )
+        if "longest" in two:
+            lines.append(
+                f"  time inside Method.solve: {one['inside']:.1f} s on 1 worker, {two['inside']:.1f} s on 2 "
+                f"(more means the 2 workers slowed each other: shared cores); longest run {two['longest']:.1f} s"
+            )
     return lines
 
 
