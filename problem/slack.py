@@ -14,6 +14,7 @@ uniformly in ``extra`` from the seed, and the same arguments always give the sam
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 
@@ -21,6 +22,15 @@ from . import model
 from .errors import PoseGenerationError
 from .poses import Case, generate_poses
 from .robot import Bounds, Robot
+
+#: case ids of slack cases name their slack cable (1-based): "<robot>-slack<k>-s<seed>-<index>"
+SLACK_CASE_ID = re.compile(r"-slack(\d+)-s\d+-\d+$")
+
+
+def slack_cable_of(case_id: str) -> int | None:
+    """The 0-based slack cable of a case id written by :func:`generate_slack_cases`, else None."""
+    match = SLACK_CASE_ID.search(case_id)
+    return int(match.group(1)) - 1 if match else None
 
 
 def without_cable(robot: Robot, index: int) -> Robot:
