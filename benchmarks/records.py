@@ -93,10 +93,17 @@ def _base_row(spec: RunSpec) -> dict[str, Any]:
     )
 
 
+def _stop_value(spec: RunSpec, solution: Solution, recomputed_delta: float) -> float:
+    """The value the method's stop rule is checked on: the Delta recomputed here, unless the
+    method judges by its own (slack-aware) residual, whose square sum Method.solve recomputed."""
+    own_judge = getattr(spec.factory, "judge_residual", Method.judge_residual) is not Method.judge_residual
+    return solution.judged_delta if own_judge else recomputed_delta
+
+
 def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
     """The record of a run that returned a Solution, scored against the truth."""
     figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths))
-    converged = solution.status == CONVERGED and float(figures["delta"]) < solution.tolerance
+    converged = solution.status == CONVERGED and _stop_value(spec, solution, float(figures["delta"])) < solution.tolerance
     success = bool(
         figures["feasible"]
         and figures["position_error"] <= POSITION_TOLERANCE
