@@ -6,8 +6,10 @@ Slow (pygad takes ~10 ms per generation): run it in the background on one core, 
 
     nohup taskset -c 1 python3 -m benchmarks.ga_reliability --out results/ga-reliability &
 
-It writes OUT/runs.csv (one row per run) and OUT/summary.json, and prints the summary.
-A method may carry parameters: ``--method paper-ga:elitism=1``.
+It writes OUT/runs.csv (one row per run, as each run ends) and OUT/summary.json, and prints
+the summary; ``--summarise-only`` rebuilds OUT/summary.json from the rows already in
+OUT/runs.csv (e.g. of a run cut short). A method may carry parameters: ``--method
+paper-ga:elitism=1``.
 """
 
 from __future__ import annotations
@@ -67,13 +69,40 @@ def summarise(rows: list[dict[str, object]]) -> dict[str, dict[str, object]]:
     return summary
 
 
+def read_rows(path: Path) -> list[dict[str, object]]:
+    """The rows of a runs.csv written by this script, with their types restored."""
+    types = {"seed": int, "success": lambda v: v == "True", "delta": float, "generations": int,
+             "wall_time_s": float, "time_per_generation_s": float}
+    with open(path, newline="") as handle:
+        return [{key: types.get(key, str)(value) for key, value in row.items()} for row in csv.DictReader(handle)]
+
+
+def write_summary(out: Path, rows: list[dict[str, object]], **facts: object) -> None:
+    """OUT/summary.json: the summary of ``rows`` with what was measured where; printed too."""
+    summary = summarise(rows)
+    meta = {
+        **facts,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "note": "measured on a shared 2-core machine under load from other jobs",
+        "summary": summary,
+    }
+    (out / "summary.json").write_text(json.dumps(meta, indent=2) + "\n")
+    print(json.dumps(summary, indent=2))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--method", action="append", dest="methods", help="method spec (repeatable); default paper-ga and pygad")
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 (default 10)")
     parser.add_argument("--max-generations", type=int, default=20000)
     parser.add_argument("--out", type=Path, default=Path("results/ga-reliability"))
+    parser.add_argument("--summarise-only", action="store_true", help="only rebuild summary.json from OUT/runs.csv")
     args = parser.parse_args(argv)
+    if args.summarise_only:
+        rows = read_rows(args.out / "runs.csv")
+        write_summary(args.out, rows, source=f"summarised from the {len(rows)} rows of runs.csv")
+        return 0
     methods = args.methods or ["paper-ga", "pygad"]
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -88,20 +117,15 @@ def main(argv: list[str] | None = None) -> int:
                 writer.writerow(row)
                 handle.flush()
                 print(f"{spec} seed {seed}: {row['status']} Delta {row['delta']:.3g} after {row['generations']} generations", flush=True)
-    summary = summarise(rows)
-    meta = {
-        "command": " ".join(sys.argv),
-        "started_utc": started,
-        "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "max_generations": args.max_generations,
-        "seeds": list(range(args.seeds)),
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "note": "measured on a shared 2-core machine under load from other jobs",
-        "summary": summary,
-    }
-    (args.out / "summary.json").write_text(json.dumps(meta, indent=2) + "\n")
-    print(json.dumps(summary, indent=2))
+    write_summary(
+        args.out,
+        rows,
+        command=" ".join(sys.argv),
+        started_utc=started,
+        finished_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        max_generations=args.max_generations,
+        seeds=list(range(args.seeds)),
+    )
     return 0
 
 
