@@ -61,14 +61,17 @@ def generate_slack_cases(
         raise PoseGenerationError(f"extra lengths must satisfy 0 < low <= high, got {extra!r}")
     rng = np.random.default_rng(seed)
     n = robot.n_cables
+    sub_seeds = rng.integers(2**31, size=n)
+    equilibria = {
+        cable: generate_poses(without_cable(robot, cable), len(range(cable, count, n)), seed=int(sub_seeds[cable]))
+        for cable in range(min(n, count))
+    }
     cases: list[Case] = []
     for k in range(count):
         slack = k % n
-        sub = without_cable(robot, slack)
-        (taut_case,) = generate_poses(sub, 1, seed=int(rng.integers(2**31)))
-        pose = taut_case.truth[:6]
-        lengths = model.inverse_kinematics(robot, pose)
+        taut = equilibria[slack][k // n].truth
+        lengths = model.inverse_kinematics(robot, taut[:6])
         lengths[slack] += rng.uniform(*extra)
-        tensions = np.insert(taut_case.truth[6:], slack, 0.0)
-        cases.append(Case(f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}", lengths, np.concatenate([pose, tensions])))
+        tensions = np.insert(taut[6:], slack, 0.0)
+        cases.append(Case(f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}", lengths, np.concatenate([taut[:6], tensions])))
     return cases

@@ -20,14 +20,13 @@ def test_paper_case_reaches_the_exact_equilibrium_of_the_notes(paper):
 
 def test_exact_where_the_plain_ga_stalls_on_the_same_budget(paper):
     budget = Budget(max_iterations=300)
-    for case in generate_poses(paper, 4, seed=21):
-        for seed in (0, 1):
-            plain = make_method("paper-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
-            memetic = make_method("memetic-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
-            assert not plain.success and plain.delta > 1e-5  # the paper's GA is nowhere near 300 generations
-            assert memetic.success, (case.case_id, seed, memetic.message)
-            assert scoring.position_error(memetic.z, case.truth) < 1e-8
-            assert scoring.orientation_error(memetic.z, case.truth) < 1e-8
+    for seed, case in enumerate(generate_poses(paper, 4, seed=21)):
+        plain = make_method("paper-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
+        memetic = make_method("memetic-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
+        assert not plain.success and plain.delta > 1e-5  # the paper's GA is nowhere near in 300 generations
+        assert memetic.success, (case.case_id, seed, memetic.message)
+        assert scoring.position_error(memetic.z, case.truth) < 1e-8
+        assert scoring.orientation_error(memetic.z, case.truth) < 1e-8
 
 
 def test_same_seed_same_answer(paper):

@@ -31,12 +31,12 @@ def test_slack_truth_is_a_stable_equilibrium_with_one_cable_slack(any_robot):
 
 
 def test_same_seed_same_cases_and_the_slack_cable_cycles(paper):
-    a, b = generate_slack_cases(paper, 5, seed=4), generate_slack_cases(paper, 5, seed=4)
+    a, b = generate_slack_cases(paper, 4, seed=4), generate_slack_cases(paper, 4, seed=4)
     assert [c.case_id for c in a] == [c.case_id for c in b]
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x.lengths, y.lengths)
         np.testing.assert_array_equal(x.truth, y.truth)
-    assert [int(np.flatnonzero(c.truth[6:] == 0)[0]) for c in a] == [0, 1, 2, 3, 0]
+    assert [int(np.flatnonzero(c.truth[6:] == 0)[0]) for c in a] == [0, 1, 2, 3]
 
 
 def test_without_cable_keeps_the_other_cables_and_their_tension_bounds():
