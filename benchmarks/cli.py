@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from problem.errors import CdprError
 
 #: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
-COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study")
+COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria")
 
 
 def build_parser() -> argparse.ArgumentParser:

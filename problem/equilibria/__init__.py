@@ -9,6 +9,7 @@ cross-check.
 
 from .classify import classify_answer
 from .polynomial import UnsupportedRobotError
-from .solve import Certificate, Equilibrium, EquilibriumSet, all_equilibria
+from .solve import Certificate, Equilibrium, EquilibriumSet, all_equilibria, is_ambiguous
 
-__all__ = ["Certificate", "Equilibrium", "EquilibriumSet", "UnsupportedRobotError", "all_equilibria", "classify_answer"]
+__all__ = ["Certificate", "Equilibrium", "EquilibriumSet", "UnsupportedRobotError", "all_equilibria", "classify_answer",
+           "is_ambiguous"]

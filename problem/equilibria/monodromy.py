@@ -6,7 +6,8 @@ around random triangles p0 -> p1 -> p2 -> p0 permutes them and reveals new ones;
 seed point is added on every loop, so several components would be found too. The search stops
 at the ``expected`` root count when one is known (from msolve, see
 :func:`problem.equilibria.startdata.expected_root_count`), else when ``stall_loops`` loops in a
-row add nothing (which can stop a few roots short: the last ones are found slowly). This is offline work: the result is stored
+row add nothing (which can stop a few roots short: the last ones are found slowly; with a
+known count, four times as many idle loops end the search and the shortfall shows in the data). This is offline work: the result is stored
 (:mod:`problem.equilibria.startdata`) and every later solve is one parameter homotopy.
 """
 
@@ -127,6 +128,6 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         roots = merge_roots(roots, _finite_roots(system, fresh.points, fresh.success))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
-        if len(roots) == expected or expected is None and stalled >= stall_loops:
+        if len(roots) == expected or stalled >= (stall_loops if expected is None else 4 * stall_loops):
             break
     return StartSystem(system, p0, roots)

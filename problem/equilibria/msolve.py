@@ -115,9 +115,9 @@ def parse_output(text: str, n_unknowns: int) -> MsolveResult:
     data = ast.literal_eval(body)
     if data == [-1]:
         return MsolveResult(False, 0, np.zeros((0, n_unknowns)))
-    param = data[1]
-    if param[2] == -1:
+    if data[0] == 1:  # [1, nvars, -1, []]: infinitely many roots
         return MsolveResult(True, -1, np.zeros((0, n_unknowns)))
+    param = data[1]
     boxes = data[2][1] if len(data) > 2 else []
     real = np.array([[(lo + hi) / 2 for lo, hi in box] for box in boxes]).reshape(-1, n_unknowns)
     return MsolveResult(False, int(param[2]), real)

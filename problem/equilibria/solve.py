@@ -11,7 +11,7 @@ jumping), the largest residual and condition number, so that a gap is reported, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -86,6 +86,11 @@ class Certificate:
     real_count: int
     max_condition: float
     degenerate_system: bool = False
+    #: failed paths whose last point is (near) singular: the lengths are degenerate, not the tracker
+    failed_singular: int = 0
+    #: msolve's count of the start system's roots (-1: unknown); paths_tracked below it means
+    #: monodromy missed start roots, so roots may be missing here too
+    start_roots_verified: int = -1
 
 
 @dataclass(frozen=True)
@@ -99,7 +104,6 @@ class EquilibriumSet:
     degenerate: bool = False
     message: str = ""
     max_residual: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     @property
     def taut_certificate(self) -> Certificate:
@@ -127,8 +131,12 @@ class EquilibriumSet:
 
     @property
     def complete(self) -> bool:
-        """Every path of every subset ended well and no endpoint was reached twice."""
-        return not self.degenerate and all(c.paths_failed == 0 and c.duplicate_endpoints == 0 for c in self.certificates)
+        """Every path of every subset ended well, no endpoint was reached twice and no start
+        system fell short of msolve's root count."""
+        return not self.degenerate and all(
+            c.paths_failed == 0 and c.duplicate_endpoints == 0 and c.start_roots_verified in (-1, c.paths_tracked)
+            for c in self.certificates
+        )
 
 
 @lru_cache(maxsize=64)
@@ -221,6 +229,10 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
     finite = ends.success & ~at_infinity
     x, cond = _polish(system, dehomogenise(ends.points[finite]), target)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
+    failed = ~ends.success
+    stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
+    _, stuck_jac = system.evaluate(ends.points[failed], stuck_params)
+    stuck_cond = np.linalg.cond(stuck_jac[:, :, :-1]) if failed.any() else np.zeros(0)
     roots = [_equilibrium(robot, xi.real, lengths, cables, ci) for xi, ci in zip(x[real], cond[real])]
     if len(cables) < robot.n_cables:
         roots = [e for e in roots if e.feasible and _slack_cables_fit(robot, e.z, lengths, cables)]
@@ -233,6 +245,8 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
         complex_count=int(np.sum(finite)),
         real_count=int(np.sum(real)),
         max_condition=float(np.max(cond, initial=0.0)),
+        failed_singular=int(np.sum(stuck_cond > SINGULAR_CONDITION)),
+        start_roots_verified=start.verified_count,
     )
     return roots, certificate
 
@@ -240,15 +254,15 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
 def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilibrium]) -> str:
     """Why the lengths are degenerate, or '' when they are not."""
     taut = certificates[0]
-    singular = [s for s in solutions if s.condition > SINGULAR_CONDITION]
-    if singular or taut.paths_failed:
-        return (
-            f"degenerate lengths: {len(singular)} real root(s) are singular (condition number up to "
-            f"{max((s.condition for s in singular), default=float('nan')):.2g}) and {taut.paths_failed} path(s) "
-            "failed; the equilibria are not isolated here (e.g. perfectly symmetric lengths, where the tensions "
-            "are statically indeterminate), so no finite list of them exists"
-        )
-    return ""
+    singular = sum(s.condition > SINGULAR_CONDITION for s in solutions if all(s.taut))
+    if not singular and not taut.failed_singular:
+        return ""
+    return (
+        f"degenerate lengths: {taut.failed_singular} of {taut.paths_tracked} homotopy paths end at a singular "
+        f"point and {singular} real root(s) are singular; the equilibria are not isolated for these lengths "
+        "(e.g. perfectly symmetric lengths, where the tensions are statically indeterminate), so no finite "
+        "list of them exists"
+    )
 
 
 def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumSet:
@@ -274,3 +288,10 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumS
         message=message,
         max_residual=max((s.residual for s in solutions), default=0.0),
     )
+
+
+def is_ambiguous(robot: Robot, lengths) -> bool:
+    """More than one stable, feasible, in-bounds equilibrium for ``lengths`` (slack ones
+    included), or degenerate lengths, whose equilibria are not even isolated."""
+    found = all_equilibria(robot, lengths)
+    return found.degenerate or found.ambiguous

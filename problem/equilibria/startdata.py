@@ -8,14 +8,11 @@ failing both a fresh monodromy run (seeded, so reproducible) whose result is cac
 msolve is available its exact root count at a random generic instance tells monodromy when it
 is done (and is stored as ``verified_count``); without msolve the count is monodromy's alone.
 
-Regenerate the shipped data (minutes, single core)::
-
-    python3 -m problem.equilibria.startdata paper gantry3
+Regenerate the shipped data with ``python3 -m problem.equilibria.regenerate paper gantry3``.
 """
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import itertools
 import os
@@ -26,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import model
-from ..robot import Robot, load_robot
+from ..robot import Robot
 from .monodromy import StartSystem, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import quadratic_system
@@ -88,7 +85,7 @@ def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np
     )
 
 
-def _start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarray]:
+def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarray]:
     return {
         "parameters": start.parameters,
         "solutions": start.solutions,
@@ -111,6 +108,12 @@ def _shipped() -> dict[str, dict[str, np.ndarray]]:
     return found
 
 
+def has_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
+    """True when the start system is shipped or cached (so no monodromy run is needed)."""
+    fp = fingerprint(robot, cables)
+    return fp in _shipped() or (cache_dir() / f"{fp}.npz").is_file()
+
+
 def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now."""
     fp = fingerprint(robot, cables)
@@ -123,33 +126,6 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     start, expected = compute_start_system(robot, cables)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **_start_arrays(start, expected))
+    np.savez_compressed(tmp, **start_arrays(start, expected))
     tmp.replace(path)
-    return _arrays_to_start(robot, cables, _start_arrays(start, expected))
-
-
-def regenerate(robot_name: str, folder: Path) -> Path:
-    """Recompute by monodromy every start system of a bundled robot and write ``<name>.npz``."""
-    robot = load_robot(robot_name)
-    arrays = {}
-    for cables in cable_subsets(robot):
-        start, expected = compute_start_system(robot, cables)
-        state = "degenerate" if start.degenerate else f"{len(start.solutions)} roots (msolve: {expected})"
-        print(f"{robot_name}: cables {[c + 1 for c in cables]} taut: {state}", flush=True)
-        arrays.update({f"{fingerprint(robot, cables)}/{k}": v for k, v in _start_arrays(start, expected).items()})
-    path = folder / f"{robot_name}.npz"
-    np.savez_compressed(path, **arrays)
-    return path
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Regenerate the shipped start systems by monodromy.")
-    parser.add_argument("robots", nargs="+", help="bundled robot names, e.g. paper gantry3")
-    args = parser.parse_args(argv)
-    folder = Path(str(resources.files(__package__).joinpath("data")))
-    for name in args.robots:
-        print(f"wrote {regenerate(name, folder)}")
-
-
-if __name__ == "__main__":
-    main()
+    return _arrays_to_start(robot, cables, start_arrays(start, expected))

@@ -1,0 +1,107 @@
+"""``cdpr-bench equilibria``: every equilibrium for given cable lengths (problem.equilibria).
+
+``--json`` prints one object with ``solutions`` (each with ``position, euler, tensions,
+feasible, in_bounds, stable, taut``, plus ``stability, residual, condition_number``),
+``complex_count``, ``real_count`` (both of the all-taut system) and the certificate data:
+``paths_tracked, paths_failed, paths_at_infinity, duplicate_endpoints, max_residual,
+max_condition_number, complete, degenerate, message`` and one entry per taut-cable subset in
+``subsets``. ``taut`` has one flag per cable. Degenerate lengths (equilibria not isolated, e.g.
+perfectly symmetric ones) are reported with a message and exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
+from problem.robot import load_robot
+
+NAME = "equilibria"
+HELP = "list every equilibrium (all real roots, slack cases, stability) for given cable lengths"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)")
+    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
+    parser.add_argument("--no-slack", action="store_true", help="only the all-taut system (skip 1 or 2 slack cables)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def _solution(root: Equilibrium) -> dict[str, object]:
+    return {
+        "position": root.position.tolist(),
+        "euler": root.euler.tolist(),
+        "tensions": root.tensions.tolist(),
+        "feasible": root.feasible,
+        "in_bounds": root.in_bounds,
+        "stable": root.stable,
+        "taut": list(root.taut),
+        "stability": root.stability,
+        "residual": root.residual,
+        "condition_number": root.condition,
+    }
+
+
+def _subset(cert: Certificate) -> dict[str, object]:
+    return {
+        "taut_cables": [c + 1 for c in cert.cables],
+        "paths_tracked": cert.paths_tracked,
+        "paths_failed": cert.paths_failed,
+        "paths_at_infinity": cert.paths_at_infinity,
+        "duplicate_endpoints": cert.duplicate_endpoints,
+        "complex_count": cert.complex_count,
+        "real_count": cert.real_count,
+        "max_condition_number": cert.max_condition,
+        "degenerate_system": cert.degenerate_system,
+        "start_roots_verified": cert.start_roots_verified,
+    }
+
+
+def record(result: EquilibriumSet) -> dict[str, object]:
+    """The JSON object of the public contract (extra keys may be added, never renamed)."""
+    taut = result.taut_certificate
+    return {
+        "solutions": [_solution(s) for s in result.solutions],
+        "complex_count": result.complex_count,
+        "real_count": result.real_count,
+        "paths_tracked": taut.paths_tracked,
+        "paths_failed": taut.paths_failed,
+        "paths_at_infinity": taut.paths_at_infinity,
+        "duplicate_endpoints": taut.duplicate_endpoints,
+        "max_residual": result.max_residual,
+        "max_condition_number": taut.max_condition,
+        "complete": result.complete,
+        "degenerate": result.degenerate,
+        "message": result.message,
+        "subsets": [_subset(c) for c in result.certificates],
+    }
+
+
+def _table(result: EquilibriumSet) -> str:
+    numbers = lambda values: " ".join(f"{v:8.4f}" for v in values)  # noqa: E731
+    lines = [
+        f"{result.complex_count} finite complex roots, {result.real_count} real (all cables taut); "
+        f"{len(result.physical)} stable, feasible and in bounds",
+        f"{'position (m)':>26}  {'euler (rad)':>26}  tensions (N)",
+    ]
+    for s in result.solutions:
+        flags = ", ".join(
+            name for name, on in (("feasible", s.feasible), ("in bounds", s.in_bounds), (s.stability, True)) if on
+        )
+        slack = [i + 1 for i, t in enumerate(s.taut) if not t]
+        lines.append(f"{numbers(s.position)}  {numbers(s.euler)}  {numbers(s.tensions)}  {flags}"
+                     + (f", slack {slack}" if slack else ""))
+    failed = sum(c.paths_failed for c in result.certificates)
+    lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    result = all_equilibria(load_robot(args.robot), args.lengths, slack=not args.no_slack)
+    print(json.dumps(record(result)) if args.json else _table(result))
+    if result.degenerate:
+        print(f"cdpr-bench equilibria: {result.message}", file=sys.stderr)
+        return 1
+    return 0
