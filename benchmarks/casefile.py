@@ -21,6 +21,9 @@ from problem.poses import Case
 from problem.robot import Robot
 
 POSE_COLUMNS = ("x", "y", "z", "theta", "phi", "psi")
+#: optional last column written when cases carry the ambiguity flag (``poses --mark-ambiguous``):
+#: true / false, more than one stable feasible in-bounds equilibrium (problem.equilibria)
+AMBIGUOUS_COLUMN = "ambiguous"
 
 
 class CaseFileError(CdprError):
@@ -43,11 +46,13 @@ def write_cases(cases: list[Case], path: str | Path) -> Path:
     n = len(cases[0].lengths) if cases else 0
     if path.parent and not path.parent.exists():
         path.parent.mkdir(parents=True)
+    flagged = any(case.ambiguous is not None for case in cases)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(case_columns(n) if cases else ["case_id"])
+        writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []))
         for case in cases:
-            writer.writerow([case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth))])
+            flag = [str(case.ambiguous).lower()] if flagged else []
+            writer.writerow([case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag])
     return path
 
 

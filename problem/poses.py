@@ -11,12 +11,14 @@ kinematics, so the truth satisfies the DK equations to rounding error.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from . import model, scoring
+from .equilibria import is_ambiguous
 from .errors import PoseGenerationError
 from .robot import ANGLE_NAMES, Robot, load_robot
 from .statics import TensionSolver
@@ -34,11 +36,16 @@ MAX_CONDITION = 1e8
 
 @dataclass(frozen=True)
 class Case:
-    """One DK test case: given lengths and the ground truth z = [X, angles, tensions]."""
+    """One DK test case: given lengths and the ground truth z = [X, angles, tensions].
+
+    ``ambiguous`` (None: not checked) is True when the lengths admit more than one stable,
+    feasible, in-bounds equilibrium, so a DK answer other than the truth may be valid
+    (:func:`problem.equilibria.is_ambiguous`; ``generate_poses(..., mark_ambiguous=True)``)."""
 
     case_id: str
     lengths: np.ndarray
     truth: np.ndarray
+    ambiguous: bool | None = None
 
 
 def _refine(residual, jacobian, start: np.ndarray, lower=-np.inf, upper=np.inf) -> np.ndarray:
@@ -114,8 +121,12 @@ def generate_poses(
     tension_margin: float = 0.01,
     starts_per_pose: int = 2,
     max_attempts: int | None = None,
+    mark_ambiguous: bool = False,
 ) -> list[Case]:
     """``count`` random feasible, stable, non-degenerate equilibria of ``robot`` from ``seed``.
+
+    ``mark_ambiguous`` fills each case's ``ambiguous`` flag from all its equilibria (about a
+    second per case; robots the oracle supports only, see problem.equilibria).
 
     ``tension_margin`` is the fraction of the tension range kept clear of both limits. Each
     sampled pose tries ``starts_per_pose`` starts for the solved unknowns (the first one the
@@ -157,4 +168,9 @@ def generate_poses(
             f"found only {len(cases)} of {count} feasible poses for robot '{robot.name}' in {max_attempts} "
             "attempts; widen the robot's [sampling] box or the tension limits"
         )
-    return cases
+    return mark_ambiguity(robot, cases) if mark_ambiguous else cases
+
+
+def mark_ambiguity(robot: Robot, cases: list[Case]) -> list[Case]:
+    """The cases with their ``ambiguous`` flag set from all their equilibria (problem.equilibria)."""
+    return [dataclasses.replace(case, ambiguous=is_ambiguous(robot, case.lengths)) for case in cases]

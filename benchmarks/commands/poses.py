@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from benchmarks.casefile import write_cases
-from problem.poses import generate_poses
+from problem.poses import generate_poses, mark_ambiguity
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases
 
@@ -23,6 +23,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--slack", action="store_true",
         help="cases whose equilibrium has one slack cable (f = 0), cycling through the cables (problem/slack.py)",
     )
+    parser.add_argument(
+        "--mark-ambiguous", action="store_true",
+        help="add a column 'ambiguous': more than one stable, feasible, in-bounds equilibrium (all-solutions oracle)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,6 +35,8 @@ def run(args: argparse.Namespace) -> int:
         cases = generate_slack_cases(robot, args.count, args.seed)
     else:
         cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
+    if args.mark_ambiguous:
+        cases = mark_ambiguity(robot, cases)
     path = write_cases(cases, args.out)
     print(f"wrote {len(cases)} poses of robot '{robot.name}' to {path}")
     return 0
