@@ -58,6 +58,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
             "converged (Delta < 1e-4)": _rate(group["converged"]),
             "accurate (1e-3 m, rad)": _rate(group["accurate"]),
             "generations to converge": median_iqr(converged["generations"], "{:.0f}"),
+            "time to converge (s)": median_iqr(converged["wall_time"], "{:.2f}"),
+            "position error when converged (m)": median_iqr(converged["position_error"], "{:.2g}"),
             "final Delta": median_iqr(group["delta"]),
             "position error (m)": median_iqr(group["position_error"], "{:.2g}"),
             "wall time per run (s)": median_iqr(group["wall_time"], "{:.2f}"),
