@@ -60,12 +60,12 @@ def c_name(*parts: str) -> str:
 
 
 def _generate_source(function: ca.Function) -> str:
+    """CasADi's C code of ``function``, written in a private temporary folder (never the working
+    directory, which concurrent workers share)."""
     with tempfile.TemporaryDirectory() as tmp:
-        name = f"{function.name()}.c"
-        function.generate(name, {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"})
-        # CasADi writes into the current directory; move the file out of it.
-        shutil.move(name, Path(tmp) / name)
-        return (Path(tmp) / name).read_text()
+        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"})
+        generator.add(function)
+        return Path(generator.generate(f"{tmp}{os.sep}")).read_text()
 
 
 def build_library(function: ca.Function, compiler: str) -> Path:

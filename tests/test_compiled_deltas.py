@@ -1,6 +1,8 @@
 """The compiled batched Delta (problem.model.compiled_deltas, used by DKProblem.batch_delta)
 against the numpy equations, for every robot and population sizes around the chunk size."""
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -39,3 +41,14 @@ def test_without_a_compiler_it_is_the_numpy_path(paper, monkeypatch):
     with pytest.warns(CompilerWarning):
         values = model.compiled_deltas(paper, population, lengths)
     np.testing.assert_array_equal(values, model.deltas(paper, population, lengths))
+
+
+def test_threads_do_not_share_kernel_buffers(paper):
+    lengths = model.inverse_kinematics(paper, (paper.bounds.lower[:6] + paper.bounds.upper[:6]) / 2)
+    populations = [_population(paper, 150, seed=s) for s in range(8)]
+    expected = [model.deltas(paper, p, lengths) for p in populations]
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        for _ in range(5):
+            got = list(pool.map(lambda p: model.compiled_deltas(paper, p, lengths), populations))
+            for g, e in zip(got, expected):
+                np.testing.assert_allclose(g, e, rtol=1e-13)
