@@ -117,8 +117,9 @@ class PaperGA(Method):
         self, problem: DKProblem, population: np.ndarray, delta: np.ndarray, generation: int, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray]:
         """Called once the population of ``generation`` is evaluated; returns the population and
-        its Delta as the GA continues with them (``rng``: the run's generator). The paper's GA changes nothing here; a subclass
-        may improve chromosomes (methods/memetic_ga.py) or observe the population (the studies)."""
+        its Delta as the GA continues with them (``rng``: the run's generator). The paper's GA
+        changes nothing here; a subclass may improve chromosomes (methods/memetic_ga.py) or
+        observe the population (benchmarks/studies.py)."""
         return population, delta
 
     def _select(self, delta: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:

@@ -25,6 +25,8 @@ from .robot import Robot
 
 #: a cable shorter than its given length by more than this (m) counts as slack and carries no tension
 SLACK_GAP = 1e-7
+#: IPOPT solvers kept per NLP (one per iteration/time cap recently asked for)
+MAX_CACHED_SOLVERS = 8
 
 
 def complementarity_residual(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -89,8 +91,9 @@ class EnergyNLP:
     """min z_G(q) s.t. |L_i(q)|^2 - l_i^2 <= 0, q in the robot's pose box; lengths are parameters.
 
     The objective is z_G itself (energy / (m g)), which scales well for any mass; the tensions
-    are rescaled accordingly: f_i = 2 m g lambda_i l_i. IPOPT solvers are cached per
-    (iteration cap, time cap), so the graph is built once and reused for every case.
+    are rescaled accordingly: f_i = 2 m g lambda_i l_i. The graph is built once; IPOPT solvers
+    (~7 ms to create) are kept for the last few (iteration cap, time cap) pairs, since IPOPT takes
+    its limits at creation only and restarts ask for what is left of the budget.
     """
 
     def __init__(self, robot: Robot, tol: float = 1e-12):
@@ -109,6 +112,8 @@ class EnergyNLP:
     def _solver(self, max_iter: int, max_wall_time: float) -> ca.Function:
         key = (max_iter, max_wall_time)
         if key not in self._solvers:
+            if len(self._solvers) >= MAX_CACHED_SOLVERS:
+                self._solvers.pop(next(iter(self._solvers)))
             options = {
                 "print_time": False,
                 "ipopt.print_level": 0,
