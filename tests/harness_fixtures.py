@@ -11,13 +11,7 @@ from benchmarks.executor import LocalExecutor
 from benchmarks.runner import method_entries, run_benchmark
 from benchmarks.storage import load_runs
 from benchmarks.suites import load_suite
-from tests.toy_methods import Crashes, Hangs, Midpoint, Raises, ReturnsNan
-
-TIME_LIMIT = 0.3
-KILL_GRACE = 0.5
-BROKEN_RUN_METHODS = [Midpoint, Raises, ReturnsNan, Hangs, Crashes]
-#: columns that may differ between two executions of the same runs
-TIMING_COLUMNS = ["wall_time", "setup_time", "host"]
+from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT
 
 
 @pytest.fixture(scope="session")

@@ -6,25 +6,16 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from benchmarks.records import KEY_COLUMNS
 from benchmarks.runner import method_entries, run_benchmark
 from benchmarks.storage import load_runs
-from tests.harness_fixtures import (  # noqa: F401 (fixtures)
-    BROKEN_RUN_METHODS,
-    KILL_GRACE,
-    TIME_LIMIT,
-    TIMING_COLUMNS,
-    broken_run,
-    small_suite,
-)
+from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT, comparable_rows
 
 pytest.importorskip("distributed")
 
 from benchmarks.dask_executor import DaskExecutor  # noqa: E402 (after the optional import check)
 
-
-def _comparable(runs: pd.DataFrame) -> pd.DataFrame:
-    return runs.drop(columns=TIMING_COLUMNS).sort_values(list(KEY_COLUMNS)).reset_index(drop=True)
+#: the shared session fixtures (small_suite, broken_run), run once per test session
+pytest_plugins = ["tests.harness_fixtures"]
 
 
 def test_dask_rows_equal_local_rows(broken_run, small_suite, tmp_path):
@@ -34,4 +25,4 @@ def test_dask_rows_equal_local_rows(broken_run, small_suite, tmp_path):
     run_benchmark(small_suite, entries, tmp_path / "dask", executor=executor, progress=False)
     dask_rows = load_runs(tmp_path / "dask")
     assert set(dask_rows["status"]) == {"max-iterations", "error", "failed", "timeout", "crashed"}
-    pd.testing.assert_frame_equal(_comparable(dask_rows), _comparable(local))
+    pd.testing.assert_frame_equal(comparable_rows(dask_rows), comparable_rows(local))

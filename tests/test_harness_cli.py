@@ -89,14 +89,15 @@ def test_an_existing_output_folder_is_not_overwritten(tmp_path, capsys):
 
 
 def test_run_writes_rows_meta_and_report(tmp_path, capsys):
+    suite = _write(tmp_path / "three.csv", _quick_rows()[:4])
     out = tmp_path / "out"
-    assert main(["run", "--methods", "scipy-lsq", "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    assert main(["run", "--suite", str(suite), "--methods", "scipy-lsq", "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
     runs = load_runs(out)
-    assert len(runs) == len(_quick_rows()) - 1 and set(runs["method"]) == {"scipy-lsq"}
+    assert len(runs) == 3 and set(runs["method"]) == {"scipy-lsq"}
     paper = runs[runs["case_id"] == "paper"].iloc[0]
     assert paper["success"] and paper["position_error"] < 1e-8
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["command"][:2] == ["cdpr-bench", "run"] and meta["suite"]["name"] == "quick"
+    assert meta["command"][:2] == ["cdpr-bench", "run"] and meta["suite"]["name"] == "three"
     for name in ("runs.csv", "runs.parquet", "report.md", "report.html"):
         assert (out / name).is_file(), name
     assert str(out / "report.html") in capsys.readouterr().out

@@ -18,7 +18,7 @@ from benchmarks.records import KEY_COLUMNS, failure_row
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.storage import RunStore, load_runs
 from benchmarks.suites import load_suite
-from tests.toy_methods import Midpoint
+from tests.toy_methods import Midpoint, comparable_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = 3
@@ -48,11 +48,6 @@ SCRIPT = textwrap.dedent(
 def _data_rows(folder: Path) -> int:
     path = folder / "runs.csv"
     return max(0, path.read_text().count("\n") - 1) if path.is_file() else 0
-
-
-def _comparable(runs: pd.DataFrame) -> pd.DataFrame:
-    timing = ["wall_time", "setup_time", "host"]
-    return runs.drop(columns=timing).sort_values(list(KEY_COLUMNS)).reset_index(drop=True)
 
 
 def test_sigkill_midway_then_resume_gives_exactly_the_planned_rows(tmp_path):
@@ -87,7 +82,7 @@ def test_sigkill_midway_then_resume_gives_exactly_the_planned_rows(tmp_path):
 
     fresh = tmp_path / "fresh"
     bench.benchmark(fresh, 2)
-    pd.testing.assert_frame_equal(_comparable(resumed), _comparable(load_runs(fresh)))
+    pd.testing.assert_frame_equal(comparable_rows(resumed), comparable_rows(load_runs(fresh)))
 
 
 def test_a_half_written_last_line_is_cut_on_resume(tmp_path):

@@ -19,8 +19,10 @@ from benchmarks.seeds import run_seed
 from benchmarks.storage import ResultsError, load_runs
 from benchmarks.worker import execute
 from problem import model, scoring
-from tests.harness_fixtures import TIME_LIMIT, broken_run, small_suite  # noqa: F401 (fixtures)
-from tests.toy_methods import Midpoint
+from tests.toy_methods import TIME_LIMIT, Midpoint
+
+#: the shared session fixtures (small_suite, broken_run), run once per test session
+pytest_plugins = ["tests.harness_fixtures"]
 
 
 def test_each_broken_method_is_recorded_with_its_status(broken_run):

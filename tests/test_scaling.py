@@ -7,7 +7,9 @@ import shutil
 from benchmarks.report import build_report
 from benchmarks.scaling import measure_scaling, record_scaling
 from benchmarks.storage import read_meta
-from tests.harness_fixtures import broken_run, small_suite  # noqa: F401 (fixtures)
+
+#: the shared session fixtures (small_suite, broken_run), run once per test session
+pytest_plugins = ["tests.harness_fixtures"]
 
 
 def test_measure_scaling_times_each_configuration():

@@ -1,4 +1,5 @@
-"""Small Method subclasses for the harness tests: an honest one and three broken ones.
+"""Small Method subclasses for the harness tests (an honest one and broken ones), and the
+settings and row comparison the harness tests share.
 
 They live in an importable module (not in a test file) so worker processes can unpickle them.
 """
@@ -10,6 +11,7 @@ import time
 
 import numpy as np
 
+from benchmarks.records import KEY_COLUMNS
 from methods.base import CONVERGED, MAX_ITERATIONS, Method, Param, RunOutcome
 
 
@@ -71,3 +73,16 @@ class SecondMidpoint(Midpoint):
     """The honest toy under a second name, for benchmarks with two methods."""
 
     name = "toy-midpoint-2"
+
+
+#: the benchmark the shared ``broken_run`` fixture (tests/harness_fixtures.py) runs
+BROKEN_RUN_METHODS = [Midpoint, Raises, ReturnsNan, Hangs, Crashes]
+TIME_LIMIT = 0.3
+KILL_GRACE = 0.5
+#: columns that may differ between two executions of the same runs
+TIMING_COLUMNS = ["wall_time", "setup_time", "host"]
+
+
+def comparable_rows(runs):
+    """The rows without TIMING_COLUMNS, in key order, for comparing two executions."""
+    return runs.drop(columns=TIMING_COLUMNS).sort_values(list(KEY_COLUMNS)).reset_index(drop=True)
