@@ -19,6 +19,7 @@ from problem import model
 from problem.dk import DKProblem
 from problem.errors import CdprError
 from problem.robot import Robot
+from problem.unknowns import UnknownsView
 
 CONVERGED = "converged"
 MAX_ITERATIONS = "max-iterations"
@@ -116,7 +117,7 @@ class RunOutcome:
 
 
 @dataclass
-class Solution:
+class Solution(UnknownsView):
     """The plain result of one solve (in the spirit of ``scipy.optimize.OptimizeResult``)."""
 
     method: str
@@ -138,18 +139,6 @@ class Solution:
     #: square sum of :meth:`Method.judge_residual` at z, the value success was decided on
     #: (equal to ``delta`` unless the method judges by a slack-aware residual)
     judged_delta: float = math.nan
-
-    @property
-    def position(self) -> np.ndarray:
-        return self.z[:3]
-
-    @property
-    def euler(self) -> np.ndarray:
-        return self.z[3:6]
-
-    @property
-    def tensions(self) -> np.ndarray:
-        return self.z[6:]
 
     @property
     def converged(self) -> bool:

@@ -19,6 +19,7 @@ import numpy as np
 from .. import model, scoring
 from ..dk import validate_lengths
 from ..robot import Bounds, Robot
+from ..unknowns import UnknownsView
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
@@ -26,8 +27,10 @@ from .tracker import track
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
-#: |h| of a unit-norm endpoint below which the root lies at infinity
-INFINITY_TOLERANCE = 1e-8
+#: |h| of a unit-norm endpoint below which the root lies at infinity (|x| > ~1e3: no real root
+#: there is physical, as |r1| = |r2| = 1 leaves only positions or tensions that large); paths
+#: stopped short of s = 1 below it are diverging to such roots and count at infinity too
+INFINITY_TOLERANCE = 1e-3
 #: condition number of a real root's Jacobian above which the lengths count as degenerate
 SINGULAR_CONDITION = 1e10
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
@@ -35,7 +38,7 @@ SLACK_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
-class Equilibrium:
+class Equilibrium(UnknownsView):
     """One real root: pose and tensions ``z``, and how it stands physically.
 
     ``taut`` holds one flag per cable (False: the cable is slack, its tension 0); ``feasible``
@@ -52,18 +55,6 @@ class Equilibrium:
     condition: float
 
     @property
-    def position(self) -> np.ndarray:
-        return self.z[:3]
-
-    @property
-    def euler(self) -> np.ndarray:
-        return self.z[3:6]
-
-    @property
-    def tensions(self) -> np.ndarray:
-        return self.z[6:]
-
-    @property
     def stable(self) -> bool:
         return self.stability == scoring.STABLE
 
@@ -75,7 +66,8 @@ class Equilibrium:
 
 @dataclass(frozen=True)
 class Certificate:
-    """How one taut-cable subset was solved; counts are of homotopy paths."""
+    """How one taut-cable subset was solved; counts are of homotopy paths. ``paths_at_infinity``
+    counts paths ending at (or, stopped short, diverging to) roots with |x| > ~1e3."""
 
     cables: tuple[int, ...]
     paths_tracked: int
@@ -225,11 +217,11 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
     target = lengths[list(cables)] ** 2
     ends = track(system, homogenise(start.solutions), start.parameters, target)
-    at_infinity = ends.success & (np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE)
+    at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = ends.success & ~at_infinity
     x, cond = _polish(system, dehomogenise(ends.points[finite]), target)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
-    failed = ~ends.success
+    failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
     _, stuck_jac = system.evaluate(ends.points[failed], stuck_params)
     stuck_cond = np.linalg.cond(stuck_jac[:, :, :-1]) if failed.any() else np.zeros(0)
@@ -239,7 +231,7 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
     certificate = Certificate(
         cables=cables,
         paths_tracked=len(ends.success),
-        paths_failed=int(np.sum(~ends.success)),
+        paths_failed=int(np.sum(failed)),
         paths_at_infinity=int(np.sum(at_infinity)),
         duplicate_endpoints=_count_duplicates(x),
         complex_count=int(np.sum(finite)),

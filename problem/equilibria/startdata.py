@@ -24,9 +24,10 @@ import numpy as np
 
 from .. import model
 from ..robot import Robot
-from .monodromy import StartSystem, solve_by_monodromy
+from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import quadratic_system
+from .tracker import track
 
 #: seed of every monodromy run, so that regenerated data are the same
 MONODROMY_SEED = 20260613
@@ -58,21 +59,49 @@ def expected_root_count(robot: Robot, cables: tuple[int, ...], rng: np.random.Ge
     3 decimals, so generic), or None without msolve or for a positive-dimensional system."""
     if msolve_binary() is None:
         return None
-    low, high = robot.sampling_position_min, robot.sampling_position_max
-    pose = np.concatenate([rng.uniform(low, high), rng.uniform(-0.3, 0.3, size=3)])
-    lengths = np.round(model.inverse_kinematics(robot, pose), 3)
     try:
-        answer = solve_with_msolve(quadratic_system(robot, cables), lengths, timeout=600.0)
+        answer = solve_with_msolve(quadratic_system(robot, cables), _random_lengths(robot, rng), count=True, timeout=600.0)
     except MsolveError:
         return None
     return None if answer.positive_dimensional else answer.complex_count
 
 
+def _random_lengths(robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """Lengths of a random pose in the sampling box, rounded to 3 decimals (generic, exact for msolve)."""
+    low, high = robot.sampling_position_min, robot.sampling_position_max
+    pose = np.concatenate([rng.uniform(low, high), rng.uniform(-0.3, 0.3, size=3)])
+    return np.round(model.inverse_kinematics(robot, pose), 3)
+
+
+def fill_from_real_roots(robot: Robot, start: StartSystem, expected: int, rng: np.random.Generator,
+                         attempts: int = 8) -> StartSystem:
+    """Monodromy can stall a few roots short. At random real lengths, msolve's real roots that
+    the homotopy from ``start`` misses are tracked back to the start parameter and added."""
+    system, roots = start.system, start.solutions
+    for _ in range(attempts):
+        if len(roots) >= expected:
+            break
+        lengths = _random_lengths(robot, rng)
+        target = lengths[list(system.cables)] ** 2
+        ends = track(system, homogenise(roots), start.parameters, target)
+        ours = dehomogenise(ends.points[ends.success])
+        exact = solve_with_msolve(system, lengths, timeout=600.0).real
+        missing = [r for r in exact if len(ours) == 0 or np.min(np.linalg.norm(ours - r, axis=1)) > 1e-6 * max(1.0, np.linalg.norm(r))]
+        if missing:
+            back = track(system, homogenise(np.array(missing, dtype=complex)), target, start.parameters)
+            roots = merge_roots(roots, dehomogenise(back.points[back.success]))
+    return StartSystem(system, start.parameters, roots, start.degenerate)
+
+
 def compute_start_system(robot: Robot, cables: tuple[int, ...]) -> tuple[StartSystem, int | None]:
-    """Monodromy for ``cables`` (stopped at msolve's count when known) and that count."""
+    """Monodromy for ``cables`` (stopped at msolve's count when known, then completed from
+    msolve's real roots if it stalled short) and that count."""
     rng = np.random.default_rng(MONODROMY_SEED)
     expected = expected_root_count(robot, cables, rng)
-    return solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected), expected
+    start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
+    if expected is not None and len(start.solutions) < expected:
+        start = fill_from_real_roots(robot, start, expected, rng)
+    return start, expected
 
 
 def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.ndarray]) -> StartSystem:
