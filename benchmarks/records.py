@@ -36,7 +36,7 @@ RECORD_COLUMNS = (
     "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
     "status", "message", "converged", "success",
     "delta", "length_residual", "wrench_residual",
-    "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability",
+    "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
     "iterations", "nfev", "njev", "wall_time", "setup_time",
     "z", "history", "host",
 )

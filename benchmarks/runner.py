@@ -26,6 +26,7 @@ from methods.base import Budget, Method
 from methods.registry import available_methods, method_class
 
 from .environment import environment
+from .equilibrium_labels import NOT_AVAILABLE, with_equilibrium
 from .executor import Executor, LocalExecutor
 from .records import MethodFactory, RunSpec
 from .seeds import run_seed
@@ -148,8 +149,12 @@ def run_benchmark(
     resume: bool = False,
     progress: bool = True,
     command: list[str] | None = None,
+    label_equilibria: bool = True,
 ) -> Path:
-    """Run every planned run not yet in ``out`` and store its row as it finishes; returns ``out``."""
+    """Run every planned run not yet in ``out`` and store its row as it finishes; returns ``out``.
+
+    ``label_equilibria`` fills the ``equilibrium`` column (which equilibrium of the case each
+    answer reached, about a second per case in this process; ``n/a`` when off)."""
     folder = Path(out)
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
@@ -162,9 +167,13 @@ def run_benchmark(
     write_meta(folder, meta)
     done = store.completed_keys()
     pending = [spec for spec in plan_runs(suite, entries) if spec.key not in done]
+    cases = {case.case_id: case for case in suite.cases}
     with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
         for row in executor.run(pending):
-            store.append(row)
+            if label_equilibria:
+                store.append(with_equilibrium(row, suite.robot, cases[row["case_id"]]))
+            else:
+                store.append(row | {"equilibrium": NOT_AVAILABLE})
             bar.set_postfix_str(f"{row['method']} {row['status']}", refresh=False)
             bar.update()
     store.write_parquet()

@@ -48,7 +48,10 @@ def measure_scaling(
                 executor = make_executor(kind, jobs=count) if kind == "local" else make_executor(kind, workers=count)
                 with tempfile.TemporaryDirectory() as scratch:
                     start = time.perf_counter()
-                    run_benchmark(subset, entries, Path(scratch) / "out", executor=executor, progress=False, command=["scaling"])
+                    run_benchmark(
+                        subset, entries, Path(scratch) / "out", executor=executor, progress=False, command=["scaling"],
+                        label_equilibria=False,  # labelling in the main process would distort the wall time
+                    )
                     wall = time.perf_counter() - start
                 rows.append(dict(executor=kind, workers=count, cases=n_cases, runs=n_cases, wall_time=wall))
     return rows

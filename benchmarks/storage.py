@@ -96,7 +96,7 @@ class RunStore:
 def read_csv(path: Path) -> pd.DataFrame:
     """The rows of a runs.csv with stable dtypes (ids and text as strings)."""
     text_columns = {"case_id": str, "method": str, "params": str, "status": str, "message": str,
-                    "stability": str, "z": str, "history": str, "host": str}
+                    "stability": str, "equilibrium": str, "z": str, "history": str, "host": str}
     return pd.read_csv(path, dtype=text_columns, keep_default_na=False, na_values=["", "nan"])
 
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..storage import load_runs, read_meta
-from . import boxplots, cases, convergence, ecdf, environment, memetic, paper, profile, scaling, slack, summary
+from . import boxplots, cases, convergence, ecdf, environment, equilibria, memetic, paper, profile, scaling, slack, summary
 from .render import write_report
 
-SECTIONS = (summary, paper, memetic, slack, profile, ecdf, convergence, boxplots, cases, scaling, environment)
+SECTIONS = (summary, paper, memetic, slack, equilibria, profile, ecdf, convergence, boxplots, cases, scaling, environment)
 
 
 def build_report(folder: str | Path) -> dict[str, Path]:
