@@ -91,6 +91,8 @@ def _harness_lines(table: dict) -> list[str]:
             f"harness overhead per run: {_us(per_run)} ({_verdict(per_run <= OVERHEAD_TARGET)} the 1 ms target; "
             f"fixed start-up {overhead['fixed']:.2f} s)"
         )
+        if "labelling" in overhead:
+            lines.append(f"  first run of the suite (equilibrium labels of its cases, start-up): {overhead['labelling']:.1f} s beyond its solves")
     one, two = table.get(("quick-suite", None, 1)), table.get(("quick-suite", None, 2))
     if one and two:
         efficiency = one["median"] / (2 * two["median"])
