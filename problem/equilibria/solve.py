@@ -35,6 +35,8 @@ INFINITY_TOLERANCE = 1e-3
 SINGULAR_CONDITION = 1e10
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
 SLACK_TOLERANCE = 1e-9
+#: a tension this far below 0 (relative to m g) still counts as >= 0 (a zero tension computed)
+TENSION_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -195,7 +197,7 @@ def _equilibrium(robot: Robot, x: np.ndarray, lengths: np.ndarray, cables: tuple
     return Equilibrium(
         z=z,
         taut=taut,
-        feasible=bool(np.all(z[6:] >= 0.0)),
+        feasible=bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight)),
         in_bounds=robot.bounds.contains(z),
         stability=stab.classification,
         residual=residual,
@@ -243,6 +245,16 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
     return roots, certificate
 
 
+def _same_root(a: Equilibrium, b: Equilibrium) -> bool:
+    """One equilibrium found twice (e.g. a root with a zero tension, also a root of the subset
+    without that cable): same position, rotation and tensions."""
+    return bool(
+        np.allclose(a.z[:3], b.z[:3], atol=1e-9)
+        and scoring.orientation_error(a.z, b.z) < 1e-9
+        and np.allclose(a.tensions, b.tensions, atol=1e-9 * max(1.0, float(np.max(np.abs(b.tensions)))))
+    )
+
+
 def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilibrium]) -> str:
     """Why the lengths are degenerate, or '' when they are not."""
     taut = certificates[0]
@@ -269,7 +281,7 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumS
     certificates: list[Certificate] = []
     for cables in subsets:
         found, certificate = _solve_subset(robot, start_system(robot, cables), lengths)
-        solutions += found
+        solutions += [root for root in found if not any(_same_root(root, known) for known in solutions)]
         certificates.append(certificate)
     message = _degeneracy_message(certificates, solutions)
     return EquilibriumSet(
