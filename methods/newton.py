@@ -1,8 +1,8 @@
 """``newton``: damped Newton on the tension-eliminated system, compiled to C, microseconds a solve.
 
 For a pose q the balance W(q) f + w_g(q) = 0 is linear in the tensions, so the tensions are
-eliminated in closed form: f*(q) = argmin |W f + w_g| (normal equations with a tiny Tikhonov
-shift, so statically indeterminate poses do not divide by zero). What remains is a problem in
+eliminated in closed form: f*(q) = argmin |W f + w_g| (normal equations, iterated Tikhonov, so
+statically indeterminate poses do not divide by zero and regular ones keep no bias). What remains is a problem in
 the 6 pose coordinates, solved by variable projection (Kaufman's form): the Newton step of the
 full square system r(z) = 0 at z = [q, f*(q)] gives dq, then f is eliminated again at q + dq.
 The merit is the paper's Delta at [q, f*(q)]; steps are projected onto the pose bounds and
@@ -29,9 +29,9 @@ import casadi as ca
 import numpy as np
 
 from problem import model
+from problem.compiled import Kernel, c_name, thread_kernel
 from problem.dk import DKProblem
 from problem.errors import LengthsError
-from problem.compiled import Kernel, c_name, thread_kernel
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_ITERATIONS, Param
