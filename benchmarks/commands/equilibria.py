@@ -15,8 +15,11 @@ import argparse
 import json
 import sys
 
+from problem.dk import validate_lengths
 from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
-from problem.robot import load_robot
+from problem.equilibria.polynomial import check_supported
+from problem.equilibria.startdata import MAX_SLACK, cable_subsets, cache_dir, has_start_system
+from problem.robot import Robot, load_robot
 
 NAME = "equilibria"
 HELP = "list every equilibrium (all real roots, slack cases, stability) for given cable lengths"
@@ -95,11 +98,29 @@ def _table(result: EquilibriumSet) -> str:
                      + (f", slack {slack}" if slack else ""))
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
+    lines += [
+        f"cables {[i + 1 for i in c.cables]} taut: only {c.paths_tracked} of msolve's {c.start_roots_verified} start "
+        "roots are stored (monodromy stalled), so roots may be missing"
+        for c in result.certificates
+        if c.paths_tracked < c.start_roots_verified
+    ]
     return "\n".join(lines)
 
 
+def _warn_if_uncached(robot: Robot, slack: bool) -> None:
+    """Say so before a monodromy run: robots without stored start roots take minutes or more."""
+    missing = [c for c in cable_subsets(robot, MAX_SLACK if slack else 0) if not has_start_system(robot, c)]
+    if missing:
+        print(f"cdpr-bench equilibria: robot '{robot.name}' has no stored start roots for {len(missing)} cable "
+              f"subset(s); computing them by monodromy (minutes or more), cached in {cache_dir()}", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
-    result = all_equilibria(load_robot(args.robot), args.lengths, slack=not args.no_slack)
+    robot = load_robot(args.robot)
+    check_supported(robot)
+    lengths = validate_lengths(robot, args.lengths)
+    _warn_if_uncached(robot, not args.no_slack)
+    result = all_equilibria(robot, lengths, slack=not args.no_slack)
     print(json.dumps(record(result)) if args.json else _table(result))
     if result.degenerate:
         print(f"cdpr-bench equilibria: {result.message}", file=sys.stderr)
