@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from benchmarks.casefile import read_cases
 from benchmarks.cli import main
 from problem import model
 from problem.equilibria import UnsupportedRobotError, all_equilibria, classify_answer
@@ -14,7 +15,7 @@ from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, OTHER
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system, unknowns_from_z
 from problem.errors import LengthsError
-from problem.poses import generate_poses
+from problem.poses import generate_poses, mark_ambiguity
 from problem.robot import load_robot
 from problem.scoring import STABLE, orientation_error
 from problem.slack import generate_slack_cases
@@ -175,3 +176,14 @@ def test_real_roots_equal_msolve_on_20_random_cases(paper):
         assert len(ours) == len(exact.real), case.case_id
         for root in exact.real:
             assert np.min(np.max(np.abs(ours - root), axis=1)) < 1e-8, case.case_id
+
+
+def test_poses_mark_ambiguous_writes_a_readable_column(tmp_path, paper):
+    out = tmp_path / "cases.csv"
+    assert main(["poses", "--count", "1", "--seed", "4", "--out", str(out), "--mark-ambiguous"]) == 0
+    header, *rows = out.read_text().splitlines()
+    assert header.split(",")[-1] == "ambiguous" and all(r.split(",")[-1] in ("true", "false") for r in rows)
+    cases = read_cases(out, paper)
+    assert len(cases) == 1 and cases[0].ambiguous is None  # the extra column is ignored on reading
+    (marked,) = mark_ambiguity(paper, cases)
+    assert rows[0].split(",")[-1] == str(marked.ambiguous).lower()
