@@ -1,7 +1,9 @@
 """The results folder: ``runs.csv`` (appended run by run), ``runs.parquet`` and ``meta.json``.
 
-Each finished run is appended to ``runs.csv`` as one complete line, flushed and fsynced, so a
-killed benchmark loses at most the runs that were in flight. Opening a folder for ``--resume``
+Each finished run is appended to ``runs.csv`` as one complete line and flushed to the operating
+system at once, so a killed benchmark loses at most the runs that were in flight (what a killed
+process has written survives it; no fsync per row, which cost ~5 ms a run: only a power cut
+between the write and the kernel's own flush could lose a row). Opening a folder for ``--resume``
 first cuts a line left half-written by a kill. ``runs.parquet`` is written from the CSV when a
 benchmark ends (and by :func:`load_runs` whenever it is older than the CSV).
 """
@@ -74,13 +76,11 @@ class RunStore:
         return store
 
     def append(self, row: dict[str, Any]) -> None:
-        """Write one finished run durably."""
+        """Append one finished run (flushed, so a kill of this process cannot lose it)."""
         buffer = io.StringIO()
         csv.writer(buffer).writerow([_format(row.get(column)) for column in RECORD_COLUMNS])
         with open(self.csv_path, "a", newline="") as handle:
             handle.write(buffer.getvalue())
-            handle.flush()
-            os.fsync(handle.fileno())
 
     def completed_keys(self) -> set[tuple[str, str, int]]:
         """(case_id, method, repeat) of every recorded run, whatever its status."""
