@@ -182,7 +182,7 @@ class Method:
         all-taut residual (so the judged value is Delta). A method whose model lets cables go
         slack overrides it with a complementarity residual (see methods/energy_ipopt.py).
         Computed from problem.model directly, so judging costs no counted evaluation."""
-        return model.residuals(problem.robot, z, problem.lengths)
+        return model.residual_at(problem.robot, z, problem.lengths)
 
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
         """Run the method once and report honestly (see the module docstring)."""
@@ -205,7 +205,8 @@ class Method:
             delta, judged, inside, status = math.inf, math.inf, False, FAILED
             message = f"the method returned a non-finite or malformed answer ({outcome.message})"
         else:
-            delta = float(model.deltas(problem.robot, z, problem.lengths))
+            residual = model.residual_at(problem.robot, z, problem.lengths)
+            delta = float(residual @ residual)
             judged = float(np.sum(np.square(self.judge_residual(problem, z))))
             inside = problem.in_bounds(z)
             status, message = outcome.claimed_status, outcome.message

@@ -91,7 +91,7 @@ def score(robot: Robot, z: np.ndarray, z_true: np.ndarray, lengths: np.ndarray) 
             delta=float("inf"), length_residual=nan, wrench_residual=nan, position_error=nan,
             orientation_error=nan, tension_error=nan, feasible=False, stable=False, stability="none",
         )
-    r = model.residuals(robot, z, lengths)
+    r = model.residual_at(robot, z, lengths)
     n = robot.n_cables
     stab = stability(robot, z)
     return dict(
