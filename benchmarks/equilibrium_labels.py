@@ -3,7 +3,8 @@
 Labels come from :func:`problem.equilibria.classify_answer` (generating / other-stable-feasible
 / infeasible-root / none). The runner adds the column in the main process as rows come back
 (:func:`with_equilibrium`), outside every run's timed section and kill deadline; the full
-equilibrium set of a case is computed once (cached by robot object and lengths). ``n/a`` marks cases the oracle cannot judge: a
+equilibrium set of a case is computed once, in a helper process (cached by robot object and
+lengths). ``n/a`` marks cases the oracle cannot judge: a
 robot without stored start roots (computing them would take minutes inside a timed run), a
 robot it does not support, or degenerate lengths.
 """
@@ -11,6 +12,8 @@ robot it does not support, or degenerate lengths.
 from __future__ import annotations
 
 import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from typing import Any
 
@@ -27,8 +30,8 @@ from problem.robot import Robot
 NOT_AVAILABLE = "n/a"
 
 
-@lru_cache(maxsize=1024)
-def _equilibria(robot: Robot, lengths: tuple[float, ...]) -> EquilibriumSet | None:
+def _oracle(robot: Robot, lengths: tuple[float, ...]) -> EquilibriumSet | None:
+    """The case's equilibria, or None when the oracle cannot judge it (runs in the oracle process)."""
     try:
         check_supported(robot)
     except UnsupportedRobotError:
@@ -40,6 +43,19 @@ def _equilibria(robot: Robot, lengths: tuple[float, ...]) -> EquilibriumSet | No
     except CdprError:
         return None
     return None if found.degenerate else found
+
+
+@lru_cache(maxsize=1)
+def _oracle_process() -> ProcessPoolExecutor:
+    """One helper process for the oracle: computing equilibria in the runner's own process was
+    seen to perturb later same-seed results there in the last bit (pose generation in the same
+    test session), so the runner's process only receives the finished sets."""
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+
+
+@lru_cache(maxsize=1024)
+def _equilibria(robot: Robot, lengths: tuple[float, ...]) -> EquilibriumSet | None:
+    return _oracle_process().submit(_oracle, robot, lengths).result()
 
 
 def equilibrium_label(robot: Robot, lengths: tuple[float, ...], answer: np.ndarray, truth: tuple[float, ...]) -> str:
