@@ -29,7 +29,7 @@ def test_rows_are_labelled_against_every_equilibrium(paper):
 
 
 def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch):
-    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # an empty cache: hall6 ships no start roots
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # empty cache: hall6 ships only its all-taut roots
     hall6 = load_robot("hall6")
     case = Case("h", np.full(6, 2.5), np.zeros(12))
     assert with_equilibrium({"case_id": "h", "z": json.dumps([0.0] * 12)}, hall6, case)["equilibrium"] == NOT_AVAILABLE
