@@ -1,6 +1,13 @@
 """Shared fixtures: the bundled robots and the paper case."""
 
-import pytest
+import os
+
+# Same-seed results must agree to the last bit within one test process; once an earlier test has
+# woken multithreaded OpenBLAS, summation orders change (seen: pose generation after the
+# equilibria oracle). Set before numpy is first imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 from problem.poses import paper_case
 from problem.robot import bundled_robot_names, load_robot

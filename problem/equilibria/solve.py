@@ -141,7 +141,8 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
     idx = list(cables)
     keep = np.r_[0:6, [6 + i for i in idx]]
     bounds = Bounds(robot.bounds.lower[keep], robot.bounds.upper[keep])
-    return replace(robot, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
+    name = f"{robot.name}-taut-{''.join(str(i + 1) for i in cables)}"
+    return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
 
 
 def _polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, iterations: int = 3) -> tuple[np.ndarray, np.ndarray]:
