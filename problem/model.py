@@ -106,9 +106,10 @@ def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
 def rotation_matrix(angles: np.ndarray) -> np.ndarray:
     """R = Rx(theta) Ry(phi) Rz(psi), shape (3, 3) or (N, 3, 3)."""
     batch, single = _as_batch(angles, 3)
+    if single:  # scalar arithmetic: ~15x faster than broadcasting arrays of one element
+        return np.array(equations.rotation(NumpyOps, *(float(a) for a in batch[0])), dtype=float)
     rot = equations.rotation(NumpyOps, batch[:, 0], batch[:, 1], batch[:, 2])
-    mat = np.stack([np.stack([np.broadcast_to(e, batch.shape[:1]) for e in row], -1) for row in rot], -2)
-    return mat[0] if single else mat
+    return np.stack([np.stack([np.broadcast_to(e, batch.shape[:1]) for e in row], -1) for row in rot], -2)
 
 
 def wrench(robot: Robot, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
