@@ -25,11 +25,19 @@ def position_error(z: np.ndarray, z_true: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(z)[:3] - np.asarray(z_true)[:3]))
 
 
+def orientation_errors(z: np.ndarray, references: np.ndarray) -> np.ndarray:
+    """Rotation angles (rad, in [0, pi]) of R_ref^T R between one answer z and every row of
+    ``references`` (N, >= 6); 0 for Euler aliases of one rotation."""
+    rot = model.rotation_matrix(np.asarray(z, dtype=float)[3:6])
+    refs = model.rotation_matrix(np.atleast_2d(np.asarray(references, dtype=float))[:, 3:6])
+    rel = np.einsum("nji,jk->nik", refs, rot)
+    skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]], -1)
+    return np.arctan2(np.linalg.norm(skew, axis=-1) / 2, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
+
+
 def orientation_error(z: np.ndarray, z_true: np.ndarray) -> float:
     """Rotation angle (rad) of R_true^T R, in [0, pi]; 0 for Euler aliases of one rotation."""
-    rel = model.rotation_matrix(np.asarray(z_true)[3:6]).T @ model.rotation_matrix(np.asarray(z)[3:6])
-    skew = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]])
-    return float(np.arctan2(np.linalg.norm(skew) / 2, (np.trace(rel) - 1) / 2))
+    return float(orientation_errors(z, np.asarray(z_true)[None])[0])
 
 
 def tension_error(z: np.ndarray, z_true: np.ndarray) -> float:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scoring import orientation_error, position_error
+from ..scoring import orientation_errors
 from .solve import EquilibriumSet
 
 GENERATING = "generating"
@@ -32,12 +32,13 @@ ORIENTATION_TOLERANCE = 0.05
 
 def _nearest(equilibria: EquilibriumSet, z: np.ndarray) -> tuple[int, float, float]:
     """Index of the root nearest to z and its position and orientation distances."""
-    best = (-1, np.inf, np.inf)
-    for i, root in enumerate(equilibria.solutions):
-        pos, rot = position_error(z, root.z), orientation_error(z, root.z)
-        if pos / POSITION_TOLERANCE + rot / ORIENTATION_TOLERANCE < best[1] / POSITION_TOLERANCE + best[2] / ORIENTATION_TOLERANCE:
-            best = (i, pos, rot)
-    return best
+    if not equilibria.solutions:
+        return -1, np.inf, np.inf
+    roots = np.array([root.z[:6] for root in equilibria.solutions])
+    pos = np.linalg.norm(roots[:, :3] - z[:3], axis=1)
+    rot = orientation_errors(z, roots)
+    best = int(np.argmin(pos / POSITION_TOLERANCE + rot / ORIENTATION_TOLERANCE))
+    return best, float(pos[best]), float(rot[best])
 
 
 def classify_answer(equilibria: EquilibriumSet, answer: np.ndarray, truth: np.ndarray) -> str:
