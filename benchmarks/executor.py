@@ -119,6 +119,13 @@ class IsolatedWorker:
         self.conn.close()
 
 
+def _assign_idle(workers: list[IsolatedWorker], queue: deque[RunSpec]) -> None:
+    """Give every idle worker the next pending run."""
+    for worker in workers:
+        if not worker.busy and queue:
+            worker.assign(queue.popleft())
+
+
 def wait_for(workers: list[IsolatedWorker]) -> None:
     """Block until a busy worker has news or the nearest deadline passes (at most a minute)."""
     busy = [w for w in workers if w.busy]
@@ -143,19 +150,21 @@ class LocalExecutor:
         workers = [IsolatedWorker(self.kill_grace) for _ in range(min(self.jobs, len(queue)))]
         try:
             while True:
-                for worker in workers:
-                    if not worker.busy and queue:
-                        worker.assign(queue.popleft())
+                _assign_idle(workers, queue)
                 if not any(w.busy for w in workers):
                     return
                 wait_for(workers)
+                rows = []
                 for index, worker in enumerate(workers):
                     row, replace = worker.collect()
                     if row is not None:
-                        yield row
+                        rows.append(row)
                     if replace:
                         worker.stop(force=True)
                         workers[index] = IsolatedWorker(self.kill_grace)
+                # hand out the next runs first, so the workers run while the caller stores rows
+                _assign_idle(workers, queue)
+                yield from rows
         finally:
             for worker in workers:
                 worker.stop()

@@ -61,11 +61,11 @@ def validate_lengths(robot: Robot, lengths) -> np.ndarray:
         if value <= 0:
             raise LengthsError(f"cable length l{i} = {value} must be positive")
     lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
+    corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
     for i in range(n):
         reach = np.linalg.norm(robot.attachments[i])
         anchor = robot.anchors[i]
         nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchor, anchor - hi)))
-        corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
         farthest = np.max(np.linalg.norm(corners - anchor, axis=1)) + reach
         if arr[i] > farthest + 1e-9 or arr[i] < nearest - reach - 1e-9:
             raise LengthsError(
