@@ -60,27 +60,24 @@ def validate_lengths(robot: Robot, lengths) -> np.ndarray:
             raise LengthsError(f"cable length l{i} is {value}; lengths must be finite numbers")
         if value <= 0:
             raise LengthsError(f"cable length l{i} = {value} must be positive")
+    anchors, attachments = robot.anchors, robot.attachments
     lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
     corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
-    for i in range(n):
-        reach = np.linalg.norm(robot.attachments[i])
-        anchor = robot.anchors[i]
-        nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchor, anchor - hi)))
-        farthest = np.max(np.linalg.norm(corners - anchor, axis=1)) + reach
-        if arr[i] > farthest + 1e-9 or arr[i] < nearest - reach - 1e-9:
-            raise LengthsError(
-                f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
-                f"the cable spans {max(nearest - reach, 0.0):.4g} to {farthest:.4g} m"
-            )
-    for i in range(n):
-        for j in range(i + 1, n):
-            gap = np.linalg.norm(robot.anchors[i] - robot.anchors[j])
-            span = arr[i] + arr[j] + np.linalg.norm(robot.attachments[i] - robot.attachments[j])
-            if span < gap - 1e-9:
-                raise LengthsError(
-                    f"cable lengths l{i + 1} = {arr[i]:g} and l{j + 1} = {arr[j]:g} m are unreachable: "
-                    f"their anchors are {gap:.4g} m apart"
-                )
+    reach = np.linalg.norm(attachments, axis=1)
+    nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchors, anchors - hi)), axis=1) - reach
+    farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
+    for i in np.flatnonzero((arr > farthest + 1e-9) | (arr < nearest - 1e-9))[:1]:
+        raise LengthsError(
+            f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
+            f"the cable spans {max(nearest[i], 0.0):.4g} to {farthest[i]:.4g} m"
+        )
+    gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=2)
+    span = arr[:, None] + arr[None] + np.linalg.norm(attachments[:, None] - attachments[None], axis=2)
+    for i, j in np.argwhere(np.triu(span < gap - 1e-9, k=1))[:1]:
+        raise LengthsError(
+            f"cable lengths l{i + 1} = {arr[i]:g} and l{j + 1} = {arr[j]:g} m are unreachable: "
+            f"their anchors are {gap[i, j]:.4g} m apart"
+        )
     return arr
 
 

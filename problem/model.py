@@ -106,8 +106,9 @@ def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
 def rotation_matrix(angles: np.ndarray) -> np.ndarray:
     """R = Rx(theta) Ry(phi) Rz(psi), shape (3, 3) or (N, 3, 3)."""
     batch, single = _as_batch(angles, 3)
-    if single:  # scalar arithmetic: ~15x faster than broadcasting arrays of one element
-        return np.array(equations.rotation(NumpyOps, *(float(a) for a in batch[0])), dtype=float)
+    if len(batch) == 1:  # scalar arithmetic: ~10x faster than broadcasting arrays of one element
+        mat = np.array(equations.rotation(NumpyOps, *(float(a) for a in batch[0])), dtype=float)
+        return mat if single else mat[None]
     rot = equations.rotation(NumpyOps, batch[:, 0], batch[:, 1], batch[:, 2])
     return np.stack([np.stack([np.broadcast_to(e, batch.shape[:1]) for e in row], -1) for row in rot], -2)
 
