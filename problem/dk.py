@@ -66,14 +66,18 @@ def validate_lengths(robot: Robot, lengths) -> np.ndarray:
     reach = np.linalg.norm(attachments, axis=1)
     nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchors, anchors - hi)), axis=1) - reach
     farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
-    for i in np.flatnonzero((arr > farthest + 1e-9) | (arr < nearest - 1e-9))[:1]:
+    out_of_reach = np.flatnonzero((arr > farthest + 1e-9) | (arr < nearest - 1e-9))
+    if out_of_reach.size:
+        i = out_of_reach[0]
         raise LengthsError(
             f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
             f"the cable spans {max(nearest[i], 0.0):.4g} to {farthest[i]:.4g} m"
         )
     gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=2)
     span = arr[:, None] + arr[None] + np.linalg.norm(attachments[:, None] - attachments[None], axis=2)
-    for i, j in np.argwhere(np.triu(span < gap - 1e-9, k=1))[:1]:
+    too_short = np.argwhere(np.triu(span < gap - 1e-9, k=1))
+    if too_short.size:
+        i, j = too_short[0]
         raise LengthsError(
             f"cable lengths l{i + 1} = {arr[i]:g} and l{j + 1} = {arr[j]:g} m are unreachable: "
             f"their anchors are {gap[i, j]:.4g} m apart"
