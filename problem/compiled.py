@@ -4,7 +4,10 @@ The C code is CasADi's own code generation of the Function (so the physics stays
 :mod:`problem.model`); gcc builds it into a shared library, cached under a cache directory by
 the hash of the generated source, so a robot is compiled once per machine and concurrent
 workers share the library. Without a C compiler the kernel falls back to CasADi's SX virtual
-machine (correct, much slower) and says so with a :class:`CompilerWarning`.
+machine (correct, slower) and says so with a :class:`CompilerWarning`. A kernel built with
+``compile=False`` runs on the virtual machine on purpose: through CasADi's FunctionBuffer that
+costs ~1 us a call for small functions (against ~35 us for ``Function.__call__`` with numpy
+arguments) and needs no compiler, so :mod:`problem.model` evaluates single points that way.
 
 A :class:`Kernel` owns one numpy buffer per input and output; callers write the inputs in
 place, call :meth:`Kernel.call` and read the outputs in place, so nothing is allocated per call.
@@ -106,14 +109,14 @@ class Kernel:
         if compiler is None:
             if compile:
                 warnings.warn(f"no C compiler found: kernel '{function.name()}' runs on CasADi's SX virtual machine", CompilerWarning, stacklevel=2)
-            self.call = self._call_virtual_machine
+            self._bind_virtual_machine()
             return
         try:
             self._bind(build_library(function, compiler))
         except (OSError, subprocess.CalledProcessError) as exc:
             detail = getattr(exc, "stderr", "") or str(exc)
             warnings.warn(f"compiling kernel '{function.name()}' failed ({detail.strip()[:200]}); using CasADi's SX virtual machine", CompilerWarning, stacklevel=2)
-            self.call = self._call_virtual_machine
+            self._bind_virtual_machine()
 
     def _bind(self, library: Path) -> None:
         lib = ctypes.CDLL(str(library))
@@ -136,21 +139,31 @@ class Kernel:
         if self._entry(self._arg, self._res, self._iw, self._w, 0):
             raise RuntimeError(f"compiled kernel '{self.function.name()}' reported an error")
 
+    def _bind_virtual_machine(self) -> None:
+        """Point CasADi's FunctionBuffer at the numpy buffers (the buffers must stay alive and
+        in place, which they do: they are never reassigned)."""
+        self._buffer, self._evaluate = self.function.buffer()
+        for k, data in enumerate(self.inputs):
+            self._buffer.set_arg(k, memoryview(data))
+        for k, data in enumerate(self.outputs):
+            self._buffer.set_res(k, memoryview(data))
+        self.call = self._call_virtual_machine
+
     def _call_virtual_machine(self) -> None:
-        f = self.function
-        args = [ca.DM(b.reshape(f.size_in(k), order="F")) for k, b in enumerate(self.inputs)]
-        results = f.call(args)
-        for out, value in zip(self.outputs, results):
-            out[:] = np.asarray(value).ravel(order="F")
+        self._evaluate()
+        if self._buffer.ret():
+            raise RuntimeError(f"kernel '{self.function.name()}' reported an error on CasADi's virtual machine")
 
 
 _per_thread = threading.local()
 
 
-def thread_kernel(key: Hashable, build: Callable[[], ca.Function]) -> Kernel:
+def thread_kernel(key: Hashable, build: Callable[[], ca.Function], compile: bool = True) -> Kernel:
     """The calling thread's kernel for ``key``, made from ``build()`` on first use (the shared
-    library itself comes from the on-disk cache, so only the first thread compiles)."""
+    library itself comes from the on-disk cache, so only the first thread compiles);
+    ``compile=False`` makes a virtual-machine kernel (see the module docstring)."""
     kernels = _per_thread.__dict__.setdefault("kernels", {})
-    if key not in kernels:
-        kernels[key] = Kernel(build())
-    return kernels[key]
+    kernel = kernels.get((key, compile))
+    if kernel is None:
+        kernel = kernels[(key, compile)] = Kernel(build(), compile=compile)
+    return kernel

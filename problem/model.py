@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from . import equations
-from .compiled import c_name, thread_kernel
+from .compiled import Kernel, c_name, thread_kernel
 from .ops import CasadiOps, NumpyOps
 from .robot import Robot
 
@@ -45,16 +45,38 @@ def jacobians(robot: Robot, z: np.ndarray) -> np.ndarray:
     return jac[0] if single else jac
 
 
+def _evaluate(kernel: Kernel, args: tuple[np.ndarray, ...]) -> list[np.ndarray]:
+    """Outputs of ``kernel`` at ``args`` as fresh arrays in the Function's shapes (column
+    vectors 1-D), after checking each argument's size."""
+    function = kernel.function
+    for k, (buffer, value) in enumerate(zip(kernel.inputs, args)):
+        value = np.asarray(value, dtype=float)
+        if value.size != buffer.size:
+            raise ValueError(f"'{function.name()}' argument {k + 1} needs {buffer.size} values, got shape {value.shape}")
+        buffer[:] = value.ravel(order="F")
+    kernel.call()
+    shapes = (function.size_out(k) for k in range(function.n_out()))
+    return [out.copy() if cols == 1 else out.reshape((rows, cols), order="F").copy() for out, (rows, cols) in zip(kernel.outputs, shapes)]
+
+
+def evaluate_at(robot: Robot, name: str, *args: np.ndarray) -> list[np.ndarray]:
+    """The outputs of the :class:`CasadiModel` Function ``name`` (``residual``, ``jacobian``,
+    ``length_jacobian``, ...) at one point, through a per-thread FunctionBuffer kernel: ~3 us a
+    call against ~35 us for calling the CasADi Function with numpy arguments, no compiler needed."""
+    kernel = thread_kernel(("model", name, robot), lambda: getattr(casadi_model(robot), name), compile=False)
+    return _evaluate(kernel, args)
+
+
 def residual_at(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Residual at one point through the compiled CasADi function of the same equations
-    (about 4x faster than the numpy path for a single vector)."""
-    return np.asarray(casadi_model(robot).residual(z, lengths)).reshape(-1)
+    """Residual at one point from the CasADi graph of the same equations (about 30x faster
+    than the numpy path for a single vector)."""
+    return evaluate_at(robot, "residual", z, lengths)[0]
 
 
 def jacobian_at(robot: Robot, z: np.ndarray) -> np.ndarray:
-    """Analytic Jacobian at one point through the compiled CasADi function (about 15x faster
-    than the numpy path for a single vector)."""
-    return np.asarray(casadi_model(robot).jacobian(z))
+    """Analytic Jacobian at one point from the CasADi graph (about 100x faster than the numpy
+    path for a single vector)."""
+    return evaluate_at(robot, "jacobian", z)[0]
 
 
 def deltas(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray | float:
@@ -103,11 +125,19 @@ def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
     return lengths[0] if single else lengths
 
 
+@lru_cache(maxsize=1)
+def _rotation_function() -> ca.Function:
+    """R(angles) as a CasADi Function, for single rotations (see :func:`rotation_matrix`)."""
+    angles = ca.SX.sym("angles", 3)
+    rot = equations.rotation(CasadiOps, angles[0], angles[1], angles[2])
+    return ca.Function("rotation", [angles], [ca.vertcat(*(ca.horzcat(*(ca.SX(e) for e in row)) for row in rot))])
+
+
 def rotation_matrix(angles: np.ndarray) -> np.ndarray:
     """R = Rx(theta) Ry(phi) Rz(psi), shape (3, 3) or (N, 3, 3)."""
     batch, single = _as_batch(angles, 3)
-    if len(batch) == 1:  # scalar arithmetic: ~10x faster than broadcasting arrays of one element
-        mat = np.array(equations.rotation(NumpyOps, *(float(a) for a in batch[0])), dtype=float)
+    if len(batch) == 1:  # one rotation: a FunctionBuffer call, ~10x faster than numpy's broadcasting
+        mat = _evaluate(thread_kernel("rotation", _rotation_function, compile=False), (batch[0],))[0]
         return mat if single else mat[None]
     rot = equations.rotation(NumpyOps, batch[:, 0], batch[:, 1], batch[:, 2])
     return np.stack([np.stack([np.broadcast_to(e, batch.shape[:1]) for e in row], -1) for row in rot], -2)

@@ -25,14 +25,19 @@ def position_error(z: np.ndarray, z_true: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(z)[:3] - np.asarray(z_true)[:3]))
 
 
+def rotation_angles(rot: np.ndarray, references: np.ndarray) -> np.ndarray:
+    """Rotation angles (rad, in [0, pi]) of R_ref^T R between one rotation matrix ``rot``
+    (3, 3) and each of the matrices ``references`` (N, 3, 3)."""
+    rel = np.einsum("nji,jk->nik", references, rot)
+    skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]], -1)
+    return np.arctan2(np.linalg.norm(skew, axis=-1) / 2, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
+
+
 def orientation_errors(z: np.ndarray, references: np.ndarray) -> np.ndarray:
     """Rotation angles (rad, in [0, pi]) of R_ref^T R between one answer z and every row of
     ``references`` (N, >= 6); 0 for Euler aliases of one rotation."""
     rot = model.rotation_matrix(np.asarray(z, dtype=float)[3:6])
-    refs = model.rotation_matrix(np.atleast_2d(np.asarray(references, dtype=float))[:, 3:6])
-    rel = np.einsum("nji,jk->nik", refs, rot)
-    skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]], -1)
-    return np.arctan2(np.linalg.norm(skew, axis=-1) / 2, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
+    return rotation_angles(rot, model.rotation_matrix(np.atleast_2d(np.asarray(references, dtype=float))[:, 3:6]))
 
 
 def orientation_error(z: np.ndarray, z_true: np.ndarray) -> float:
@@ -71,9 +76,8 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
     """Classify the equilibrium z: degenerate when dl/dq loses rank or the smallest reduced
     eigenvalue is within ``tol`` (relative to the Hessian's scale) of zero."""
     z = np.asarray(z, dtype=float)
-    cm = model.casadi_model(robot)
-    dl_dq = np.array(cm.length_jacobian(z))
-    hess = np.array(cm.lagrangian_hessian(z, z[6:]))
+    (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
+    (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
     _, sing, vt = np.linalg.svd(dl_dq)
     rank_tol = 1e-9 * max(1.0, sing[0])
     rank = int(np.sum(sing > rank_tol))
