@@ -7,6 +7,7 @@ methods can be compared by function evaluations as well as by time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -40,6 +41,30 @@ class EvaluationCounts:
         return self.jacobian_calls + self.jacobian_rows + self.external_jev
 
 
+@dataclass(frozen=True)
+class _Reach:
+    """What the reachability checks need of a robot, computed once per robot: each cable's
+    nearest and farthest span over the position box, anchor gaps and attachment spreads."""
+
+    nearest: np.ndarray
+    farthest: np.ndarray
+    gap: np.ndarray
+    spread: np.ndarray
+
+
+@lru_cache(maxsize=64)
+def _reach(robot: Robot) -> _Reach:
+    anchors, attachments = robot.anchors, robot.attachments
+    lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
+    corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
+    reach = np.linalg.norm(attachments, axis=1)
+    nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchors, anchors - hi)), axis=1) - reach
+    farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
+    gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=2)
+    spread = np.linalg.norm(attachments[:, None] - attachments[None], axis=2)
+    return _Reach(nearest, farthest, gap, spread)
+
+
 def validate_lengths(robot: Robot, lengths) -> np.ndarray:
     """Return the lengths as a float array or raise :class:`LengthsError` naming the problem.
 
@@ -55,32 +80,25 @@ def validate_lengths(robot: Robot, lengths) -> np.ndarray:
     n = robot.n_cables
     if arr.size != n:
         raise LengthsError(f"robot '{robot.name}' has {n} cables but {arr.size} lengths were given")
-    for i, value in enumerate(arr, start=1):
-        if not np.isfinite(value):
-            raise LengthsError(f"cable length l{i} is {value}; lengths must be finite numbers")
-        if value <= 0:
-            raise LengthsError(f"cable length l{i} = {value} must be positive")
-    anchors, attachments = robot.anchors, robot.attachments
-    lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
-    corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
-    reach = np.linalg.norm(attachments, axis=1)
-    nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchors, anchors - hi)), axis=1) - reach
-    farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
-    out_of_reach = np.flatnonzero((arr > farthest + 1e-9) | (arr < nearest - 1e-9))
+    if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+        i = int(np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))[0])
+        if not np.isfinite(arr[i]):
+            raise LengthsError(f"cable length l{i + 1} is {arr[i]}; lengths must be finite numbers")
+        raise LengthsError(f"cable length l{i + 1} = {arr[i]} must be positive")
+    reach = _reach(robot)
+    out_of_reach = np.flatnonzero((arr > reach.farthest + 1e-9) | (arr < reach.nearest - 1e-9))
     if out_of_reach.size:
         i = out_of_reach[0]
         raise LengthsError(
             f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
-            f"the cable spans {max(nearest[i], 0.0):.4g} to {farthest[i]:.4g} m"
+            f"the cable spans {max(reach.nearest[i], 0.0):.4g} to {reach.farthest[i]:.4g} m"
         )
-    gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=2)
-    span = arr[:, None] + arr[None] + np.linalg.norm(attachments[:, None] - attachments[None], axis=2)
-    too_short = np.argwhere(np.triu(span < gap - 1e-9, k=1))
+    too_short = np.argwhere(np.triu(arr[:, None] + arr[None] + reach.spread < reach.gap - 1e-9, k=1))
     if too_short.size:
         i, j = too_short[0]
         raise LengthsError(
             f"cable lengths l{i + 1} = {arr[i]:g} and l{j + 1} = {arr[j]:g} m are unreachable: "
-            f"their anchors are {gap[i, j]:.4g} m apart"
+            f"their anchors are {reach.gap[i, j]:.4g} m apart"
         )
     return arr
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scoring import orientation_errors
+from ..model import rotation_matrix
+from ..scoring import rotation_angles
 from .solve import EquilibriumSet
 
 GENERATING = "generating"
@@ -34,9 +35,8 @@ def _nearest(equilibria: EquilibriumSet, z: np.ndarray) -> tuple[int, float, flo
     """Index of the root nearest to z and its position and orientation distances."""
     if not equilibria.solutions:
         return -1, np.inf, np.inf
-    roots = np.array([root.z[:6] for root in equilibria.solutions])
-    pos = np.linalg.norm(roots[:, :3] - z[:3], axis=1)
-    rot = orientation_errors(z, roots)
+    pos = np.linalg.norm(equilibria.root_poses[:, :3] - z[:3], axis=1)
+    rot = rotation_angles(rotation_matrix(z[3:6]), equilibria.root_rotations)
     best = int(np.argmin(pos / POSITION_TOLERANCE + rot / ORIENTATION_TOLERANCE))
     return best, float(pos[best]), float(rot[best])
 

@@ -12,7 +12,7 @@ jumping), the largest residual and condition number, so that a gap is reported, 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -98,6 +98,17 @@ class EquilibriumSet:
     degenerate: bool = False
     message: str = ""
     max_residual: float = 0.0
+
+    @cached_property
+    def root_poses(self) -> np.ndarray:
+        """(k, 6) poses of ``solutions``, in their order (computed once: answers are matched to
+        the nearest root once per benchmark run)."""
+        return np.array([root.z[:6] for root in self.solutions], dtype=float).reshape(-1, 6)
+
+    @cached_property
+    def root_rotations(self) -> np.ndarray:
+        """(k, 3, 3) rotation matrices of :attr:`root_poses`."""
+        return model.rotation_matrix(self.root_poses[:, 3:6]).reshape(-1, 3, 3)
 
     @property
     def taut_certificate(self) -> Certificate:
