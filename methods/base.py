@@ -190,6 +190,7 @@ class Method:
         setup_time = 0.0
         if self._prepared_for is not problem.robot:
             t0 = time.perf_counter()
+            model.casadi_model(problem.robot)  # the robot's CasADi graph (~40 ms) is setup too
             self.setup(problem.robot)
             setup_time = time.perf_counter() - t0
             self._prepared_for = problem.robot
