@@ -34,12 +34,12 @@ def run_isolated(spec: RunSpec, kill_grace: float = DEFAULT_KILL_GRACE) -> dict[
     worker.assign(spec)
     while True:
         wait_for([worker])
-        row, replace = worker.collect()
+        rows, replace = worker.collect()
         if replace:
             worker.stop(force=True)
             _local.worker = None
-        if row is not None:
-            return row
+        if rows:
+            return rows[0]
 
 
 class DaskExecutor:

@@ -50,7 +50,8 @@ def _context() -> multiprocessing.context.BaseContext:
 
 
 class IsolatedWorker:
-    """One worker process, its pipe, and the run it is busy with."""
+    """One worker process, its pipe, and the runs sent to it: the first is running (or about
+    to), any others wait in the pipe (see :class:`LocalExecutor` on when a second is sent)."""
 
     def __init__(self, kill_grace: float = DEFAULT_KILL_GRACE):
         ctx = _context()
@@ -59,18 +60,26 @@ class IsolatedWorker:
         self.process = ctx.Process(target=serve, args=(child,), daemon=True)
         self.process.start()
         child.close()
-        self.spec: RunSpec | None = None
+        self.specs: deque[RunSpec] = deque()
         self.started = 0.0
         self.deadline = float("inf")
 
     @property
     def busy(self) -> bool:
-        return self.spec is not None
+        return bool(self.specs)
 
     def assign(self, spec: RunSpec) -> None:
-        """Send a run; its clock starts when the worker answers STARTED, after start-up."""
-        self.spec, self.started, self.deadline = spec, time.monotonic(), float("inf")
+        """Send a run; its clock starts when the worker answers STARTED, after start-up and
+        after the runs sent before it."""
+        if not self.specs:
+            self._clock_next()
+        self.specs.append(spec)
         self.conn.send(spec)
+
+    def _clock_next(self) -> None:
+        """The next run has not started yet: its start-up counts towards a crash's elapsed
+        time but not towards its time limit."""
+        self.started, self.deadline = time.monotonic(), float("inf")
 
     def elapsed(self) -> float:
         return time.monotonic() - self.started
@@ -78,32 +87,42 @@ class IsolatedWorker:
     def waitables(self) -> list[Any]:
         return [self.conn, self.process.sentinel]
 
-    def collect(self) -> tuple[dict[str, Any] | None, bool]:
-        """(the finished run's row or None, whether this worker is dead or killed and must be
-        replaced). Call after :func:`multiprocessing.connection.wait` on :meth:`waitables`."""
-        spec = self.spec
-        if spec is None:
-            return None, False
-        while self.conn.poll():
+    def collect(self) -> tuple[list[dict[str, Any]], bool]:
+        """(the rows of the runs that finished, whether this worker is dead or killed and must
+        be replaced, see :meth:`unstarted`). Call after
+        :func:`multiprocessing.connection.wait` on :meth:`waitables`."""
+        rows: list[dict[str, Any]] = []
+        while self.specs and self.conn.poll():
             try:
                 message = self.conn.recv()
             except (EOFError, OSError):
                 break
             if message == STARTED:
                 self.started = time.monotonic()
-                self.deadline = self.started + spec.time_limit + self.kill_grace
+                self.deadline = self.started + self.specs[0].time_limit + self.kill_grace
                 continue
-            self.spec = None
-            return message, False
+            self.specs.popleft()
+            self._clock_next()
+            rows.append(message)
+        if not self.specs:
+            return rows, False
+        spec = self.specs[0]
         if not self.process.is_alive():
-            self.spec = None
             message = f"the worker process died (exit code {self.process.exitcode})"
-            return failure_row(spec, CRASHED, message, self.elapsed()), True
-        if time.monotonic() >= self.deadline:
-            self.spec = None
+            status = CRASHED
+        elif time.monotonic() >= self.deadline:
             message = f"killed: the run ignored its time limit of {spec.time_limit:g} s (and {self.kill_grace:g} s of grace)"
-            return failure_row(spec, TIMEOUT, message, self.elapsed()), True
-        return None, False
+            status = TIMEOUT
+        else:
+            return rows, False
+        self.specs.popleft()
+        rows.append(failure_row(spec, status, message, self.elapsed()))
+        return rows, True
+
+    def unstarted(self) -> list[RunSpec]:
+        """The runs sent but never started, taken back from a dead worker to run elsewhere."""
+        specs, self.specs = list(self.specs), deque()
+        return specs
 
     def stop(self, force: bool = False) -> None:
         """End the process: politely when idle, by SIGKILL when ``force``d or busy."""
@@ -119,13 +138,6 @@ class IsolatedWorker:
         self.conn.close()
 
 
-def _assign_idle(workers: list[IsolatedWorker], queue: deque[RunSpec]) -> None:
-    """Give every idle worker the next pending run."""
-    for worker in workers:
-        if not worker.busy and queue:
-            worker.assign(queue.popleft())
-
-
 def wait_for(workers: list[IsolatedWorker]) -> None:
     """Block until a busy worker has news or the nearest deadline passes (at most a minute)."""
     busy = [w for w in workers if w.busy]
@@ -134,7 +146,14 @@ def wait_for(workers: list[IsolatedWorker]) -> None:
 
 
 class LocalExecutor:
-    """Runs on ``jobs`` local worker processes (default: all cores)."""
+    """Runs on ``jobs`` local worker processes (default: all cores).
+
+    A worker busy with a run of a method whose last run took under ``PREFETCH_BELOW`` seconds
+    is sent its next run as well, so microsecond methods do not wait for the pipe round trip
+    between runs; other runs are handed out one at a time, so the last runs of a benchmark
+    spread over all workers instead of queueing behind a slow one."""
+
+    PREFETCH_BELOW = 0.01
 
     def __init__(self, jobs: int | None = None, kill_grace: float = DEFAULT_KILL_GRACE):
         if jobs is not None and jobs < 1:
@@ -148,26 +167,40 @@ class LocalExecutor:
     def run(self, specs: Iterable[RunSpec]) -> Iterator[dict[str, Any]]:
         queue = deque(specs)
         workers = [IsolatedWorker(self.kill_grace) for _ in range(min(self.jobs, len(queue)))]
+        quick: set[str] = set()  # methods whose last run took under PREFETCH_BELOW
         try:
             while True:
-                _assign_idle(workers, queue)
+                self._assign(workers, queue, quick)
                 if not any(w.busy for w in workers):
                     return
                 wait_for(workers)
                 rows = []
                 for index, worker in enumerate(workers):
-                    row, replace = worker.collect()
-                    if row is not None:
-                        rows.append(row)
+                    finished, replace = worker.collect()
+                    rows.extend(finished)
                     if replace:
+                        queue.extendleft(reversed(worker.unstarted()))
                         worker.stop(force=True)
                         workers[index] = IsolatedWorker(self.kill_grace)
+                for row in rows:
+                    (quick.add if row["wall_time"] < self.PREFETCH_BELOW else quick.discard)(row["method"])
                 # hand out the next runs first, so the workers run while the caller stores rows
-                _assign_idle(workers, queue)
+                self._assign(workers, queue, quick)
                 yield from rows
         finally:
             for worker in workers:
                 worker.stop()
+
+    @staticmethod
+    def _assign(workers: list[IsolatedWorker], queue: deque[RunSpec], quick: set[str]) -> None:
+        """Give every idle worker the next pending run, then a second one to every worker whose
+        only run is of a quick method."""
+        for worker in workers:
+            if not worker.busy and queue:
+                worker.assign(queue.popleft())
+        for worker in workers:
+            if len(worker.specs) == 1 and worker.specs[0].method in quick and queue:
+                worker.assign(queue.popleft())
 
 
 def make_executor(kind: str = "local", *, jobs: int | None = None, scheduler: str | None = None, workers: int | None = None) -> Executor:
