@@ -70,13 +70,17 @@ class RunSpec:
 
 
 def compact_history(history: list[float], history_nfev: list[int]) -> str:
-    """Best Delta so far vs iteration and nfev, thinned to at most HISTORY_POINTS points
-    (log-spaced in the iteration, first and last kept), as JSON ``[[iteration, nfev, delta], ...]``."""
+    """Best Delta so far vs iteration and nfev, as JSON ``[[iteration, nfev, delta], ...]``:
+    every point of a history of at most HISTORY_POINTS, else that many log-spaced in the
+    iteration (first and last kept)."""
     if not history:
         return "[]"
     best = np.minimum.accumulate(np.asarray(history, dtype=float))
     nfev = list(history_nfev) + [history_nfev[-1] if history_nfev else 0] * (len(best) - len(history_nfev))
-    picks = np.unique(np.geomspace(1, len(best), num=min(HISTORY_POINTS, len(best))).round().astype(int)) - 1
+    if len(best) <= HISTORY_POINTS:
+        picks = range(len(best))
+    else:
+        picks = np.unique(np.geomspace(1, len(best), num=HISTORY_POINTS).round().astype(int)) - 1
     return json.dumps([[int(i + 1), int(nfev[i]), float(best[i])] for i in picks])
 
 

@@ -65,6 +65,11 @@ def test_compact_history_keeps_the_best_delta_and_the_end_points():
     assert np.all(np.diff(points[:, 0]) > 0)
 
 
+def test_compact_history_keeps_every_point_of_a_short_history():
+    points = json.loads(compact_history([4.0, 6.0, 1.0] * 10, list(range(1, 31))))
+    assert [p[0] for p in points] == list(range(1, 31)) and [p[2] for p in points[:4]] == [4.0, 4.0, 1.0, 1.0]
+
+
 def test_convergence_grid_holds_the_best_delta_between_points():
     run = np.array([[1, 10, 1.0], [2, 20, 0.1], [3, 40, 0.01]])
     grid = np.array([5, 10, 15, 20, 39, 40, 1000])
