@@ -4,27 +4,55 @@ All runs share one loaded quick suite, warmed by a first run of ``newton`` (work
 kernel cache, and the runner's equilibrium labels of the 11 cases, which are computed once per
 suite object and recorded here as ``labelling``), so the figures are the per-run costs:
 
-* overhead per run: ``newton`` (microsecond solves) on one worker, with 1 and 5 repeats;
-  (wall - time inside Method.solve) grows by the overhead of each extra run, so the slope
-  excludes the fixed start-up;
+* overhead per run: ``newton`` (microsecond solves) on one worker, OVERHEAD_REPEATS repeats of
+  every case; the runner's clock notes when each row reaches it, and the steady-state cycle
+  (last arrival - first arrival, less the time inside Method.solve of the runs in between, over
+  their number) is the harness's cost of one more run. Start-up, which varies by some 0.2 s from
+  one benchmark to the next, comes before the first arrival and so cannot blur it;
 * parallel efficiency: the whole quick suite (every method) on 1 and on 2 workers, T1 / (2 T2).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from benchmarks.executor import Executor, LocalExecutor
+from benchmarks.records import RunSpec
 from benchmarks.runner import run_suite
 from benchmarks.storage import load_runs
 from benchmarks.suites import Suite, load_suite
 
 pytestmark = pytest.mark.harness
 
-#: repeats of the cheap-method runs whose difference gives the per-run overhead
-OVERHEAD_REPEATS = (1, 5)
+#: repeats of every quick-suite case in the overhead benchmark (671 newton runs)
+OVERHEAD_REPEATS = 61
+
+
+class ArrivalClock:
+    """An executor that passes on another's rows and notes when each reached the runner (the
+    runner stores a row before it asks for the next, so consecutive arrivals are one full cycle)."""
+
+    def __init__(self, inner: Executor):
+        self.inner = inner
+        self.arrivals: list[float] = []
+
+    def describe(self) -> dict[str, Any]:
+        return self.inner.describe()
+
+    def run(self, specs: Iterable[RunSpec]) -> Iterator[dict[str, Any]]:
+        for row in self.inner.run(specs):
+            self.arrivals.append(time.perf_counter())
+            yield row
+
+
+def _inside(runs) -> Any:
+    """Seconds each run spent inside Method.solve (its solve plus any setup)."""
+    return runs["wall_time"] + runs["setup_time"].fillna(0.0)
 
 
 def _timed_suite(suite: Suite, out: Path, **options) -> tuple[float, float, int, float]:
@@ -33,9 +61,20 @@ def _timed_suite(suite: Suite, out: Path, **options) -> tuple[float, float, int,
     start = time.perf_counter()
     folder = run_suite(suite, out=out, progress=False, command=["bench_harness"], **options)
     wall = time.perf_counter() - start
-    runs = load_runs(folder)
-    inside = runs["wall_time"] + runs["setup_time"].fillna(0.0)
-    return wall, float(inside.sum()), len(runs), float(inside.max())
+    inside = _inside(load_runs(folder))
+    return wall, float(inside.sum()), len(inside), float(inside.max())
+
+
+def _steady_overhead(suite: Suite, out: Path) -> tuple[float, int, float]:
+    """(harness seconds per run in the steady state, runs, wall seconds outside that state)."""
+    clock = ArrivalClock(LocalExecutor(jobs=1))
+    start = time.perf_counter()
+    folder = run_suite(suite, out=out, methods=["newton"], repeats=OVERHEAD_REPEATS, executor=clock, progress=False, command=["bench_harness"])
+    wall = time.perf_counter() - start
+    inside = _inside(load_runs(folder))  # rows in arrival order: runs.csv is appended as they come
+    cycles = len(clock.arrivals) - 1
+    per_run = (clock.arrivals[-1] - clock.arrivals[0] - float(inside.iloc[1:].sum())) / cycles
+    return per_run, len(inside), wall - float(inside.sum()) - cycles * per_run
 
 
 @pytest.fixture(scope="module")
@@ -48,14 +87,8 @@ def quick(tmp_path_factory) -> tuple[Suite, float]:
 
 def test_harness_overhead_per_run(benchmark, tmp_path, quick):
     suite, labelling = quick
-    few = _timed_suite(suite, tmp_path / "few", methods=["newton"], repeats=OVERHEAD_REPEATS[0], jobs=1)
-    many = benchmark.pedantic(
-        _timed_suite, args=(suite, tmp_path / "many"), kwargs=dict(methods=["newton"], repeats=OVERHEAD_REPEATS[1], jobs=1), rounds=1
-    )
-    overhead = ((many[0] - many[1]) - (few[0] - few[1])) / (many[2] - few[2])
-    benchmark.extra_info.update(
-        figure="harness-overhead", overhead_per_run=overhead, runs=many[2], fixed=few[0] - few[1], labelling=labelling
-    )
+    per_run, runs, fixed = benchmark.pedantic(_steady_overhead, args=(suite, tmp_path / "overhead"), rounds=1)
+    benchmark.extra_info.update(figure="harness-overhead", overhead_per_run=per_run, runs=runs, fixed=fixed, labelling=labelling)
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
