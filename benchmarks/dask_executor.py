@@ -21,6 +21,7 @@ from problem.errors import CdprError
 
 from .executor import DEFAULT_KILL_GRACE, IsolatedWorker, wait_for
 from .records import CRASHED, RunSpec, failure_row
+from .worker import THREADS_PER_RUN
 
 _local = threading.local()
 
@@ -64,7 +65,7 @@ class DaskExecutor:
 
     def describe(self) -> dict[str, Any]:
         where = dict(scheduler=self.scheduler) if self.scheduler else dict(local_cluster_workers=self.workers)
-        return dict(kind="dask", kill_grace=self.kill_grace, **where)
+        return dict(kind="dask", kill_grace=self.kill_grace, threads_per_run=THREADS_PER_RUN, **where)
 
     def _client(self):
         import dask

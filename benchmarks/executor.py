@@ -21,7 +21,7 @@ from typing import Any, Protocol
 from problem.errors import CdprError
 
 from .records import CRASHED, TIMEOUT, RunSpec, failure_row
-from .worker import STARTED, serve
+from .worker import STARTED, THREADS_PER_RUN, serve
 
 #: seconds a run may overrun its own time limit (scoring, setup) before it is killed
 DEFAULT_KILL_GRACE = 5.0
@@ -162,7 +162,7 @@ class LocalExecutor:
         self.kill_grace = kill_grace
 
     def describe(self) -> dict[str, Any]:
-        return dict(kind="local", jobs=self.jobs, kill_grace=self.kill_grace)
+        return dict(kind="local", jobs=self.jobs, kill_grace=self.kill_grace, threads_per_run=THREADS_PER_RUN)
 
     def run(self, specs: Iterable[RunSpec]) -> Iterator[dict[str, Any]]:
         queue = deque(specs)

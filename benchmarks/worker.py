@@ -3,18 +3,22 @@
 A worker keeps one method instance per (method, parameters) and one robot object per distinct
 robot, so one-off setup (e.g. building an NLP) is paid once per worker and recorded as the
 ``setup_time`` of that worker's first run, as :meth:`methods.base.Method.solve` intends.
-Exceptions never escape: they become a row with status ``error``.
+Exceptions never escape: they become a row with status ``error``. A worker's BLAS and OpenMP
+pools are capped at THREADS_PER_RUN threads (recorded in meta.json under ``executor``).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import time
 import traceback
 from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any
+
+from threadpoolctl import threadpool_limits
 
 from methods.base import Method
 from problem.dk import DKProblem
@@ -57,9 +61,24 @@ def execute(spec: RunSpec) -> dict[str, Any]:
 STARTED = "started"
 
 
+#: BLAS / OpenMP threads a run may use: one, so that N workers on N cores do not oversubscribe
+#: them (OpenBLAS starts one thread per core in every process) and a method's time does not
+#: depend on how many threads its worker's libraries happened to start
+THREADS_PER_RUN = 1
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def limit_threads() -> None:
+    """Cap this process's BLAS / OpenMP thread pools, the loaded ones now and the ones that
+    libraries start later (they read the environment)."""
+    os.environ.update({name: str(THREADS_PER_RUN) for name in _THREAD_VARIABLES})
+    threadpool_limits(limits=THREADS_PER_RUN)
+
+
 def serve(conn: Connection) -> None:
     """Worker-process loop: receive a spec, answer STARTED (the run's clock starts now, after
     this process finished starting up), then send its row; stop on ``None`` or a closed pipe."""
+    limit_threads()
     while True:
         try:
             spec = conn.recv()

@@ -1,14 +1,19 @@
 """The local executor's hand-out of runs: a second run sent ahead to a worker busy with a quick
-method is never lost when that worker dies, and slow methods are handed out one at a time."""
+method is never lost when that worker dies, and slow methods are handed out one at a time; and
+every run gets one BLAS / OpenMP thread."""
 
 from __future__ import annotations
 
+import os
 from collections import deque
 from multiprocessing.connection import wait
+
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from benchmarks.executor import IsolatedWorker, LocalExecutor
 from benchmarks.records import CRASHED
 from benchmarks.runner import method_entries, plan_runs
+from benchmarks.worker import THREADS_PER_RUN, limit_threads
 from tests.toy_methods import KILL_GRACE, Crashes, Midpoint, SecondMidpoint
 
 pytest_plugins = ["tests.harness_fixtures"]
@@ -64,3 +69,14 @@ def test_only_a_worker_busy_with_a_quick_method_gets_a_second_run(small_suite):
     LocalExecutor._assign([quick_worker, slow_worker], queue, {Midpoint.name})
     assert quick_worker.specs == [quick_spec, pending[0]] and slow_worker.specs == [slow_spec]
     assert list(queue) == pending[1:]
+
+
+
+def test_a_worker_caps_every_thread_pool_at_one(monkeypatch):
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.setenv(name, "2")  # restored after the test, as are the pools below
+    with threadpool_limits(limits=2):  # as OpenBLAS starts on a 2-core machine
+        assert max(pool["num_threads"] for pool in threadpool_info()) == 2
+        limit_threads()
+        assert {pool["num_threads"] for pool in threadpool_info()} == {THREADS_PER_RUN} == {1}
+        assert os.environ["OMP_NUM_THREADS"] == os.environ["OPENBLAS_NUM_THREADS"] == "1"
