@@ -9,11 +9,13 @@ suite object and recorded here as ``labelling``), so the figures are the per-run
   (last arrival - first arrival, less the time inside Method.solve of the runs in between, over
   their number) is the harness's cost of one more run. Start-up, which varies by some 0.2 s from
   one benchmark to the next, comes before the first arrival and so cannot blur it;
-* parallel efficiency: the whole quick suite (every method) on 1 and on 2 workers, T1 / (2 T2).
+* parallel efficiency: the whole quick suite (every method) SUITE_ROUNDS times on 1 and on 2
+  workers, T1 / (2 T2) of the median wall times.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -31,6 +33,9 @@ pytestmark = pytest.mark.harness
 
 #: repeats of every quick-suite case in the overhead benchmark (671 newton runs)
 OVERHEAD_REPEATS = 61
+#: runs of the whole quick suite per worker count (the efficiency uses the median wall times:
+#: one run of the pair moves by 10 % when the virtual machine's host is busy)
+SUITE_ROUNDS = 3
 
 
 class ArrivalClock:
@@ -94,5 +99,11 @@ def test_harness_overhead_per_run(benchmark, tmp_path, quick):
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_quick_suite_wall_time(benchmark, tmp_path, quick, jobs):
     suite, _ = quick
-    wall, inside, runs, longest = benchmark.pedantic(_timed_suite, args=(suite, tmp_path / f"jobs{jobs}"), kwargs=dict(jobs=jobs), rounds=1)
-    benchmark.extra_info.update(figure="quick-suite", jobs=jobs, runs=runs, inside=inside, longest=longest)
+    rounds: list[tuple[float, float, int, float]] = []
+
+    def one_round() -> None:
+        rounds.append(_timed_suite(suite, tmp_path / f"jobs{jobs}-{len(rounds)}", jobs=jobs))
+
+    benchmark.pedantic(one_round, rounds=SUITE_ROUNDS)
+    _, inside, runs, longest = zip(*rounds)
+    benchmark.extra_info.update(figure="quick-suite", jobs=jobs, runs=runs[0], inside=statistics.median(inside), longest=max(longest))

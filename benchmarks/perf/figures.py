@@ -105,6 +105,10 @@ def _harness_lines(table: dict) -> list[str]:
                 f"  time inside Method.solve: {one['inside']:.1f} s on 1 worker, {two['inside']:.1f} s on 2 "
                 f"(more means the 2 workers slowed each other: shared cores); longest run {two['longest']:.1f} s"
             )
+            lines.append(
+                f"  the 2 workers were busy {100 * two['inside'] / (2 * two['median']):.0f} % of the wall time (the harness's "
+                f"share); time inside the runs {100 * (two['inside'] / one['inside'] - 1):+.0f} % against 1 worker (the machine's share)"
+            )
     return lines
 
 
