@@ -1,11 +1,13 @@
 """pytest-benchmark suite of cdpr-bench (docs/performance.md): collects the ``bench_*.py`` files
 of this folder (the default ``pytest`` run never comes here: its testpaths are ``tests``) and
-prints the performance figures of :mod:`benchmarks.perf.figures` after the benchmark table."""
+prints the performance figures of :mod:`benchmarks.perf.figures` after the benchmark table.
+Everything runs with one BLAS / OpenMP thread (:func:`benchmarks.worker.limit_threads`)."""
 
 from __future__ import annotations
 
 import pytest
 
+from benchmarks.worker import limit_threads
 from problem.dk import DKProblem
 from problem.poses import PAPER_LENGTHS
 from problem.robot import load_robot
@@ -18,6 +20,10 @@ _RESULTS: dict = {}
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "harness: benchmarks of the harness (minutes; run without taskset)")
+    # one BLAS / OpenMP thread, as in the harness's workers: what a benchmarked run costs there,
+    # and the same with or without taskset (pinned to one core, 2 OpenBLAS threads made paper-ga
+    # 57-72 % slower)
+    limit_threads()
 
 
 def pytest_collect_file(parent, file_path):
