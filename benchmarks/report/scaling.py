@@ -34,6 +34,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
     text = (
         f"One run per case of {scaling['method']} capped at {scaling['max_iterations']} iterations, first N cases "
         f"of the standard suite, end-to-end (worker start-up and storage included); measured {scaling['measured']} "
-        "on the machine in the environment section, which other work shared. Efficiency = T1 / (2 T2)."
+        "on the machine in the environment section, whatever else it ran at the time included. "
+        "Each figure is one measurement. Efficiency = T1 / (2 T2)."
     )
     return Section("scaling", "Scaling (cases, workers, executors)", text, table=shown, figure=fig)
