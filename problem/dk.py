@@ -80,8 +80,9 @@ def validate_lengths(robot: Robot, lengths) -> np.ndarray:
     n = robot.n_cables
     if arr.size != n:
         raise LengthsError(f"robot '{robot.name}' has {n} cables but {arr.size} lengths were given")
-    if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
-        i = int(np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))[0])
+    invalid = np.flatnonzero(~(np.isfinite(arr) & (arr > 0)))
+    if invalid.size:
+        i = int(invalid[0])
         if not np.isfinite(arr[i]):
             raise LengthsError(f"cable length l{i + 1} is {arr[i]}; lengths must be finite numbers")
         raise LengthsError(f"cable length l{i + 1} = {arr[i]} must be positive")
