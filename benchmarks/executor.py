@@ -183,7 +183,10 @@ class LocalExecutor:
                         worker.stop(force=True)
                         workers[index] = IsolatedWorker(self.kill_grace)
                 for row in rows:
-                    (quick.add if row["wall_time"] < self.PREFETCH_BELOW else quick.discard)(row["method"])
+                    if row["wall_time"] < self.PREFETCH_BELOW:
+                        quick.add(row["method"])
+                    else:
+                        quick.discard(row["method"])
                 # hand out the next runs first, so the workers run while the caller stores rows
                 self._assign(workers, queue, quick)
                 yield from rows
