@@ -1,13 +1,27 @@
 """Turn a CasADi Function into a kernel callable from Python at the cost of one ctypes call.
 
 The C code is CasADi's own code generation of the Function (so the physics stays the one in
-:mod:`problem.model`); gcc builds it into a shared library, cached under a cache directory by
-the hash of the generated source, so a robot is compiled once per machine and concurrent
-workers share the library. Without a C compiler the kernel falls back to CasADi's SX virtual
-machine (correct, slower) and says so with a :class:`CompilerWarning`. A kernel built with
-``compile=False`` runs on the virtual machine on purpose: through CasADi's FunctionBuffer that
-costs ~1 us a call for small functions (against ~35 us for ``Function.__call__`` with numpy
-arguments) and needs no compiler, so :mod:`problem.model` evaluates single points that way.
+:mod:`problem.model`); gcc builds it into a shared library, cached by the hash of the generated
+source, so a robot is compiled once per machine and concurrent workers share the library. Without
+a C compiler the kernel falls back to CasADi's SX virtual machine (correct, slower) and says so
+with a :class:`CompilerWarning`. A kernel built with ``compile=False`` runs on the virtual
+machine on purpose: through CasADi's FunctionBuffer that costs ~1 us a call for small functions
+(against ~35 us for ``Function.__call__`` with numpy arguments) and needs no compiler, so
+:mod:`problem.model` evaluates single points that way.
+
+Loading a shared library runs its code (constructors), so the cache trusts nothing by its name:
+
+* the cache folder (``$CDPR_BENCH_CACHE``, default ``~/.cache/cdpr-bench/kernels``) is used only
+  if it is the user's own and not writable by group or others; folders it creates are 0700.
+  Otherwise a private temporary folder serves this process and a :class:`CacheWarning` says why;
+* every library is compiled in a private temporary folder, signed with an HMAC-SHA256 of its
+  name and bytes under a per-user secret key, and renamed into place beside its signature. The
+  key lives apart from the cache (``$CDPR_BENCH_KEY``, default ``~/.config/cdpr-bench/kernel.key``,
+  a 0600 file of the user's, in a folder with the same rule), so whoever can write the cache
+  cannot sign a library; a key that cannot be kept safely is replaced by one for this process;
+* before loading, the library's bytes are read once, checked against the signature, and the very
+  bytes checked are loaded (from a fresh private copy), so nothing swapped in after the check
+  runs. A library that fails the check is never loaded: it is compiled again (with a warning).
 
 A :class:`Kernel` owns one numpy buffer per input and output; callers write the inputs in
 place, call :meth:`Kernel.call` and read the outputs in place, so nothing is allocated per call.
@@ -17,11 +31,14 @@ one kernel per thread (threaded Dask workers must not share buffers).
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
+import hmac
 import os
 import re
 import shutil
+import stat
 import subprocess
 import tempfile
 import threading
@@ -34,6 +51,9 @@ import numpy as np
 
 #: environment variable naming the cache directory of compiled kernels
 CACHE_ENV = "CDPR_BENCH_CACHE"
+#: environment variable naming the file of the per-user key that signs compiled kernels
+KEY_ENV = "CDPR_BENCH_KEY"
+KEY_BYTES = 32
 #: environment variable naming the C compiler (default: ``cc``, then ``gcc``)
 COMPILER_ENV = "CC"
 COMPILE_FLAGS = ("-O3", "-shared", "-fPIC")  # no -march=native: a shared cache may serve other CPUs
@@ -43,10 +63,129 @@ class CompilerWarning(UserWarning):
     """No usable C compiler: the kernel runs on CasADi's (slower) SX virtual machine."""
 
 
+class CacheWarning(UserWarning):
+    """The kernel cache, its key or a library in it is not trustworthy: something private is used instead."""
+
+
 def cache_dir() -> Path:
-    """Where compiled kernels live: ``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench/kernels``."""
+    """Where compiled kernels should live: ``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench/kernels``
+    (used only if private, see :func:`private_folder`)."""
     root = os.environ.get(CACHE_ENV)
     return Path(root) if root else Path.home() / ".cache" / "cdpr-bench" / "kernels"
+
+
+def key_path() -> Path:
+    """The per-user signing key: ``$CDPR_BENCH_KEY`` or ``~/.config/cdpr-bench/kernel.key``."""
+    path = os.environ.get(KEY_ENV)
+    return Path(path) if path else Path.home() / ".config" / "cdpr-bench" / "kernel.key"
+
+
+def _not_private(info: os.stat_result, kind: str, mask: int = 0o022) -> str | None:
+    """Why a file or folder with status ``info`` is not the user's alone (None if it is):
+    another owner, another kind, or a permission bit of ``mask`` (default: group/other write)."""
+    is_kind = stat.S_ISDIR(info.st_mode) if kind == "folder" else stat.S_ISREG(info.st_mode)
+    if not is_kind:
+        return f"is not a {kind}"
+    if info.st_uid != os.geteuid():
+        return f"is owned by uid {info.st_uid}, not by you (uid {os.geteuid()})"
+    if info.st_mode & mask:
+        return f"has mode {stat.S_IMODE(info.st_mode):o}: open to group or others"
+    return None
+
+
+def _make_folders(path: Path) -> None:
+    """Create ``path`` and its missing parents, each with mode 0700 (``os.makedirs`` would give
+    the parents the umask's mode)."""
+    for folder in [*reversed(path.parents), path]:
+        if not folder.exists():
+            try:
+                os.mkdir(folder, 0o700)
+            except FileExistsError:  # made by a concurrent process meanwhile
+                pass
+
+
+#: refused folder -> the private temporary folder standing in for it in this process
+_stand_ins: dict[Path, Path] = {}
+
+
+def private_folder(path: Path) -> Path:
+    """``path`` (created 0700 if missing) if it is the user's own and not writable by group or
+    others; otherwise, with a :class:`CacheWarning`, a private temporary folder removed at exit."""
+    try:
+        _make_folders(path)
+        problem = _not_private(os.stat(path), "folder")
+    except OSError as exc:
+        problem = f"cannot be used ({exc.strerror})"
+    if problem is None:
+        return path
+    if path not in _stand_ins:
+        _stand_ins[path] = Path(tempfile.mkdtemp(prefix="cdpr-bench-kernels-"))
+        atexit.register(shutil.rmtree, _stand_ins[path], ignore_errors=True)
+        message = f"kernel folder {path} {problem}: using the private folder {_stand_ins[path]} instead"
+        warnings.warn(message, CacheWarning, stacklevel=3)
+    return _stand_ins[path]
+
+
+def _read_private(path: Path, limit: int, mask: int = 0o022) -> bytes:
+    """At most ``limit`` bytes of ``path``, read through one descriptor that refuses symbolic
+    links, if the file is the user's regular file without the permission bits ``mask``
+    (OSError otherwise)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        problem = _not_private(os.fstat(fd), "file", mask)
+        if problem:
+            raise PermissionError(f"{path} {problem}")
+        with os.fdopen(os.dup(fd), "rb") as stream:
+            return stream.read(limit + 1)[:limit]
+    finally:
+        os.close(fd)
+
+
+def _create_key(path: Path) -> None:
+    """Write a fresh random key to ``path`` (mode 0600 from the start) unless one exists; linking
+    a finished file into place is atomic, so concurrent first users agree on one key."""
+    spare = path.with_name(f".{path.name}-{os.getpid()}-{threading.get_ident()}")
+    fd = os.open(spare, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            stream.write(os.urandom(KEY_BYTES))
+        os.link(spare, path)
+    except FileExistsError:
+        pass
+    finally:
+        spare.unlink()
+
+
+#: key file -> its key (read once per process)
+_keys: dict[Path, bytes] = {}
+
+
+def signing_key() -> bytes:
+    """The user's secret key for signing kernels (:func:`key_path`, made on first use). A key
+    that cannot be kept private (its folder or file open to others, or unusable) is replaced by a
+    random key of this process alone, with a :class:`CacheWarning`: libraries cached before are
+    then compiled again, never trusted."""
+    path = key_path()
+    if path not in _keys:
+        try:
+            if private_folder(path.parent) != path.parent:
+                raise PermissionError(f"folder {path.parent} is not private")
+            if not path.exists():
+                _create_key(path)
+            key = _read_private(path, KEY_BYTES, mask=0o077)
+            if len(key) != KEY_BYTES:
+                raise OSError(f"{path} does not hold a {KEY_BYTES}-byte key")
+        except OSError as exc:
+            message = f"kernel signing key: {exc}; signing with a key of this process only"
+            warnings.warn(message, CacheWarning, stacklevel=2)
+            key = os.urandom(KEY_BYTES)
+        _keys[path] = key
+    return _keys[path]
+
+
+def signature(name: str, data: bytes, key: bytes) -> str:
+    """HMAC-SHA256 of a library's file name and bytes under ``key`` (hex)."""
+    return hmac.new(key, name.encode() + b"\0" + data, hashlib.sha256).hexdigest()
 
 
 def find_compiler() -> str | None:
@@ -66,25 +205,88 @@ def _generate_source(function: ca.Function) -> str:
     """CasADi's C code of ``function``, written in a private temporary folder (never the working
     directory, which concurrent workers share)."""
     with tempfile.TemporaryDirectory() as tmp:
-        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"})
+        options = {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"}
+        generator = ca.CodeGenerator(f"{function.name()}.c", options)
         generator.add(function)
         return Path(generator.generate(f"{tmp}{os.sep}")).read_text()
 
 
-def build_library(function: ca.Function, compiler: str) -> Path:
-    """Generate, compile (once per source hash) and return the path of the shared library."""
-    source = _generate_source(function)
+#: largest library the cache reads (a kernel is ~100 kB; anything much larger is not one of ours)
+MAX_LIBRARY_BYTES = 64 << 20
+
+
+def library_path(name: str, source: str) -> Path:
+    """Where the library compiled from ``source`` is cached: named by the hash of the source
+    and the flags (the name says which source it claims to be; the signature says it is)."""
     digest = hashlib.sha256((source + " ".join(COMPILE_FLAGS)).encode()).hexdigest()[:16]
-    target = cache_dir() / f"{function.name()}-{digest}.so"
-    if target.exists():
-        return target
-    target.parent.mkdir(parents=True, exist_ok=True)
+    return private_folder(cache_dir()) / f"{name}-{digest}.so"
+
+
+def _verified_bytes(target: Path, key: bytes) -> bytes | None:
+    """The bytes of the cached library ``target`` if its signature file vouches for exactly
+    them; None when there is no library yet or it fails the check (then with a warning)."""
+    if not target.exists():
+        return None
+    try:
+        data = _read_private(target, MAX_LIBRARY_BYTES)
+        recorded = _read_private(target.with_name(target.name + ".sig"), 64).decode("ascii", "replace")
+    except OSError as exc:
+        problem = str(exc)
+    else:
+        if hmac.compare_digest(recorded, signature(target.name, data, key)):
+            return data
+        problem = "does not match its signature"
+    message = f"cached kernel {target.name} is not trusted ({problem}): compiling it again"
+    warnings.warn(message, CacheWarning, stacklevel=4)
+    return None
+
+
+def _compile(source: str, compiler: str, target: Path, key: bytes) -> bytes:
+    """Compile ``source`` in a private temporary folder beside ``target``, sign it and rename
+    library and signature into place (atomic: concurrent builders each leave a consistent pair or
+    a mismatch that the next load rebuilds); return the bytes this call compiled."""
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        src, lib = Path(tmp) / "kernel.c", Path(tmp) / "kernel.so"
+        src, lib, sig = Path(tmp) / "kernel.c", Path(tmp) / "kernel.so", Path(tmp) / "kernel.sig"
         src.write_text(source)
-        subprocess.run([compiler, *COMPILE_FLAGS, str(src), "-o", str(lib), "-lm"], check=True, capture_output=True, text=True)
-        os.replace(lib, target)  # atomic: concurrent builders of the same kernel agree
-    return target
+        command = [compiler, *COMPILE_FLAGS, str(src), "-o", str(lib), "-lm"]
+        subprocess.run(command, check=True, capture_output=True, text=True)
+        data = lib.read_bytes()
+        sig.write_text(signature(target.name, data, key))
+        os.replace(sig, target.with_name(target.name + ".sig"))
+        os.replace(lib, target)
+    return data
+
+
+#: paths this process has dlopen-ed (the loader would hand back the old library for a reused name)
+_loaded_paths: set[str] = set()
+
+
+def _load_bytes(data: bytes, folder: Path) -> ctypes.CDLL:
+    """dlopen exactly ``data``, from a fresh private file in ``folder`` removed once mapped (a
+    folder of ours rather than /tmp, which may be mounted noexec)."""
+    while True:
+        fd, path = tempfile.mkstemp(suffix=".so", dir=folder)
+        if path not in _loaded_paths:
+            break
+        os.close(fd)
+    _loaded_paths.add(path)
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            stream.write(data)
+        return ctypes.CDLL(path)
+    finally:
+        os.unlink(path)
+
+
+def load_library(source: str, name: str, compiler: str) -> ctypes.CDLL:
+    """The shared library of the C ``source``, cached under ``name`` and the source's hash: the
+    cached one if its signature verifies, else compiled now; loaded only after the check."""
+    target = library_path(name, source)
+    key = signing_key()
+    data = _verified_bytes(target, key)
+    if data is None:
+        data = _compile(source, compiler, target, key)
+    return _load_bytes(data, target.parent)
 
 
 class Kernel:
@@ -108,18 +310,20 @@ class Kernel:
         compiler = find_compiler() if compile else None
         if compiler is None:
             if compile:
-                warnings.warn(f"no C compiler found: kernel '{function.name()}' runs on CasADi's SX virtual machine", CompilerWarning, stacklevel=2)
+                message = f"no C compiler found: kernel '{function.name()}' runs on CasADi's SX virtual machine"
+                warnings.warn(message, CompilerWarning, stacklevel=2)
             self._bind_virtual_machine()
             return
         try:
-            self._bind(build_library(function, compiler))
+            self._bind(load_library(_generate_source(function), function.name(), compiler))
         except (OSError, subprocess.CalledProcessError) as exc:
             detail = getattr(exc, "stderr", "") or str(exc)
-            warnings.warn(f"compiling kernel '{function.name()}' failed ({detail.strip()[:200]}); using CasADi's SX virtual machine", CompilerWarning, stacklevel=2)
+            message = f"compiling kernel '{function.name()}' failed ({detail.strip()[:200]}); "
+            message += "using CasADi's SX virtual machine"
+            warnings.warn(message, CompilerWarning, stacklevel=2)
             self._bind_virtual_machine()
 
-    def _bind(self, library: Path) -> None:
-        lib = ctypes.CDLL(str(library))
+    def _bind(self, lib: ctypes.CDLL) -> None:
         name = self.function.name()
         sizes = [ctypes.c_longlong() for _ in range(4)]
         getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes))

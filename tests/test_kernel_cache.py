@@ -1,0 +1,134 @@
+"""The kernel cache never runs a library it did not compile and sign, and is used only when the
+folder is the user's alone (problem.compiled): planted libraries, foreign or open folders."""
+
+import ctypes
+import os
+import stat
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from methods.local import deterministic_start
+from methods.newton import NewtonSolver
+from problem import compiled
+from problem.compiled import CacheWarning, Kernel
+from problem.dk import DKProblem
+from tests.paper_reference import PAPER_LENGTHS
+
+#: a library whose constructor leaves a marker file: proof that its code ran
+PLANTED_SOURCE = r"""
+#include <stdio.h>
+#include <stdlib.h>
+__attribute__((constructor)) static void planted(void) {
+    FILE *marker = fopen(getenv("CDPR_TEST_MARKER"), "w");
+    if (marker) { fputs("ran", marker); fclose(marker); }
+}
+"""
+
+
+@pytest.fixture
+def private_cache(tmp_path, monkeypatch):
+    """A fresh cache and key of the test's own, and no kernel kept from earlier tests."""
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(compiled.KEY_ENV, str(tmp_path / "config" / "kernel.key"))
+    monkeypatch.setenv("CDPR_TEST_MARKER", str(tmp_path / "marker"))
+    monkeypatch.setattr(compiled, "_per_thread", type("Fresh", (), {})())
+    return tmp_path
+
+
+def _doubler() -> ca.Function:
+    x = ca.SX.sym("x", 2)
+    return ca.Function("cache_test_double", [x], [2 * x])
+
+
+def _plant(target, tmp_path):
+    """Compile the constructor library and put it where the cache looks for ``target``."""
+    source = tmp_path / "planted.c"
+    source.write_text(PLANTED_SOURCE)
+    os.system(f"cc -shared -fPIC {source} -o {target}")
+    assert target.exists()
+
+
+def test_a_planted_library_never_runs_and_the_solve_still_works(private_cache, paper):
+    marker = private_cache / "marker"
+    NewtonSolver(paper)  # the genuine kernel, compiled and signed into the cache
+    (library,) = (private_cache / "cache").glob("newton_step_paper-*.so")
+    genuine_signature = library.with_name(library.name + ".sig").read_text()
+    _plant(private_cache / "control.so", private_cache)
+    ctypes.CDLL(str(private_cache / "control.so"))  # the control: loading the planted library runs its constructor
+    assert marker.read_text() == "ran"
+    marker.unlink()
+    _plant(library, private_cache)  # under the expected name, the genuine signature still beside it
+    assert library.with_name(library.name + ".sig").read_text() == genuine_signature
+    compiled._per_thread.__dict__.clear()
+    with pytest.warns(CacheWarning, match="does not match its signature"):
+        solver = NewtonSolver(paper)
+    found = solver.solve(PAPER_LENGTHS, deterministic_start(DKProblem(paper, PAPER_LENGTHS)))
+    assert not marker.exists()
+    assert found.root and solver.kernel.compiled
+    # the planted file was replaced by the genuine library again (gcc's output is deterministic)
+    assert compiled.signature(library.name, library.read_bytes(), compiled.signing_key()) == genuine_signature
+
+
+def test_a_library_without_a_signature_or_with_a_forged_one_is_not_loaded(private_cache):
+    kernel = Kernel(_doubler())
+    (library,) = (private_cache / "cache").glob("cache_test_double-*.so")
+    sig = library.with_name(library.name + ".sig")
+    def sign_with_a_wrong_key():
+        sig.write_text(compiled.signature(library.name, library.read_bytes(), b"k" * compiled.KEY_BYTES))
+
+    for forge in (sig.unlink, sign_with_a_wrong_key):
+        _plant(library, private_cache)
+        forge()
+        compiled._per_thread.__dict__.clear()
+        with pytest.warns(CacheWarning, match="not trusted"):
+            kernel = Kernel(_doubler())
+        kernel.inputs[0][:] = [1.5, -2.0]
+        kernel.call()
+        np.testing.assert_array_equal(kernel.outputs[0], [3.0, -4.0])
+        assert not (private_cache / "marker").exists()
+
+
+def test_a_verified_library_is_loaded_without_rebuilding(private_cache, recwarn):
+    Kernel(_doubler())
+    (library,) = (private_cache / "cache").glob("cache_test_double-*.so")
+    stamp = library.stat().st_mtime_ns
+    assert Kernel(_doubler()).compiled
+    assert library.stat().st_mtime_ns == stamp
+    assert not [w for w in recwarn if issubclass(w.category, CacheWarning)]
+
+
+def test_created_folders_and_the_key_are_private(private_cache):
+    Kernel(_doubler())
+    for folder in (private_cache / "cache", private_cache / "config"):
+        assert stat.S_IMODE(folder.stat().st_mode) == 0o700
+    assert stat.S_IMODE((private_cache / "config" / "kernel.key").stat().st_mode) == 0o600
+
+
+@pytest.mark.parametrize("how", ["group-writable", "other-writable", "foreign-owner"])
+def test_a_cache_folder_open_to_others_is_not_used(private_cache, monkeypatch, how):
+    shared = private_cache / "cache"
+    shared.mkdir(mode=0o700)
+    if how == "foreign-owner":
+        real = os.geteuid()
+        monkeypatch.setattr(compiled.os, "geteuid", lambda: real + 1)
+        monkeypatch.setenv(compiled.KEY_ENV, str(private_cache / "no-key" / "kernel.key"))
+    else:
+        shared.chmod(0o770 if how == "group-writable" else 0o707)
+    with pytest.warns(CacheWarning, match=f"kernel folder {shared}"):
+        kernel = Kernel(_doubler())
+    assert kernel.compiled
+    assert list(shared.iterdir()) == []  # nothing written to, or read from, the refused folder
+    kernel.inputs[0][:] = [1.0, 2.0]
+    kernel.call()
+    np.testing.assert_array_equal(kernel.outputs[0], [2.0, 4.0])
+
+
+def test_a_key_open_to_others_is_replaced_by_a_private_one(private_cache):
+    key = private_cache / "config" / "kernel.key"
+    key.parent.mkdir(mode=0o700)
+    key.write_bytes(b"x" * compiled.KEY_BYTES)
+    key.chmod(0o644)
+    with pytest.warns(CacheWarning, match="key of this process only"):
+        assert compiled.signing_key() != b"x" * compiled.KEY_BYTES
