@@ -4,7 +4,9 @@ A SIGKILLed process runs no clean-up code, so its children cannot be told to sto
 has to notice by itself. :func:`die_with_parent`, called first thing in a child process, arranges
 that twice over: on Linux the kernel sends the child SIGKILL when its parent ends
 (``prctl(PR_SET_PDEATHSIG)``), and on every platform a daemon thread polls the parent's pid and
-kills the child once the child has been handed to another parent (init or a subreaper).
+kills the child once the child has been handed to another parent (init or a subreaper). The
+child also ignores SIGINT: Ctrl-C in a terminal reaches the whole process group, and what it
+does is the parent's decision (the parent then ends its children).
 
 The kernel's signal fires when the *thread* that started the child ends, so start children
 from a thread that lives as long as its process (the main thread, a forkserver), as the
@@ -48,7 +50,8 @@ def _watch(parent: int, interval: float) -> None:
 
 
 def die_with_parent(parent: int | None = None, interval: float = WATCH_INTERVAL) -> None:
-    """End this process as soon as its parent process ends, however the parent ended.
+    """End this process as soon as its parent process ends, however the parent ended, and leave
+    Ctrl-C (SIGINT) to the parent.
 
     Parameters
     ----------
@@ -61,6 +64,7 @@ def die_with_parent(parent: int | None = None, interval: float = WATCH_INTERVAL)
         parent-death signal is not available).
     """
     expected = os.getppid() if parent is None else int(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _parent_death_signal()
     if os.getppid() != expected:  # the parent died before the kernel was asked to watch it
         _end_this_process()

@@ -27,7 +27,8 @@ from methods.registry import available_methods, method_class
 
 from .environment import environment
 from .equilibrium_labels import NOT_AVAILABLE, with_equilibrium
-from .executor import Executor, LocalExecutor
+from .executors import Executor
+from .executors.local import LocalExecutor
 from .records import MethodFactory, RunSpec
 from .seeds import run_seed
 from .storage import ResultsError, RunStore, read_meta, write_meta

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .executor import make_executor
+from .executors import make_executor
 from .runner import method_entries, run_benchmark
 from .storage import ResultsError, read_meta, write_meta
 from .suites import load_suite

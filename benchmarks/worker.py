@@ -24,6 +24,7 @@ from methods.base import Method
 from problem.dk import DKProblem
 from problem.robot import Robot
 
+from .lifeline import die_with_parent
 from .records import ERROR, RunSpec, failure_row, solution_row
 
 _methods: dict[tuple[str, str], Method] = {}
@@ -77,7 +78,15 @@ def limit_threads() -> None:
 
 def serve(conn: Connection) -> None:
     """Worker-process loop: receive a spec, answer STARTED (the run's clock starts now, after
-    this process finished starting up), then send its row; stop on ``None`` or a closed pipe."""
+    this process finished starting up), then send its row; stop on ``None`` or a closed pipe,
+    and with the process that started this one (the forkserver, itself ended with the runner).
+
+    Parameters
+    ----------
+    conn
+        This worker's end of the pipe to its :class:`~benchmarks.executors.local.IsolatedWorker`.
+    """
+    die_with_parent()
     limit_threads()
     while True:
         try:

@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from benchmarks.executor import LocalExecutor
+from benchmarks.executors.local import LocalExecutor
 from benchmarks.runner import method_entries, run_benchmark
 from benchmarks.storage import load_runs
 from benchmarks.suites import load_suite

@@ -12,7 +12,7 @@ from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT, compar
 
 pytest.importorskip("distributed")
 
-from benchmarks.dask_executor import DaskExecutor  # noqa: E402 (after the optional import check)
+from benchmarks.executors.dask import DaskExecutor  # noqa: E402 (after the optional import check)
 
 #: the shared session fixtures (small_suite, broken_run), run once per test session
 pytest_plugins = ["tests.harness_fixtures"]

@@ -10,7 +10,7 @@ from multiprocessing.connection import wait
 
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from benchmarks.executor import IsolatedWorker, LocalExecutor
+from benchmarks.executors.local import IsolatedWorker, LocalExecutor
 from benchmarks.records import CRASHED
 from benchmarks.runner import method_entries, plan_runs
 from benchmarks.worker import THREADS_PER_RUN, limit_threads

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks.executor import LocalExecutor
+from benchmarks.executors.local import LocalExecutor
 from benchmarks.records import RECORD_COLUMNS
 from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark

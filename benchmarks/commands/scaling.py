@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from benchmarks.executor import EXECUTORS
+from benchmarks.executors import EXECUTORS
 from benchmarks.report import build_report
 from benchmarks.scaling import DEFAULT_CASES, DEFAULT_WORKERS, measure_scaling, record_scaling
 from benchmarks.storage import ResultsError, read_meta

@@ -23,7 +23,8 @@ from typing import Any
 
 import pytest
 
-from benchmarks.executor import Executor, LocalExecutor
+from benchmarks.executors import Executor
+from benchmarks.executors.local import LocalExecutor
 from benchmarks.records import RunSpec
 from benchmarks.runner import run_suite
 from benchmarks.storage import load_runs

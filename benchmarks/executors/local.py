@@ -1,42 +1,29 @@
-"""Executors: where runs execute. The runner only needs ``executor.run(specs)``, an iterator of
-rows in the order the runs finish, so other back-ends (:mod:`benchmarks.dask_executor`) plug in
-behind the same call.
+"""The local executor: every run executes in a worker process on this machine.
 
-Every run executes in a worker process (:class:`IsolatedWorker`). A worker that exceeds the
-run's time limit plus ``kill_grace`` seconds is killed (SIGKILL) and the run recorded as
-``timeout``; a worker that dies is recorded as ``crashed``; either way a fresh worker takes its
-place and the other runs go on. :class:`LocalExecutor` keeps ``jobs`` such workers.
+Each worker is an :class:`IsolatedWorker`. A worker that exceeds the run's time limit plus
+``kill_grace`` seconds is killed (SIGKILL) and the run recorded as ``timeout``; a worker that dies
+is recorded as ``crashed``; either way a fresh worker takes its place and the other runs go on.
+:class:`LocalExecutor` keeps ``jobs`` such workers. Workers end with the process that started
+them, even when it is SIGKILLed (:mod:`benchmarks.lifeline`).
 """
 
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
-from typing import Any, Protocol
+from typing import Any
 
 from problem.errors import CdprError
 
-from .records import CRASHED, TIMEOUT, RunSpec, failure_row
-from .worker import STARTED, THREADS_PER_RUN, serve
+from ..records import CRASHED, TIMEOUT, RunSpec, failure_row
+from ..worker import STARTED, THREADS_PER_RUN, serve
+from . import default_jobs
 
 #: seconds a run may overrun its own time limit (scoring, setup) before it is killed
 DEFAULT_KILL_GRACE = 5.0
-EXECUTORS = ("local", "dask")
-
-
-class Executor(Protocol):
-    """Anything that runs specs and yields their rows as they finish."""
-
-    def run(self, specs: Iterable[RunSpec]) -> Iterator[dict[str, Any]]: ...
-
-
-def default_jobs() -> int:
-    """All cores this process may use."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def _context() -> multiprocessing.context.BaseContext:
@@ -204,19 +191,3 @@ class LocalExecutor:
         for worker in workers:
             if len(worker.specs) == 1 and worker.specs[0].method in quick and queue:
                 worker.assign(queue.popleft())
-
-
-def make_executor(kind: str = "local", *, jobs: int | None = None, scheduler: str | None = None, workers: int | None = None) -> Executor:
-    """The executor the CLI asks for: ``local`` (``jobs`` processes) or ``dask`` (an existing
-    ``scheduler`` address, or a loopback LocalCluster of ``workers`` workers)."""
-    if kind == "local":
-        if scheduler is not None or workers is not None:
-            raise CdprError("--scheduler and --workers need --executor dask")
-        return LocalExecutor(jobs)
-    if kind == "dask":
-        from .dask_executor import DaskExecutor
-
-        if jobs is not None:
-            raise CdprError("--jobs sets local processes; with --executor dask use --workers")
-        return DaskExecutor(scheduler=scheduler, workers=workers)
-    raise CdprError(f"unknown executor '{kind}'; known executors: {', '.join(EXECUTORS)}")
