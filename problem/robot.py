@@ -4,8 +4,8 @@ Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robo
 
     name = "paper"                       # required, string
     description = "..."                  # optional, string
-    mass = 0.3                           # required, > 0 (kg)
-    gravity = 9.8                        # optional, > 0 (m/s^2, along -Z); default 9.81
+    mass = 0.3                           # required, in [1e-6, 1e6] (kg)
+    gravity = 9.8                        # optional, in [1e-6, 1e6] (m/s^2, along -Z); default 9.81
     center_of_gravity = [0, 0, 0]        # optional, platform frame; default the origin
     anchors = [[x, y, z], ...]           # required, n rows (3 <= n <= 6), world frame
     attachments = [[x, y, z], ...]       # required, n rows, platform frame
@@ -22,6 +22,14 @@ Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robo
     position_min = [x, y, z]             # default: the middle 60 % of the position box
     position_max = [x, y, z]
     theta_min, theta_max, phi_min, ...   # default: half the angle bounds
+
+Every other number must be finite with magnitude at most ``MAX_MAGNITUDE`` (1e6: m, N), so
+that squares and products stay finite. The geometry must not be degenerate: the n anchors are
+n distinct points (no two closer than ``MIN_SEPARATION``, 1e-6 m), and so are the n
+attachments, and neither set lies on one line (every point within ``MIN_SEPARATION`` of a
+common line), because a platform hung from collinear attachments, or from collinear anchors,
+is free to turn about that line. Coplanar points (the bundled robots' attachments) are fine.
+A file must be UTF-8 text of at most ``MAX_FILE_BYTES`` (1 MiB).
 
 The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, f_1 .. f_n]``;
 ``Bounds.lower``/``Bounds.upper`` are its box.
@@ -43,6 +51,15 @@ from .errors import RobotFileError
 MIN_CABLES = 3
 MAX_CABLES = 6
 ANGLE_NAMES = ("theta", "phi", "psi")
+#: largest magnitude of any number of a robot (m, kg, m/s^2, N): keeps squares and m g finite
+MAX_MAGNITUDE = 1e6
+#: smallest mass (kg) and gravity (m/s^2)
+MIN_MASS_OR_GRAVITY = 1e-6
+#: two anchors (or attachments) closer than this (m) are one point; points this close to a
+#: common line are collinear
+MIN_SEPARATION = 1e-6
+#: largest robot file read (bytes)
+MAX_FILE_BYTES = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,24 +121,38 @@ def _field_vector(data: dict, key: str, where: str, length: int = 3, default: An
     value = data.get(key, default)
     if value is None:
         raise RobotFileError(f"{where}: field '{key}' is missing")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise RobotFileError(f"{where}: field '{key}' must be a list of {length} numbers, got {value!r}") from None
-    if arr.shape != (length,) or not np.all(np.isfinite(arr)):
-        raise RobotFileError(f"{where}: field '{key}' must be a list of {length} finite numbers, got {value!r}")
-    return arr
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != length:
+        raise RobotFileError(f"{where}: field '{key}' must be a list of {length} numbers, got {_shown(value)}")
+    return np.array([_checked(v, f"{where}: field '{key}': each entry") for v in value])
 
 
 def _field_number(data: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
     value = data.get(key, default)
     if value is None:
         raise RobotFileError(f"{where}: field '{key}' is missing")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise RobotFileError(f"{where}: field '{key}' must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise RobotFileError(f"{where}: field '{key}' must be > 0, got {value!r}")
-    return float(value)
+    number = _checked(value, f"{where}: field '{key}'")
+    if positive and number <= 0:
+        raise RobotFileError(f"{where}: field '{key}' must be > 0, got {_shown(value)}")
+    return number
+
+
+def _shown(value: Any) -> str:
+    """A value for an error message, cut to a readable length."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _checked(value: Any, what: str) -> float:
+    """``value`` as a float, refusing anything but a finite number of magnitude <= MAX_MAGNITUDE."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise RobotFileError(f"{what} must be a finite number, got {_shown(value)}")
+    if isinstance(value, (int, np.integer)) and abs(int(value)) > MAX_MAGNITUDE:
+        number = math.inf  # a TOML integer can be too large for a float
+    else:
+        number = float(value)
+    if not math.isfinite(number) or abs(number) > MAX_MAGNITUDE:
+        raise RobotFileError(f"{what} must be a finite number of magnitude at most {MAX_MAGNITUDE:g}, got {_shown(value)}")
+    return number
 
 
 def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
@@ -130,17 +161,32 @@ def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
         raise RobotFileError(f"{where}: field '{key}' is missing")
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
         raise RobotFileError(f"{where}: field '{key}' must be a list of [x, y, z] rows")
-    for i, row in enumerate(value, start=1):
-        if len(row) != 3 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row):
-            raise RobotFileError(f"{where}: field '{key}' row {i} must be 3 numbers, got {row!r}")
-    arr = np.asarray(value, dtype=float).reshape(-1, 3)
-    if not np.all(np.isfinite(arr)):
-        raise RobotFileError(f"{where}: field '{key}' has a non-finite entry")
-    if not MIN_CABLES <= len(arr) <= MAX_CABLES:
+    if not MIN_CABLES <= len(value) <= MAX_CABLES:
         raise RobotFileError(
-            f"{where}: field '{key}' has {len(arr)} rows; a suspended robot here has {MIN_CABLES} to {MAX_CABLES} cables"
+            f"{where}: field '{key}' has {len(value)} rows; a suspended robot here has {MIN_CABLES} to {MAX_CABLES} cables"
         )
+    for i, row in enumerate(value, start=1):
+        if len(row) != 3:
+            raise RobotFileError(f"{where}: field '{key}' row {i} must be 3 numbers, got {_shown(row)}")
+    arr = np.array([[_checked(v, f"{where}: field '{key}' row {i}: each entry") for v in row] for i, row in enumerate(value, start=1)])
+    _check_points(arr, key, where)
     return arr
+
+
+def _check_points(points: np.ndarray, key: str, where: str) -> None:
+    """Refuse repeated points and points that all lie on one line (see the module docstring)."""
+    gaps = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
+    close = np.argwhere(np.triu(gaps < MIN_SEPARATION, k=1))
+    if len(close):
+        i, j = close[0] + 1
+        raise RobotFileError(f"{where}: field '{key}' rows {i} and {j} are the same point; every cable needs its own")
+    # distance of every point from the line through the two farthest apart
+    i, j = np.unravel_index(np.argmax(gaps), gaps.shape)
+    direction = (points[j] - points[i]) / gaps[i, j]
+    offsets = points - points[i]
+    off_line = np.linalg.norm(offsets - np.outer(offsets @ direction, direction), axis=1)
+    if np.all(off_line < MIN_SEPARATION):
+        raise RobotFileError(f"{where}: field '{key}' has all its points on one line; the platform could turn about it")
 
 
 def robot_from_dict(data: dict, where: str = "robot") -> Robot:
@@ -158,6 +204,9 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         )
     mass = _field_number(data, "mass", where, positive=True)
     gravity = _field_number(data, "gravity", where, default=9.81, positive=True)
+    for key, value in (("mass", mass), ("gravity", gravity)):
+        if value < MIN_MASS_OR_GRAVITY:
+            raise RobotFileError(f"{where}: field '{key}' must be at least {MIN_MASS_OR_GRAVITY:g}, got {value!r}")
     cog = _field_vector(data, "center_of_gravity", where, default=[0.0, 0.0, 0.0])
 
     bounds_data = data.get("bounds")
@@ -230,17 +279,36 @@ def load_robot(source: str | Path | None = None) -> Robot:
         text = resources.files(__package__).joinpath("robots").joinpath(f"{source_str}.toml").read_text()
         where = f"bundled robot '{source_str}'"
     else:
-        path = Path(source_str)
-        if not path.is_file():
-            raise RobotFileError(
-                f"robot file '{source_str}' does not exist (bundled robots: {', '.join(bundled_robot_names())})"
-            )
-        text, where = path.read_text(), f"robot file '{source_str}'"
+        text, where = _read_robot_file(source_str), f"robot file '{source_str}'"
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise RobotFileError(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise RobotFileError(f"{where}: not valid TOML (nested too deeply)") from None
     return robot_from_dict(data, where)
+
+
+def _read_robot_file(source: str) -> str:
+    """The text of a robot file, refusing a missing, unreadable, oversized or non-UTF-8 one."""
+    path = Path(source)
+    try:
+        exists = path.is_file()
+    except (OSError, ValueError):  # ValueError: a NUL byte in the path
+        exists = False
+    if not exists:
+        raise RobotFileError(f"robot file '{source}' does not exist (bundled robots: {', '.join(bundled_robot_names())})")
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise RobotFileError(f"robot file '{source}' cannot be read: {exc.strerror or exc}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise RobotFileError(f"robot file '{source}' is larger than {MAX_FILE_BYTES} bytes; is it a robot file?")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RobotFileError(f"robot file '{source}' is not UTF-8 text (byte {exc.start}); is it a robot file?") from None
 
 
 def bundled_robot_names() -> list[str]:

@@ -70,3 +70,63 @@ def test_invalid_toml_and_missing_file(tmp_path):
         load_robot(bad)
     with pytest.raises(RobotFileError, match="does not exist"):
         load_robot(tmp_path / "none.toml")
+
+
+@pytest.mark.parametrize(
+    "mutate, field",
+    [
+        (lambda d: d.update(anchors=[[1.0, 1.0, 3.0]] * 4), "'anchors' rows 1 and 2 are the same point"),
+        (lambda d: d["attachments"].__setitem__(3, list(d["attachments"][1])), "'attachments' rows 2 and 4 are the same point"),
+        (lambda d: d.update(anchors=[[0, 0, 3], [1, 1, 3], [2, 2, 3], [3, 3, 3]]), "'anchors' has all its points on one line"),
+        (lambda d: d.update(attachments=[[-0.15, 0, 0], [-0.05, 0, 0], [0.05, 0, 0], [0.15, 0, 0]]), "'attachments' has all its points on one line"),
+        (lambda d: d.update(mass=10**400), "'mass' must be a finite number of magnitude at most 1e\\+06"),
+        (lambda d: d.update(gravity=1e300), "'gravity' must be a finite number of magnitude at most"),
+        (lambda d: d.update(mass=1e-300), "'mass' must be at least 1e-06"),
+        (lambda d: d.update(center_of_gravity=[0, 0, float("nan")]), "'center_of_gravity': each entry must be a finite number"),
+        (lambda d: d["anchors"][0].__setitem__(0, 2**1100), "'anchors' row 1: each entry must be a finite number"),
+        (lambda d: d["bounds"].update(tension_max=float("inf")), "'tension_max' must be a finite number"),
+    ],
+)
+def test_degenerate_or_overflowing_robot_names_the_field(mutate, field):
+    """Repeated or collinear points, and numbers whose squares or m g overflow, are refused."""
+    data = _paper_data()
+    mutate(data)
+    with pytest.raises(RobotFileError, match=field):
+        robot_from_dict(data, "test robot")
+
+
+def test_m_g_of_the_largest_accepted_robot_is_finite():
+    data = _paper_data()
+    data.update(mass=1e6, gravity=1e6)
+    assert np.isfinite(robot_from_dict(data).weight)
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe", "not UTF-8 text"),
+        (b"name = 'x'\n" + b"#" * (2 << 20), "larger than"),
+        (b"a = " + b"[" * 5000 + b"]" * 5000, "not valid TOML"),
+        (b"mass = 1" + b"0" * 400 + b"\n", "field 'name'"),
+    ],
+)
+def test_binary_oversized_or_absurd_robot_files_are_refused(tmp_path, content, message):
+    path = tmp_path / "robot.toml"
+    path.write_bytes(content)
+    with pytest.raises(RobotFileError, match=message):
+        load_robot(path)
+
+
+def test_huge_toml_integer_is_a_clean_error(tmp_path):
+    text = resources.files("problem").joinpath("robots").joinpath("paper.toml").read_text()
+    path = tmp_path / "robot.toml"
+    path.write_text(text.replace("mass = 0.3", "mass = 3" + "0" * 400))
+    with pytest.raises(RobotFileError, match="'mass' must be a finite number"):
+        load_robot(path)
+
+
+def test_unreadable_paths_are_clean_errors(tmp_path):
+    with pytest.raises(RobotFileError, match="does not exist"):
+        load_robot(tmp_path)  # a folder
+    with pytest.raises(RobotFileError, match="does not exist"):
+        load_robot("robot\x00.toml")
