@@ -99,7 +99,7 @@ def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, Meth
     path = path or suites_folder() / BUDGETS_FILE
     try:
         data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError) as exc:
         raise SuiteError(f"budget file '{path}' cannot be read: {exc}") from None
     table = data.get(section, data.get(FILE_SUITE_BUDGETS))
     if not isinstance(table, dict):

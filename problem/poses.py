@@ -114,6 +114,31 @@ def _acceptable(robot: Robot, z: np.ndarray, statics: TensionSolver, margin: flo
     return certificate.certified and np.allclose(certificate.tensions, z[6:], atol=1e-5 * max(1.0, span))
 
 
+def check_tension_margin(tension_margin: float) -> float:
+    """The margin as a float, refusing anything outside [0, 0.5) (NaN included).
+
+    Parameters
+    ----------
+    tension_margin
+        Fraction of the tension range to keep clear of both limits.
+
+    Returns
+    -------
+    float
+        The same margin.
+
+    Raises
+    ------
+    PoseGenerationError
+        The margin is not a number in [0, 0.5).
+    """
+    if isinstance(tension_margin, bool) or not isinstance(tension_margin, (int, float, np.integer, np.floating)):
+        raise PoseGenerationError(f"tension_margin must be a number in [0, 0.5), got {tension_margin!r}")
+    if not 0 <= tension_margin < 0.5:
+        raise PoseGenerationError(f"tension_margin must be in [0, 0.5), got {tension_margin!r}")
+    return float(tension_margin)
+
+
 def generate_poses(
     robot: Robot,
     count: int,
@@ -136,8 +161,7 @@ def generate_poses(
         raise PoseGenerationError(f"count must be a non-negative integer, got {count!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise PoseGenerationError(f"seed must be a non-negative integer, got {seed!r}")
-    if not 0 <= tension_margin < 0.5:
-        raise PoseGenerationError(f"tension_margin must be in [0, 0.5), got {tension_margin!r}")
+    check_tension_margin(tension_margin)
     rng = np.random.default_rng(seed)
     n = robot.n_cables
     sampled, solved = _solved_indices(n)

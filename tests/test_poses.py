@@ -6,10 +6,11 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks.casefile import CaseFileError, read_cases, write_cases
+from benchmarks.casefile import TRUTH_TOLERANCE, CaseFileError, read_cases, write_cases
 from problem import model, scoring
 from problem.errors import PoseGenerationError
-from problem.poses import generate_poses
+from problem.poses import check_tension_margin, generate_poses
+from problem.slack import generate_slack_cases
 
 
 def test_every_generated_case_is_a_stable_feasible_equilibrium(any_robot):
@@ -82,3 +83,76 @@ def test_wrong_cable_count_is_named(tmp_path, paper):
 def test_bad_generator_arguments(paper, count, seed):
     with pytest.raises(PoseGenerationError):
         generate_poses(paper, count, seed)
+
+
+@pytest.mark.parametrize("margin", [float("nan"), -0.1, 0.5, float("inf"), "0.1", True])
+def test_bad_tension_margins_are_refused(paper, margin):
+    with pytest.raises(PoseGenerationError, match="tension_margin"):
+        check_tension_margin(margin)
+    with pytest.raises(PoseGenerationError, match="tension_margin"):
+        generate_poses(paper, 1, 0, tension_margin=margin)
+
+
+def _paper_file(tmp_path, paper):
+    return write_cases(generate_poses(paper, 2, seed=3), tmp_path / "p.csv")
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"case_id,l1\n\xff\xfe\x00\x01binary", "line 2 is not UTF-8 text"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00", "not UTF-8"),
+        (b"case_id,l1\nx," + b"9" * (129 * 1024) + b"\n", "line 2: field larger than field limit"),
+        (b'case_id,l1\nx,"' + b"9\n" * (100 * 1024) + b"\n", "line 2: field larger than field limit"),
+    ],
+    ids=["binary", "png", "long-field", "long-quoted-field"],
+)
+def test_binary_or_oversized_case_files_are_clean_errors(tmp_path, paper, content, message):
+    path = tmp_path / "bad.csv"
+    path.write_bytes(content)
+    with pytest.raises(CaseFileError, match=message):
+        read_cases(path, paper)
+
+
+def test_a_duplicate_column_is_refused(tmp_path, paper):
+    path = _paper_file(tmp_path, paper)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0] + ",x"] + [line + ",1" for line in lines[1:]]) + "\n")
+    with pytest.raises(CaseFileError, match="column\\(s\\) 'x' more than once"):
+        read_cases(path, paper)
+
+
+@pytest.mark.parametrize(
+    "column, shift, message",
+    [
+        ("x", 1e-3, "row 2 .*does not fit length l1"),
+        ("psi", 1e-4, "row 2 .*does not fit length"),
+        ("f2", 1e-3, "row 2 .*not an equilibrium"),
+        ("l3", 1e-5, "row 2 .*does not fit length l3"),
+    ],
+)
+def test_a_truth_that_contradicts_its_lengths_is_refused_naming_the_row(tmp_path, paper, column, shift, message):
+    """Success is judged against the truth: a truth that does not solve its own case is an error."""
+    path = _paper_file(tmp_path, paper)
+    lines = path.read_text().splitlines()
+    header, row = lines[0].split(","), lines[2].split(",")
+    k = header.index(column)
+    row[k] = repr(float(row[k]) + shift)
+    path.write_text("\n".join(lines[:2] + [",".join(row)]) + "\n")
+    with pytest.raises(CaseFileError, match=message):
+        read_cases(path, paper)
+
+
+def test_a_truth_within_the_tolerance_is_accepted(tmp_path, paper):
+    path = _paper_file(tmp_path, paper)
+    lines = path.read_text().splitlines()
+    row = lines[1].split(",")
+    row[1] = repr(float(row[1]) + TRUTH_TOLERANCE / 10)
+    path.write_text("\n".join([lines[0], ",".join(row)]) + "\n")
+    assert len(read_cases(path, paper)) == 1
+
+
+def test_slack_cases_read_back(tmp_path, paper):
+    """A cable of zero true tension may be slack: longer than its distance at the true pose."""
+    cases = generate_slack_cases(paper, 4, seed=5)
+    assert len(read_cases(write_cases(cases, tmp_path / "s.csv"), paper)) == 4
