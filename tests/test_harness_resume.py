@@ -13,10 +13,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.executor import LocalExecutor
 from benchmarks.records import KEY_COLUMNS, failure_row
-from benchmarks.runner import method_entries, plan_runs, run_benchmark
-from benchmarks.storage import RunStore, load_runs
+from benchmarks.runner import method_entries, plan_runs
+from benchmarks.storage import RunStore, load_runs, read_csv
 from benchmarks.suites import load_suite
 from tests.toy_methods import Midpoint, comparable_rows
 
@@ -26,7 +25,7 @@ REPEATS = 2
 SCRIPT = textwrap.dedent(
     f"""
     import dataclasses, sys
-    from benchmarks.executor import LocalExecutor
+    from benchmarks.executors.local import LocalExecutor
     from benchmarks.runner import method_entries, run_benchmark
     from benchmarks.suites import load_suite
     from tests.toy_methods import Midpoint, SecondMidpoint
@@ -35,7 +34,8 @@ SCRIPT = textwrap.dedent(
         suite = load_suite("quick")
         suite = dataclasses.replace(suite, cases=suite.cases[:{CASES}])
         entries = method_entries(suite, [Midpoint, SecondMidpoint], repeats={REPEATS})
-        entries = [dataclasses.replace(e, budget=dataclasses.replace(e.budget, params={{"pause": 0.15}})) for e in entries]
+        pause = {{"pause": 0.15}}
+        entries = [dataclasses.replace(e, budget=dataclasses.replace(e.budget, params=pause)) for e in entries]
         run_benchmark(suite, entries, out, executor=LocalExecutor(jobs), resume=resume, progress=False)
         return suite, entries
 
@@ -96,3 +96,17 @@ def test_a_half_written_last_line_is_cut_on_resume(tmp_path):
     assert reopened.completed_keys() == {first.key}
     reopened.append(failure_row(second, "error", "written after the resume", 0.1))
     assert list(load_runs(tmp_path / "out")["message"]) == ["a complete row", "written after the resume"]
+
+
+def test_text_columns_read_back_as_strings(tmp_path):
+    """Labels such as ``n/a`` and empty messages stay text through runs.csv and runs.parquet."""
+    suite = load_suite("quick")
+    first, second = plan_runs(suite, method_entries(suite, [Midpoint]))[:2]
+    store = RunStore.create(tmp_path / "out")
+    store.append(failure_row(first, "error", "", 0.1) | {"equilibrium": "n/a", "stability": "NA", "nfev": None})
+    store.append(failure_row(second, "error", "null", 0.1) | {"equilibrium": "none", "stability": "nan", "nfev": None})
+    for frame in (read_csv(store.csv_path), load_runs(tmp_path / "out")):
+        assert list(frame["message"]) == ["", "null"]
+        assert list(frame["equilibrium"]) == ["n/a", "none"]
+        assert list(frame["stability"]) == ["NA", "nan"]
+        assert frame["nfev"].isna().all(), "empty numeric cells stay missing values"

@@ -1,0 +1,249 @@
+"""Faults of the results store: a damaged last row, a full disk, a read-only folder, a path that
+is not a folder, two benchmarks claiming one folder. Each ends in a result or a one-line
+:class:`~benchmarks.storage.ResultsError` with the rows already written intact; none needs root."""
+
+from __future__ import annotations
+
+import errno
+import logging
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import benchmarks.storage as storage
+from benchmarks.records import KEY_COLUMNS, failure_row
+from benchmarks.runner import method_entries, plan_runs, run_benchmark
+from benchmarks.storage import OutputError, ResultsError, RunStore, load_runs, read_meta, write_meta
+from benchmarks.suites import load_suite
+from benchmarks.worker import execute
+from tests.toy_methods import Midpoint, comparable_rows
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class InlineExecutor:
+    """Runs each spec in this process: the store, not the workers, is under test."""
+
+    def run(self, specs):
+        for spec in specs:
+            yield execute(spec)
+
+    def describe(self):
+        return {"kind": "inline"}
+
+
+@pytest.fixture(scope="module")
+def small_benchmark():
+    suite = load_suite("quick")
+    suite = type(suite)(suite.name, suite.robot, suite.cases[:3], suite.digest, suite.budgets, suite.default_budget)
+    return suite, method_entries(suite, [Midpoint], repeats=2)
+
+
+def _bench(suite_entries, out: Path, resume: bool = False) -> Path:
+    suite, entries = suite_entries
+    return run_benchmark(suite, entries, out, executor=InlineExecutor(), resume=resume, progress=False,
+                         command=["test"], label_equilibria=False)
+
+
+def _specs(n: int = 3):
+    suite = load_suite("quick")
+    return plan_runs(suite, method_entries(suite, [Midpoint], repeats=n))[:n]
+
+
+def _data_lines(path: Path) -> list[bytes]:
+    return path.read_bytes().splitlines(keepends=True)[1:]
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda line: b'case,scipy-lsq,{},zz\x00garbage"\n',  # the row of the defect report, after a whole one
+        lambda line: line[: len(line) // 2] + b'\x00garbage"\n',  # the last run's row itself damaged
+        lambda line: line[:-1] + b",extra\n",
+        lambda line: b"\n",
+    ],
+    ids=["garbage-row", "damaged-row", "extra-field", "empty-line"],
+)
+def test_a_damaged_last_row_is_dropped_with_a_warning_and_rerun_on_resume(tmp_path, small_benchmark, damage, caplog):
+    fresh = load_runs(_bench(small_benchmark, tmp_path / "fresh"))
+    folder = _bench(small_benchmark, tmp_path / "damaged")
+    lines = _data_lines(folder / "runs.csv")
+    header = (folder / "runs.csv").read_bytes().splitlines(keepends=True)[0]
+    damaged = damage(lines[-1])
+    keep = lines if damaged.startswith(b"case,") else lines[:-1]
+    (folder / "runs.csv").write_bytes(header + b"".join(keep) + damaged)
+    with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
+        _bench(small_benchmark, folder, resume=True)
+    assert any("dropped its damaged last row" in r.getMessage() for r in caplog.records)
+    resumed = load_runs(folder)
+    keys = [tuple(k) for k in resumed[list(KEY_COLUMNS)].itertuples(index=False)]
+    assert len(keys) == len(set(keys)) == len(fresh)
+    pd.testing.assert_frame_equal(
+        comparable_rows(resumed).sort_values(list(KEY_COLUMNS)).reset_index(drop=True),
+        comparable_rows(fresh).sort_values(list(KEY_COLUMNS)).reset_index(drop=True),
+    )
+
+
+def test_a_damaged_row_before_the_last_is_a_clean_error(tmp_path):
+    store = RunStore.create(tmp_path / "out")
+    first, second, third = _specs()
+    for spec in (first, second, third):
+        store.append(failure_row(spec, "error", "row", 0.1))
+    lines = _data_lines(store.csv_path)
+    header = store.csv_path.read_bytes().splitlines(keepends=True)[0]
+    store.csv_path.write_bytes(header + lines[0] + b"x,y,\x00\n" + lines[2])
+    with pytest.raises(ResultsError, match="row 2 is damaged"):
+        RunStore.open(tmp_path / "out")
+
+
+def test_a_full_disk_keeps_every_row_written_before_it(tmp_path, monkeypatch):
+    """ENOSPC in the middle of a row: the row is cut off again, the earlier rows stay whole."""
+    store = RunStore.create(tmp_path / "out")
+    first, second, _ = _specs()
+    store.append(failure_row(first, "error", "before the disk filled", 0.1))
+    real_write = os.write
+
+    def half_then_full(fd, data):
+        if len(data) > 8:
+            real_write(fd, bytes(data[: len(data) // 2]))
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(storage.os, "write", half_then_full)
+    with pytest.raises(OutputError, match="No space left on device"):
+        store.append(failure_row(second, "error", "lost to the full disk", 0.1))
+    with pytest.raises(OutputError, match="No space left on device"):
+        write_meta(tmp_path / "out", {"k": 1})
+    monkeypatch.undo()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["runs.csv"], "no temporary file left behind"
+    assert list(load_runs(tmp_path / "out")["message"]) == ["before the disk filled"]
+    reopened = RunStore.open(tmp_path / "out")  # after space is freed the folder resumes
+    assert reopened.completed_keys() == {first.key}
+
+
+def test_dev_full_as_runs_csv_is_a_clean_error(tmp_path):
+    """/dev/full answers every write with ENOSPC, as a full disk does."""
+    store = RunStore.create(tmp_path / "out")
+    store.csv_path.unlink()
+    store.csv_path.symlink_to("/dev/full")
+    with pytest.raises(OutputError, match="No space left on device"):
+        store.append(failure_row(_specs()[0], "error", "row", 0.1))
+
+
+def test_meta_json_is_replaced_atomically(tmp_path, monkeypatch):
+    write_meta(tmp_path, {"version": 1})
+
+    def fail(*args):
+        raise OSError(errno.EIO, os.strerror(errno.EIO))
+
+    monkeypatch.setattr(storage.os, "replace", fail)
+    with pytest.raises(OutputError, match="Input/output error"):
+        write_meta(tmp_path, {"version": 2})
+    monkeypatch.undo()
+    assert read_meta(tmp_path) == {"version": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["meta.json"]
+
+
+@pytest.mark.parametrize("code", [errno.EROFS, errno.EACCES, errno.EPERM])
+def test_a_read_only_or_forbidden_folder_is_a_clean_error(tmp_path, monkeypatch, code):
+    """Simulated (the tests may run as root, who may write anywhere): every store entry point."""
+    store = RunStore.create(tmp_path / "out")
+    store.append(failure_row(_specs()[0], "error", "written before", 0.1))
+    real_open = os.open
+
+    def refuse(path, flags, *args):
+        if flags & (os.O_WRONLY | os.O_RDWR):
+            raise OSError(code, os.strerror(code))
+        return real_open(path, flags, *args)
+
+    monkeypatch.setattr(storage.os, "open", refuse)
+    monkeypatch.setattr(storage.os, "mkdir", lambda *a: (_ for _ in ()).throw(OSError(code, os.strerror(code))))
+    for action in (
+        lambda: RunStore.create(tmp_path / "new"),
+        lambda: store.append(failure_row(_specs()[1], "error", "refused", 0.1)),
+        lambda: write_meta(tmp_path / "out", {}),
+        lambda: store.write_parquet(),
+    ):
+        with pytest.raises(OutputError, match=os.strerror(code)):
+            action()
+    monkeypatch.undo()
+    assert list(load_runs(tmp_path / "out")["message"]) == ["written before"]
+
+
+@pytest.mark.parametrize(
+    "out, error, message",
+    [
+        (lambda tmp: tmp / "file.txt" / "sub", OutputError, "part of its path is a file"),
+        (lambda tmp: tmp / "file.txt", ResultsError, "exists and is not a folder"),
+        (lambda tmp: Path("/dev/null"), ResultsError, "exists and is not a folder"),
+        (lambda tmp: Path("/dev/full"), ResultsError, "exists and is not a folder"),
+        (lambda tmp: tmp, ResultsError, "already exists"),
+    ],
+    ids=["below-a-file", "a-file", "dev-null", "dev-full", "not-empty"],
+)
+def test_an_output_that_is_not_a_new_folder_is_refused(tmp_path, out, error, message):
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(error, match=message):
+        RunStore.create(out(tmp_path))
+    assert (tmp_path / "file.txt").read_text() == "x"
+
+
+def test_two_benchmarks_never_share_a_new_folder(tmp_path):
+    """runs.csv is created exclusively: of simultaneous claims, exactly one wins."""
+
+    def claim(folder: Path, barrier: threading.Barrier, outcomes: list[str]) -> None:
+        barrier.wait()
+        try:
+            RunStore.create(folder)
+            outcomes.append("won")
+        except ResultsError:
+            outcomes.append("refused")
+
+    for attempt in range(20):
+        folder, barrier, outcomes = tmp_path / f"out{attempt}", threading.Barrier(4), []
+        threads = [threading.Thread(target=claim, args=(folder, barrier, outcomes)) for _ in range(4)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(timeout=10)
+        assert sorted(outcomes) == ["refused", "refused", "refused", "won"]
+
+
+def test_a_file_size_limit_is_a_clean_error_in_a_real_process(tmp_path):
+    """RLIMIT_FSIZE makes the kernel refuse writes past a size (EFBIG), like a full disk."""
+    script = textwrap.dedent(
+        """
+        import resource, signal, sys
+        from benchmarks.records import failure_row
+        from benchmarks.runner import method_entries, plan_runs
+        from benchmarks.storage import OutputError, RunStore
+        from benchmarks.suites import load_suite
+        from tests.toy_methods import Midpoint
+
+        suite = load_suite("quick")
+        specs = plan_runs(suite, method_entries(suite, [Midpoint], repeats=50))
+        store = RunStore.create(sys.argv[1])
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+        try:
+            for spec in specs:
+                store.append(failure_row(spec, "error", "x" * 100, 0.1))
+        except OutputError as exc:
+            print(exc, file=sys.stderr)
+            sys.exit(2)
+        """
+    )
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    done = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, env=env,
+                          cwd=ROOT, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "File too large" in done.stderr
+    rows = load_runs(out)
+    assert 0 < len(rows) and set(rows["message"]) == {"x" * 100}
+    assert (out / "runs.csv").stat().st_size <= 4096
