@@ -1,131 +1,153 @@
 """How reliable are the GAs on the paper's case? Runs each GA from several seeds with a generation
-cap and reports how many runs reached the paper's stop rule (Delta < 1e-4), the median number of
-generations of those runs, and the median time per generation over all runs.
+cap and reports how many runs reached the paper's stop rule (Delta < 1e-4, ``converged``), the
+median number of generations of those runs, and the median time per generation over all runs.
 
 Slow (pygad takes ~10 ms per generation): run it in the background on one core, e.g.::
 
-    nohup taskset -c 1 python3 -m benchmarks.ga_reliability --out results/ga-reliability &
+    nohup taskset -c 1 python3 -m benchmarks.ga_reliability &
 
-It writes OUT/runs.csv (one row per run, as each run ends) and OUT/summary.json, and prints
-the summary; ``--summarise-only`` rebuilds OUT/summary.json from the rows already in
-OUT/runs.csv (e.g. of a run cut short). A method may carry parameters: ``--method
-paper-ga:elitism=1``.
+The experiment is a parameter grid run by the benchmark's runner: the paper case as the suite,
+one entry per method spec with the seeds 0..N-1, into an ordinary results folder (default a new
+results/ga-reliability-YYYYmmdd-HHMMSS: runs.csv, meta.json, ``--resume``) plus
+OUT/summary.json, which is also printed; ``--summarise-only`` rebuilds it from the rows already
+in OUT (e.g. of a run cut short). A method may carry parameters: ``--method paper-ga:elitism=1``
+(its rows are labelled ``paper-ga[elitism=1]``).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
+import hashlib
 import json
 import platform
 import statistics
 import sys
-import time
 from pathlib import Path
+from typing import Any
 
-from methods.base import Budget
-from methods.registry import make_method, parse_params
-from problem.dk import DKProblem
-from problem.poses import paper_case
-from problem.robot import load_robot
+from methods.registry import method_class, parse_params
 
-COLUMNS = ("method", "params", "seed", "status", "success", "delta", "generations", "wall_time_s", "time_per_generation_s")
+from .executors.local import LocalExecutor
+from .runner import MethodEntry, check_budget_overrides, check_entries, default_out_folder, run_benchmark
+from .storage import load_runs, read_meta, write_atomic
+from .suites import MethodBudget, Suite
+
+DEFAULT_METHODS = ("paper-ga", "pygad")
+#: safety net of every run, s: pygad needs ~220 s for 20000 generations on an idle core; the
+#: generation cap decides the rows
+DEFAULT_TIME_LIMIT = 3600.0
 
 
-def run_one(spec: str, seed: int, max_generations: int) -> dict[str, object]:
-    """One seeded run of ``spec`` ("name" or "name:key=value,...") on the paper case."""
-    name, _, params = spec.partition(":")
-    method = make_method(name, **parse_params([p for p in params.split(",") if p]))
+def paper_suite() -> Suite:
+    """The paper's case alone, as a suite."""
+    from problem.poses import paper_case
+    from problem.robot import load_robot
+
     robot = load_robot("paper")
-    problem = DKProblem(robot, paper_case(robot).lengths)
-    solution = method.solve(problem, seed=seed, budget=Budget(max_iterations=max_generations))
-    return {
-        "method": name,
-        "params": params,
-        "seed": seed,
-        "status": solution.status,
-        "success": solution.success,
-        "delta": solution.delta,
-        "generations": solution.iterations,
-        "wall_time_s": solution.wall_time,
-        "time_per_generation_s": solution.wall_time / max(solution.iterations, 1),
-    }
+    case = paper_case(robot)
+    digest = hashlib.sha256(repr((case.case_id, list(case.lengths), list(case.truth))).encode()).hexdigest()
+    return Suite("paper-case", robot, [case], digest, {}, MethodBudget())
 
 
-def summarise(rows: list[dict[str, object]]) -> dict[str, dict[str, object]]:
-    """Per method spec: runs, how many reached Delta < 1e-4, median generations of those, median
-    time per generation over all runs."""
-    summary: dict[str, dict[str, object]] = {}
-    for spec in dict.fromkeys(f"{r['method']}:{r['params']}".rstrip(":") for r in rows):
-        mine = [r for r in rows if f"{r['method']}:{r['params']}".rstrip(":") == spec]
-        reached = [r for r in mine if r["success"]]
-        summary[spec] = {
+def reliability_entries(specs: list[str], seeds: int, max_generations: int, time_limit: float) -> list[MethodEntry]:
+    """One entry per spec ("name" or "name:key=value,...") with the seeds 0..seeds-1.
+
+    Parameters
+    ----------
+    specs
+        Method specs.
+    seeds
+        Runs per spec.
+    max_generations, time_limit
+        Budget of every run.
+
+    Returns
+    -------
+    list of MethodEntry
+        The grid, checked.
+    """
+    budget = MethodBudget(repeats=seeds, max_iterations=max_generations, time_limit=time_limit)
+    entries = []
+    for spec in specs:
+        name, _, given = spec.partition(":")
+        cls = method_class(name)
+        texts = parse_params([p for p in given.split(",") if p])
+        config = cls(**texts).config  # the given values converted by the method's Params
+        variant = {key: config[key] for key in texts}
+        entries.append(MethodEntry(cls.name, cls, budget, variant=variant, seeds=tuple(range(seeds))))
+    check_entries(entries)
+    return entries
+
+
+def summarise(folder: str | Path) -> dict[str, dict[str, Any]]:
+    """Per method label: runs, how many reached Delta < 1e-4, median generations of those and of
+    all runs, median time per generation over all runs."""
+    runs = load_runs(folder)
+    summary: dict[str, dict[str, Any]] = {}
+    for label, mine in runs.groupby("method", sort=False):
+        reached = mine[mine["converged"].astype(bool)]
+        per_generation = mine["wall_time"] / mine["iterations"].clip(lower=1)
+        summary[str(label)] = {
             "runs": len(mine),
             "reached": len(reached),
-            "median_generations_of_reached": statistics.median(r["generations"] for r in reached) if reached else None,
-            "median_generations_all": statistics.median(r["generations"] for r in mine),
-            "median_time_per_generation_s": statistics.median(r["time_per_generation_s"] for r in mine),
+            "median_generations_of_reached": float(reached["iterations"].median()) if len(reached) else None,
+            "median_generations_all": float(mine["iterations"].median()),
+            "median_time_per_generation_s": float(statistics.median(per_generation)),
         }
     return summary
 
 
-def read_rows(path: Path) -> list[dict[str, object]]:
-    """The rows of a runs.csv written by this script, with their types restored."""
-    types = {"seed": int, "success": lambda v: v == "True", "delta": float, "generations": int,
-             "wall_time_s": float, "time_per_generation_s": float}
-    with open(path, newline="") as handle:
-        return [{key: types.get(key, str)(value) for key, value in row.items()} for row in csv.DictReader(handle)]
-
-
-def write_summary(out: Path, rows: list[dict[str, object]], **facts: object) -> None:
-    """OUT/summary.json: the summary of ``rows`` with what was measured where; printed too."""
-    summary = summarise(rows)
-    meta = {
-        **facts,
+def write_summary(folder: str | Path) -> Path:
+    """OUT/summary.json: the summary of the rows with what was measured where; printed too."""
+    folder = Path(folder)
+    meta = read_meta(folder)
+    summary = summarise(folder)
+    facts = {
+        "command": " ".join(meta.get("command", [])),
+        "started_utc": meta.get("started"),
+        "finished_utc": meta.get("finished"),
         "python": platform.python_version(),
         "machine": platform.machine(),
-        "note": "measured on a shared 2-core machine under load from other jobs",
         "summary": summary,
     }
-    (out / "summary.json").write_text(json.dumps(meta, indent=2) + "\n")
+    path = write_atomic(folder / "summary.json", json.dumps(facts, indent=2) + "\n")
     print(json.dumps(summary, indent=2))
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command line of the experiment (see the module docs); returns the exit code."""
+    from problem.errors import CdprError
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--method", action="append", dest="methods", help="method spec (repeatable); default paper-ga and pygad")
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 (default 10)")
     parser.add_argument("--max-generations", type=int, default=20000)
-    parser.add_argument("--out", type=Path, default=Path("results/ga-reliability"))
-    parser.add_argument("--summarise-only", action="store_true", help="only rebuild summary.json from OUT/runs.csv")
+    parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help="safety net of one run, s")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new results/ga-reliability-*)")
+    parser.add_argument("--resume", action="store_true", help="continue the runs of --out")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1, so that times compare)")
+    parser.add_argument("--summarise-only", action="store_true", help="only rebuild summary.json from the rows in --out")
     args = parser.parse_args(argv)
-    if args.summarise_only:
-        rows = read_rows(args.out / "runs.csv")
-        write_summary(args.out, rows, source=f"summarised from the {len(rows)} rows of runs.csv")
-        return 0
-    methods = args.methods or ["paper-ga", "pygad"]
-    args.out.mkdir(parents=True, exist_ok=True)
-    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    rows = []
-    with open(args.out / "runs.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
-        writer.writeheader()
-        for spec in methods:
-            for seed in range(args.seeds):
-                row = run_one(spec, seed, args.max_generations)
-                rows.append(row)
-                writer.writerow(row)
-                handle.flush()
-                print(f"{spec} seed {seed}: {row['status']} Delta {row['delta']:.3g} after {row['generations']} generations", flush=True)
-    write_summary(
-        args.out,
-        rows,
-        command=" ".join(sys.argv),
-        started_utc=started,
-        finished_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        max_generations=args.max_generations,
-        seeds=list(range(args.seeds)),
-    )
+    try:
+        if args.summarise_only:
+            if args.out is None:
+                raise CdprError("--summarise-only needs the --out folder")
+            write_summary(args.out)
+            return 0
+        if args.seeds < 1 or args.max_generations < 1:
+            raise CdprError("--seeds and --max-generations must be >= 1")
+        check_budget_overrides(None, args.time_limit)
+        entries = reliability_entries(list(args.methods or DEFAULT_METHODS), args.seeds, args.max_generations,
+                                      args.time_limit)
+        folder = run_benchmark(
+            paper_suite(), entries, args.out or default_out_folder("ga-reliability"), executor=LocalExecutor(args.jobs),
+            resume=args.resume, command=["python3", "-m", "benchmarks.ga_reliability", *(argv or sys.argv[1:])],
+        )
+        write_summary(folder)
+    except CdprError as exc:
+        print(f"ga_reliability: error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -9,14 +9,23 @@ The Python API behind ``cdpr-bench run``, the same in a notebook::
 
 Every run's seed comes from (case, method, repeat) alone (:mod:`benchmarks.seeds`), so a run
 reproduces by itself; ``resume=True`` skips the runs already in the folder.
+
+A parameter grid (a study of one method's parameters, :mod:`benchmarks.studies`) is a list of
+entries of the same method, each with its own ``variant`` of parameters: such an entry's runs
+carry the label ``name[key=value,...]`` in the ``method`` column, so the parameters are part of
+each run's key and every report table shows each setting apart. Plain entries keep the label
+``name``, as in every results folder written before grids existed.
 """
 
 from __future__ import annotations
 
+import ast
 import datetime as dt
+import math
+import multiprocessing
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,19 +44,95 @@ from .storage import ResultsError, RunStore, read_meta, write_meta
 from .suites import MethodBudget, Suite, load_suite
 
 RESULTS_FOLDER = Path("results")
+#: the largest benchmark planned: more runs (e.g. a mistyped --repeats) are refused before any is built
+MAX_PLANNED_RUNS = 1_000_000
+
+
+class BenchmarkInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a benchmark: the rows stored so far are kept and ``resume=True`` continues.
+
+    Parameters
+    ----------
+    folder
+        The results folder.
+    stored
+        Runs recorded in it, from every session.
+    planned
+        Runs of the whole benchmark.
+    """
+
+    def __init__(self, folder: Path, stored: int, planned: int):
+        super().__init__(f"interrupted with {stored} of {planned} runs stored in {folder}")
+        self.folder, self.stored, self.planned = folder, stored, planned
 
 
 @dataclass(frozen=True)
 class MethodEntry:
-    """A method as a benchmark runs it: its name, how to build it, and its budget on the suite."""
+    """A method as a benchmark runs it.
+
+    Parameters
+    ----------
+    name
+        The registered method name (its seeds derive from it).
+    factory
+        Builds the method from its parameters (the method class).
+    budget
+        Repeats, iteration cap, time limit and parameters on the suite.
+    variant
+        Parameters of one point of a parameter grid, on top of ``budget.params``; they become
+        part of the runs' label (and so of their key).
+    seeds
+        Explicit seed of each repeat (a study's common seeds 0, 1, ...); None derives every
+        seed from (case, method, repeat).
+    """
 
     name: str
     factory: MethodFactory
     budget: MethodBudget
+    variant: dict[str, Any] = field(default_factory=dict)
+    seeds: tuple[int, ...] | None = None
+
+    @property
+    def label(self) -> str:
+        """``name``, or ``name[key=value,...]`` (keys sorted) for a grid point."""
+        if not self.variant:
+            return self.name
+        return f"{self.name}[{','.join(f'{k}={self.variant[k]}' for k in sorted(self.variant))}]"
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The parameters the method is built with: the budget's, then the variant's."""
+        return {**self.budget.params, **self.variant}
+
+    def seed(self, case_id: str, repeat: int) -> int:
+        """The seed of one run of this entry."""
+        return self.seeds[repeat] if self.seeds is not None else run_seed(case_id, self.name, repeat)
 
     def describe(self) -> dict[str, Any]:
+        """What meta.json records of the entry (and what a resume must match)."""
         b = self.budget
-        return dict(params=b.params, repeats=b.repeats, max_iterations=b.max_iterations, time_limit=b.time_limit)
+        described = dict(params=b.params, repeats=b.repeats, max_iterations=b.max_iterations, time_limit=b.time_limit)
+        if self.variant:
+            described["variant"] = dict(self.variant)
+        if self.seeds is not None:
+            described["seeds"] = list(self.seeds)
+        return described
+
+
+def check_budget_overrides(repeats: int | None, time_limit: float | None) -> None:
+    """Refuse ``--repeats`` / ``--time-limit`` values no run could use.
+
+    Parameters
+    ----------
+    repeats
+        Runs per case and method, or None (the suite's).
+    time_limit
+        Seconds per run, or None (the suite's).
+    """
+    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1):
+        raise ResultsError(f"--repeats must be an integer >= 1, got {repeats!r}")
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        raise ResultsError(f"--time-limit must be a positive, finite number of seconds, got {time_limit!r}")
 
 
 def method_entries(
@@ -57,13 +142,26 @@ def method_entries(
     repeats: int | None = None,
     time_limit: float | None = None,
 ) -> list[MethodEntry]:
-    """Entries for the named methods (default: every registered one) or Method classes, with the
-    suite's budgets; ``repeats`` and ``time_limit`` override them. Each method is built once here,
-    so unknown methods or bad parameters fail before any run starts."""
-    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1):
-        raise ResultsError(f"--repeats must be an integer >= 1, got {repeats!r}")
-    if time_limit is not None and not time_limit > 0:
-        raise ResultsError(f"--time-limit must be a positive number of seconds, got {time_limit!r}")
+    """Entries for the named methods, with the suite's budgets.
+
+    Each method is built once here, so unknown methods or bad parameters fail before any run
+    starts.
+
+    Parameters
+    ----------
+    suite
+        The suite whose budgets apply.
+    methods
+        Registered names or Method classes; None: every registered method.
+    repeats, time_limit
+        Override the suite's repeats and time limit of every method.
+
+    Returns
+    -------
+    list of MethodEntry
+        One per method, in the order given.
+    """
+    check_budget_overrides(repeats, time_limit)
     chosen = list(available_methods()) if methods is None else list(methods)
     if not chosen:
         raise ResultsError("no methods to run")
@@ -75,27 +173,63 @@ def method_entries(
             budget = replace(budget, repeats=int(repeats))
         if time_limit is not None:
             budget = replace(budget, time_limit=float(time_limit))
-        cls(**budget.params)
         entries.append(MethodEntry(cls.name, cls, budget))
-    names = [e.name for e in entries]
-    if len(set(names)) != len(names):
-        raise ResultsError(f"methods listed more than once: {', '.join(names)}")
+    check_entries(entries)
     return entries
 
 
+def check_entries(entries: Sequence[MethodEntry]) -> None:
+    """Build every entry's method once (bad parameters fail now) and refuse repeated labels.
+
+    Parameters
+    ----------
+    entries
+        The entries of one benchmark.
+    """
+    for entry in entries:
+        entry.factory(**entry.params)
+        if entry.seeds is not None and len(entry.seeds) != entry.budget.repeats:
+            raise ResultsError(f"{entry.label}: {len(entry.seeds)} seeds for {entry.budget.repeats} repeats")
+    labels = [e.label for e in entries]
+    if len(set(labels)) != len(labels):
+        raise ResultsError(f"methods listed more than once: {', '.join(labels)}")
+
+
+def count_runs(suite: Suite, entries: Sequence[MethodEntry]) -> int:
+    """How many runs the benchmark plans: cases x the repeats of every entry."""
+    return len(suite.cases) * sum(entry.budget.repeats for entry in entries)
+
+
 def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
-    """Every run of the benchmark, case by case (so a partial benchmark covers every method)."""
+    """Every run of the benchmark, case by case (so a partial benchmark covers every method).
+
+    Parameters
+    ----------
+    suite
+        The cases.
+    entries
+        The methods, budgets and grid points.
+
+    Returns
+    -------
+    list of RunSpec
+        The runs; a plan of more than MAX_PLANNED_RUNS is refused, naming its size, before any
+        run is built.
+    """
+    planned = count_runs(suite, entries)
+    if planned > MAX_PLANNED_RUNS:
+        raise ResultsError(f"the benchmark would plan {planned:,} runs, more than the limit of {MAX_PLANNED_RUNS:,}")
     return [
         RunSpec(
             case_id=case.case_id,
             lengths=tuple(float(v) for v in case.lengths),
             truth=tuple(float(v) for v in case.truth),
             robot=suite.robot,
-            method=entry.name,
+            method=entry.label,
             factory=entry.factory,
-            params=dict(entry.budget.params),
+            params=entry.params,
             repeat=repeat,
-            seed=run_seed(case.case_id, entry.name, repeat),
+            seed=entry.seed(case.case_id, repeat),
             budget=Budget(max_iterations=entry.budget.max_iterations, time_limit=entry.budget.time_limit),
         )
         for case in suite.cases
@@ -108,17 +242,28 @@ def _now() -> str:
     return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def default_out_folder() -> Path:
-    """A new folder results/run-YYYYmmdd-HHMMSS (UTC)."""
-    return RESULTS_FOLDER / dt.datetime.now(dt.timezone.utc).strftime("run-%Y%m%d-%H%M%S")
+def default_out_folder(kind: str = "run") -> Path:
+    """A new folder results/<kind>-YYYYmmdd-HHMMSS (UTC), never a committed one (git ignores them).
+
+    Parameters
+    ----------
+    kind
+        What wrote it: ``run``, ``study-population``, ``ga-reliability``, ...
+
+    Returns
+    -------
+    Path
+        The folder's path (not yet created).
+    """
+    return RESULTS_FOLDER / dt.datetime.now(dt.timezone.utc).strftime(f"{kind}-%Y%m%d-%H%M%S")
 
 
 def _fresh_meta(suite: Suite, entries: Sequence[MethodEntry], command: list[str], executor: Executor) -> dict[str, Any]:
     return dict(
         command=command,
         suite=dict(name=suite.name, hash=suite.digest, cases=len(suite.cases), robot=suite.robot.name),
-        methods={e.name: e.describe() for e in entries},
-        executor=getattr(executor, "describe", lambda: type(executor).__name__)(),
+        methods={e.label: e.describe() for e in entries},
+        executor=executor.describe(),
         environment=environment(),
         started=_now(),
         finished=None,
@@ -132,13 +277,56 @@ def _resumed_meta(folder: Path, suite: Suite, entries: Sequence[MethodEntry], co
     if meta["suite"]["hash"] != suite.digest:
         raise ResultsError(f"cannot resume '{folder}': it holds suite '{meta['suite']['name']}' with other cases than '{suite.name}'")
     for entry in entries:
-        recorded = meta["methods"].get(entry.name)
+        recorded = meta["methods"].get(entry.label)
         if recorded is not None and recorded != entry.describe():
-            raise ResultsError(f"cannot resume '{folder}': method '{entry.name}' ran there with {recorded}, not {entry.describe()}")
-        meta["methods"][entry.name] = entry.describe()
+            raise ResultsError(f"cannot resume '{folder}': method '{entry.label}' ran there with {recorded}, not {entry.describe()}")
+        meta["methods"][entry.label] = entry.describe()
     meta["resumed"].append(dict(command=command, at=_now()))
     meta["finished"] = None
     return meta
+
+
+def _inside_main_guard(line: int, tree: ast.Module) -> bool:
+    """Whether line ``line`` of a script lies in an ``if __name__ == "__main__":`` block."""
+    for node in tree.body:
+        test = node.test if isinstance(node, ast.If) else None
+        guard = (
+            isinstance(test, ast.Compare) and isinstance(test.left, ast.Name) and test.left.id == "__name__"
+            and any(isinstance(c, ast.Constant) and c.value == "__main__" for c in test.comparators)
+        )
+        if guard and node.lineno <= line <= (node.end_lineno or node.lineno):
+            return True
+    return False
+
+
+def check_main_guard() -> None:
+    """Refuse to start a benchmark that worker processes would start again.
+
+    Helper processes started with ``spawn`` import the main script again; a script that starts a
+    benchmark at its top level, outside ``if __name__ == "__main__":``, would start it again in
+    every one of them. Checked before anything is created: inside such a process, and in a main
+    script whose top-level statement running now lies outside the guard.
+    """
+    message = "a script that starts a benchmark must do it under `if __name__ == \"__main__\":`"
+    if multiprocessing.parent_process() is not None:
+        raise ResultsError(f"a benchmark was started inside a worker process: {message}")
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is None:  # interactive, a notebook, python -c: nothing is imported again
+        return
+    top, frame = None, sys._getframe()
+    while frame is not None:  # the outermost statement of the script that is running now
+        if frame.f_globals is main.__dict__ and frame.f_code.co_name == "<module>":
+            top = frame
+        frame = frame.f_back
+    if top is None:
+        return
+    try:
+        tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, UnicodeDecodeError, ValueError):
+        return
+    if not _inside_main_guard(top.f_lineno, tree):
+        raise ResultsError(f"{message} ('{path}', line {top.f_lineno})")
 
 
 def run_benchmark(
@@ -152,31 +340,73 @@ def run_benchmark(
     command: list[str] | None = None,
     label_equilibria: bool = True,
 ) -> Path:
-    """Run every planned run not yet in ``out`` and store its row as it finishes; returns ``out``.
+    """Run every planned run not yet in ``out`` and store its row as it finishes.
 
-    ``label_equilibria`` fills the ``equilibrium`` column (which equilibrium of the case each
-    answer reached, about a second per case in this process; ``n/a`` when off)."""
+    Everything is checked (the plan, the main-script guard, a resumed folder's suite and
+    budgets) before the folder is created or changed.
+
+    Parameters
+    ----------
+    suite
+        The cases.
+    entries
+        Methods, budgets and grid points (:func:`method_entries`, or a study's grid).
+    out
+        The results folder: new (created exclusively) or, with ``resume``, one to continue.
+    executor
+        Where runs execute (default: local worker processes on every core).
+    resume
+        Continue ``out``, skipping the runs recorded there; with none left, says so.
+    progress
+        Show a progress bar on stderr.
+    command
+        The command line recorded in meta.json (default ``sys.argv``).
+    label_equilibria
+        Fill the ``equilibrium`` column (which equilibrium of the case each answer reached,
+        about a second per case in a helper process; ``n/a`` when off).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    BenchmarkInterrupted
+        On Ctrl-C, after the runs in flight were stopped; the stored rows stay valid.
+    """
+    check_main_guard()
     folder = Path(out)
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
+    plan = plan_runs(suite, entries)
     if resume:
-        store = RunStore.open(folder)
         meta = _resumed_meta(folder, suite, entries, command)
+        store = RunStore.open(folder)
     else:
         store = RunStore.create(folder)
         meta = _fresh_meta(suite, entries, command, executor)
     write_meta(folder, meta)
     done = store.completed_keys()
-    pending = [spec for spec in plan_runs(suite, entries) if spec.key not in done]
+    pending = [spec for spec in plan if spec.key not in done]
+    if resume and not pending:
+        print(f"nothing left to do: all {len(plan)} planned runs are already recorded in {folder}", file=sys.stderr)
     cases = {case.case_id: case for case in suite.cases}
-    with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
-        for row in executor.run(pending):
-            if label_equilibria:
-                store.append(with_equilibrium(row, suite.robot, cases[row["case_id"]]))
-            else:
-                store.append(row | {"equilibrium": NOT_AVAILABLE})
-            bar.set_postfix_str(f"{row['method']} {row['status']}", refresh=False)
-            bar.update()
+    stored = len(plan) - len(pending)
+    rows = executor.run(pending)
+    try:
+        with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
+            for row in rows:
+                if label_equilibria:
+                    store.append(with_equilibrium(row, suite.robot, cases[row["case_id"]]))
+                else:
+                    store.append(row | {"equilibrium": NOT_AVAILABLE})
+                stored += 1
+                bar.set_postfix_str(f"{row['method']} {row['status']}", refresh=False)
+                bar.update()
+    except KeyboardInterrupt:
+        rows.close()
+        raise BenchmarkInterrupted(folder, stored, len(plan)) from None
     store.write_parquet()
     meta["finished"] = _now()
     write_meta(folder, meta)
@@ -197,10 +427,40 @@ def run_suite(
     progress: bool = True,
     command: list[str] | None = None,
 ) -> Path:
-    """Load the suite, check methods and budgets, then :func:`run_benchmark` into ``out``
-    (default a new folder under results/)."""
+    """Load the suite, check methods and budgets, then :func:`run_benchmark` into ``out``.
+
+    Parameters
+    ----------
+    suite
+        ``quick``, ``standard``, a case CSV, or a loaded :class:`~benchmarks.suites.Suite`.
+    methods
+        Registered names or Method classes (default: every registered method).
+    out
+        The results folder (default: a new folder results/run-YYYYmmdd-HHMMSS).
+    robot
+        Robot of a case CSV (name or TOML file; default ``paper``).
+    repeats, time_limit
+        Override the suite's budgets for every method.
+    jobs
+        Local worker processes (default: all cores), when no ``executor`` is given.
+    resume
+        Continue ``out`` (which must then be given).
+    executor
+        Where runs execute (:func:`benchmarks.executors.make_executor`).
+    progress
+        Show a progress bar on stderr.
+    command
+        The command line recorded in meta.json.
+
+    Returns
+    -------
+    Path
+        The results folder.
+    """
+    check_main_guard()
     if resume and out is None:
         raise ResultsError("--resume needs the --out folder to continue")
+    check_budget_overrides(repeats, time_limit)
     loaded = suite if isinstance(suite, Suite) else load_suite(suite, robot)
     entries = method_entries(loaded, methods, repeats=repeats, time_limit=time_limit)
     return run_benchmark(

@@ -4,41 +4,38 @@ A study varies one parameter of ``paper-ga`` (everything else at the paper's def
 of values, and runs each value on the same cases (the paper case + ``random_cases`` seeded random
 poses of the paper robot) with the same seeds 0..seeds-1 per case (common random numbers, so
 settings differ only by the parameter). Every run gets the same budget: ``max_generations``
-generations and a wall-time limit. The paper stops at Delta < 1e-4; we record whether that
-happened, how many generations it took, the answer's errors against the true pose, the wall time,
-and the population's best and mean fitness at generation ``observe_at`` (the paper's variety
-measure for the crossover study: best 450.6 vs average 393.8 after 4000 iterations).
+generations and a wall-time limit. The paper stops at Delta < 1e-4; the rows record whether that
+happened (``converged``), how many generations it took, the answer's errors against the true
+pose (``success``), the wall time, and the population's best and mean fitness at generation
+``observe_at`` (the paper's variety measure for the crossover study: best 450.6 vs average 393.8
+after 4000 iterations), which :class:`benchmarks.observed_ga.ObservedGA` appends to each run's
+message.
 
-Runs are a plain sequential loop (one process, so pin it to one core with ``taskset``): the
-harness's runner keys runs by method name, while a study runs one method under many parameter
-settings and needs the population's fitness, which a Solution does not carry. Rows are appended
-to ``<out>/<study>-runs.csv`` as runs finish; ``resume`` skips the rows already there.
+A study is a parameter grid run by the main runner (:func:`benchmarks.runner.run_benchmark`):
+one entry per value, labelled ``paper-ga[<parameter>=<value>]``, into an ordinary results folder
+(runs.csv, meta.json, the report, ``--resume``); :mod:`benchmarks.study_tables` writes its table.
+Only the study definitions are imported at start (for the command line); the libraries of the
+runs are imported when a study runs.
 """
 
 from __future__ import annotations
 
-import csv
-import math
-from collections.abc import Iterator
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from tqdm import tqdm
-
-from methods.base import Budget
-from methods.paper_ga import PaperGA
-from problem import scoring
-from problem.dk import DKProblem
 from problem.errors import CdprError
-from problem.poses import Case, generate_poses, paper_case
-from problem.robot import Robot, load_robot
+
+if TYPE_CHECKING:
+    from problem.robot import Robot
+
+    from .executors import Executor
+    from .runner import MethodEntry
+    from .suites import Suite
 
 #: seed of the random cases of the studies (the paper case comes first)
 STUDY_CASE_SEED = 7
-#: the paper's accuracy for "success" of the report: position and orientation within 1e-3
-ACCURACY = 1e-3
 
 
 class StudyError(CdprError):
@@ -73,70 +70,41 @@ STUDIES = {
     ),
 }
 
-RUN_COLUMNS = (
-    "study", "parameter", "value", "case_id", "seed", "status", "converged", "accurate", "generations",
-    "delta", "position_error", "orientation_error", "tension_error", "wall_time", "ms_per_generation",
-    "observed_generation", "best_fitness_observed", "mean_fitness_observed",
-)
+
+def study_suite(robot: Robot, random_cases: int) -> Suite:
+    """The paper case and ``random_cases`` seeded random poses of the paper robot, as a suite
+    whose digest names exactly these cases (a resume with other cases is refused)."""
+    from problem.poses import generate_poses, paper_case
+
+    from .suites import MethodBudget, Suite
+
+    cases = [paper_case(robot), *generate_poses(robot, random_cases, seed=STUDY_CASE_SEED)]
+    text = "\n".join(f"{c.case_id} {list(map(float, c.lengths))!r} {list(map(float, c.truth))!r}" for c in cases)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return Suite(f"study-cases-{random_cases}", robot, cases, digest, {}, MethodBudget())
 
 
-class ObservedGA(PaperGA):
-    """paper-ga unchanged, remembering its population's best and mean fitness at one generation
-    (the last one reached if the run ends earlier)."""
+def study_entries(study: Study, seeds: int, max_generations: int, time_limit: float, observe_at: int) -> list[MethodEntry]:
+    """One grid point per value of the study's parameter, all with the seeds 0..seeds-1."""
+    from methods.paper_ga import PaperGA
 
-    def __init__(self, observe_at: int, **params: Any):
-        super().__init__(**params)
-        self.observe_at = observe_at
-        self.observed: tuple[int, float, float] = (0, math.nan, math.nan)
+    from .observed_ga import ObservedGA
+    from .runner import MethodEntry, check_entries
+    from .suites import MethodBudget
 
-    def after_evaluation(self, problem, population, delta, generation, rng):
-        if generation <= self.observe_at:
-            with np.errstate(divide="ignore"):
-                fitness = 1.0 / delta
-            self.observed = (generation, float(np.max(fitness)), float(np.mean(fitness)))
-        return population, delta
-
-
-def study_cases(robot: Robot, random_cases: int) -> list[Case]:
-    """The paper case and ``random_cases`` seeded random poses of the paper robot."""
-    return [paper_case(robot), *generate_poses(robot, random_cases, seed=STUDY_CASE_SEED)]
-
-
-def _run_row(
-    robot: Robot, study: Study, value: Any, case: Case, seed: int, budget: Budget, observe_at: int
-) -> dict[str, Any]:
-    method = ObservedGA(observe_at, **{study.parameter: value})
-    sol = method.solve(DKProblem(robot, case.lengths), seed=seed, budget=budget)
-    position = scoring.position_error(sol.z, case.truth)
-    orientation = scoring.orientation_error(sol.z, case.truth)
-    observed_at, best, mean = method.observed
-    return dict(
-        study=study.name, parameter=study.parameter, value=value, case_id=case.case_id, seed=seed,
-        status=sol.status, converged=sol.converged, accurate=bool(position <= ACCURACY and orientation <= ACCURACY),
-        generations=sol.iterations, delta=sol.delta, position_error=position, orientation_error=orientation,
-        tension_error=scoring.tension_error(sol.z, case.truth), wall_time=sol.wall_time,
-        ms_per_generation=1e3 * sol.wall_time / max(sol.iterations, 1), observed_generation=observed_at,
-        best_fitness_observed=best, mean_fitness_observed=mean,
-    )
-
-
-def _done(path: Path) -> set[tuple[str, str, int]]:
-    if not path.is_file():
-        return set()
-    with path.open(newline="") as handle:
-        return {(row["value"], row["case_id"], int(row["seed"])) for row in csv.DictReader(handle)}
-
-
-def _plan(study: Study, cases: list[Case], seeds: int) -> Iterator[tuple[Any, Case, int]]:
-    for value in study.values:
-        for case in cases:
-            for seed in range(seeds):
-                yield value, case, seed
+    budget = MethodBudget(repeats=seeds, max_iterations=max_generations, time_limit=time_limit,
+                          params={"observe_at": observe_at})
+    entries = [
+        MethodEntry(PaperGA.name, ObservedGA, budget, variant={study.parameter: value}, seeds=tuple(range(seeds)))
+        for value in study.values
+    ]
+    check_entries(entries)
+    return entries
 
 
 def run_study(
     name: str,
-    out: str | Path,
+    out: str | Path | None = None,
     *,
     seeds: int = 10,
     random_cases: int = 2,
@@ -144,26 +112,58 @@ def run_study(
     time_limit: float = 60.0,
     observe_at: int = 4000,
     resume: bool = False,
+    executor: Executor | None = None,
+    progress: bool = False,
+    command: list[str] | None = None,
 ) -> Path:
-    """Run one study into ``out/<name>-runs.csv`` and return that path (see the module docs)."""
+    """Run one study into a results folder.
+
+    Parameters
+    ----------
+    name
+        ``population``, ``mutation`` or ``crossover``.
+    out
+        The results folder (default: a new results/study-<name>-YYYYmmdd-HHMMSS).
+    seeds
+        Seeds per setting and case (the same for every setting).
+    random_cases
+        Seeded random poses after the paper case.
+    max_generations, time_limit
+        Budget of every run (the time limit is a safety net; the cap decides the rows).
+    observe_at
+        Generation whose population fitness is recorded.
+    resume
+        Continue ``out``, skipping its finished runs.
+    executor
+        Where the runs execute (default: one local worker process, so that runs do not share
+        the cores and their times compare).
+    progress
+        Show a progress bar.
+    command
+        The command line recorded in meta.json.
+
+    Returns
+    -------
+    Path
+        The results folder.
+    """
+    from problem.robot import load_robot
+
+    from .executors.local import LocalExecutor
+    from .runner import check_budget_overrides, default_out_folder, run_benchmark
+
     if name not in STUDIES:
         raise StudyError(f"unknown study '{name}'; known studies: {', '.join(STUDIES)}")
-    if seeds < 1 or random_cases < 0 or max_generations < 1 or not time_limit > 0:
-        raise StudyError("seeds and max_generations must be >= 1, random_cases >= 0 and time_limit > 0")
+    if seeds < 1 or random_cases < 0 or max_generations < 1 or observe_at < 0:
+        raise StudyError("seeds and max_generations must be >= 1, random_cases and observe_at >= 0")
+    check_budget_overrides(None, time_limit)
+    if resume and out is None:
+        raise StudyError("--resume needs the --out folder to continue")
     study = STUDIES[name]
-    path = Path(out) / f"{name}-runs.csv"
-    if path.exists() and not resume:
-        raise StudyError(f"'{path}' exists; pass --resume to continue it or choose another --out")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    done = _done(path)
-    robot = load_robot("paper")  # one robot object, so its compiled model is built once
-    todo = [item for item in _plan(study, study_cases(robot, random_cases), seeds) if (str(item[0]), item[1].case_id, item[2]) not in done]
-    budget = Budget(max_iterations=max_generations, time_limit=time_limit)
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=RUN_COLUMNS, lineterminator="\n")
-        if handle.tell() == 0:
-            writer.writeheader()
-        for value, case, seed in tqdm(todo, desc=f"study {name}", unit="run"):
-            writer.writerow(_run_row(robot, study, value, case, seed, budget, observe_at))
-            handle.flush()
-    return path
+    suite = study_suite(load_robot("paper"), random_cases)
+    entries = study_entries(study, seeds, max_generations, time_limit, observe_at)
+    folder = Path(out) if out is not None else default_out_folder(f"study-{name}")
+    return run_benchmark(
+        suite, entries, folder, executor=executor or LocalExecutor(1), resume=resume, progress=progress,
+        command=command,
+    )

@@ -2,20 +2,24 @@
 
 Success rates come with a Wilson 95 % interval (honest for 0 or N successes out of a few tens);
 times and errors as median [q1, q3]. "converged" is the paper's stop rule (Delta < 1e-4 within
-the budget); "accurate" is the harness's success (position and orientation within 1e-3 of the
-true pose), since a GA can meet the stop rule millimetres from the pose.
+the budget, verified); "accurate" is the harness's ``success`` (position and orientation within
+problem.scoring's POSITION_TOLERANCE / ORIENTATION_TOLERANCE of the true pose, feasible), since a
+GA can meet the stop rule millimetres from the pose.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .observed_ga import read_observation
 from .report.base import median_iqr
 from .report.render import markdown_table
+from .storage import load_runs
 from .studies import STUDIES
 
 #: z of the two-sided 95 % interval
@@ -77,7 +81,8 @@ def study_markdown(name: str, runs: pd.DataFrame, command: str) -> str:
     """The markdown page of one study: claim, budget, table."""
     study = STUDIES[name]
     seeds = runs.groupby(["value", "case_id"]).size().max()
-    observed = int(runs["observed_generation"].max())
+    last = runs["observed_generation"].max()
+    observed = f"{last:.0f}" if np.isfinite(last) else "-"
     lines = [
         f"# Study '{name}': paper-ga, {study.parameter} varied",
         "",
@@ -96,11 +101,64 @@ def study_markdown(name: str, runs: pd.DataFrame, command: str) -> str:
     return "\n".join(lines)
 
 
-def write_study_tables(runs_csv: str | Path, command: str) -> Path:
-    """Write ``<study>.md`` beside ``<study>-runs.csv`` and return its path."""
-    runs_csv = Path(runs_csv)
-    runs = pd.read_csv(runs_csv, keep_default_na=True)
-    name = runs["study"].iloc[0]
-    out = runs_csv.with_name(f"{name}.md")
-    out.write_text(study_markdown(name, runs, command))
+def study_runs(runs: pd.DataFrame, name: str) -> pd.DataFrame:
+    """The rows of a study's results folder in the study's terms.
+
+    Parameters
+    ----------
+    runs
+        The folder's rows (:func:`benchmarks.storage.load_runs`).
+    name
+        The study.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run with ``study, parameter, value, case_id, seed, status, converged,
+        accurate, generations, delta, position_error, wall_time, ms_per_generation,
+        observed_generation, best_fitness_observed, mean_fitness_observed``, in the order run.
+    """
+    study = STUDIES[name]
+    observed = np.array([read_observation(m) for m in runs["message"]], dtype=float).reshape(-1, 3)
+    iterations = runs["iterations"].astype(float)
+    return pd.DataFrame({
+        "study": name,
+        "parameter": study.parameter,
+        "value": [json.loads(p).get(study.parameter) if p else None for p in runs["params"]],
+        "case_id": runs["case_id"],
+        "seed": runs["seed"],
+        "status": runs["status"],
+        "converged": runs["converged"].astype(bool),
+        "accurate": runs["success"].astype(bool),
+        "generations": iterations,
+        "delta": runs["delta"].astype(float),
+        "position_error": runs["position_error"].astype(float),
+        "wall_time": runs["wall_time"].astype(float),
+        "ms_per_generation": 1e3 * runs["wall_time"].astype(float) / iterations.clip(lower=1),
+        "observed_generation": observed[:, 0],
+        "best_fitness_observed": observed[:, 1],
+        "mean_fitness_observed": observed[:, 2],
+    })
+
+
+def write_study_tables(folder: str | Path, name: str, command: str) -> Path:
+    """Write ``<study>.md`` into a study's results folder.
+
+    Parameters
+    ----------
+    folder
+        The folder :func:`benchmarks.studies.run_study` wrote.
+    name
+        The study.
+    command
+        The command line shown as "what ran".
+
+    Returns
+    -------
+    Path
+        The markdown file.
+    """
+    folder = Path(folder)
+    out = folder / f"{name}.md"
+    out.write_text(study_markdown(name, study_runs(load_runs(folder), name), command))
     return out

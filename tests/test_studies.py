@@ -1,21 +1,29 @@
-"""The parameter studies: plan, reproducibility, resume, the observed fitness and the tables."""
+"""The parameter studies: a grid of the main runner that reproduces the committed studies, resumes,
+observes the population's fitness, and gives the tables."""
 
 import csv
+from pathlib import Path
 
 import pandas as pd
 import pytest
 from scipy.stats import binomtest
 
 from benchmarks.cli import main
-from benchmarks.studies import STUDIES, StudyError, run_study
+from benchmarks.observed_ga import read_observation
+from benchmarks.runner import plan_runs
+from benchmarks.storage import ResultsError, RunStore, load_runs
+from benchmarks.studies import STUDIES, StudyError, run_study, study_entries, study_suite
 from benchmarks.study_tables import summary_table, wilson_interval
+from benchmarks.worker import execute
+from problem.robot import load_robot
 
-TIMING = {"wall_time", "ms_per_generation"}
+COMMITTED = Path(__file__).resolve().parents[1] / "results" / "studies"
+#: columns that differ between two runs of the same study (clock, machine, compiled-kernel timing)
+TIMING = ["wall_time", "setup_time", "host"]
 
 
-def _rows(path):
-    with open(path, newline="") as handle:
-        return [{k: v for k, v in row.items() if k not in TIMING} for row in csv.DictReader(handle)]
+def _rows(folder):
+    return load_runs(folder).drop(columns=TIMING)
 
 
 def test_wilson_interval_matches_scipy():
@@ -29,22 +37,42 @@ def test_a_study_runs_every_setting_case_and_seed_and_reproduces(tmp_path):
     again = run_study("crossover", tmp_path / "b", seeds=2, random_cases=1, max_generations=30, observe_at=10)
     rows = _rows(first)
     assert len(rows) == len(STUDIES["crossover"].values) * 2 * 2
-    assert rows == _rows(again)
-    assert {r["value"] for r in rows} == set(STUDIES["crossover"].values)
-    for row in rows:
-        assert row["status"] == "max-iterations" and row["generations"] == "30"
-        assert row["observed_generation"] == "10"
-        assert float(row["best_fitness_observed"]) >= float(row["mean_fitness_observed"]) > 0
+    pd.testing.assert_frame_equal(rows, _rows(again))
+    assert set(rows["method"]) == {f"paper-ga[crossover={v}]" for v in STUDIES["crossover"].values}
+    assert set(rows["seed"]) == {0, 1}
+    for row in rows.itertuples():
+        assert row.status == "max-iterations" and row.iterations == 30
+        generation, best, mean = read_observation(row.message)
+        assert generation == 10 and best >= mean > 0
 
 
-def test_resume_skips_finished_runs_and_an_existing_file_is_refused(tmp_path):
-    path = run_study("mutation", tmp_path, seeds=1, random_cases=0, max_generations=5)
-    with pytest.raises(StudyError, match="--resume"):
-        run_study("mutation", tmp_path, seeds=1, random_cases=0, max_generations=5)
-    run_study("mutation", tmp_path, seeds=2, random_cases=0, max_generations=5, resume=True)
-    rows = _rows(path)
-    keys = [(r["value"], r["seed"]) for r in rows]
-    assert len(keys) == len(set(keys)) == 2 * len(STUDIES["mutation"].values)
+def test_a_committed_study_row_is_reproduced():
+    """The mutation study's pm = 0.3 run on the paper case with seed 7 (results/studies)."""
+    with open(COMMITTED / "mutation-runs.csv", newline="") as handle:
+        committed = next(r for r in csv.DictReader(handle) if (r["value"], r["case_id"], r["seed"]) == ("0.3", "paper", "7"))
+    entries = [e for e in study_entries(STUDIES["mutation"], 8, 6000, 60.0, 4000) if e.variant == {"pm": 0.3}]
+    spec = next(s for s in plan_runs(study_suite(load_robot("paper"), 0), entries) if s.repeat == 7)
+    row = execute(spec)
+    assert (row["status"], row["iterations"]) == (committed["status"], int(committed["generations"]))
+    assert row["delta"] == pytest.approx(float(committed["delta"]), rel=1e-9)
+    assert row["position_error"] == pytest.approx(float(committed["position_error"]), rel=1e-9)
+
+
+def test_resume_completes_an_interrupted_study_and_an_existing_folder_is_refused(tmp_path):
+    folder = run_study("mutation", tmp_path / "s", seeds=2, random_cases=0, max_generations=5)
+    with pytest.raises(ResultsError, match="--resume"):
+        run_study("mutation", folder, seeds=2, random_cases=0, max_generations=5)
+    whole = _rows(folder)
+    lines = (folder / "runs.csv").read_text().splitlines(keepends=True)
+    (folder / "runs.csv").write_text("".join(lines[:-3]))  # as if killed after all but three runs
+    RunStore.open(folder)
+    run_study("mutation", folder, seeds=2, random_cases=0, max_generations=5, resume=True)
+    resumed = _rows(folder)
+    assert len(resumed) == 2 * len(STUDIES["mutation"].values) == len(whole)
+    key = ["method", "case_id", "repeat"]
+    pd.testing.assert_frame_equal(
+        resumed.sort_values(key).reset_index(drop=True), whole.sort_values(key).reset_index(drop=True)
+    )
 
 
 def test_unknown_study_is_an_error(tmp_path):
@@ -68,9 +96,18 @@ def test_summary_counts_successes_per_setting():
     assert "mean/best 0.50" in table["best / mean fitness at the observed generation"][0]
 
 
-def test_cli_writes_runs_and_a_markdown_table_with_the_claim(tmp_path, capsys):
-    assert main(["study", "crossover", "--seeds", "1", "--random-cases", "0", "--max-generations", "10", "--out", str(tmp_path)]) == 0
-    page = (tmp_path / "crossover.md").read_text()
+def test_cli_writes_a_results_folder_and_a_markdown_table_with_the_claim(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["study", "crossover", "--seeds", "1", "--random-cases", "0", "--max-generations", "10", "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    page = (out / "crossover.md").read_text()
     assert "450.6" in page and "| orientation-block |" in page and "| split-after-6 |" in page
+    assert (out / "report.md").is_file() and len(load_runs(out)) == 2
     with pytest.raises(SystemExit):
         main(["study", "nonsense", "--out", str(tmp_path)])
+
+
+def test_the_default_output_is_a_new_folder_not_a_committed_one(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    folder = run_study("crossover", seeds=1, random_cases=0, max_generations=3)
+    assert folder.parent == Path("results") and folder.name.startswith("study-crossover-")

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from methods.registry import available_methods
-
 NAME = "methods"
 HELP = "list the available methods with their parameters and defaults"
 
@@ -15,6 +13,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from methods.registry import available_methods
+
     for cls in available_methods().values():
         print(cls.describe())
     return 0

@@ -4,11 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from benchmarks.casefile import write_cases
-from problem.poses import generate_poses, mark_ambiguity
-from problem.robot import load_robot
-from problem.slack import generate_slack_cases
-
 NAME = "poses"
 HELP = "generate random feasible, stable equilibria (lengths and ground truth) as a case CSV"
 
@@ -30,6 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from benchmarks.casefile import write_cases
+    from problem.poses import generate_poses, mark_ambiguity
+    from problem.robot import load_robot
+    from problem.slack import generate_slack_cases
+
     robot = load_robot(args.robot)
     if args.slack:
         cases = generate_slack_cases(robot, args.count, args.seed)

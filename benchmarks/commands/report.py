@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import argparse
 
-from benchmarks.report import build_report
-
 NAME = "report"
 HELP = "write the report (markdown, self-contained HTML, PNG figures) of a results folder"
 
@@ -16,6 +14,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from benchmarks.report import build_report
+
     written = build_report(args.folder)
     print(f"wrote {written['markdown']} and {written['html']}")
     return 0

@@ -5,11 +5,12 @@ under results/."""
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
+from pathlib import Path
 
-from benchmarks.executor import EXECUTORS, default_jobs, make_executor
-from benchmarks.report import build_report
-from benchmarks.runner import run_suite
-from benchmarks.storage import ResultsError
+from benchmarks.executors import EXECUTORS, default_jobs
+from problem.errors import CdprError
 
 NAME = "run"
 HELP = "run a benchmark suite with the chosen methods and write the results and their report"
@@ -27,6 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", default="local", choices=EXECUTORS, help="local processes (default) or a Dask cluster")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="with --executor dask: address of a running Dask scheduler")
     parser.add_argument("--workers", type=int, default=None, help="with --executor dask: workers of a loopback LocalCluster (default 2)")
+    parser.add_argument("--dashboard", action="store_true", help="with --executor dask: start the LocalCluster's dashboard (127.0.0.1:8787)")
+    parser.add_argument(
+        "--security", default=None, metavar="FILE.yaml",
+        help="with --scheduler: Dask configuration file with the TLS settings (distributed.comm.tls) for a tls:// scheduler",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -36,23 +42,52 @@ def parse_methods(text: str | None) -> list[str] | None:
         return None
     names = [name.strip() for name in text.split(",") if name.strip()]
     if not names:
-        raise ResultsError("--methods needs at least one method name")
+        raise CdprError("--methods needs at least one method name")
     return names
 
 
+def resume_command(argv: list[str], folder: str | Path) -> str:
+    """The command line that continues the benchmark ``argv`` started in ``folder``."""
+    kept, skip = [], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg == "--out":
+            skip = True
+        elif arg != "--resume" and not arg.startswith("--out="):
+            kept.append(arg)
+    return shlex.join([*kept, "--out", str(folder), "--resume"])
+
+
 def run(args: argparse.Namespace) -> int:
-    folder = run_suite(
-        args.suite,
-        parse_methods(args.methods),
-        out=args.out,
-        robot=args.robot,
-        repeats=args.repeats,
-        time_limit=args.time_limit,
-        resume=args.resume,
-        executor=make_executor(args.executor, jobs=args.jobs, scheduler=args.scheduler, workers=args.workers),
-        progress=not args.no_progress,
-        command=args.argv,
+    from benchmarks.executors import make_executor
+    from benchmarks.report import build_report
+    from benchmarks.runner import BenchmarkInterrupted, run_suite
+
+    executor = make_executor(
+        args.executor, jobs=args.jobs, scheduler=args.scheduler, workers=args.workers,
+        dashboard=args.dashboard, security=args.security,
     )
+    try:
+        folder = run_suite(
+            args.suite,
+            parse_methods(args.methods),
+            out=args.out,
+            robot=args.robot,
+            repeats=args.repeats,
+            time_limit=args.time_limit,
+            resume=args.resume,
+            executor=executor,
+            progress=not args.no_progress,
+            command=args.argv,
+        )
+    except BenchmarkInterrupted as stop:
+        print(
+            f"cdpr-bench run: interrupted with {stop.stored} of {stop.planned} runs stored in {stop.folder}; "
+            f"continue with: {resume_command(args.argv, stop.folder)}",
+            file=sys.stderr,
+        )
+        return 130
     written = build_report(folder)
     print(f"results in {folder}; report: {written['html']}")
     return 0

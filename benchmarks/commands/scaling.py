@@ -7,9 +7,7 @@ from __future__ import annotations
 import argparse
 
 from benchmarks.executors import EXECUTORS
-from benchmarks.report import build_report
-from benchmarks.scaling import DEFAULT_CASES, DEFAULT_WORKERS, measure_scaling, record_scaling
-from benchmarks.storage import ResultsError, read_meta
+from problem.errors import CdprError
 
 NAME = "scaling"
 HELP = "measure wall time vs cases and workers (local and dask) and add the scaling figure to a results folder's report"
@@ -19,9 +17,9 @@ def _integers(text: str, flag: str) -> list[int]:
     try:
         values = [int(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise ResultsError(f"{flag} must be comma-separated integers, got {text!r}") from None
+        raise CdprError(f"{flag} must be comma-separated integers, got {text!r}") from None
     if not values or min(values) < 1:
-        raise ResultsError(f"{flag} must be comma-separated integers >= 1, got {text!r}")
+        raise CdprError(f"{flag} must be comma-separated integers >= 1, got {text!r}")
     return values
 
 
@@ -29,18 +27,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("folder", metavar="DIR", help="a results folder written by 'cdpr-bench run'")
     parser.add_argument("--method", default="paper-ga", help="the fixed-cost method every run uses (default paper-ga)")
     parser.add_argument("--max-iterations", type=int, default=100, help="its iteration cap (default 100)")
-    parser.add_argument("--cases", default=",".join(map(str, DEFAULT_CASES)), help="case counts (default 10,30,100)")
-    parser.add_argument("--workers", default=",".join(map(str, DEFAULT_WORKERS)), help="worker counts (default 1,2)")
+    parser.add_argument("--cases", default=None, help="case counts (default 10,30,100)")
+    parser.add_argument("--workers", default=None, help="worker counts (default 1,2)")
     parser.add_argument("--executors", default=",".join(EXECUTORS), help="executors (default local,dask)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from benchmarks.report import build_report
+    from benchmarks.scaling import DEFAULT_CASES, DEFAULT_WORKERS, measure_scaling, record_scaling
+    from benchmarks.storage import read_meta
+
     read_meta(args.folder)
     executors = [e.strip() for e in args.executors.split(",") if e.strip()]
     unknown = sorted(set(executors) - set(EXECUTORS))
     if unknown or not executors:
-        raise ResultsError(f"--executors must name some of {', '.join(EXECUTORS)}, got {args.executors!r}")
-    cases, workers = _integers(args.cases, "--cases"), _integers(args.workers, "--workers")
+        raise CdprError(f"--executors must name some of {', '.join(EXECUTORS)}, got {args.executors!r}")
+    cases = _integers(args.cases, "--cases") if args.cases is not None else list(DEFAULT_CASES)
+    workers = _integers(args.workers, "--workers") if args.workers is not None else list(DEFAULT_WORKERS)
     rows = measure_scaling(args.method, args.max_iterations, cases, workers, executors)
     record_scaling(args.folder, rows, args.method, args.max_iterations)
     for row in rows:

@@ -9,14 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from methods.base import Budget, Solution
-from methods.registry import make_method, parse_params
-from problem.dk import DKProblem
-from problem.robot import load_robot
-from problem.scoring import stability
+if TYPE_CHECKING:
+    from methods.base import Solution
 
 NAME = "solve"
 HELP = "solve the direct kinematics for given cable lengths with one method"
@@ -39,7 +35,8 @@ def solution_record(solution: Solution, stable: bool) -> dict[str, object]:
     return {
         "method": solution.method,
         "status": solution.status,
-        "success": solution.success,
+        "success": solution.converged,  # no truth here: kept equal to "converged" for compatibility
+        "converged": solution.converged,
         "position": solution.position.tolist(),
         "euler": solution.euler.tolist(),
         "tensions": solution.tensions.tolist(),
@@ -71,6 +68,14 @@ def _summary(record: dict[str, object]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from methods.base import Budget
+    from methods.registry import make_method, parse_params
+    from problem.dk import DKProblem
+    from problem.robot import load_robot
+    from problem.scoring import stability
+
     method = make_method(args.method, **parse_params(args.param))
     problem = DKProblem(load_robot(args.robot), args.lengths)
     budget = Budget(max_iterations=args.max_iterations, time_limit=args.time_limit)
