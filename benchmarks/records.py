@@ -1,9 +1,12 @@
 """What one benchmark run is (:class:`RunSpec`) and the row it leaves behind.
 
 A row holds everything the report needs and nothing it must recompute: the method's own verdict
-(``status``, ``converged``, checked against the recomputed Delta) next to the verdict against the
-truth (``success``: position and orientation within tolerance and feasible), the scores of
-:func:`problem.scoring.score`, the cost counters and a compact convergence history.
+(``status``, ``converged``: its stop rule, verified by :func:`problem.scoring.verdict` in
+:meth:`methods.base.Method.solve`) next to the verdict against the truth (``success``:
+:func:`problem.scoring.true_pose_reached`), the scores of :func:`problem.scoring.score` (from
+the Solution's verdict, not evaluated again), the cost counters and a compact convergence
+history. ``params`` is the method's full resolved configuration, the same whether the run
+finished or failed.
 ``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``.
 """
 
@@ -17,13 +20,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from methods.base import CONVERGED, Budget, Method, Solution
+from methods.base import Budget, Method, MethodError, Solution
 from problem import scoring
 from problem.robot import Robot
 
-#: ``success`` tolerances against the truth (m, rad)
-POSITION_TOLERANCE = 1e-3
-ORIENTATION_TOLERANCE = 1e-3
 #: at most this many points of a run's convergence history are kept
 HISTORY_POINTS = 48
 
@@ -84,11 +84,23 @@ def compact_history(history: list[float], history_nfev: list[int]) -> str:
     return json.dumps([[int(i + 1), int(nfev[i]), float(best[i])] for i in picks])
 
 
-def _base_row(spec: RunSpec) -> dict[str, Any]:
+def resolved_params(spec: RunSpec) -> dict[str, Any]:
+    """The configuration the run's method uses (defaults filled in, the iteration cap applied),
+    resolved from the method class without making it; the given parameters if they cannot be."""
+    factory = spec.factory
+    if isinstance(factory, type) and issubclass(factory, Method):
+        try:
+            return factory.resolve_params(spec.params, spec.budget)
+        except MethodError:
+            pass
+    return dict(spec.params)
+
+
+def _base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
     return dict(
         case_id=spec.case_id,
         method=spec.method,
-        params=json.dumps(spec.params, sort_keys=True),
+        params=json.dumps(params, sort_keys=True),
         repeat=spec.repeat,
         seed=spec.seed,
         max_iterations=spec.budget.max_iterations,
@@ -97,27 +109,27 @@ def _base_row(spec: RunSpec) -> dict[str, Any]:
     )
 
 
-def _stop_value(spec: RunSpec, solution: Solution, recomputed_delta: float) -> float:
-    """The value the method's stop rule is checked on: the Delta recomputed here, unless the
-    method judges by its own (slack-aware) residual, whose square sum Method.solve recomputed."""
-    own_judge = getattr(spec.factory, "judge_residual", Method.judge_residual) is not Method.judge_residual
-    return solution.judged_delta if own_judge else recomputed_delta
-
-
 def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
-    """The record of a run that returned a Solution, scored against the truth."""
-    figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths))
-    converged = solution.status == CONVERGED and _stop_value(spec, solution, float(figures["delta"])) < solution.tolerance
-    success = bool(
-        figures["feasible"]
-        and figures["position_error"] <= POSITION_TOLERANCE
-        and figures["orientation_error"] <= ORIENTATION_TOLERANCE
-    )
-    return _base_row(spec) | figures | dict(
-        params=json.dumps(solution.params, sort_keys=True),
+    """The record of a run that returned a Solution, scored against the truth.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    solution : Solution
+        What :meth:`methods.base.Method.solve` returned (its verdict is used as it is).
+
+    Returns
+    -------
+    dict
+        The row, with the keys of RECORD_COLUMNS but ``equilibrium``.
+    """
+    figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths), solution.verdict)
+    success = scoring.true_pose_reached(figures["position_error"], figures["orientation_error"], figures["feasible"])
+    return _base_row(spec, solution.params) | figures | dict(
         status=solution.status,
         message=solution.message,
-        converged=converged,
+        converged=solution.converged,
         success=success,
         iterations=solution.iterations,
         nfev=solution.nfev,
@@ -130,9 +142,26 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
 
 
 def failure_row(spec: RunSpec, status: str, message: str, wall_time: float) -> dict[str, Any]:
-    """The record of a run that left no Solution: it raised, hung past its limit or crashed."""
+    """The record of a run that left no Solution: it raised, hung past its limit or crashed.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    status : str
+        ERROR, TIMEOUT or CRASHED.
+    message : str
+        What happened.
+    wall_time : float
+        Seconds the run took until it was given up.
+
+    Returns
+    -------
+    dict
+        The row, with the keys of RECORD_COLUMNS but ``equilibrium``.
+    """
     nan = math.nan
-    return _base_row(spec) | dict(
+    return _base_row(spec, resolved_params(spec)) | dict(
         status=status, message=message, converged=False, success=False,
         delta=math.inf, length_residual=nan, wrench_residual=nan,
         position_error=nan, orientation_error=nan, tension_error=nan,

@@ -1,6 +1,9 @@
 """Direct-kinematics methods, one module each; see :mod:`methods.base` for the interface."""
 
-from .base import Budget, Method, MethodError, Param, RunOutcome, Solution
+from .base import Budget, Method, MethodError, Outcome, Param, Progress, Solution
 from .registry import available_methods, make_method, method_class
 
-__all__ = ["Budget", "Method", "MethodError", "Param", "RunOutcome", "Solution", "available_methods", "make_method", "method_class"]
+__all__ = [
+    "Budget", "Method", "MethodError", "Outcome", "Param", "Progress", "Solution",
+    "available_methods", "make_method", "method_class",
+]

@@ -1,16 +1,18 @@
-"""The method interface: a tiny base class and a plain result object.
+"""The method interface: a base class, the one meter of a run, and a plain result object.
 
 A method is one small module in ``methods/`` holding a :class:`Method` subclass with a ``name``,
-documented ``params`` and a ``run`` implementation. :meth:`Method.solve` (not overridable in
-spirit) wraps ``run``: it times it, takes nfev/njev from the problem's counters, recomputes
-Delta itself and decides ``status`` and ``success`` honestly, whatever the solver claimed.
+documented ``params`` and a ``run`` implementation. :meth:`Method.solve` wraps ``run``: it hands
+it a :class:`Progress` (the meter that counts iterations, keeps the best answer and its history
+and answers "stop?" for the iteration cap and the deadline), times only ``run`` itself, takes
+nfev/njev from the problem's counters, and judges the answer once with
+:func:`problem.scoring.verdict`, whatever the solver claimed.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,6 +21,7 @@ from problem import model
 from problem.dk import DKProblem
 from problem.errors import CdprError
 from problem.robot import Robot
+from problem.scoring import Verdict, verdict
 from problem.unknowns import UnknownsView
 
 CONVERGED = "converged"
@@ -27,6 +30,8 @@ TIME_LIMIT = "time-limit"
 FAILED = "failed"
 ERROR = "error"
 STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED, ERROR)
+#: the largest stop tolerance on Delta a method accepts: the paper's stop rule Delta < 1e-4
+MAX_TOLERANCE = 1e-4
 
 
 class MethodError(CdprError):
@@ -35,8 +40,19 @@ class MethodError(CdprError):
 
 @dataclass(frozen=True)
 class Param:
-    """A documented method parameter: default, type, help text, optional allowed values and
-    optional inclusive numeric range ``low``..``high``."""
+    """A documented method parameter.
+
+    Parameters
+    ----------
+    default : Any
+        The default value; its type is the parameter's type.
+    help : str
+        One line for ``cdpr-bench methods``.
+    choices : tuple, optional
+        The allowed values.
+    low, high : float, optional
+        The inclusive numeric range the method can honour.
+    """
 
     default: Any
     help: str
@@ -49,7 +65,25 @@ class Param:
         return type(self.default)
 
     def convert(self, name: str, value: Any) -> Any:
-        """Convert ``value`` (possibly a CLI string) to this parameter's type or raise MethodError."""
+        """Convert a value (possibly a command-line string) to this parameter's type.
+
+        Parameters
+        ----------
+        name : str
+            The parameter's name, for the error message.
+        value : Any
+            The given value.
+
+        Returns
+        -------
+        Any
+            The converted value, checked against ``choices`` and ``low``..``high``.
+
+        Raises
+        ------
+        MethodError
+            The value has the wrong type, is not finite, or is out of range or choices.
+        """
         kind = self.kind
         try:
             if kind is bool and isinstance(value, str):
@@ -62,7 +96,7 @@ class Param:
                 raise ValueError
             else:
                 converted = kind(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {value!r}") from None
         if self.choices is not None and converted not in self.choices:
             raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {value!r}")
@@ -77,8 +111,16 @@ class Param:
 
 @dataclass
 class Budget:
-    """Per-run limits. ``max_iterations``: generations (GAs) or solver iterations (local
-    methods), ``None`` for the method's own default; ``time_limit``: seconds of wall time."""
+    """Per-run limits.
+
+    Parameters
+    ----------
+    max_iterations : int, optional
+        Generations (GAs) or solver iterations (local methods); ``None``: the method's own
+        default cap.
+    time_limit : float, optional
+        Seconds of wall time for the run (``None``: no limit).
+    """
 
     max_iterations: int | None = None
     time_limit: float | None = None
@@ -91,41 +133,142 @@ class Budget:
         if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0 or not math.isfinite(limit)):
             raise MethodError(f"time_limit must be a positive finite number of seconds, got {limit!r}")
 
-    def deadline(self, start: float) -> float:
-        return math.inf if self.time_limit is None else start + self.time_limit
-
-    def iteration_cap(self, default: int) -> int:
-        """``max_iterations`` when set, else the method's own ``default`` cap."""
-        return default if self.max_iterations is None else self.max_iterations
-
 
 @dataclass
-class RunOutcome:
-    """What a method's ``run`` returns; :meth:`Method.solve` turns it into a :class:`Solution`.
+class Outcome:
+    """What a method's ``run`` returns: the answer ``z``, the solver's own ``status``
+    (converged / max-iterations / time-limit / failed) and a message. Iterations and history
+    come from the run's :class:`Progress`."""
 
-    ``claimed_status`` is the solver's own verdict (converged / max-iterations / time-limit /
-    failed); ``history`` the best Delta after each iteration with ``history_nfev`` the problem's
-    nfev at that moment.
+    z: np.ndarray | None
+    status: str
+    message: str = ""
+
+
+class Progress:
+    """The one meter of a run, made by :meth:`Method.solve` and shared by every start.
+
+    It counts iterations, keeps the best answer offered (``best_z``, ``best_delta``), records
+    the history (the best Delta after each iteration with the problem's nfev then), and answers
+    "stop?" for the iteration cap and the deadline. Its clock runs from its creation;
+    bookkeeping inside ``with progress.paused():`` is not counted as the method's work.
+
+    Parameters
+    ----------
+    problem : DKProblem
+        The problem of the run (its nfev is read for the history).
+    max_iterations : int
+        The iteration cap of the run.
+    time_limit : float, optional
+        Seconds from now until the deadline (``None``: none).
     """
 
-    z: np.ndarray
-    iterations: int
-    claimed_status: str
-    message: str = ""
-    history: list[float] = field(default_factory=list)
-    history_nfev: list[int] = field(default_factory=list)
+    class Stop(Exception):
+        """Raise it inside a library's callback to end the solve once :meth:`should_stop` says so."""
+
+    def __init__(self, problem: DKProblem, max_iterations: int, time_limit: float | None = None):
+        self.problem = problem
+        self.max_iterations = max_iterations
+        self.time_limit = time_limit
+        self.iterations = 0
+        self.best_z: np.ndarray | None = None
+        self.best_delta = math.inf
+        self.history: list[float] = []
+        self.history_nfev: list[int] = []
+        #: why the last :meth:`should_stop` said stop (CONVERGED, MAX_ITERATIONS, TIME_LIMIT) or None
+        self.stop_reason: str | None = None
+        self.paused_time = 0.0
+        self._pause_began = 0.0
+        self.started = time.perf_counter()
+        self.deadline = math.inf if time_limit is None else self.started + time_limit
+
+    @property
+    def left(self) -> int:
+        """Iterations left before the cap."""
+        return max(self.max_iterations - self.iterations, 0)
+
+    def offer(self, z: np.ndarray, delta: float) -> None:
+        """A point the method evaluated, with its Delta (or the residual it is judged by)."""
+        if delta < self.best_delta:
+            self.best_z, self.best_delta = np.array(z, dtype=float), float(delta)
+
+    def offer_batch(self, population: np.ndarray, deltas: np.ndarray) -> None:
+        """Every row of ``population`` with its Delta."""
+        best = int(np.argmin(deltas))
+        self.offer(population[best], deltas[best])
+
+    def iteration_done(self, count: int = 1) -> None:
+        """``count`` iterations are done: one history point (best Delta, nfev so far)."""
+        self.iterations += count
+        self.history.append(self.best_delta)
+        self.history_nfev.append(self.problem.nfev)
+
+    def should_stop(self, solved: bool = False) -> bool:
+        """Stop now? ``solved`` (the method's own stop rule), else at the cap or the deadline;
+        ``stop_reason`` says which."""
+        if solved:
+            self.stop_reason = CONVERGED
+        elif self.iterations >= self.max_iterations:
+            self.stop_reason = MAX_ITERATIONS
+        elif time.perf_counter() >= self.deadline:
+            self.stop_reason = TIME_LIMIT
+        else:
+            self.stop_reason = None
+        return self.stop_reason is not None
+
+    def outcome(self, message: str = "", *, status: str | None = None, z: np.ndarray | None = None) -> Outcome:
+        """The run's :class:`Outcome`: ``z`` (default: the best point offered) and ``status``
+        (default: the last stop reason, or failed)."""
+        return Outcome(self.best_z if z is None else z, status or self.stop_reason or FAILED, message)
+
+    def record_external(self, nfev: int, njev: int, since: int) -> None:
+        """Count evaluations a library reports only when it is done (see
+        :meth:`DKProblem.record_external`), spread evenly over the history points recorded
+        since point ``since`` (an estimate: the library does not say when it made them)."""
+        before = self.problem.nfev
+        self.problem.record_external(nfev, njev)
+        points = len(self.history) - since
+        if points > 0:
+            spread = before + np.linspace(nfev / points, nfev, points).round().astype(int)
+            self.history_nfev[since:] = spread.tolist()
+
+    def paused(self) -> Progress:
+        """``with progress.paused():`` bookkeeping that is not the method's work (not timed)."""
+        return self
+
+    def __enter__(self) -> Progress:
+        self._pause_began = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.paused_time += time.perf_counter() - self._pause_began
+
+    def elapsed(self) -> float:
+        """Seconds of the method's own work since the meter was made."""
+        return time.perf_counter() - self.started - self.paused_time
+
+    def close(self) -> None:
+        """End the history with the final state if it changed after the last point."""
+        if not self.history or (self.history[-1], self.history_nfev[-1]) != (self.best_delta, self.problem.nfev):
+            self.history.append(self.best_delta)
+            self.history_nfev.append(self.problem.nfev)
 
 
 @dataclass
 class Solution(UnknownsView):
-    """The plain result of one solve (in the spirit of ``scipy.optimize.OptimizeResult``)."""
+    """The plain result of one solve (in the spirit of ``scipy.optimize.OptimizeResult``).
+
+    ``status`` is the solver's claim checked by ``verdict``: a claimed convergence that the
+    verdict does not confirm is ``failed``. ``params`` are the values used, the iteration cap
+    applied included; ``wall_time`` covers the method's own work only, ``setup_time`` the
+    one-off work per robot and ``overhead_time`` the bookkeeping of ``Method.solve`` (starts,
+    ranking, judging).
+    """
 
     method: str
     params: dict[str, Any]
     z: np.ndarray
-    delta: float
     status: str
-    success: bool
     message: str
     iterations: int
     nfev: int
@@ -134,58 +277,144 @@ class Solution(UnknownsView):
     setup_time: float
     history: list[float]
     history_nfev: list[int]
-    in_bounds: bool
-    tolerance: float
-    #: square sum of :meth:`Method.judge_residual` at z, the value success was decided on
-    #: (equal to ``delta`` unless the method judges by a slack-aware residual)
-    judged_delta: float = math.nan
+    verdict: Verdict
+    overhead_time: float = 0.0
 
     @property
     def converged(self) -> bool:
+        """The method's own stop rule, verified by the verdict."""
         return self.status == CONVERGED
+
+    @property
+    def delta(self) -> float:
+        return self.verdict.delta
+
+    @property
+    def judged_delta(self) -> float:
+        return self.verdict.judged_delta
+
+    @property
+    def in_bounds(self) -> bool:
+        return self.verdict.in_bounds
+
+    @property
+    def tolerance(self) -> float:
+        return self.verdict.tolerance
 
 
 class Method:
-    """Base class of a direct-kinematics method. Subclasses set ``name``, ``summary``,
-    ``iteration_meaning``, ``params`` and implement :meth:`run` (and optionally :meth:`setup`)."""
+    """Base class of a direct-kinematics method.
+
+    Subclasses set ``name``, ``summary``, ``iteration_meaning``, ``params`` and
+    ``default_max_iterations`` and implement :meth:`run` (and optionally :meth:`setup`).
+    ``tolerance`` is the Delta below which an answer counts as solved (a ``tol`` parameter
+    overrides it); ``slack_aware`` judges by the complementarity residual instead of Delta;
+    ``cap_param`` names a parameter that holds the default iteration cap (it then shows the cap
+    applied).
+
+    Parameters
+    ----------
+    **params
+        Parameter values (converted and checked by the ``params`` specifications).
+    """
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     iteration_meaning: ClassVar[str] = "iterations"
     params: ClassVar[dict[str, Param]] = {}
-    #: Delta below which an answer counts as solved (overridable by a ``tol`` parameter)
-    tolerance: ClassVar[float] = 1e-4
+    tolerance: ClassVar[float] = MAX_TOLERANCE
+    default_max_iterations: ClassVar[int] = 1000
+    cap_param: ClassVar[str | None] = None
+    slack_aware: ClassVar[bool] = False
 
     def __init__(self, **params: Any):
-        unknown = sorted(set(params) - set(self.params))
-        if unknown:
-            known = ", ".join(self.params) or "none"
-            raise MethodError(f"method '{self.name}' has no parameter {', '.join(map(repr, unknown))} (known: {known})")
-        self.config = {key: spec.default for key, spec in self.params.items()}
-        self.config.update({key: self.params[key].convert(key, value) for key, value in params.items()})
+        self.config = self.resolve_params(params)
         self._prepared_for: Robot | None = None
+
+    @classmethod
+    def resolve_params(cls, params: dict[str, Any], budget: Budget | None = None) -> dict[str, Any]:
+        """The full configuration a run uses, without making the method.
+
+        Parameters
+        ----------
+        params : dict
+            Given parameter values (others take their defaults).
+        budget : Budget, optional
+            The run's budget: its iteration cap then replaces ``cap_param``'s value.
+
+        Returns
+        -------
+        dict
+            Every parameter's converted value.
+
+        Raises
+        ------
+        MethodError
+            An unknown parameter or a bad value.
+        """
+        unknown = sorted(set(params) - set(cls.params))
+        if unknown:
+            known = ", ".join(cls.params) or "none"
+            raise MethodError(f"method '{cls.name}' has no parameter {', '.join(map(repr, unknown))} (known: {known})")
+        config = {key: spec.default for key, spec in cls.params.items()}
+        config.update({key: cls.params[key].convert(key, value) for key, value in params.items()})
+        if cls.cap_param is not None and budget is not None and budget.max_iterations is not None:
+            config[cls.cap_param] = int(budget.max_iterations)
+        return config
 
     @property
     def tol(self) -> float:
         return float(self.config.get("tol", self.tolerance))
 
+    def max_iterations(self, budget: Budget) -> int:
+        """The iteration cap of a run: the budget's, else ``cap_param``'s value or ``default_max_iterations``."""
+        if budget.max_iterations is not None:
+            return int(budget.max_iterations)
+        return int(self.config[self.cap_param]) if self.cap_param else self.default_max_iterations
+
     def setup(self, robot: Robot) -> None:
         """One-off work per robot (e.g. building an NLP); timed separately as setup time."""
 
-    def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
-        """Solve ``problem``; use only ``rng`` for randomness and stop by ``deadline``
-        (a ``time.perf_counter()`` value) or ``budget.max_iterations``."""
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        """Solve ``problem``.
+
+        Parameters
+        ----------
+        problem : DKProblem
+            The equations, bounds and counters; the only door to the physics.
+        rng : numpy.random.Generator
+            The run's seeded generator, the only source of randomness.
+        progress : Progress
+            The run's meter: offer evaluated points, count iterations, stop when it says so.
+
+        Returns
+        -------
+        Outcome
+            The answer, the solver's own status and a message.
+        """
         raise NotImplementedError
 
-    def judge_residual(self, problem: DKProblem, z: np.ndarray) -> np.ndarray:
-        """The residual whose square sum, against ``tol``, decides success. Default: the paper's
-        all-taut residual (so the judged value is Delta). A method whose model lets cables go
-        slack overrides it with a complementarity residual (see methods/energy_ipopt.py).
-        Computed from problem.model directly, so judging costs no counted evaluation."""
-        return model.residual_at(problem.robot, z, problem.lengths)
+    def judge(self, problem: DKProblem, z: np.ndarray) -> Verdict:
+        """The verdict on ``z`` by this method's tolerance (:func:`problem.scoring.verdict`)."""
+        return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=self.slack_aware, bounds=problem.bounds)
 
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
-        """Run the method once and report honestly (see the module docstring)."""
+        """Run the method once and report honestly (see the module docstring).
+
+        Parameters
+        ----------
+        problem : DKProblem
+            The case to solve (its counters are reset).
+        seed : int
+            Seed of the run's random generator.
+        budget : Budget, optional
+            Iteration cap and time limit (default: the method's cap, no time limit).
+
+        Returns
+        -------
+        Solution
+            The answer with its verified status, verdict, counts, history and times.
+        """
         budget = budget or Budget()
         setup_time = 0.0
         if self._prepared_for is not problem.robot:
@@ -194,52 +423,51 @@ class Method:
             self.setup(problem.robot)
             setup_time = time.perf_counter() - t0
             self._prepared_for = problem.robot
+        rng = np.random.default_rng(seed)
         problem.reset_counts()
-        start = time.perf_counter()
-        outcome = self.run(problem, rng=np.random.default_rng(seed), budget=budget, deadline=budget.deadline(start))
-        wall = time.perf_counter() - start
-        return self._judge(problem, outcome, wall, setup_time)
-
-    def _judge(self, problem: DKProblem, outcome: RunOutcome, wall: float, setup_time: float) -> Solution:
-        z = np.asarray(outcome.z, dtype=float).reshape(-1)
-        if z.shape != (problem.n_unknowns,) or not np.all(np.isfinite(z)):
-            delta, judged, inside, status = math.inf, math.inf, False, FAILED
-            message = f"the method returned a non-finite or malformed answer ({outcome.message})"
-        else:
-            residual = model.residual_at(problem.robot, z, problem.lengths)
-            delta = float(residual @ residual)
-            judged = float(np.sum(np.square(self.judge_residual(problem, z))))
-            inside = problem.in_bounds(z)
-            status, message = outcome.claimed_status, outcome.message
-            solved = judged < self.tol and inside and bool(np.all(z[6:] >= 0))
-            if status == CONVERGED and not solved:
-                status = FAILED
-                why = f"Delta {judged:.3g} >= tolerance {self.tol:g}" if judged >= self.tol else "answer outside the bounds"
-                message = f"solver claimed convergence but {why}; {message}".rstrip("; ")
-            elif status != CONVERGED and solved and status == FAILED:
-                status = CONVERGED
-        success = status == CONVERGED and judged < self.tol and inside
-        if status not in STATUSES:
-            raise RuntimeError(f"method '{self.name}' returned unknown status {status!r}")
+        progress = Progress(problem, self.max_iterations(budget), budget.time_limit)
+        outcome = self.run(problem, rng, progress)
+        wall = progress.elapsed()
+        judging = time.perf_counter()
+        progress.close()
+        z = np.asarray(outcome.z if outcome.z is not None else math.nan, dtype=float).reshape(-1)
+        judged = self.judge(problem, z)
+        status, message = self._checked_claim(outcome, judged)
+        params = dict(self.config)
+        if self.cap_param is not None:
+            params[self.cap_param] = progress.max_iterations
         return Solution(
             method=self.name,
-            params=dict(self.config),
+            params=params,
             z=z,
-            delta=delta,
             status=status,
-            success=success,
             message=message,
-            iterations=int(outcome.iterations),
+            iterations=int(progress.iterations),
             nfev=problem.nfev,
             njev=problem.njev,
             wall_time=wall,
             setup_time=setup_time,
-            history=[float(h) for h in outcome.history],
-            history_nfev=[int(h) for h in outcome.history_nfev],
-            in_bounds=inside,
-            tolerance=self.tol,
-            judged_delta=judged,
+            history=[float(h) for h in progress.history],
+            history_nfev=[int(h) for h in progress.history_nfev],
+            verdict=judged,
+            overhead_time=progress.paused_time + time.perf_counter() - judging,
         )
+
+    def _checked_claim(self, outcome: Outcome, judged: Verdict) -> tuple[str, str]:
+        """The status and message of a run: the solver's claim, corrected by the verdict."""
+        status, message = outcome.status, outcome.message
+        if not math.isfinite(judged.delta):
+            return FAILED, f"the method returned a non-finite or malformed answer ({message})"
+        if status == CONVERGED and not judged.solved:
+            why = "answer outside the bounds" if judged.judged_delta < judged.tolerance else (
+                f"Delta {judged.judged_delta:.3g} >= tolerance {judged.tolerance:g}"
+            )
+            return FAILED, f"solver claimed convergence but {why}; {message}".rstrip("; ")
+        if status == FAILED and judged.solved:
+            return CONVERGED, message
+        if status not in STATUSES:
+            raise RuntimeError(f"method '{self.name}' returned unknown status {status!r}")
+        return status, message
 
     @classmethod
     def describe(cls) -> str:

@@ -7,27 +7,23 @@ Two formulations (parameter ``formulation``):
 * "least-squares": minimise Delta = r . r subject to the bounds on z;
 * "equality": find z with r(z) = 0 (n + 6 equality constraints, objective 0) inside the bounds.
 
-IPOPT is silent (print_level 0, sb yes, no timing print). Iterations are IPOPT's ``iter_count``.
+IPOPT is silent (print_level 0, sb yes, no timing print). One iteration is one IPOPT iteration.
 The iteration cap and the deadline are enforced by an IPOPT iteration callback that asks IPOPT to
-stop (so one solver per robot serves every budget). Success is decided by Delta and the bounds
-(:meth:`Method.solve`), not by IPOPT's return status.
+stop when the run's meter says so (so one solver per robot serves every budget). Success is
+decided by the verdict on Delta and the bounds (:meth:`Method.solve`), not by IPOPT's return status.
 
 Evaluation counts come from CasADi's call counters in ``solver.stats()`` and are recorded with
 ``problem.record_external``: nfev = n_call_nlp_f + n_call_nlp_g (each evaluates the residual),
 njev = n_call_nlp_grad_f + n_call_nlp_jac_g (each needs its Jacobian); Hessian-of-Lagrangian
 evaluations (n_call_nlp_hess_l) are second derivatives and are not counted as either.
 
-History: the best Delta of the iterates after each IPOPT iteration (iteration 0 = the start),
-read in the iteration callback from what IPOPT already evaluated there: the objective f (=
-Delta) or, for "equality", the constraint values g (= r, so Delta = g . g).
-IPOPT does not report evaluations per iteration, so ``history_nfev`` spreads the start's counted
-evaluations evenly over its iterations (an estimate).
+History: the iteration callback offers each iterate with the Delta IPOPT already evaluated there:
+the objective f (= Delta) or, for "equality", the constraint values g (= r, so Delta = g . g).
+IPOPT does not report evaluations per iteration, so the history's nfev spreads the start's
+counted evaluations evenly over its iterations (an estimate).
 """
 
 from __future__ import annotations
-
-import math
-import time
 
 import casadi as ca
 import numpy as np
@@ -36,36 +32,29 @@ from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Param
-from .local import LocalMethod, LocalRun
+from .base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress
+from .local import LocalMethod
 
-#: IPOPT's iteration cap when the budget sets none
-DEFAULT_MAX_ITERATIONS = 500
 _STATUS = {
     "Solve_Succeeded": CONVERGED,
     "Solved_To_Acceptable_Level": CONVERGED,
     "Maximum_Iterations_Exceeded": MAX_ITERATIONS,
 }
-#: positions of the objective and the constraints among an iteration callback's inputs
-_F, _G = ca.nlpsol_out().index("f"), ca.nlpsol_out().index("g")
+#: positions of the iterate, the objective and the constraints among an iteration callback's inputs
+_X, _F, _G = (ca.nlpsol_out().index(name) for name in ("x", "f", "g"))
 
 
 class _Watch(ca.Callback):
-    """IPOPT iteration callback: records the Delta of each iterate and asks IPOPT to stop at the
-    iteration cap or the deadline (``stopped_by`` then says which)."""
+    """IPOPT iteration callback: offers each iterate to the run's meter, counts the iterations
+    after IPOPT's iteration 0 (the start), and asks IPOPT to stop when the meter says so."""
 
     def __init__(self, robot: Robot, n_constraints: int):
         ca.Callback.__init__(self)
         self.equality = n_constraints > 0
         self.sizes = {"x": robot.n_unknowns, "lam_x": robot.n_unknowns, "g": n_constraints, "lam_g": n_constraints}
-        self.arm(0, math.inf)
+        self.progress: Progress | None = None
+        self.at_start = True
         self.construct("dk_watch", {})
-
-    def arm(self, cap: int, deadline: float) -> None:
-        """Prepare for one solve."""
-        self.cap, self.deadline = cap, deadline
-        self.history: list[float] = []
-        self.stopped_by: str | None = None
 
     def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
@@ -91,23 +80,22 @@ class _Watch(ca.Callback):
             delta = float(residual @ residual)
         else:
             delta = float(arg[_F])
-        self.history.append(min(delta, self.history[-1]) if self.history else delta)
-        iterations = len(self.history) - 1
-        if iterations >= self.cap:
-            self.stopped_by = MAX_ITERATIONS
-        elif time.perf_counter() >= self.deadline:
-            self.stopped_by = TIME_LIMIT
-        return [int(self.stopped_by is not None)]
+        self.progress.offer(np.asarray(arg[_X], dtype=float).reshape(-1), delta)
+        if not self.at_start:
+            self.progress.iteration_done()
+        self.at_start = False
+        return [int(self.progress.should_stop())]
 
 
 class CasadiIpopt(LocalMethod):
     name = "casadi-ipopt"
     summary = "IPOPT via CasADi: NLP built once per robot, lengths as parameters, least-squares or equality form"
     iteration_meaning = "IPOPT iterations"
+    default_max_iterations = 500
     params = {
         **LocalMethod.params,
         "formulation": Param("least-squares", "minimise Delta with bounds, or r = 0 as equality constraints", ("least-squares", "equality")),
-        "ipopt_tol": Param(1e-16, "IPOPT's convergence tolerance (option tol)", low=0.0),
+        "ipopt_tol": Param(1e-16, "IPOPT's convergence tolerance (option tol, > 0)", low=1e-300, high=1.0),
     }
 
     def setup(self, robot: Robot) -> None:
@@ -129,25 +117,19 @@ class CasadiIpopt(LocalMethod):
         }
         self._solver = ca.nlpsol(f"dk_{robot.name}", "ipopt", nlp, options)
 
-    def solve_from(
-        self, problem: DKProblem, z0: np.ndarray, *, max_iterations: int | None, deadline: float
-    ) -> LocalRun:
-        cap = DEFAULT_MAX_ITERATIONS if max_iterations is None else max_iterations
-        self._watch.arm(cap, deadline)
+    def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
+        self._watch.progress, self._watch.at_start = progress, True
         bounds = {"lbx": problem.bounds.lower, "ubx": problem.bounds.upper}
         if self._equality:
             bounds.update(lbg=0.0, ubg=0.0)
-        nfev_before = problem.nfev
+        points_before = len(progress.history)
         result = self._solver(x0=z0, p=problem.lengths, **bounds)
         stats = self._solver.stats()
-        problem.record_external(
+        progress.record_external(
             nfev=stats["n_call_nlp_f"] + stats["n_call_nlp_g"],
             njev=stats["n_call_nlp_grad_f"] + stats["n_call_nlp_jac_g"],
+            since=points_before,
         )
+        status = progress.stop_reason or _STATUS.get(stats["return_status"], FAILED)
         z = np.asarray(result["x"], dtype=float).reshape(-1)
-        status = self._watch.stopped_by or _STATUS.get(stats["return_status"], FAILED)
-        history = self._watch.history
-        spent = problem.nfev - nfev_before
-        spread = np.linspace(spent / len(history), spent, len(history)).round().astype(int) + nfev_before
-        message = f"IPOPT: {stats['return_status']}"
-        return LocalRun(z, int(stats["iter_count"]), status, message, history, spread.tolist())
+        return progress.outcome(f"IPOPT: {stats['return_status']}", status=status, z=z)

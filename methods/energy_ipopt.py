@@ -7,29 +7,24 @@ all-taut equations this also answers lengths at which a cable hangs slack, so su
 by the complementarity residual of :func:`problem.energy.complementarity_residual` (taut: length
 residual; slack: only a stretch counts; wrench balance always), via :meth:`Method.judge_residual`.
 
-Starts: first :func:`problem.energy.hanging_start` (level, below the anchors' centroid, no cable
-stretched), then ``restarts`` seeded poses uniform in the bounds. Every start is solved (a local
-minimum is not necessarily the lowest one); the answer is the lowest-energy one among those that
-pass the judge, else the lowest-residual one. One iteration is one IPOPT iteration, summed over
-the starts; nfev / njev are IPOPT's own calls of the constraint function and its Jacobian.
+Starts: the shared start policy of :mod:`methods.local` (``start``, ``restarts``), where the
+deterministic start is :func:`problem.energy.hanging_start` (level, below the anchors' centroid,
+no cable stretched). Every start is solved (a local minimum is not necessarily the lowest one);
+the answer is the lowest-energy one among those that pass the judge, else the lowest-residual
+one. One iteration is one IPOPT iteration, summed over the starts (one history point per
+start); nfev / njev are IPOPT's own calls of the constraint function and its Jacobian.
 """
 
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 
 from problem.dk import DKProblem
-from problem.energy import EnergyNLP, EnergyResult, complementarity_residual, hanging_start
+from problem.energy import EnergyNLP, EnergyResult, hanging_start
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
-from .local import random_starts
-
-#: IPOPT iteration cap per start when the budget sets none (a solve needs ~10-40)
-DEFAULT_MAX_ITERATIONS = 500
+from .base import CONVERGED, FAILED, MAX_ITERATIONS, MAX_TOLERANCE, TIME_LIMIT, Method, Outcome, Param, Progress
+from .local import START_PARAMS, start_points
 
 _IPOPT_STATUS = {
     "Solve_Succeeded": CONVERGED,
@@ -38,48 +33,49 @@ _IPOPT_STATUS = {
     "Maximum_WallTime_Exceeded": TIME_LIMIT,
     "Maximum_CpuTime_Exceeded": TIME_LIMIT,
 }
+#: IPOPT's wall-time cap when the budget sets no time limit (s)
+NO_TIME_LIMIT = 1e6
 
 
 class EnergyIpopt(Method):
     name = "energy-ipopt"
     summary = "minimum potential energy s.t. |L_i| <= l_i (slack cables allowed), CasADi/IPOPT, tensions from multipliers"
     iteration_meaning = "IPOPT iterations, summed over the starts"
+    default_max_iterations = 500  # a solve needs ~10-40
     tolerance = 1e-12
+    slack_aware = True
     params = {
-        "restarts": Param(0, "extra seeded starts uniform in the pose bounds, after the hanging start", low=0),
-        "ipopt_tol": Param(1e-12, "IPOPT's convergence tolerance", low=0.0),
-        "tol": Param(1e-12, "success when the square sum of the complementarity residual is below this", low=0.0),
+        **START_PARAMS,
+        "ipopt_tol": Param(1e-12, "IPOPT's convergence tolerance (> 0)", low=1e-300, high=1.0),
+        "tol": Param(1e-12, "success when the square sum of the complementarity residual is below this", low=0.0, high=MAX_TOLERANCE),
     }
 
     def setup(self, robot: Robot) -> None:
         self._nlp = EnergyNLP(robot, tol=self.config["ipopt_tol"])
 
-    def judge_residual(self, problem: DKProblem, z: np.ndarray) -> np.ndarray:
-        return complementarity_residual(problem.robot, z, problem.lengths)
-
-    def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
-        starts = [hanging_start(problem.robot, problem.lengths)]
-        starts += list(random_starts(problem, rng, self.config["restarts"])[:, :6])
-        cap = budget.iteration_cap(DEFAULT_MAX_ITERATIONS)
-        wall_cap = math.inf if budget.time_limit is None else budget.time_limit
-        best: tuple[tuple[bool, float, float], EnergyResult] | None = None
-        used, status, history, history_nfev = 0, FAILED, [], []
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        with progress.paused():
+            hanging = np.concatenate([hanging_start(problem.robot, problem.lengths), np.zeros(problem.n_cables)])
+            starts = start_points(problem, rng, self.config, hanging)
+        wall_cap = NO_TIME_LIMIT if progress.time_limit is None else min(progress.time_limit, NO_TIME_LIMIT)
+        best: tuple[tuple[bool, float], EnergyResult] | None = None
+        status = FAILED
         for start in starts:
-            if used >= cap or time.perf_counter() >= deadline:
-                if best is not None and best[0][0]:  # nothing solved yet: the limit is the verdict
-                    status = MAX_ITERATIONS if used >= cap else TIME_LIMIT
+            if best is not None and progress.should_stop():
+                if best[0][0]:  # nothing solved yet: the limit is the verdict
+                    status = progress.stop_reason
                 break
-            result = self._nlp.solve(problem.lengths, start, max_iter=cap - used, max_wall_time=min(wall_cap, 1e6))
+            result = self._nlp.solve(problem.lengths, start[:6], max_iter=progress.left, max_wall_time=wall_cap)
             problem.record_external(result.nfev, result.njev)
-            used += result.iterations
-            judged = float(np.sum(np.square(self.judge_residual(problem, result.z))))
-            rank = (not (result.solved and judged < self.tol), result.energy if judged < self.tol else judged, judged)
+            with progress.paused():
+                judged = self.judge(problem, result.z)
+            solved = result.solved and judged.judged_delta < self.tol
+            rank = (not solved, result.energy if solved else judged.judged_delta)
             if best is None or rank < best[0]:
                 best = (rank, result)
                 status = _IPOPT_STATUS.get(result.status, FAILED)
-            history.append(best[0][2])
-            history_nfev.append(problem.nfev)
-        assert best is not None, "the hanging start is always tried"
+            progress.offer(result.z, judged.judged_delta)
+            progress.iteration_done(result.iterations)
         result = best[1]
         message = f"IPOPT: {result.status}; energy {result.energy:.6g} J; {int(np.sum(result.tensions == 0))} slack cable(s)"
-        return RunOutcome(result.z, used, status, message, history, history_nfev)
+        return Outcome(result.z, status, message)

@@ -2,7 +2,7 @@
 
 The plain GA finds the basin of the equilibrium quickly but then creeps: mutation redraws genes
 uniformly, so refining the last millimetres is left to chance and Delta < 1e-4 can take tens of
-thousands of generations, or never come (paper-notes.md). Here every ``polish_every``
+thousands of generations, or never come. Here every ``polish_every``
 generations the ``polish_count`` best chromosomes take ``polish_steps`` projected
 Levenberg-Marquardt steps on the problem's own residual and analytic Jacobian, and the polished
 chromosomes replace their originals in the population (Lamarckian). The GA supplies the global
@@ -19,8 +19,8 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import Param
-from .paper_ga import PaperGA
+from .base import MAX_TOLERANCE, Param
+from .paper_ga import MAX_POPULATION, PaperGA
 
 #: the memetic stop rule: the exact equilibrium to rounding error
 EXACT_TOLERANCE = 1e-20
@@ -62,10 +62,10 @@ class MemeticGA(PaperGA):
     tolerance = EXACT_TOLERANCE
     params = {
         **PaperGA.params,
-        "polish_every": Param(10, "generations between two polishes (generation 0 is polished)", low=1),
-        "polish_count": Param(4, "best chromosomes polished each time", low=1),
-        "polish_steps": Param(8, "Levenberg-Marquardt steps per polish", low=1),
-        "tol": Param(EXACT_TOLERANCE, "stop when the best Delta is below this", low=0.0),
+        "polish_every": Param(10, "generations between two polishes (generation 0 is polished)", low=1, high=1_000_000),
+        "polish_count": Param(4, "best chromosomes polished each time", low=1, high=MAX_POPULATION),
+        "polish_steps": Param(8, "Levenberg-Marquardt steps per polish", low=1, high=1000),
+        "tol": Param(EXACT_TOLERANCE, "stop when the best Delta is below this", low=0.0, high=MAX_TOLERANCE),
     }
 
     def after_evaluation(

@@ -34,8 +34,8 @@ from problem.dk import DKProblem
 from problem.errors import LengthsError
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, Param
-from .local import LocalMethod, LocalRun
+from .base import CONVERGED, FAILED, MAX_TOLERANCE, Outcome, Param, Progress
+from .local import LocalMethod
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
@@ -161,24 +161,23 @@ class Newton(LocalMethod):
     name = "newton"
     summary = "damped projected Newton on the tension-eliminated system, compiled by CasADi code generation"
     iteration_meaning = "Newton iterations (over all starts)"
+    #: the total cap when the budget sets none; each start is capped by ``iterations_per_start``
+    default_max_iterations = 1_000_000
     params = {
         **LocalMethod.params,
-        "ftol": Param(1e-24, "a start has reached a root once Delta is below this", low=0.0),
-        "iterations_per_start": Param(30, "Newton iterations before a start is abandoned", low=1),
+        "ftol": Param(1e-24, "a start has reached a root once Delta is below this", low=0.0, high=MAX_TOLERANCE),
+        "iterations_per_start": Param(30, "Newton iterations before a start is abandoned", low=1, high=10_000),
     }
 
     def setup(self, robot: Robot) -> None:
         """Build (or load from the cache) the compiled kernel for this robot."""
         self._solver = NewtonSolver(robot, self.config["ftol"], self.config["iterations_per_start"])
 
-    def solve_from(self, problem: DKProblem, z0: np.ndarray, *, max_iterations: int | None, deadline: float) -> LocalRun:
-        found = self._solver.descend(z0, problem.lengths, max_iterations)
+    def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
+        found = self._solver.descend(z0, problem.lengths, progress.left)
         problem.record_external(nfev=found.calls, njev=found.calls)
-        if found.root:
-            status = CONVERGED
-        elif found.iterations >= (max_iterations or math.inf):
-            status = MAX_ITERATIONS
-        else:
-            status = FAILED
+        progress.offer(found.z, found.delta)
+        progress.iteration_done(found.iterations)
+        status = CONVERGED if found.root else progress.stop_reason if progress.should_stop() else FAILED
         message = f"{found.iterations} iterations, {found.calls} kernel calls, kernel Delta {found.delta:.3g}"
-        return LocalRun(found.z, found.iterations, status, message)
+        return progress.outcome(message, status=status, z=found.z)

@@ -11,7 +11,7 @@ What the paper fixes (Section III):
   "split-after-6"`` is Section IV.B's alternative (first six genes of one mate with the last n of
   the other, i.e. the tensions are exchanged);
 * every gene mutates with probability ``pm`` to a value inside its range;
-* stop when the best Delta < 1e-4 (``tol``) or after ``max_generations``.
+* stop when the best Delta < 1e-4 (``tol``) or after ``max_generations`` (or the budget's cap).
 
 Where the paper is silent, the choices (all parameters) are:
 
@@ -31,23 +31,24 @@ population) is evaluated before the first one.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
+from .base import MAX_TOLERANCE, Method, Outcome, Param, Progress
 from .local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
-PAPER_TOLERANCE = 1e-4
+PAPER_TOLERANCE = MAX_TOLERANCE
+#: the largest population and generation cap a run accepts
+MAX_POPULATION = 100_000
+MAX_GENERATIONS = 10_000_000
 #: the paper's GA settings, shared with the pygad method
 PAPER_SETTINGS = {
-    "population": Param(200, "chromosomes per generation", low=2),
+    "population": Param(200, "chromosomes per generation", low=2, high=MAX_POPULATION),
     "pc": Param(0.7, "crossover probability", low=0.0, high=1.0),
     "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
-    "max_generations": Param(20000, "generation cap when the budget sets none", low=0),
+    "max_generations": Param(20000, "generation cap when the budget sets none (shows the cap applied)", low=0, high=MAX_GENERATIONS),
 }
 #: how often "distinct" pairing redraws a mate that is the same chromosome
 _REDRAWS = 3
@@ -68,50 +69,36 @@ class PaperGA(Method):
     summary = "the paper's GA: roulette on 1/Delta, two-site crossover of the orientation genes, per-gene mutation"
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
+    cap_param = "max_generations"
     params = {
         **PAPER_SETTINGS,
         "crossover": Param("orientation-block", "genes exchanged by crossover", ("orientation-block", "split-after-6")),
-        "elitism": Param(0, "best chromosomes copied unchanged into the next generation (paper: silent)", low=0),
+        "elitism": Param(0, "best chromosomes copied unchanged into the next generation (paper: silent)", low=0, high=MAX_POPULATION),
         "mutation": Param("uniform", "mutated gene: redrawn uniformly in its range, or Gaussian step clipped", ("uniform", "gaussian")),
-        "mutation_scale": Param(0.1, "Gaussian mutation: standard deviation as a fraction of the gene's range", low=0.0),
+        "mutation_scale": Param(0.1, "Gaussian mutation: standard deviation as a fraction of the gene's range", low=0.0, high=10.0),
         "pairing": Param("any", "mates: consecutive roulette draws ('any') or redrawn when identical ('distinct')", ("any", "distinct")),
-        "tol": Param(PAPER_TOLERANCE, "stop when the best Delta is below this", low=0.0),
+        "tol": Param(PAPER_TOLERANCE, "stop when the best Delta is below this", low=0.0, high=MAX_TOLERANCE),
     }
 
-    def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         cfg = self.config
         size, elite = cfg["population"], min(cfg["elitism"], cfg["population"])
-        cap = budget.iteration_cap(cfg["max_generations"])
         lower, width = problem.bounds.lower, problem.bounds.width
         mask = crossover_mask(problem.n_unknowns, cfg["crossover"])
 
         population = random_starts(problem, rng, size)
         delta = problem.batch_delta(population)
         population, delta = self.after_evaluation(problem, population, delta, 0, rng)
-        best = int(np.argmin(delta))
-        best_z, best_delta = population[best].copy(), float(delta[best])
-        history, history_nfev = [best_delta], [problem.nfev]
-        generation, status = 0, CONVERGED
-        while best_delta >= self.tol:
-            if generation >= cap:
-                status = MAX_ITERATIONS
-                break
-            if time.perf_counter() >= deadline:
-                status = TIME_LIMIT
-                break
+        progress.offer_batch(population, delta)
+        while not progress.should_stop(solved=progress.best_delta < self.tol):
             elite_rows = population[np.argsort(delta)[:elite]]
             children = self._breed(population, delta, size - elite, mask, rng)
             population = np.vstack([elite_rows, self._mutate(children, lower, width, rng)])
             delta = problem.batch_delta(population)
-            generation += 1
-            population, delta = self.after_evaluation(problem, population, delta, generation, rng)
-            best = int(np.argmin(delta))
-            if delta[best] < best_delta:
-                best_z, best_delta = population[best].copy(), float(delta[best])
-            history.append(best_delta)
-            history_nfev.append(problem.nfev)
-        message = f"best Delta {best_delta:.3g} after {generation} generations"
-        return RunOutcome(best_z, generation, status, message, history, history_nfev)
+            population, delta = self.after_evaluation(problem, population, delta, progress.iterations + 1, rng)
+            progress.offer_batch(population, delta)
+            progress.iteration_done()
+        return progress.outcome(f"best Delta {progress.best_delta:.3g} after {progress.iterations} generations")
 
     def after_evaluation(
         self, problem: DKProblem, population: np.ndarray, delta: np.ndarray, generation: int, rng: np.random.Generator

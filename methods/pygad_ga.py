@@ -16,30 +16,29 @@ Different, because PyGAD's operators are its own:
 * ``crossover_probability`` is PyGAD's: for every offspring each parent takes part with
   probability pc and two of those taking part are mated (none: a parent is copied), rather
   than "each roulette pair crosses with probability pc";
-* stop rule ``stop_criteria="reach_10000"`` (for the default ``tol`` 1e-4): fitness >= 1 / tol,
-  i.e. Delta <= tol (paper: Delta < 1e-4);
+* stop rule Delta <= tol (paper: Delta < 1e-4), checked after every generation by
+  ``on_generation`` (what PyGAD's ``stop_criteria="reach_<1/tol>"`` would check);
 * PyGAD's random streams are its own generators seeded from the run's generator, so a seed
   reproduces a run, but paper-ga and pygad with one seed share only the initial population;
 * a perfect chromosome (Delta = 0) gets a finite fitness 1e300 since PyGAD rejects inf.
 
 PyGAD's logging is silenced (a logger with no output) and its warnings suppressed; its
-upload/plot/save features are never called. The time limit is honoured between generations
-(``on_generation`` returns "stop").
+upload/plot/save features are never called. The iteration cap and the time limit are honoured
+between generations (``on_generation`` returns "stop" when the run's meter says so).
 """
 
 from __future__ import annotations
 
 import logging
-import time
 
 import numpy as np
 import pygad
 
 from problem.dk import DKProblem
 
-from .base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Budget, Method, Param, RunOutcome
+from .base import Method, Outcome, Param, Progress
 from .local import random_starts
-from .paper_ga import PAPER_SETTINGS, PAPER_TOLERANCE
+from .paper_ga import MAX_POPULATION, PAPER_SETTINGS, PAPER_TOLERANCE
 
 #: stand-in for an infinite fitness, which PyGAD cannot rank
 _FINITE_INF = 1e300
@@ -54,62 +53,41 @@ def _silent_logger() -> logging.Logger:
     return logger
 
 
-class _Tracker:
-    """The batched fitness function PyGAD calls once per generation (generation 0 included): it
-    keeps the best chromosome and the best Delta per generation, and stops PyGAD at the deadline."""
-
-    def __init__(self, problem: DKProblem, deadline: float):
-        self.problem = problem
-        self.deadline = deadline
-        self.best_z: np.ndarray | None = None
-        self.best_delta = np.inf
-        self.history: list[float] = []
-        self.history_nfev: list[int] = []
-        self.timed_out = False
-
-    def fitness(self, _ga: pygad.GA, solutions: np.ndarray, _indices) -> np.ndarray:
-        solutions = np.asarray(solutions, dtype=float)
-        delta = self.problem.batch_delta(solutions)
-        best = int(np.argmin(delta))
-        if delta[best] < self.best_delta:
-            self.best_z, self.best_delta = solutions[best].copy(), float(delta[best])
-        self.history.append(self.best_delta)
-        self.history_nfev.append(self.problem.nfev)
-        with np.errstate(divide="ignore"):
-            return np.minimum(1.0 / delta, _FINITE_INF)
-
-    def on_generation(self, _ga: pygad.GA) -> str | None:
-        if time.perf_counter() >= self.deadline:
-            self.timed_out = True
-            return "stop"
-        return None
-
-
 class PyGadGA(Method):
     name = "pygad"
     summary = "PyGAD 3.x with the paper's settings as far as its operators allow (rws, two_points, random mutation)"
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
+    cap_param = "max_generations"
     params = {
         **PAPER_SETTINGS,  # as sol_per_pop, crossover_probability, mutation_probability, num_generations
-        "elitism": Param(0, "PyGAD keep_elitism (paper: silent)", low=0),
-        "tol": Param(PAPER_TOLERANCE, "stop when the best Delta <= tol (stop_criteria reach_<1/tol>)", low=1e-300),
+        "elitism": Param(0, "PyGAD keep_elitism (paper: silent)", low=0, high=MAX_POPULATION),
+        "tol": Param(PAPER_TOLERANCE, "stop when the best Delta <= tol", low=0.0, high=PAPER_TOLERANCE),
     }
 
-    def run(self, problem: DKProblem, *, rng: np.random.Generator, budget: Budget, deadline: float) -> RunOutcome:
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         cfg = self.config
-        lower, upper = problem.bounds.lower, problem.bounds.upper
         initial = random_starts(problem, rng, cfg["population"])
-        cap = budget.iteration_cap(cfg["max_generations"])
-        tracker = _Tracker(problem, deadline)
-        if cap > 0:
-            ga = pygad.GA(
-                num_generations=cap,
+
+        def fitness(_ga: pygad.GA | None, solutions: np.ndarray, _indices: object) -> np.ndarray:
+            solutions = np.asarray(solutions, dtype=float)
+            delta = problem.batch_delta(solutions)
+            progress.offer_batch(solutions, delta)
+            with np.errstate(divide="ignore"):
+                return np.minimum(1.0 / delta, _FINITE_INF)
+
+        def on_generation(_ga: pygad.GA) -> str | None:
+            progress.iteration_done()
+            return "stop" if progress.should_stop(solved=progress.best_delta <= self.tol) else None
+
+        if progress.max_iterations > 0:
+            pygad.GA(
+                num_generations=progress.max_iterations,
                 num_parents_mating=cfg["population"],
-                fitness_func=tracker.fitness,
+                fitness_func=fitness,
                 fitness_batch_size=cfg["population"],
                 initial_population=initial,
-                gene_space=[{"low": lo, "high": hi} for lo, hi in zip(lower, upper)],
+                gene_space=[{"low": lo, "high": hi} for lo, hi in zip(problem.bounds.lower, problem.bounds.upper)],
                 gene_type=float,
                 parent_selection_type="rws",
                 keep_parents=0,
@@ -119,20 +97,14 @@ class PyGadGA(Method):
                 mutation_type="random",
                 mutation_probability=cfg["pm"],
                 mutation_by_replacement=True,
-                stop_criteria=f"reach_{1.0 / self.tol:.17g}",
-                on_generation=tracker.on_generation,
+                on_generation=on_generation,
                 random_seed=int(rng.integers(2**31 - 1)),
                 suppress_warnings=True,
                 logger=_silent_logger(),
                 save_best_solutions=False,
                 save_solutions=False,
-            )
-            ga.run()
-            generations = int(ga.generations_completed)
+            ).run()
         else:
-            tracker.fitness(None, initial, None)
-            generations = 0
-        reached = tracker.best_delta <= self.tol
-        status = CONVERGED if reached else TIME_LIMIT if tracker.timed_out else MAX_ITERATIONS
-        message = f"best Delta {tracker.best_delta:.3g} after {generations} generations"
-        return RunOutcome(tracker.best_z, generations, status, message, tracker.history, tracker.history_nfev)
+            fitness(None, initial, None)
+        progress.should_stop(solved=progress.best_delta <= self.tol)
+        return progress.outcome(f"best Delta {progress.best_delta:.3g} after {progress.iterations} generations")

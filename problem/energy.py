@@ -2,7 +2,7 @@
 
 The pose a suspended platform really takes for given cable lengths is a minimum of its potential
 energy m g z_G(q) (z_G the height of the centre of gravity, q = [X, Y, Z, theta, phi, psi]) over
-the poses at which no cable is stretched, |L_i(q)|^2 <= l_i^2 (paper-notes.md). A cable may go
+the poses at which no cable is stretched, |L_i(q)|^2 <= l_i^2 (docs/model.md). A cable may go
 slack, which the paper's all-taut equations cannot represent. At the minimum the multipliers
 lambda_i of the constraints are the tensions: stationarity of m g z_G + sum lambda_i (|L_i|^2 -
 l_i^2) is the wrench balance with f_i = 2 lambda_i l_i; inactive (slack) cables get f_i = 0.
@@ -29,15 +29,33 @@ SLACK_GAP = 1e-7
 MAX_CACHED_SOLVERS = 8
 
 
-def complementarity_residual(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Residual of the slack-aware equilibrium, shape (n + 6,) like :func:`problem.model.residuals`.
+def complementarity_residual(
+    robot: Robot, z: np.ndarray, lengths: np.ndarray, residual: np.ndarray | None = None
+) -> np.ndarray:
+    """Residual of the slack-aware equilibrium.
 
     Per cable, ``min(f_i, l_i - |L_i|)``: zero exactly when the cable is taut at its length with
     f_i >= 0, or slack (|L_i| <= l_i) with f_i = 0; then the force and moment balance. For an
     all-taut equilibrium it equals the paper's residual up to sign, so its square sum is Delta.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    z : numpy.ndarray
+        The answer [X, angles, tensions], shape (6 + n,).
+    lengths : numpy.ndarray
+        The given cable lengths, shape (n,).
+    residual : numpy.ndarray, optional
+        The paper's residual r(z) if already evaluated (it is not evaluated again).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n + 6,), like :func:`problem.model.residuals`.
     """
     z = np.asarray(z, dtype=float)
-    r = np.array(model.residuals(robot, z, lengths), dtype=float)
+    r = np.array(model.residuals(robot, z, lengths) if residual is None else residual, dtype=float)
     n = robot.n_cables
     r[:n] = np.minimum(z[6:], -r[:n])
     return r

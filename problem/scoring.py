@@ -1,19 +1,36 @@
-"""Scoring an answer z against a truth, and the stability of an equilibrium.
+"""Judging and scoring an answer z: the one verdict on an answer, errors against a truth, and the
+stability of an equilibrium.
+
+Two words, two meanings, used everywhere:
+
+* **converged**: the method's own stop rule, verified by :func:`verdict` (the judged residual
+  below the method's tolerance, inside the bounds, no pushing cable);
+* **success**: the true pose reached (:func:`true_pose_reached`: position within
+  POSITION_TOLERANCE, orientation within ORIENTATION_TOLERANCE, feasible); only a case with a
+  known truth has it.
 
 Orientation is compared by the rotation angle of R_true^T R, so Euler aliases score 0.
-Stability follows paper-notes.md: the Hessian of the Lagrangian m g z_G(q) + sum_i f_i l_i(q)
-(q = the 6 pose coordinates) restricted to the null space of the n x 6 length Jacobian dl/dq
-must be positive definite (a strict minimum of potential energy at fixed cable lengths).
+Stability: the Hessian of the Lagrangian m g z_G(q) + sum_i f_i l_i(q) (q = the 6 pose
+coordinates) restricted to the null space of the n x 6 length Jacobian dl/dq must be positive
+definite (a strict minimum of potential energy at fixed cable lengths).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import model
-from .robot import Robot
+from .energy import complementarity_residual
+from .robot import Bounds, Robot
+
+#: ``success`` tolerances against the true pose: position (m) and orientation (rad)
+POSITION_TOLERANCE = 1e-3
+ORIENTATION_TOLERANCE = 1e-3
+#: how far (in the units of z) an answer may lie outside its bounds and still count as inside
+BOUNDS_TOLERANCE = 1e-9
 
 STABLE = "stable"
 UNSTABLE = "unstable"
@@ -50,10 +67,116 @@ def tension_error(z: np.ndarray, z_true: np.ndarray) -> float:
     return float(np.max(np.abs(np.asarray(z)[6:] - np.asarray(z_true)[6:])))
 
 
-def is_feasible(robot: Robot, z: np.ndarray, tol: float = 1e-9) -> bool:
-    """Inside the robot's bounds (position box, angle limits, tension limits, so tensions >= 0)."""
+def is_feasible(robot: Robot, z: np.ndarray, tol: float = BOUNDS_TOLERANCE) -> bool:
+    """Whether z is a physically admissible answer of ``robot``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot whose bounds apply.
+    z : numpy.ndarray
+        The answer [X, angles, tensions].
+    tol : float
+        How far z may lie outside the bounds.
+
+    Returns
+    -------
+    bool
+        Finite and inside the bounds (position box, angle limits, tension limits, so tensions >= 0).
+    """
     z = np.asarray(z, dtype=float)
     return bool(np.all(np.isfinite(z)) and robot.bounds.contains(z, tol) and np.all(z[6:] >= -tol))
+
+
+def true_pose_reached(position: float, orientation: float, feasible: bool) -> bool:
+    """The benchmark's ``success``: the true pose reached by a feasible answer.
+
+    Parameters
+    ----------
+    position, orientation : float
+        :func:`position_error` (m) and :func:`orientation_error` (rad) against the truth.
+    feasible : bool
+        :func:`is_feasible` of the answer.
+
+    Returns
+    -------
+    bool
+        Both errors within POSITION_TOLERANCE and ORIENTATION_TOLERANCE, and feasible.
+    """
+    return bool(feasible and position <= POSITION_TOLERANCE and orientation <= ORIENTATION_TOLERANCE)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The judgement of one answer, from one evaluation of its residual (see :func:`verdict`).
+
+    ``delta`` is the paper's Delta = r . r; ``judged_delta`` the square sum of the residual the
+    answer is judged by (equal to ``delta`` unless slack-aware); ``length_residual`` and
+    ``wrench_residual`` the norms of r's length and balance parts; ``solved`` says whether
+    ``judged_delta < tolerance`` with the answer inside the bounds and no negative tension.
+    """
+
+    delta: float
+    judged_delta: float
+    length_residual: float
+    wrench_residual: float
+    in_bounds: bool
+    tensions_admissible: bool
+    tolerance: float
+
+    @property
+    def solved(self) -> bool:
+        return self.judged_delta < self.tolerance and self.in_bounds and self.tensions_admissible
+
+
+def verdict(
+    robot: Robot, z: np.ndarray, lengths: np.ndarray, tol: float, *, slack_aware: bool = False, bounds: Bounds | None = None
+) -> Verdict:
+    """Judge the answer ``z`` for the cable ``lengths``: its residual is evaluated once.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    z : numpy.ndarray
+        The answer [X, angles, tensions], shape (6 + n,); a malformed or non-finite z gets an
+        infinite Delta and is never solved.
+    lengths : numpy.ndarray
+        The given cable lengths, shape (n,).
+    tol : float
+        The tolerance ``judged_delta`` must stay below (the method's stop rule).
+    slack_aware : bool
+        Judge by :func:`problem.energy.complementarity_residual` (a slack cable with zero
+        tension is an answer) instead of the all-taut residual.
+    bounds : Bounds, optional
+        The bounds the answer must respect; default: the robot's.
+
+    Returns
+    -------
+    Verdict
+        Delta, the judged residual, the residual norms, the bounds and tension checks.
+    """
+    z = np.asarray(z, dtype=float).reshape(-1)
+    if z.shape != (robot.n_unknowns,) or not np.all(np.isfinite(z)):
+        return Verdict(math.inf, math.inf, math.nan, math.nan, False, False, tol)
+    r = model.residual_at(robot, z, lengths)
+    delta = float(r @ r)
+    n = robot.n_cables
+    if slack_aware:
+        judged = complementarity_residual(robot, z, lengths, residual=r)
+        judged_delta = float(judged @ judged)
+    else:
+        judged_delta = delta
+    inside = (robot.bounds if bounds is None else bounds).contains(z, BOUNDS_TOLERANCE)
+    return Verdict(
+        delta=delta,
+        judged_delta=judged_delta,
+        length_residual=float(np.linalg.norm(r[:n])),
+        wrench_residual=float(np.linalg.norm(r[n:])),
+        in_bounds=bool(inside),
+        tensions_admissible=bool(np.all(z[6:] >= 0.0)),
+        tolerance=float(tol),
+    )
 
 
 @dataclass(frozen=True)
@@ -92,24 +215,43 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
     return Stability(eig, verdict, null)
 
 
-def score(robot: Robot, z: np.ndarray, z_true: np.ndarray, lengths: np.ndarray) -> dict[str, float | bool | str]:
-    """All per-answer figures the harness records: errors against the truth, residual norms,
-    feasibility and stability of the answer itself."""
+def score(
+    robot: Robot, z: np.ndarray, z_true: np.ndarray, lengths: np.ndarray, judged: Verdict | None = None
+) -> dict[str, float | bool | str]:
+    """All per-answer figures the harness records.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    z, z_true : numpy.ndarray
+        The answer and the true equilibrium, shape (6 + n,).
+    lengths : numpy.ndarray
+        The given cable lengths.
+    judged : Verdict, optional
+        The answer's verdict, if already made (its residual figures are used instead of
+        evaluating the residual again).
+
+    Returns
+    -------
+    dict
+        ``delta, length_residual, wrench_residual`` (of the answer), ``position_error,
+        orientation_error, tension_error`` (against the truth), ``feasible``, ``stable`` and
+        ``stability`` (of the answer itself).
+    """
     z = np.asarray(z, dtype=float)
-    finite = bool(np.all(np.isfinite(z)))
-    if not finite:
+    if not np.all(np.isfinite(z)):
         nan = float("nan")
         return dict(
             delta=float("inf"), length_residual=nan, wrench_residual=nan, position_error=nan,
             orientation_error=nan, tension_error=nan, feasible=False, stable=False, stability="none",
         )
-    r = model.residual_at(robot, z, lengths)
-    n = robot.n_cables
+    judged = judged if judged is not None else verdict(robot, z, lengths, math.inf)
     stab = stability(robot, z)
     return dict(
-        delta=float(r @ r),
-        length_residual=float(np.linalg.norm(r[:n])),
-        wrench_residual=float(np.linalg.norm(r[n:])),
+        delta=judged.delta,
+        length_residual=judged.length_residual,
+        wrench_residual=judged.wrench_residual,
         position_error=position_error(z, z_true),
         orientation_error=orientation_error(z, z_true),
         tension_error=tension_error(z, z_true),

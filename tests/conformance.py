@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 
-from methods.base import CONVERGED, MAX_ITERATIONS, STATUSES, TIME_LIMIT, Budget, Solution
+from methods.base import MAX_ITERATIONS, STATUSES, TIME_LIMIT, Budget, Solution
 from methods.registry import make_method, method_class
+from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
@@ -24,8 +25,9 @@ TIME_SLACK_S = 2.0
 
 
 def check_well_formed(name: str, solution: Solution, problem: DKProblem) -> None:
-    """Types, shapes, statuses, counters and history are sane, and success is never claimed
-    with the judged Delta above the tolerance or an answer outside the bounds."""
+    """Types, shapes, statuses, counters and history are sane, Delta is that of the answer, and
+    convergence is never claimed with the judged residual above the tolerance or an answer
+    outside the bounds."""
     cls = method_class(name)
     assert isinstance(solution, Solution)
     assert solution.method == name
@@ -34,20 +36,18 @@ def check_well_formed(name: str, solution: Solution, problem: DKProblem) -> None
     assert solution.z.shape == (problem.n_unknowns,) and solution.z.dtype == float
     assert isinstance(solution.iterations, int) and solution.iterations >= 0
     assert solution.nfev > 0 and solution.njev >= 0
-    assert solution.wall_time >= 0 and solution.setup_time >= 0
+    assert solution.wall_time >= 0 and solution.setup_time >= 0 and solution.overhead_time >= 0
     assert solution.tolerance > 0
     assert len(solution.history) == len(solution.history_nfev) >= 1
     assert np.all(np.diff(solution.history) <= 0), "history must be the best Delta so far"
     assert np.all(np.diff(solution.history_nfev) >= 0) and solution.history_nfev[-1] <= solution.nfev
     if np.all(np.isfinite(solution.z)):
-        assert math.isclose(solution.delta, float(problem.delta(solution.z)), rel_tol=1e-6, abs_tol=1e-20)  # rounding of two evaluation paths
-    if solution.success:
-        assert solution.status == CONVERGED
+        # the numpy path of the equations, independent of the compiled one the verdict uses
+        assert math.isclose(solution.delta, float(model.deltas(problem.robot, solution.z, problem.lengths)), rel_tol=1e-6, abs_tol=1e-20)
+    if solution.converged:
         assert solution.judged_delta < solution.tolerance
         assert solution.in_bounds and np.all(solution.tensions >= 0)
         assert problem.bounds.contains(solution.z)
-    if solution.status == CONVERGED:
-        assert solution.success, "status converged must mean success"
 
 
 def check_reproducible(name: str, robot: Robot, lengths: np.ndarray) -> None:
@@ -67,23 +67,26 @@ def check_reproducible(name: str, robot: Robot, lengths: np.ndarray) -> None:
 
 
 def check_iteration_cap(name: str, robot: Robot, lengths: np.ndarray) -> None:
-    """With a cap of one iteration the method stops there and says so (unless it solved)."""
+    """With a cap of one iteration the method stops there and says so (unless it converged); a
+    parameter holding the default cap shows the cap applied."""
     problem = DKProblem(robot, lengths)
     solution = make_method(name).solve(problem, seed=0, budget=Budget(max_iterations=1))
     check_well_formed(name, solution, problem)
     assert solution.iterations <= 1
-    assert solution.success or solution.status == MAX_ITERATIONS, (solution.status, solution.message)
+    assert solution.converged or solution.status == MAX_ITERATIONS, (solution.status, solution.message)
+    cap_param = method_class(name).cap_param
+    assert cap_param is None or solution.params[cap_param] == 1
 
 
 def check_time_limit(name: str, robot: Robot, lengths: np.ndarray) -> None:
     """With a short time limit and a huge iteration cap the method stops in time and says so
-    (unless it solved). The limit applies to the run; one-off setup is timed apart."""
+    (unless it converged). The limit applies to the run; one-off setup is timed apart."""
     problem = DKProblem(robot, lengths)
     method = make_method(name)
     solution = method.solve(problem, seed=0, budget=Budget(max_iterations=10**6, time_limit=TIME_LIMIT_S))
     check_well_formed(name, solution, problem)
     assert solution.wall_time < TIME_LIMIT_S + TIME_SLACK_S
-    assert solution.success or solution.status == TIME_LIMIT, (solution.status, solution.message)
+    assert solution.converged or solution.status == TIME_LIMIT, (solution.status, solution.message)
 
 
 ALL_CHECKS = (check_reproducible, check_iteration_cap, check_time_limit)

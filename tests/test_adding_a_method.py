@@ -35,13 +35,13 @@ def example_method(tmp_path):
 def test_the_docs_example_appears_in_the_methods_command(example_method, capsys):
     assert main(["methods"]) == 0
     line = next(line for line in capsys.readouterr().out.splitlines() if line.split()[0] == example_method)
-    assert "restarts=0" in line and "steps=50" in line
+    assert "start=centre" in line and "restarts=0" in line and "ftol=1e-28" in line
 
 
 def test_the_docs_example_solves_the_paper_case(example_method, capsys, the_paper_case):
     assert main(["solve", "--lengths", *map(str, PAPER_LENGTHS), "--method", example_method, "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
-    assert record["success"] and record["delta"] < 1e-20 and record["stable"]
+    assert record["converged"] and record["delta"] < 1e-20 and record["stable"]
 
 
 @pytest.mark.parametrize("check", conformance.ALL_CHECKS, ids=lambda check: check.__name__)

@@ -25,7 +25,7 @@ def solver():
 
 def test_paper_case_reaches_the_exact_equilibrium_of_the_notes(paper, solver):
     sol = solver.solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
-    assert sol.success and sol.status == CONVERGED
+    assert sol.converged and sol.status == CONVERGED
     # the notes print 7 digits
     np.testing.assert_allclose(sol.z, EXACT_EQUILIBRIUM, atol=2e-7)
     assert sol.delta < 1e-14  # all cables taut: the paper's Delta agrees with the judge
@@ -38,7 +38,7 @@ def test_recovers_the_generating_pose_of_random_equilibria(robot_name, solver):
     for case in generate_poses(robot, 6, seed=11):
         sol = solver.solve(DKProblem(robot, case.lengths), seed=0)
         position, orientation, tension = _errors(sol.z, case.truth)
-        assert sol.success, (case.case_id, sol.message)
+        assert sol.converged, (case.case_id, sol.message)
         assert position < 1e-6 and orientation < 1e-6, case.case_id
         assert tension < 1e-6 * robot.tension_max, case.case_id
 
@@ -50,7 +50,7 @@ def test_recovers_slack_equilibria_with_zero_tension_in_the_slack_cable(robot_na
         slack = int(np.flatnonzero(case.truth[6:] == 0)[0])
         sol = solver.solve(DKProblem(robot, case.lengths), seed=0)
         position, orientation, tension = _errors(sol.z, case.truth)
-        assert sol.success, (case.case_id, sol.message)
+        assert sol.converged, (case.case_id, sol.message)
         assert sol.tensions[slack] == 0.0
         assert np.all(np.delete(sol.tensions, slack) > 0)
         assert position < 1e-6 and orientation < 1e-6 and tension < 1e-6 * robot.tension_max, case.case_id
@@ -63,7 +63,9 @@ def test_the_all_taut_judge_rejects_a_slack_equilibrium_the_complementarity_judg
     problem = DKProblem(paper, case.lengths)
     all_taut = model.residuals(paper, case.truth, case.lengths)
     assert np.sum(all_taut**2) > 1e-4
-    assert np.sum(solver.judge_residual(problem, case.truth) ** 2) < 1e-20
+    judged = solver.judge(problem, case.truth)
+    assert judged.judged_delta < 1e-20 and judged.solved and judged.delta == pytest.approx(np.sum(all_taut**2))
+    assert not scoring.verdict(paper, case.truth, case.lengths, solver.tol).solved
 
 
 def test_complementarity_residual_flags_tension_in_a_slack_cable_and_stretch(paper):
@@ -84,7 +86,7 @@ def test_hanging_start_stretches_no_cable(any_robot):
 
 def test_iteration_cap_is_reported_and_not_a_success(paper):
     sol = make_method("energy-ipopt").solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=2))
-    assert sol.status == MAX_ITERATIONS and not sol.success and sol.iterations <= 2
+    assert sol.status == MAX_ITERATIONS and not sol.converged and sol.iterations <= 2
 
 
 def test_restarts_are_seeded_and_keep_the_lowest_energy(paper):
@@ -92,5 +94,5 @@ def test_restarts_are_seeded_and_keep_the_lowest_energy(paper):
     first = method.solve(DKProblem(paper, PAPER_LENGTHS), seed=7)
     again = method.solve(DKProblem(paper, PAPER_LENGTHS), seed=7)
     np.testing.assert_array_equal(first.z, again.z)
-    assert len(first.history) == 4
+    assert len(first.history) == 4  # one point per start
     np.testing.assert_allclose(first.z, EXACT_EQUILIBRIUM, atol=2e-7)

@@ -1,59 +1,77 @@
-"""A run's record: ``converged`` is checked against Delta recomputed from the answer, ``success``
-against the truth."""
+"""A run's record: ``converged`` is the method's claim verified by the verdict, ``success`` the
+true pose reached, and ``params`` the resolved configuration whether the run finished or failed."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 
-from benchmarks.records import solution_row
+from benchmarks.records import ERROR, failure_row, solution_row
 from benchmarks.runner import method_entries, plan_runs
 from benchmarks.suites import load_suite
-from methods.base import CONVERGED, Solution
+from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
+from methods.paper_ga import PaperGA
+from problem import scoring
+from problem.dk import DKProblem
 from tests.toy_methods import Midpoint
 
 
-def _spec():
+def _spec(method=Midpoint):
     suite = load_suite("quick")
-    return plan_runs(suite, method_entries(suite, [Midpoint]))[0]
+    return plan_runs(suite, method_entries(suite, [method]))[0]
 
 
-def _solution(z, delta, judged_delta):
-    return Solution(
-        method="toy-midpoint", params={}, z=np.asarray(z), delta=delta, status=CONVERGED, success=True,
-        message="", iterations=1, nfev=1, njev=0, wall_time=0.1, setup_time=0.0, history=[delta],
-        history_nfev=[1], in_bounds=True, tolerance=1e-4, judged_delta=judged_delta,
-    )
+class Claims(Method):
+    """Claims convergence with whatever answer it is given."""
+
+    name = "toy-claims"
+    answer: np.ndarray = np.zeros(0)
+
+    def run(self, problem, rng, progress):
+        progress.offer(self.answer, 0.0)
+        return Outcome(self.answer, CONVERGED, "trust me")
 
 
-def test_a_claimed_convergence_with_a_large_recomputed_delta_is_not_converged():
+def _row(spec, answer):
+    method = Claims()
+    method.answer = np.asarray(answer, dtype=float)
+    solution = method.solve(DKProblem(spec.robot, spec.lengths), seed=spec.seed)
+    return solution, solution_row(spec, solution)
+
+
+def test_a_claimed_convergence_with_a_wrong_answer_is_neither_converged_nor_successful():
     spec = _spec()
     wrong = np.array(spec.truth) + 0.05
-    row = solution_row(spec, _solution(wrong, 0.0, 0.0))
-    assert row["status"] == CONVERGED and not row["converged"] and not row["success"]
-    assert row["delta"] > 1e-4
+    solution, row = _row(spec, wrong)
+    assert row["status"] == FAILED and not row["converged"] and not row["success"]
+    assert row["delta"] == solution.delta > 1e-4
+    assert row["delta"] == scoring.verdict(spec.robot, wrong, np.asarray(spec.lengths), 1e-4).delta
 
 
 def test_the_truth_is_converged_and_successful():
     spec = _spec()
-    row = solution_row(spec, _solution(spec.truth, 0.0, 0.0))
-    assert row["converged"] and row["success"] and row["position_error"] == 0.0
+    _, row = _row(spec, spec.truth)
+    assert row["status"] == CONVERGED and row["converged"] and row["success"] and row["position_error"] == 0.0
 
 
-class OwnJudge(Midpoint):
-    """A method judging convergence by a residual of its own (as slack-aware methods do)."""
-
-    name = "toy-own-judge"
-
-    def judge_residual(self, problem, z):
-        return np.zeros(1)
-
-
-def test_a_method_with_its_own_residual_is_judged_by_it():
+def test_converged_is_not_success_when_the_answer_is_another_equilibrium():
+    """A slightly moved truth claimed at a loose tolerance: the stop rule holds, the pose is wrong."""
     spec = _spec()
-    wrong = np.array(spec.truth) + 0.05
-    own = dataclasses.replace(spec, factory=OwnJudge, method=OwnJudge.name)
-    assert solution_row(own, _solution(wrong, 0.5, 1e-9))["converged"]
-    assert not solution_row(own, _solution(wrong, 0.5, 0.5))["converged"]
-    assert not solution_row(spec, _solution(wrong, 0.5, 1e-9))["converged"]
+    moved = np.array(spec.truth)
+    moved[0] += 0.01
+    solution, row = _row(spec, moved)
+    if solution.converged:  # Delta of a 1 cm move is below 1e-4 for the paper robot
+        assert row["converged"] and not row["success"]
+    assert row["position_error"] > scoring.POSITION_TOLERANCE
+
+
+def test_failed_and_finished_rows_record_the_same_resolved_params():
+    spec = dataclasses.replace(_spec(PaperGA), params={"pc": 0.5}, budget=Budget(max_iterations=3))
+    solution = PaperGA(**spec.params).solve(DKProblem(spec.robot, spec.lengths), seed=spec.seed, budget=spec.budget)
+    finished = json.loads(solution_row(spec, solution)["params"])
+    failed = json.loads(failure_row(spec, ERROR, "boom", 0.1)["params"])
+    assert finished == failed
+    assert set(finished) == set(PaperGA.params) and finished["pc"] == 0.5
+    assert finished["max_generations"] == 3  # the cap applied, not the default 20000

@@ -14,7 +14,7 @@ from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
 
 def test_paper_case_reaches_the_exact_equilibrium_of_the_notes(paper):
     sol = make_method("memetic-ga").solve(DKProblem(paper, PAPER_LENGTHS), seed=3, budget=Budget(max_iterations=500))
-    assert sol.success and sol.status == CONVERGED and sol.delta < 1e-20
+    assert sol.converged and sol.status == CONVERGED and sol.delta < 1e-20
     np.testing.assert_allclose(sol.z, EXACT_EQUILIBRIUM, atol=2e-7)
 
 
@@ -23,8 +23,8 @@ def test_exact_where_the_plain_ga_stalls_on_the_same_budget(paper):
     for seed, case in enumerate(generate_poses(paper, 4, seed=21)):
         plain = make_method("paper-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
         memetic = make_method("memetic-ga").solve(DKProblem(paper, case.lengths), seed=seed, budget=budget)
-        assert not plain.success and plain.delta > 1e-5  # the paper's GA is nowhere near in 300 generations
-        assert memetic.success, (case.case_id, seed, memetic.message)
+        assert not plain.converged and plain.delta > 1e-5  # the paper's GA is nowhere near in 300 generations
+        assert memetic.converged, (case.case_id, seed, memetic.message)
         assert scoring.position_error(memetic.z, case.truth) < 1e-8
         assert scoring.orientation_error(memetic.z, case.truth) < 1e-8
 

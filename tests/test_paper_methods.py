@@ -7,7 +7,7 @@ import pytest
 
 from methods.base import MAX_ITERATIONS, Budget
 from methods.local import deterministic_start, random_starts
-from methods.paper_ga import crossover_mask
+from methods.paper_ga import PAPER_TOLERANCE, PaperGA, crossover_mask
 from methods.registry import make_method
 from problem import scoring
 from problem.dk import DKProblem
@@ -25,7 +25,7 @@ GAS = ["paper-ga", "pygad"]
 
 
 def assert_exact(solution, truth):
-    assert solution.success, solution.message
+    assert solution.converged, solution.message
     assert solution.delta < 1e-20
     assert scoring.position_error(solution.z, truth) < 1e-8
     assert scoring.orientation_error(solution.z, truth) < 1e-8
@@ -73,11 +73,11 @@ def test_casadi_counts_come_from_its_own_call_counters(paper):
 
 def test_lm_ignores_the_bounds_and_is_judged_for_it(paper):
     """From the deterministic start 'lm' wanders off to another stationary point; whatever it
-    returns, success requires Delta below tolerance inside the bounds."""
+    returns, convergence requires Delta below tolerance inside the bounds."""
     problem = DKProblem(paper, PAPER_LENGTHS)
     solution = make_method("scipy-lsq", algorithm="lm").solve(problem, seed=0)
     check_well_formed("scipy-lsq", solution, problem)
-    assert solution.success == (solution.delta < solution.tolerance and problem.in_bounds(solution.z))
+    assert solution.converged == (solution.delta < solution.tolerance and problem.in_bounds(solution.z))
 
 
 def test_deterministic_start_is_the_centre_with_shared_weight(paper):
@@ -97,7 +97,7 @@ def test_restarts_recover_from_a_failing_start(paper, the_paper_case):
     start reaches the (unique feasible) equilibrium, and the answer is that best one."""
     problem = DKProblem(paper, PAPER_LENGTHS)
     single = make_method("scipy-lsq", algorithm="lm").solve(problem, seed=0)
-    assert not single.success
+    assert not single.converged
     solution = make_method("scipy-lsq", algorithm="lm", restarts=20).solve(problem, seed=0)
     assert_exact(solution, the_paper_case.truth)
     assert solution.iterations > single.iterations
@@ -108,11 +108,12 @@ def test_ga_delta_falls_and_the_cap_is_reported(name, paper):
     problem = DKProblem(paper, PAPER_LENGTHS)
     solution = make_method(name).solve(problem, seed=1, budget=Budget(max_iterations=40))
     check_well_formed(name, solution, problem)
-    assert solution.status == MAX_ITERATIONS and not solution.success
-    assert solution.iterations == 40 and len(solution.history) == 41  # generation 0 and 40 more
+    assert solution.status == MAX_ITERATIONS and not solution.converged
+    assert solution.iterations == 40 and len(solution.history) == 40  # the best Delta after each generation
     assert solution.history[-1] < solution.history[0] / 10
     assert solution.delta == pytest.approx(solution.history[-1])
-    assert solution.nfev == 41 * 200  # one evaluation per chromosome per generation
+    assert solution.nfev == 41 * 200  # one evaluation per chromosome of generation 0 and each of 40 more
+    assert solution.history_nfev == [200 * (k + 2) for k in range(40)]
 
 
 @pytest.mark.parametrize("name", GAS)
@@ -138,11 +139,20 @@ def test_gas_run_on_every_robot(name, robot_name):
     assert solution.history[-1] < solution.history[0]
 
 
-def test_paper_ga_stops_at_the_papers_rule(paper):
-    """The GA stops at the first generation whose best Delta is below the tolerance."""
-    solution = make_method("paper-ga", tol=0.05).solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
-    assert solution.success and solution.delta < 0.05
-    assert all(h >= 0.05 for h in solution.history[:-1]) and len(solution.history) == solution.iterations + 1
+class _TruthAtGeneration(PaperGA):
+    """paper-ga into whose population the exact equilibrium is planted at generation 5."""
+
+    def after_evaluation(self, problem, population, delta, generation, rng):
+        if generation == 5:
+            population, delta = population.copy(), delta.copy()
+            population[0], delta[0] = EXACT_EQUILIBRIUM, problem.batch_delta(EXACT_EQUILIBRIUM[None])[0]
+        return population, delta
+
+
+def test_paper_ga_stops_at_the_first_generation_below_the_papers_rule(paper):
+    solution = _TruthAtGeneration().solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=50))
+    assert solution.converged and solution.iterations == 5 and solution.delta < PAPER_TOLERANCE
+    assert all(h >= PAPER_TOLERANCE for h in solution.history[:-1]) and len(solution.history) == 5
 
 
 def test_roulette_selects_in_proportion_to_fitness():

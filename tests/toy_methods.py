@@ -12,35 +12,33 @@ import time
 import numpy as np
 
 from benchmarks.records import KEY_COLUMNS
-from methods.base import CONVERGED, MAX_ITERATIONS, Method, Param, RunOutcome
+from methods.base import CONVERGED, Method, Outcome, Param
 
 
 class Midpoint(Method):
-    """Evaluates a few seeded random points and returns the best; optionally pauses first."""
+    """Evaluates a few seeded random points per iteration and returns the best; optionally pauses first."""
 
     name = "toy-midpoint"
     summary = "best of a few seeded random points in the bounds (test method)"
+    default_max_iterations = 3
     params = {"pause": Param(0.0, "seconds to sleep before answering"), "points": Param(8, "points to try")}
 
-    def run(self, problem, *, rng, budget, deadline):
+    def run(self, problem, rng, progress):
         time.sleep(self.config["pause"])
         lo, hi = problem.bounds.lower, problem.bounds.upper
-        history, history_nfev, best, best_z = [], [], np.inf, None
-        for _ in range(budget.max_iterations or 3):
+        while True:
             population = rng.uniform(lo, hi, size=(self.config["points"], problem.n_unknowns))
-            deltas = problem.batch_delta(population)
-            if deltas.min() < best:
-                best, best_z = float(deltas.min()), population[int(np.argmin(deltas))]
-            history.append(best)
-            history_nfev.append(problem.nfev)
-        return RunOutcome(best_z, len(history), MAX_ITERATIONS, "tried random points", history, history_nfev)
+            progress.offer_batch(population, problem.batch_delta(population))
+            progress.iteration_done()
+            if progress.should_stop():
+                return progress.outcome("tried random points")
 
 
 class Raises(Method):
     name = "toy-raises"
     summary = "raises inside run (test method)"
 
-    def run(self, problem, *, rng, budget, deadline):
+    def run(self, problem, rng, progress):
         raise RuntimeError("deliberate failure inside the method")
 
 
@@ -48,15 +46,15 @@ class ReturnsNan(Method):
     name = "toy-nan"
     summary = "claims convergence with a NaN answer (test method)"
 
-    def run(self, problem, *, rng, budget, deadline):
-        return RunOutcome(np.full(problem.n_unknowns, np.nan), 1, CONVERGED, "all good, trust me")
+    def run(self, problem, rng, progress):
+        return Outcome(np.full(problem.n_unknowns, np.nan), CONVERGED, "all good, trust me")
 
 
 class Hangs(Method):
     name = "toy-hangs"
     summary = "sleeps far past any time limit (test method)"
 
-    def run(self, problem, *, rng, budget, deadline):
+    def run(self, problem, rng, progress):
         time.sleep(600)
         raise AssertionError("a hung run must have been killed")
 
@@ -65,7 +63,7 @@ class Crashes(Method):
     name = "toy-crashes"
     summary = "kills its own process, as a segfaulting extension would (test method)"
 
-    def run(self, problem, *, rng, budget, deadline):
+    def run(self, problem, rng, progress):
         os._exit(3)
 
 
