@@ -1,0 +1,279 @@
+"""External methods: a program in any language, declared by a method file, run as a local method.
+
+:func:`method_class` turns a :class:`~methods.method_files.MethodFile` into a subclass of
+:class:`ExternalMethod`, which the registry lists like any Python method. The program starts
+once per method object (in a benchmark: once per worker process); its start-up, and a warm-up
+request that makes it load its libraries, are the run's setup time, not its wall time. Then
+each start of the shared start policy (:mod:`methods.local`) is one request over the JSON-lines
+protocol of :mod:`methods.external_protocol`::
+
+    request: {"robot": {"anchors", "attachments", "mass", "gravity", "center_of_gravity",
+                        "bounds": {"lower", "upper"}},
+              "lengths": [...], "start": [...], "seed": S, "max_iterations": N | null,
+              "time_limit": T | null, "params": {...}}
+    answer:  {"z": [...], "iterations": N, "status": "converged" | "max-iterations" |
+              "time-limit" | "failed", "message": "...", "nfev": N, "history": [...],
+              "solve_time": seconds}            (message, nfev, history, solve_time optional)
+
+``max_iterations`` and ``time_limit`` are what is left of the run's budget; the answer's
+``history`` is the best Delta after each iteration. The answer is judged like every method's
+(:meth:`~methods.base.Method.solve`); the round trip is the run's ``wall_time`` and the
+program's own clock, when it reports one, its ``solve_time`` (:class:`ExternalSolution`).
+
+A class built from a method file pickles as that file's content, so benchmark workers (other
+processes, other machines with the same checkout) rebuild it without knowing the file.
+"""
+
+from __future__ import annotations
+
+import copyreg
+import math
+import time
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
+
+import numpy as np
+
+from problem import model
+from problem.dk import DKProblem
+from problem.robot import Bounds, Robot
+
+from .base import (
+    CONVERGED,
+    FAILED,
+    MAX_ITERATIONS,
+    MAX_TOLERANCE,
+    TIME_LIMIT,
+    Budget,
+    Outcome,
+    Param,
+    Progress,
+    Solution,
+)
+from .external_protocol import ERROR, ExternalProgram, ProgramFailure
+from .local import START_PARAMS, LocalMethod, deterministic_start
+from .method_files import MethodFile
+
+#: statuses an answer may claim
+ANSWER_STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED)
+#: seconds an answer may arrive after the run's time limit before the program is killed
+#: (less than the benchmark's own kill grace, so the run is recorded as this method's timeout)
+ANSWER_GRACE = 1.0
+#: seconds the program may take to start and answer the warm-up request
+STARTUP_TIMEOUT = 120.0
+
+
+@dataclass
+class ExternalSolution(Solution):
+    """A :class:`~methods.base.Solution` with the program's own clock: ``solve_time`` is the sum
+    of the ``solve_time`` its answers reported (NaN when they reported none), next to
+    ``wall_time``, the round trips measured here."""
+
+    solve_time: float = math.nan
+
+
+def robot_request(robot: Robot, bounds: Bounds) -> dict[str, Any]:
+    """The ``robot`` object of a request: plain lists in SI units, and the box of z."""
+    return {
+        "anchors": robot.anchors.tolist(),
+        "attachments": robot.attachments.tolist(),
+        "mass": float(robot.mass),
+        "gravity": float(robot.gravity),
+        "center_of_gravity": robot.center_of_gravity.tolist(),
+        "bounds": {"lower": bounds.lower.tolist(), "upper": bounds.upper.tolist()},
+    }
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _count(answer: dict[str, Any], key: str, default: int | None = None) -> int:
+    value = answer.get(key, default)
+    if not _number(value) or value < 0 or value != int(value):
+        raise ProgramFailure(ERROR, f"answer field '{key}' must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def parse_answer(answer: dict[str, Any], n_unknowns: int) -> dict[str, Any]:
+    """Check an answer object and return its fields with their defaults.
+
+    Parameters
+    ----------
+    answer
+        The decoded answer line.
+    n_unknowns
+        Length z must have (6 + n).
+
+    Returns
+    -------
+    dict
+        ``z`` (float array; JSON null, e.g. Octave's NaN, becomes NaN), ``iterations``,
+        ``status``, ``message``, ``nfev`` (0 if absent), ``history`` (list), ``solve_time``
+        (NaN if absent).
+
+    Raises
+    ------
+    ProgramFailure
+        Status ``error``, naming the field that is missing or malformed.
+    """
+    z = answer.get("z")
+    if not isinstance(z, list) or len(z) != n_unknowns or not all(v is None or _number(v) for v in z):
+        raise ProgramFailure(ERROR, f"answer field 'z' must be a list of {n_unknowns} numbers, got {str(z)[:200]}")
+    status = answer.get("status")
+    if status not in ANSWER_STATUSES:
+        known = ", ".join(ANSWER_STATUSES)
+        raise ProgramFailure(ERROR, f"answer field 'status' must be one of {known}, got {status!r}")
+    message = answer.get("message", "")
+    history = answer.get("history", [])
+    if not isinstance(history, list) or not all(_number(v) for v in history):
+        raise ProgramFailure(ERROR, f"answer field 'history' must be a list of numbers, got {str(history)[:200]}")
+    solve_time = answer.get("solve_time", math.nan)
+    if not _number(solve_time) or solve_time < 0:
+        raise ProgramFailure(ERROR, f"answer field 'solve_time' must be a non-negative number, got {solve_time!r}")
+    return {
+        "z": np.array([math.nan if v is None else v for v in z], dtype=float),
+        "iterations": _count(answer, "iterations"),
+        "status": status,
+        "message": message if isinstance(message, str) else str(message),
+        "nfev": _count(answer, "nfev", 0),
+        "history": [float(v) for v in history],
+        "solve_time": float(solve_time),
+    }
+
+
+class ExternalMethod(LocalMethod):
+    """A local method whose solve from one start is one request to an external program.
+
+    Subclasses come from :func:`method_class`; ``method_file`` is their declaration.
+    """
+
+    method_file: ClassVar[MethodFile]
+
+    def __init__(self, **params: Any):
+        super().__init__(**params)
+        self._program = ExternalProgram(list(self.method_file.command), self.method_file.folder)
+        self._solve_times: list[float] = []
+        self._seed = 0
+
+    def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> ExternalSolution:
+        """:meth:`Method.solve`, with the program (re)started beforehand when it is not running
+        (first run, or the previous run crashed or was killed): that time is setup time."""
+        restart = 0.0
+        if not self._program.running:
+            began = time.perf_counter()
+            self._warm_up(problem)
+            restart = time.perf_counter() - began
+        self._solve_times = []
+        solution = super().solve(problem, seed=seed, budget=budget)
+        values = {f.name: getattr(solution, f.name) for f in fields(Solution)}
+        values["setup_time"] += restart
+        return ExternalSolution(**values, solve_time=math.fsum(self._solve_times) if self._solve_times else math.nan)
+
+    def _warm_up(self, problem: DKProblem) -> None:
+        """Start the program and make it answer one request of one iteration from the centre
+        start, so that it has loaded its libraries before the first run is timed."""
+        self._program.start()
+        start = deterministic_start(problem)
+        request = self._request(problem, start, max_iterations=1, time_limit=None)
+        parse_answer(self._program.ask(request, STARTUP_TIMEOUT), problem.n_unknowns)
+
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        self._seed = int(rng.integers(2**31 - 1))  # the seed the program gets (the same for every start)
+        return super().run(problem, rng, progress)
+
+    def _request(
+        self, problem: DKProblem, start: np.ndarray, max_iterations: int | None, time_limit: float | None
+    ) -> dict[str, Any]:
+        """One request line (see the module docstring); ``params`` are the file's, not the start policy's."""
+        own = {key: self.config[key] for key in self.config if key not in START_PARAMS}
+        return {
+            "robot": robot_request(problem.robot, problem.bounds),
+            "lengths": problem.lengths.tolist(),
+            "start": np.asarray(start, dtype=float).tolist(),
+            "seed": self._seed,
+            "max_iterations": max_iterations,
+            "time_limit": time_limit,
+            "params": own,
+        }
+
+    def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
+        left = None if math.isinf(progress.deadline) else max(progress.deadline - time.perf_counter(), 0.0)
+        request = self._request(problem, z0, progress.left, left)
+        stderr_start = self._program.stderr_offset()
+        wait = math.inf if left is None else left + ANSWER_GRACE
+        answer = parse_answer(self._program.ask(request, wait), problem.n_unknowns)
+        with progress.paused():
+            self._count(problem, progress, answer)
+        message = answer["message"]
+        if answer["status"] != CONVERGED:
+            stderr = self._program.stderr_since(stderr_start)
+            message += f"; stderr: {stderr}" if stderr else ""
+        return Outcome(answer["z"], answer["status"], message)
+
+    def _count(self, problem: DKProblem, progress: Progress, answer: dict[str, Any]) -> None:
+        """Account for the program's work in the run's meter: its iterations, one history point
+        per reported one (the best Delta it reports; the rest, if it reported fewer, at once),
+        its evaluations spread over them, its answer offered with the Delta recomputed here."""
+        since = len(progress.history)
+        z, history = answer["z"], answer["history"][: answer["iterations"]]
+        for delta in history:
+            progress.offer(z, delta)
+            progress.iteration_done()
+        if answer["iterations"] > len(history):
+            progress.iteration_done(answer["iterations"] - len(history))
+        if np.all(np.isfinite(z)):
+            residual = model.residual_at(problem.robot, z, problem.lengths)
+            progress.offer(z, float(residual @ residual))
+        progress.record_external(answer["nfev"], 0, since)
+        if not math.isnan(answer["solve_time"]):
+            self._solve_times.append(answer["solve_time"])
+
+
+class _ExternalMeta(type):
+    """Metaclass of the classes built from method files; it exists so that those classes pickle
+    as their file's content (see :func:`_pickled_as_file`)."""
+
+
+def _file_param(key: str, default: Any) -> Param:
+    if key == "tol":  # Method.tol: the Delta below which the answer counts as solved
+        return Param(default, "passed to the program; an answer is solved below it", low=0.0, high=MAX_TOLERANCE)
+    return Param(default, "passed to the program")
+
+
+_classes: dict[MethodFile, type[ExternalMethod]] = {}
+
+
+def method_class(declaration: MethodFile) -> type[ExternalMethod]:
+    """The :class:`ExternalMethod` subclass of a method file (one class per file content).
+
+    Parameters
+    ----------
+    declaration
+        The validated method file (:func:`methods.method_files.read_method_file`).
+
+    Returns
+    -------
+    type[ExternalMethod]
+        Named, summarised and parametrised by the file; ``params`` are the start policy's plus
+        the file's ``[params]``.
+    """
+    if declaration not in _classes:
+        attributes = {
+            "name": declaration.name,
+            "summary": declaration.summary,
+            "iteration_meaning": declaration.iteration_meaning,
+            "params": {**START_PARAMS, **{key: _file_param(key, value) for key, value in declaration.params}},
+            "method_file": declaration,
+            "__module__": __name__,
+            "__doc__": f"External method '{declaration.name}' declared by {declaration.path}.",
+        }
+        _classes[declaration] = _ExternalMeta(f"External_{declaration.name}", (ExternalMethod,), attributes)
+    return _classes[declaration]
+
+
+def _pickled_as_file(cls: type[ExternalMethod]) -> tuple[Any, tuple[MethodFile]]:
+    return method_class, (cls.method_file,)
+
+
+copyreg.pickle(_ExternalMeta, _pickled_as_file)
