@@ -38,7 +38,7 @@ RECORD_COLUMNS = (
     "delta", "length_residual", "wrench_residual",
     "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
     "iterations", "nfev", "njev", "wall_time", "setup_time",
-    "z", "history", "host",
+    "z", "history", "host", "solve_time",
 )
 KEY_COLUMNS = ("case_id", "method", "repeat")
 
@@ -138,6 +138,8 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
         setup_time=solution.setup_time,
         z=json.dumps([float(v) for v in solution.z]),
         history=compact_history(solution.history, solution.history_nfev),
+        # an external program's own clock beside the round trip (methods.external_method.ExternalSolution)
+        solve_time=getattr(solution, "solve_time", math.nan),
     )
 
 
