@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
+
 from .observed_ga import read_observation
 from .report.base import median_iqr
 from .report.render import markdown_table
@@ -60,7 +62,7 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
         rows.append({
             group["parameter"].iloc[0]: value,
             "converged (Delta < 1e-4)": _rate(group["converged"]),
-            "accurate (1e-3 m, rad)": _rate(group["accurate"]),
+            f"accurate ({POSITION_TOLERANCE:g} m, {ORIENTATION_TOLERANCE:g} rad)": _rate(group["accurate"]),
             "generations to converge": median_iqr(converged["generations"], "{:.0f}"),
             "time to converge (s)": median_iqr(converged["wall_time"], "{:.2f}"),
             "position error when converged (m)": median_iqr(converged["position_error"], "{:.2g}"),

@@ -2,24 +2,68 @@
 
 ``build_report(folder)`` reads a results folder (runs + meta.json) and writes report.md,
 report.html (self-contained) and figures/*.png. Each section module has
-``build(runs, meta) -> Section | None`` (None: nothing to show); SECTIONS is their order.
+``build(runs, meta) -> Section | None`` (None: nothing to show); SECTIONS is their order (a new
+section is one module and one line there). A folder where no run left an answer still gets
+its report: each figure says why it is empty.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from ..storage import load_runs, read_meta
-from . import boxplots, cases, convergence, ecdf, environment, equilibria, memetic, paper, profile, scaling, slack, summary
+from . import (
+    boxplots,
+    cases,
+    convergence,
+    ecdf,
+    environment,
+    equilibria,
+    memetic,
+    paper,
+    profile,
+    scaling,
+    slack,
+    summary,
+)
+from .base import missing_answers
 from .render import write_report
 
-SECTIONS = (summary, paper, memetic, slack, equilibria, profile, ecdf, convergence, boxplots, cases, scaling, environment)
+SECTIONS = (
+    summary,
+    paper,
+    memetic,
+    slack,
+    equilibria,
+    profile,
+    ecdf,
+    convergence,
+    boxplots,
+    cases,
+    scaling,
+    environment,
+)
 
 
 def build_report(folder: str | Path) -> dict[str, Path]:
-    """Write the report of the results in ``folder``; returns the written paths."""
+    """Write the report of the results in ``folder``.
+
+    Parameters
+    ----------
+    folder
+        A results folder (runs.csv and meta.json).
+
+    Returns
+    -------
+    dict of str to Path
+        The written files: ``markdown``, ``html`` and ``figure:<name>`` for each figure.
+    """
     folder = Path(folder)
     runs, meta = load_runs(folder), read_meta(folder)
     title = f"cdpr-bench report: suite {meta.get('suite', {}).get('name', '?')}"
-    sections = [module.build(runs, meta) for module in SECTIONS]
-    return write_report(folder, title, [section for section in sections if section is not None])
+    sections = [section for section in (module.build(runs, meta) for module in SECTIONS) if section is not None]
+    why = missing_answers(runs)
+    if why:
+        sections = [dataclasses.replace(s, text=f"{why} {s.text}") if s.figure is not None else s for s in sections]
+    return write_report(folder, title, sections)

@@ -70,8 +70,19 @@ def finish_share_axes(ax: Any, xlabel: str, ylabel: str, title: str, base: float
     ax.set_ylabel(ylabel)
     ax.set_ylim(-0.02, 1.02)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend()
     ax.set_title(title)
+
+
+def missing_answers(runs: pd.DataFrame) -> str | None:
+    """Why the figures of ``runs`` are empty (no run recorded yet, or none left an answer), or None."""
+    if runs.empty:
+        return "**Empty:** no run is recorded in this folder yet."
+    if runs["position_error"].astype(float).notna().any():
+        return None
+    counts = ", ".join(f"{n} {status}" for status, n in runs["status"].value_counts().items())
+    return f"**Empty:** none of the {len(runs)} runs left an answer (by status: {counts})."
 
 
 def describe_failures(runs: pd.DataFrame) -> str:

@@ -1,5 +1,5 @@
 """Box plots of a run's errors and cost per method (log scale; failed runs without an answer are
-left out and counted in the caption)."""
+left out and counted in the caption; a panel with nothing to draw says so)."""
 
 from __future__ import annotations
 
@@ -25,10 +25,13 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
             values = runs.loc[runs["method"] == method, column].astype(float).to_numpy()
             values = values[np.isfinite(values) & (values > 0)]
             data.append(values if values.size else np.array([np.nan]))
+        ax.set_title(label)
+        if not any(np.isfinite(values).any() for values in data):
+            ax.text(0.5, 0.5, "no run left a value", ha="center", va="center", transform=ax.transAxes)
+            continue
         ax.boxplot(data, showfliers=True)
         ax.set_xticks(range(1, len(methods) + 1), methods, rotation=15)
         ax.set_yscale("log")
-        ax.set_title(label)
         ax.grid(True, axis="y", which="both", alpha=0.3)
     fig.tight_layout()
     missing = int(runs["position_error"].isna().sum())

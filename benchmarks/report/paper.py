@@ -1,7 +1,7 @@
 """The paper's reported numbers beside ours, on the paper's case.
 
 Job & Biju report one GA run converging after 11849 generations (population 200, pc 0.7,
-pm 0.1) and two GA answers with Delta 7.4e-5 and 2.2e-5 (paper-notes.md). Their Delta and their
+pm 0.1) and two GA answers with Delta 7.4e-5 and 2.2e-5. Their Delta and their
 distance from the exact equilibrium are recomputed here with problem.scoring, so the table shows
 what the stop rule Delta < 1e-4 means in millimetres and radians.
 """
@@ -38,7 +38,9 @@ def paper_rows() -> list[dict]:
             "source": f"paper, GA answer {number}",
             "runs": 1,
             "converged": "yes (reported)",
-            "success": "yes" if figures["position_error"] <= 1e-3 and figures["orientation_error"] <= 1e-3 else "no",
+            "success": "yes" if scoring.true_pose_reached(
+                figures["position_error"], figures["orientation_error"], figures["feasible"]
+            ) else "no",
             "iterations": f"{PAPER_GENERATIONS} (reported run)" if number == 1 else "-",
             "Delta": f"{reported:.2g} reported, {figures['delta']:.2g} recomputed",
             "position error (m)": f"{figures['position_error']:.2g}",

@@ -7,7 +7,14 @@ from typing import Any
 
 import pandas as pd
 
+from methods.base import TIME_LIMIT
+from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
+
+from ..records import TIMEOUT
 from .base import Section, describe_failures, median_iqr, method_order
+
+#: statuses of runs ended by the clock rather than by their iteration cap or stop rule
+CUT_BY_TIME = (TIME_LIMIT, TIMEOUT)
 
 FIGURES = (
     ("position error (m)", "position_error"),
@@ -19,7 +26,8 @@ FIGURES = (
 
 
 def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per method: runs, success and convergence rates, median [IQR] of the FIGURES."""
+    """One row per method: runs, success and convergence rates, runs cut by a time limit, median
+    [IQR] of the FIGURES."""
     rows = []
     for method in method_order(runs):
         mine = runs[runs["method"] == method]
@@ -28,6 +36,7 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
             "runs": len(mine),
             "success rate": f"{mine['success'].astype(bool).mean():.0%}",
             "converged rate": f"{mine['converged'].astype(bool).mean():.0%}",
+            "cut by time limit": int(mine["status"].isin(CUT_BY_TIME).sum()),
         }
         row |= {label: median_iqr(mine[column]) for label, column in FIGURES}
         rows.append(row)
@@ -36,9 +45,11 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:
     text = (
-        "`success`: position error <= 1e-3 m, orientation error <= 1e-3 rad against the true pose, "
-        "and inside the bounds. `converged`: the method's own stop rule, checked against the "
-        "recomputed Delta; a run can converge and still miss the pose. Figures are median "
+        f"`success`: position error <= {POSITION_TOLERANCE:g} m, orientation error <= {ORIENTATION_TOLERANCE:g} rad "
+        "against the true pose, and feasible. `converged`: the method's own stop rule, checked against the "
+        "recomputed Delta; a run can converge and still miss the pose. `cut by time limit`: runs that "
+        "stopped at their time limit or were killed past it; they depend on the machine's speed, not only "
+        "on the seed (the iteration caps decide the other rows). Figures are median "
         f"[25th, 75th percentile] over all runs of the method. {describe_failures(runs)}"
     )
     return Section("summary", "Summary per method", text, table=summary_table(runs))
