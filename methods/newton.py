@@ -22,8 +22,11 @@ per-call bookkeeping of ``Method.solve`` (which costs ~10x the solve itself; doc
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -36,6 +39,7 @@ from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_TOLERANCE, Outcome, Param, Progress
 from .local import LocalMethod
+from .newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Loop, load_loop, result_width
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
@@ -99,34 +103,196 @@ class Descent:
     starts: int = 1
 
 
+class Batch(NamedTuple):
+    """Answers of :meth:`NewtonSolver.solve_many`, one row per row of lengths: z (N, 6 + n),
+    Delta (N,), whether each reached an admissible root (N,) and its kernel calls (N,)."""
+
+    z: np.ndarray
+    delta: np.ndarray
+    root: np.ndarray
+    calls: np.ndarray
+
+
+class Track(NamedTuple):
+    """Answers of :meth:`NewtonSolver.track`, one row per step, and ``left_branch``: where a step
+    did not stay on the branch of the step before it (see :meth:`NewtonSolver.track`)."""
+
+    z: np.ndarray
+    delta: np.ndarray
+    root: np.ndarray
+    calls: np.ndarray
+    left_branch: np.ndarray
+
+
 class NewtonSolver:
     """The compiled solver of one robot. Lengths are trusted (not validated): this is the fast
-    path; the method ``newton`` below is the checked door."""
+    path; the method ``newton`` below is the checked door.
 
-    def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30):
+    :meth:`solve`, :meth:`descend`, :meth:`solve_many` and :meth:`track` run the whole solve
+    in one call of compiled C (:mod:`methods.newton_loop`). ``one_call=False``, or no C compiler
+    (a :class:`problem.compiled.CompilerWarning` says so), gives the Python loop around the step
+    kernel instead (:meth:`solve_reference`, :meth:`descend_reference`), which computes the same
+    numbers, ~4x slower. A solver keeps buffers: use one per thread.
+    """
+
+    def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
         self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
-        self.kernel: Kernel = thread_kernel(("newton-step", robot), lambda: step_function(robot))
+        self.loop: Loop | None = load_loop(robot, lambda: step_function(robot), MIN_STEP) if one_call else None
+        n, width = robot.n_cables, result_width(robot)
+        # the block of cdpr_solve: [ftol, cap, number of starts], lengths, result, starts
+        self._block = np.zeros(3 + n + width + 6)
+        self._lengths, self._result = self._block[3 : 3 + n], self._block[3 + n : 3 + n + width]
+        self._starts = self._block[3 + n + width :].reshape(1, 6)
+        self._address = ctypes.c_void_p(self._block.ctypes.data)
+
+    @functools.cached_property
+    def kernel(self) -> Kernel:
+        """The step kernel of the Python loop (built on first use)."""
+        return thread_kernel(("newton-step", self.robot), lambda: step_function(self.robot))
+
+    def _check(self, lengths: np.ndarray) -> None:
+        if np.shape(lengths) != (self.robot.n_cables,):
+            n, shape = self.robot.n_cables, np.shape(lengths)
+            raise LengthsError(f"robot '{self.robot.name}' has {n} cables, got lengths of shape {shape}")
+
+    def _rows(self, lengths: np.ndarray, count: str) -> np.ndarray:
+        """``lengths`` as a contiguous (count, n) array, or a LengthsError."""
+        rows = np.ascontiguousarray(lengths, dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != self.robot.n_cables:
+            n = self.robot.n_cables
+            raise LengthsError(f"robot '{self.robot.name}' needs lengths of shape ({count}, {n}), got {rows.shape}")
+        return rows
+
+    def _unpack(self, results: np.ndarray) -> Batch:
+        """A :class:`Batch` of the rows of a C output block (see :mod:`methods.newton_loop`)."""
+        size = self.robot.n_unknowns
+        roots, calls = results[:, size + 3] > 0, results[:, size + 2].astype(np.int64)
+        return Batch(results[:, :size], results[:, size], roots, calls)
 
     def solve(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """Try the poses ``starts`` (rows of at least 6 entries; tensions are ignored) in order
         until one reaches an admissible root; return that, or the best failed descent."""
-        if np.shape(lengths) != (self.robot.n_cables,):
-            raise LengthsError(f"robot '{self.robot.name}' has {self.robot.n_cables} cables, got lengths of shape {np.shape(lengths)}")
+        self._check(lengths)
+        if self.loop is None:
+            return self.solve_reference(lengths, starts)
+        return self._one_call(lengths, np.atleast_2d(starts), self.iterations_per_start)
+
+    def descend(self, start: np.ndarray, lengths: np.ndarray, max_iterations: int | None = None) -> Descent:
+        """Damped, projected Newton from the pose ``start[:6]``."""
+        if self.loop is None:
+            return self.descend_reference(start, lengths, max_iterations)
+        cap = self.iterations_per_start if max_iterations is None else min(max_iterations, self.iterations_per_start)
+        return self._one_call(lengths, np.atleast_2d(start), cap)
+
+    def _one_call(self, lengths: np.ndarray, starts: np.ndarray, cap: int) -> Descent:
+        """One cdpr_solve call: the lengths and starts written into the block, the result read."""
+        if len(starts) == 0:
+            raise ValueError("no start given")
+        if len(starts) > len(self._starts):
+            self._grow(len(starts))
+        block = self._block
+        block[0], block[1], block[2] = self.ftol, cap, len(starts)
+        self._lengths[:] = lengths
+        self._starts[: len(starts)] = starts[:, :6]
+        self.loop.solve(self._address)
+        z_size = self.robot.n_unknowns
+        delta, iterations, calls, root, tried = self._result[z_size:].tolist()
+        return Descent(self._result[:z_size].copy(), delta, int(iterations), int(calls), root > 0, int(tried))
+
+    def _grow(self, count: int) -> None:
+        """Room for ``count`` starts in the block."""
+        head = 3 + self.robot.n_cables + result_width(self.robot)
+        self._block = np.concatenate([self._block[:head], np.zeros(6 * count)])
+        n = self.robot.n_cables
+        self._lengths, self._result = self._block[3 : 3 + n], self._block[3 + n : head]
+        self._starts = self._block[head:].reshape(count, 6)
+        self._address = ctypes.c_void_p(self._block.ctypes.data)
+
+    def solve_many(self, lengths: np.ndarray, starts: np.ndarray) -> Batch:
+        """:meth:`solve` for every row of ``lengths`` (N, n), in one call of compiled C.
+
+        ``starts`` are the poses to try in order: (k, >= 6) for the same starts on every row
+        (a single pose (>= 6,) is k = 1), or (N, k, >= 6) for starts of each row's own."""
+        lengths = self._rows(lengths, "N")
+        poses = _start_poses(starts, len(lengths))
+        if self.loop is None:
+            per_row = np.broadcast_to(poses, (len(lengths), *poses.shape[-2:]))
+            return _stack([self.solve_reference(row, own) for row, own in zip(lengths, per_row, strict=True)])
+        results = np.empty((len(lengths), result_width(self.robot)))
+        row_stride = 0 if poses.ndim == 2 else poses.shape[1] * 6
+        self.loop.solve_many(
+            len(lengths), lengths.ctypes.data, poses.ctypes.data, poses.shape[-2], row_stride, 6,
+            self.ftol, self.iterations_per_start, results.ctypes.data,
+        )
+        return self._unpack(results)
+
+    def track(self, lengths_sequence: np.ndarray, start: np.ndarray) -> Track:
+        """Solve the rows of ``lengths_sequence`` (T, n) in order, each from the previous answer
+        (the first from the pose ``start[:6]``), in one call of compiled C.
+
+        A step *left the branch* (``left_branch``) when it reached no admissible root, or when
+        its pose change misses the first-order prediction by more than BRANCH_FACTOR (0.5) times
+        the predicted change plus BRANCH_FLOOR (1e-9; the pose's metres and radians in one
+        Euclidean norm). The prediction is the first Newton step from the previous answer for the
+        new lengths, dq = J^-1 [dl; 0] there (the implicit function theorem), so an answer on the
+        same branch misses it only by the second-order term; a jump to another equilibrium, or a
+        fold where J is singular, misses it by more. The first step is flagged only without a root."""
+        sequence = self._rows(lengths_sequence, "T")
+        pose = np.ascontiguousarray(np.asarray(start, dtype=float)[:6])
+        if self.loop is None:
+            return self._track_reference(sequence, pose)
+        results = np.empty((len(sequence), result_width(self.robot)))
+        left = np.zeros(len(sequence), dtype=np.uint8)
+        self.loop.track(
+            len(sequence), sequence.ctypes.data, pose.ctypes.data, self.ftol, self.iterations_per_start,
+            results.ctypes.data, left.ctypes.data,
+        )
+        return Track(*self._unpack(results), left.astype(bool))
+
+    def _track_reference(self, sequence: np.ndarray, pose: np.ndarray) -> Track:
+        """:meth:`track` by the Python loop (the fallback, and the tests' reference)."""
+        answers, left = [], []
+        for k, lengths in enumerate(sequence):
+            found = self.descend_reference(pose, lengths)
+            off = not found.root
+            if k > 0 and found.root:
+                predicted = self._first_step(pose, lengths)
+                miss = np.linalg.norm(found.z[:6] - pose - predicted)
+                off = not miss <= BRANCH_FACTOR * np.linalg.norm(predicted) + BRANCH_FLOOR
+            answers.append(found)
+            left.append(off)
+            pose = found.z[:6]
+        batch = _stack(answers)
+        return Track(*batch, np.array(left, dtype=bool))
+
+    def _first_step(self, pose: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """The Newton step in q at the pose ``pose`` for ``lengths`` (one kernel call)."""
+        kernel = self.kernel
+        q_in, d_in, t_in, l_in = kernel.inputs
+        q_in[:], d_in[:], t_in[0], l_in[:] = pose, 0.0, 0.0, lengths
+        kernel.call()
+        return kernel.outputs[2].copy()
+
+    def solve_reference(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
+        """:meth:`solve` by the Python loop around the step kernel (the fallback and reference)."""
+        self._check(lengths)
         best: Descent | None = None
         iterations = calls = 0
-        for tried, start in enumerate(np.atleast_2d(starts), start=1):
-            found = self.descend(start, lengths)
-            iterations, calls = iterations + found.iterations, calls + found.calls
+        tried = 0
+        for start in np.atleast_2d(starts):
+            found = self.descend_reference(start, lengths)
+            iterations, calls, tried = iterations + found.iterations, calls + found.calls, tried + 1
             if best is None or found.root or found.delta < best.delta:
                 best = found
             if found.root:
                 break
-        assert best is not None, "no start given"
+        if best is None:
+            raise ValueError("no start given")
         best.iterations, best.calls, best.starts = iterations, calls, tried
         return best
 
-    def descend(self, start: np.ndarray, lengths: np.ndarray, max_iterations: int | None = None) -> Descent:
-        """Damped, projected Newton from the pose ``start[:6]``."""
+    def descend_reference(self, start: np.ndarray, lengths: np.ndarray, max_iterations: int | None = None) -> Descent:
+        """:meth:`descend` by the Python loop around the step kernel, one kernel call per trial."""
         cap = self.iterations_per_start if max_iterations is None else min(max_iterations, self.iterations_per_start)
         kernel, call = self.kernel, self.kernel.call
         q_in, d_in, t_in, l_in = kernel.inputs
@@ -155,6 +321,28 @@ class NewtonSolver:
             delta = trial
         delta = float(delta_out[0])
         return Descent(z_out.copy(), delta, iterations, calls, delta <= self.ftol and bool(admissible_out[0] > 0))
+
+
+def _start_poses(starts: np.ndarray, rows: int) -> np.ndarray:
+    """The poses of ``starts`` as a contiguous (k, 6) array (the same for every row) or
+    (rows, k, 6) (each row its own)."""
+    starts = np.asarray(starts, dtype=float)
+    if starts.ndim == 1:
+        starts = starts[None]
+    shared = starts.ndim == 2
+    if not (shared or starts.ndim == 3 and len(starts) == rows) or starts.shape[-1] < 6 or starts.shape[-2] == 0:
+        raise ValueError(f"starts must be (k, >= 6) or ({rows}, k, >= 6) poses, got shape {starts.shape}")
+    return np.ascontiguousarray(starts[..., :6])
+
+
+def _stack(found: list[Descent]) -> Batch:
+    """Descents as one :class:`Batch`."""
+    return Batch(
+        np.array([d.z for d in found]),
+        np.array([d.delta for d in found]),
+        np.array([d.root for d in found], dtype=bool),
+        np.array([d.calls for d in found], dtype=np.int64),
+    )
 
 
 class Newton(LocalMethod):

@@ -201,13 +201,14 @@ def c_name(*parts: str) -> str:
     return re.sub(r"\W", "_", "_".join(parts))
 
 
-def _generate_source(function: ca.Function) -> str:
-    """CasADi's C code of ``function``, written in a private temporary folder (never the working
-    directory, which concurrent workers share)."""
+def generate_source(*functions: ca.Function) -> str:
+    """CasADi's C code of ``functions`` (one translation unit), written in a private temporary
+    folder (never the working directory, which concurrent workers share)."""
     with tempfile.TemporaryDirectory() as tmp:
         options = {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"}
-        generator = ca.CodeGenerator(f"{function.name()}.c", options)
-        generator.add(function)
+        generator = ca.CodeGenerator(f"{functions[0].name()}.c", options)
+        for function in functions:
+            generator.add(function)
         return Path(generator.generate(f"{tmp}{os.sep}")).read_text()
 
 
@@ -289,6 +290,22 @@ def load_library(source: str, name: str, compiler: str) -> ctypes.CDLL:
     return _load_bytes(data, target.parent)
 
 
+def compile_program(name: str, source: str, purpose: str) -> ctypes.CDLL | None:
+    """The verified library of the C ``source`` (cached under ``name``), or None with a
+    :class:`CompilerWarning` naming ``purpose``'s fallback when there is no C compiler or the
+    build fails."""
+    compiler = find_compiler()
+    if compiler is None:
+        warnings.warn(f"no C compiler found: {purpose}", CompilerWarning, stacklevel=3)
+        return None
+    try:
+        return load_library(source, name, compiler)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        detail = (getattr(exc, "stderr", "") or str(exc)).strip()[:200]
+        warnings.warn(f"compiling '{name}' failed ({detail}): {purpose}", CompilerWarning, stacklevel=3)
+        return None
+
+
 class Kernel:
     """One CasADi Function with preallocated dense input/output buffers.
 
@@ -307,21 +324,12 @@ class Kernel:
         self.inputs = [np.zeros(function.nnz_in(k)) for k in range(function.n_in())]
         self.outputs = [np.zeros(function.nnz_out(k)) for k in range(function.n_out())]
         self.compiled = False
-        compiler = find_compiler() if compile else None
-        if compiler is None:
-            if compile:
-                message = f"no C compiler found: kernel '{function.name()}' runs on CasADi's SX virtual machine"
-                warnings.warn(message, CompilerWarning, stacklevel=2)
+        purpose = f"kernel '{function.name()}' runs on CasADi's SX virtual machine"
+        library = compile_program(function.name(), generate_source(function), purpose) if compile else None
+        if library is None:
             self._bind_virtual_machine()
-            return
-        try:
-            self._bind(load_library(_generate_source(function), function.name(), compiler))
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", "") or str(exc)
-            message = f"compiling kernel '{function.name()}' failed ({detail.strip()[:200]}); "
-            message += "using CasADi's SX virtual machine"
-            warnings.warn(message, CompilerWarning, stacklevel=2)
-            self._bind_virtual_machine()
+        else:
+            self._bind(library)
 
     def _bind(self, lib: ctypes.CDLL) -> None:
         name = self.function.name()

@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from methods import newton_loop
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import compiled
@@ -34,6 +35,7 @@ def private_cache(tmp_path, monkeypatch):
     monkeypatch.setenv(compiled.KEY_ENV, str(tmp_path / "config" / "kernel.key"))
     monkeypatch.setenv("CDPR_TEST_MARKER", str(tmp_path / "marker"))
     monkeypatch.setattr(compiled, "_per_thread", type("Fresh", (), {})())
+    monkeypatch.setattr(newton_loop, "_loops", {})
     return tmp_path
 
 
@@ -52,8 +54,8 @@ def _plant(target, tmp_path):
 
 def test_a_planted_library_never_runs_and_the_solve_still_works(private_cache, paper):
     marker = private_cache / "marker"
-    NewtonSolver(paper)  # the genuine kernel, compiled and signed into the cache
-    (library,) = (private_cache / "cache").glob("newton_step_paper-*.so")
+    NewtonSolver(paper)  # the genuine one-call solver, compiled and signed into the cache
+    (library,) = (private_cache / "cache").glob("newton_loop_paper-*.so")
     genuine_signature = library.with_name(library.name + ".sig").read_text()
     _plant(private_cache / "control.so", private_cache)
     ctypes.CDLL(str(private_cache / "control.so"))  # the control: loading the planted library runs its constructor
@@ -61,12 +63,12 @@ def test_a_planted_library_never_runs_and_the_solve_still_works(private_cache, p
     marker.unlink()
     _plant(library, private_cache)  # under the expected name, the genuine signature still beside it
     assert library.with_name(library.name + ".sig").read_text() == genuine_signature
-    compiled._per_thread.__dict__.clear()
+    newton_loop._loops.clear()
     with pytest.warns(CacheWarning, match="does not match its signature"):
         solver = NewtonSolver(paper)
     found = solver.solve(PAPER_LENGTHS, deterministic_start(DKProblem(paper, PAPER_LENGTHS)))
     assert not marker.exists()
-    assert found.root and solver.kernel.compiled
+    assert found.root and solver.loop is not None
     # the planted file was replaced by the genuine library again (gcc's output is deterministic)
     assert compiled.signature(library.name, library.read_bytes(), compiled.signing_key()) == genuine_signature
 

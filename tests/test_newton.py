@@ -4,12 +4,15 @@ generated equilibria of every bundled robot (problem.poses), bounds kept, bad in
 import numpy as np
 import pytest
 
+from benchmarks.casefile import read_cases
+from benchmarks.suites import suites_folder
 from methods.base import MethodError
-from problem.compiled import CompilerWarning, Kernel, cache_dir
-from methods.local import deterministic_start
+from methods.local import deterministic_start, random_starts
 from methods.newton import NewtonSolver, step_function
+from methods.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
 from methods.registry import make_method
 from problem import model, scoring
+from problem.compiled import CompilerWarning, Kernel, cache_dir
 from problem.dk import DKProblem
 from problem.errors import LengthsError
 from problem.poses import generate_poses
@@ -19,7 +22,7 @@ from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
 
 def test_solves_the_paper_case_to_the_exact_equilibrium(paper, the_paper_case):
     solution = make_method("newton").solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
-    assert solution.success and solution.in_bounds
+    assert solution.converged and solution.in_bounds
     assert solution.delta < 1e-24
     assert scoring.position_error(solution.z, the_paper_case.truth) < 1e-8
     assert scoring.orientation_error(solution.z, the_paper_case.truth) < 1e-8
@@ -35,7 +38,7 @@ def test_finds_the_generated_equilibria_of_every_robot(name):
     method = make_method("newton", restarts=5)
     for case in generate_poses(robot, 6, seed=11):
         solution = method.solve(DKProblem(robot, case.lengths), seed=1)
-        assert solution.success and solution.in_bounds, (case.case_id, solution.message)
+        assert solution.converged and solution.in_bounds, (case.case_id, solution.message)
         assert scoring.position_error(solution.z, case.truth) < 1e-8, case.case_id
         assert scoring.orientation_error(solution.z, case.truth) < 1e-8, case.case_id
         assert scoring.tension_error(solution.z, case.truth) < 1e-6 * robot.tension_max, case.case_id
@@ -82,7 +85,7 @@ def test_virtual_machine_fallback_matches_the_compiled_kernel(paper):
         q, d, t, lengths = kernel.inputs
         q[:], d[:], t[0], lengths[:] = EXACT_EQUILIBRIUM[:6], 0.1, 0.5, PAPER_LENGTHS
         kernel.call()
-    for a, b in zip(compiled.outputs, virtual.outputs):
+    for a, b in zip(compiled.outputs, virtual.outputs, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
@@ -113,3 +116,134 @@ def test_bad_input_is_refused(paper):
         NewtonSolver(paper).solve(PAPER_LENGTHS[:3], np.zeros(6))
     with pytest.raises(LengthsError):
         DKProblem(paper, [2.0, 3.0, 50.0, 1.0])
+
+
+# --- the one-call C solve (methods.newton_loop) against the Python loop around the same kernel ---
+
+
+def _compare(found, reference):
+    """The one-call answer is the reference's: same pose and tensions (to 1e-12), same Delta,
+    root, iterations and starts; at most the reference's kernel calls (a stalled start is not
+    evaluated again)."""
+    np.testing.assert_allclose(found.z, reference.z, rtol=0, atol=1e-12)
+    assert found.delta == pytest.approx(reference.delta, rel=1e-12, abs=1e-40)
+    assert (found.root, found.iterations, found.starts) == (reference.root, reference.iterations, reference.starts)
+    assert reference.calls - reference.starts <= found.calls <= reference.calls
+
+
+def test_one_call_gives_the_reference_answers_on_the_standard_suite(paper):
+    solver = NewtonSolver(paper)
+    assert solver.loop is not None
+    cases = read_cases(suites_folder() / "standard.csv", paper)
+    start = deterministic_start(DKProblem(paper, cases[0].lengths))
+    roots = 0
+    for case in cases:
+        found = solver.solve(case.lengths, start)
+        _compare(found, solver.solve_reference(case.lengths, start))
+        roots += found.root
+    assert roots > len(cases) // 2  # most cases are solved from the centre alone
+
+
+@pytest.mark.parametrize("name", ["gantry3", "hall6"])
+def test_one_call_gives_the_reference_answers_with_restarts(name):
+    robot = load_robot(name)
+    solver = NewtonSolver(robot)
+    cases = generate_poses(robot, 8, seed=21)
+    rng = np.random.default_rng(4)
+    problem = DKProblem(robot, cases[0].lengths)
+    starts = np.vstack([deterministic_start(problem), random_starts(problem, rng, 4)])
+    for case in cases:
+        found = solver.solve(case.lengths, starts)
+        _compare(found, solver.solve_reference(case.lengths, starts))
+        assert found.root and scoring.position_error(found.z, case.truth) < 1e-8
+        for row, start in enumerate(starts[:2]):  # descend alone, capped, from each start
+            capped = solver.descend(start, case.lengths, max_iterations=row + 2)
+            _compare(capped, solver.descend_reference(start, case.lengths, row + 2))
+
+
+def test_solve_many_is_solve_on_every_row(any_robot):
+    solver = NewtonSolver(any_robot)
+    cases = generate_poses(any_robot, 6, seed=8)
+    lengths = np.array([case.lengths for case in cases])
+    rng = np.random.default_rng(2)
+    problem = DKProblem(any_robot, lengths[0])
+    shared = np.vstack([deterministic_start(problem), random_starts(problem, rng, 2)])
+    own = rng.permutation(np.broadcast_to(shared, (len(lengths), *shared.shape)), axis=1)  # each row its own order
+    for starts, per_row in ((shared, [shared] * len(lengths)), (own, own)):
+        batch = solver.solve_many(lengths, starts)
+        assert batch.z.shape == (len(lengths), any_robot.n_unknowns)
+        for k, (row, row_starts) in enumerate(zip(lengths, per_row, strict=True)):
+            single = solver.solve(row, row_starts)
+            np.testing.assert_array_equal(batch.z[k], single.z)
+            assert (batch.delta[k], batch.root[k], batch.calls[k]) == (single.delta, single.root, single.calls)
+    z, delta, root, calls = solver.solve_many(lengths, shared[0])  # one pose for every row; unpacks as a tuple
+    assert root.dtype == bool and calls.dtype == np.int64 and delta.shape == (len(lengths),)
+    np.testing.assert_allclose(model.deltas(any_robot, z[root], lengths[root]), delta[root], rtol=1e-6, atol=1e-26)
+
+
+def test_tracking_a_smooth_path_stays_on_its_branch(any_robot):
+    """Every cable paid out by 5 mm in 20 steps from a generated equilibrium (the platform is
+    lowered): every step is a root near the previous one, none is flagged, and the answers are
+    the Python loop's."""
+    solver = NewtonSolver(any_robot)
+    case = generate_poses(any_robot, 1, seed=5)[0]
+    path = case.lengths + np.linspace(0.0, 0.005, 20)[:, None]
+    track = solver.track(path, case.truth)
+    assert track.root.all() and not track.left_branch.any()
+    np.testing.assert_allclose(track.z[0], case.truth, atol=1e-8)
+    assert np.abs(np.diff(track.z[:, :6], axis=0)).max() < 0.05
+    np.testing.assert_allclose(model.inverse_kinematics(any_robot, track.z[:, :6]), path, atol=1e-10)
+    reference = solver._track_reference(path, case.truth[:6])
+    np.testing.assert_allclose(track.z, reference.z, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(track.left_branch, reference.left_branch)
+
+
+def test_tracking_flags_steps_that_miss_the_first_order_prediction(paper):
+    """Jumps between unrelated equilibria: the flag is the documented rule, recomputed here with
+    numpy's solve of the analytic Jacobian at the previous answer, or a step without a root."""
+    solver = NewtonSolver(paper)
+    cases = generate_poses(paper, 8, seed=3)
+    sequence = np.array([case.lengths for case in cases])
+    track = solver.track(sequence, cases[0].truth)
+    for k in range(1, len(cases)):
+        previous = track.z[k - 1]
+        change = np.concatenate([sequence[k] - sequence[k - 1], np.zeros(6)])
+        predicted = np.linalg.solve(model.jacobians(paper, previous), change)[:6]
+        miss = np.linalg.norm(track.z[k, :6] - previous[:6] - predicted)
+        expected = not track.root[k] or miss > BRANCH_FACTOR * np.linalg.norm(predicted) + BRANCH_FLOOR
+        assert track.left_branch[k] == expected, k
+    assert track.left_branch.any() and not track.left_branch.all()
+    np.testing.assert_array_equal(track.left_branch, solver._track_reference(sequence, cases[0].truth[:6]).left_branch)
+    capped = NewtonSolver(paper, iterations_per_start=1).track(sequence[:3], cases[0].truth)
+    assert capped.left_branch[1:].all() and not capped.root[1:].any()  # one iteration reaches no root
+
+
+def test_without_a_compiler_the_python_loop_serves_every_door(paper, monkeypatch, the_paper_case):
+    compiled_answer = NewtonSolver(paper).solve(PAPER_LENGTHS, the_paper_case.truth)
+    monkeypatch.setattr("problem.compiled.find_compiler", lambda: None)
+    monkeypatch.setattr("problem.compiled._per_thread", type("Fresh", (), {})())
+    monkeypatch.setattr("methods.newton_loop._loops", {})
+    with pytest.warns(CompilerWarning, match="keeps its Python loop"):
+        solver = NewtonSolver(paper)
+    assert solver.loop is None
+    with pytest.warns(CompilerWarning, match="virtual machine"):
+        found = solver.solve(PAPER_LENGTHS, the_paper_case.truth)
+    assert found.root and not solver.kernel.compiled
+    np.testing.assert_allclose(found.z, compiled_answer.z, atol=1e-9)
+    batch = solver.solve_many(np.array([PAPER_LENGTHS, PAPER_LENGTHS]), the_paper_case.truth)
+    assert batch.root.all()
+    np.testing.assert_allclose(batch.z, [found.z, found.z], atol=1e-12)
+    track = solver.track(np.array([PAPER_LENGTHS, PAPER_LENGTHS + 1e-4]), the_paper_case.truth)
+    assert track.root.all() and not track.left_branch.any()
+
+
+def test_bad_batches_are_refused(paper):
+    solver = NewtonSolver(paper)
+    with pytest.raises(LengthsError, match=r"\(N, 4\)"):
+        solver.solve_many(PAPER_LENGTHS, np.zeros(6))
+    with pytest.raises(LengthsError, match=r"\(T, 4\)"):
+        solver.track(np.ones((3, 3)), np.zeros(6))
+    with pytest.raises(ValueError, match="starts"):
+        solver.solve_many(np.ones((3, 4)), np.zeros((2, 1, 6)))
+    with pytest.raises(ValueError, match="no start"):
+        solver.solve(PAPER_LENGTHS, np.zeros((0, 6)))
