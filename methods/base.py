@@ -185,7 +185,8 @@ class Progress:
     @property
     def left(self) -> int:
         """Iterations left before the cap."""
-        return max(self.max_iterations - self.iterations, 0)
+        left = self.max_iterations - self.iterations
+        return left if left > 0 else 0
 
     def offer(self, z: np.ndarray, delta: float) -> None:
         """A point the method evaluated, with its Delta (or the residual it is judged by)."""

@@ -5,7 +5,7 @@ built once per robot in :meth:`setup` with the lengths as parameters). Tensions 
 constraint multipliers, f_i = 2 lambda_i l_i, and slack cables get f_i = 0. Unlike the paper's
 all-taut equations this also answers lengths at which a cable hangs slack, so success is judged
 by the complementarity residual of :func:`problem.energy.complementarity_residual` (taut: length
-residual; slack: only a stretch counts; wrench balance always), via :meth:`Method.judge_residual`.
+residual; slack: only a stretch counts; wrench balance always): the method is ``slack_aware``.
 
 Starts: the shared start policy of :mod:`methods.local` (``start``, ``restarts``), where the
 deterministic start is :func:`problem.energy.hanging_start` (level, below the anchors' centroid,

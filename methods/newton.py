@@ -367,5 +367,5 @@ class Newton(LocalMethod):
         progress.offer(found.z, found.delta)
         progress.iteration_done(found.iterations)
         status = CONVERGED if found.root else progress.stop_reason if progress.should_stop() else FAILED
-        message = f"{found.iterations} iterations, {found.calls} kernel calls, kernel Delta {found.delta:.3g}"
+        message = f"{found.iterations} iterations, {found.calls} kernel calls"
         return progress.outcome(message, status=status, z=found.z)

@@ -70,6 +70,18 @@ def test_solve_honours_the_iteration_cap(capsys):
     assert record["iterations"] == 3 and record["status"] == "max-iterations" and record["success"] is False
 
 
+def test_params_show_the_cap_applied_and_converged_is_success_without_a_truth(capsys):
+    record = solve_json(capsys, "--method", "paper-ga", "--max-iterations", "5", "--param", "population=20")
+    assert record["params"]["max_generations"] == 5 and record["params"]["population"] == 20
+    assert record["iterations"] == 5 and record["converged"] is False and record["success"] is record["converged"]
+
+
+def test_energy_ipopt_with_no_iterations_answers_its_start(capsys):
+    record = solve_json(capsys, "--method", "energy-ipopt", "--max-iterations", "0")
+    assert record["status"] == "max-iterations" and record["iterations"] == 0 and record["converged"] is False
+    assert record["delta"] > 1e-6  # the hanging start, not an answer
+
+
 def test_solve_other_robot_and_human_summary(capsys):
     case = generate_poses(load_robot("hall6"), 1, seed=1)[0]
     assert main(["solve", "--robot", "hall6", "--lengths", *map(repr, case.lengths.tolist())]) == 0
@@ -99,6 +111,16 @@ def test_methods_lists_every_method_with_defaults(capsys):
         (["--param", "restarts"], ["key=value"]),
         (["--method", "paper-ga", "--param", "pc=1.5"], ["parameter 'pc'", "[0, 1]"]),
         (["--max-iterations", "-2"], ["max_iterations", "-2"]),
+        (["--param", "restarts=1000000000"], ["parameter 'restarts'", "[0, 1000]"]),
+        (["--param", "start=corner"], ["parameter 'start'", "centre", "random"]),
+        (["--method", "paper-ga", "--param", "tol=1e300"], ["parameter 'tol'", "0.0001"]),
+        (["--method", "pygad", "--param", "tol=0.5"], ["parameter 'tol'", "0.0001"]),
+        (["--method", "casadi-ipopt", "--param", "ipopt_tol=0"], ["parameter 'ipopt_tol'"]),
+        (["--method", "energy-ipopt", "--param", "ipopt_tol=0"], ["parameter 'ipopt_tol'"]),
+        (["--param", "xtol=0", "--param", "ftol=0", "--param", "gtol=0"], ["parameter", "tol", "2.22045e-16"]),
+        (["--param", "algorithm=lm", "--param", "ftol=1e-17"], ["parameter 'ftol'", "2.22045e-16"]),
+        (["--method", "newton", "--param", "iterations_per_start=100000000"], ["parameter 'iterations_per_start'"]),
+        (["--method", "paper-ga", "--param", "population=1000000000"], ["parameter 'population'"]),
         (["--time-limit", "0"], ["time_limit"]),
     ],
 )

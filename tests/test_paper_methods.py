@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from methods.base import MAX_ITERATIONS, Budget
-from methods.local import deterministic_start, random_starts
+from methods.local import deterministic_start, random_starts, start_points
 from methods.paper_ga import PAPER_TOLERANCE, PaperGA, crossover_mask
 from methods.registry import make_method
 from problem import scoring
@@ -209,3 +209,23 @@ def test_solvers_are_silent(name, params, paper, capfd):
     make_method(name, **params).solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=5))
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_start_policy_random_draws_the_first_start_from_the_seed(paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    config = {"start": "random", "restarts": 2}
+    starts = start_points(problem, np.random.default_rng(6), config, deterministic_start(problem))
+    np.testing.assert_array_equal(starts, random_starts(problem, np.random.default_rng(6), 3))
+    centred = start_points(problem, np.random.default_rng(6), {"start": "centre", "restarts": 2}, deterministic_start(problem))
+    np.testing.assert_array_equal(centred[0], deterministic_start(problem))
+    np.testing.assert_array_equal(centred[1:], starts[:2])
+
+
+@pytest.mark.parametrize("name", ["scipy-lsq", "casadi-ipopt", "newton", "energy-ipopt"])
+def test_every_local_method_solves_from_seeded_random_starts(name, paper, the_paper_case):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    method = make_method(name, start="random", restarts=10)
+    first, again = (method.solve(problem, seed=4) for _ in range(2))
+    np.testing.assert_array_equal(first.z, again.z)
+    assert first.converged, first.message
+    assert scoring.position_error(first.z, the_paper_case.truth) < 1e-6
