@@ -138,8 +138,9 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
         setup_time=solution.setup_time,
         z=json.dumps([float(v) for v in solution.z]),
         history=compact_history(solution.history, solution.history_nfev),
-        # an external program's own clock beside the round trip (methods.external_method.ExternalSolution)
-        solve_time=getattr(solution, "solve_time", math.nan),
+        # the solver's own clock: what an external program reported (methods.external_method), NaN if it
+        # reported none; for an in-process method there is no other clock than wall_time
+        solve_time=getattr(solution, "solve_time", solution.wall_time),
     )
 
 
