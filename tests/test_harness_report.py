@@ -4,31 +4,38 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from benchmarks.records import compact_history
+from benchmarks.report import build_report
 from benchmarks.report.base import median_iqr
 from benchmarks.report.cases import case_table
 from benchmarks.report.convergence import best_delta_on_grid
 from benchmarks.report.profile import performance_ratios
 from benchmarks.report.summary import summary_table
 
+#: the shared session fixtures (small_suite, broken_run), run once per test session
+pytest_plugins = ["tests.harness_fixtures"]
+
 
 def _runs(rows):
-    columns = ["case_id", "method", "success", "converged", "wall_time", "position_error", "delta", "iterations", "nfev"]
+    columns = [
+        "case_id", "method", "status", "success", "converged", "wall_time", "position_error", "delta", "iterations", "nfev",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 
 RUNS = _runs([
-    ("A", "fast", True, True, 1.0, 1e-9, 1e-20, 5, 10),
-    ("A", "slow", True, True, 2.0, 1e-9, 1e-20, 7, 30),
-    ("B", "fast", False, True, 0.5, 5e-3, 5e-5, 9, 50),
-    ("B", "slow", True, True, 3.0, 1e-9, 1e-20, 11, 70),
-    ("C", "fast", False, False, 0.1, math.nan, math.inf, 1, 1),
-    ("C", "slow", False, False, 9.0, 1.0, 1.0, 20, 90),
+    ("A", "fast", "converged", True, True, 1.0, 1e-9, 1e-20, 5, 10),
+    ("A", "slow", "converged", True, True, 2.0, 1e-9, 1e-20, 7, 30),
+    ("B", "fast", "converged", False, True, 0.5, 5e-3, 5e-5, 9, 50),
+    ("B", "slow", "converged", True, True, 3.0, 1e-9, 1e-20, 11, 70),
+    ("C", "fast", "timeout", False, False, 0.1, math.nan, math.inf, 1, 1),
+    ("C", "slow", "time-limit", False, False, 9.0, 1.0, 1.0, 20, 90),
 ])
 
 
@@ -45,6 +52,11 @@ def test_summary_counts_success_against_the_truth_not_convergence():
     assert table.loc["fast", "success rate"] == "33%" and table.loc["fast", "converged rate"] == "67%"
     assert table.loc["slow", "success rate"] == "67%"
     assert table.loc["slow", "wall time (s)"] == "3 [2.5, 6]"
+
+
+def test_runs_cut_by_a_time_limit_are_counted_apart():
+    table = summary_table(pd.concat([RUNS, RUNS.iloc[[5]]])).set_index("method")
+    assert table.loc["fast", "cut by time limit"] == 1 and table.loc["slow", "cut by time limit"] == 2
 
 
 def test_median_iqr_ignores_missing_and_infinite_values():
@@ -76,3 +88,18 @@ def test_convergence_grid_holds_the_best_delta_between_points():
     values = best_delta_on_grid([run], grid)[0]
     assert np.isnan(values[0])
     assert values[1:].tolist() == pytest.approx([1.0, 1.0, 0.1, 0.1, 0.01, 0.01])
+
+
+@pytest.mark.parametrize("keep", ["failed runs", "no runs"])
+def test_a_folder_without_answers_gets_a_report_saying_why(broken_run, tmp_path, keep):
+    folder, _ = broken_run
+    out = tmp_path / "out"
+    shutil.copytree(folder, out)
+    (out / "runs.parquet").unlink()
+    header, *lines = (out / "runs.csv").read_text().splitlines(keepends=True)
+    failed = [line for line in lines if ",toy-midpoint," not in line] if keep == "failed runs" else []
+    (out / "runs.csv").write_text(header + "".join(failed))
+    written = build_report(out)
+    page = written["markdown"].read_text()
+    expected = f"none of the {len(failed)} runs left an answer" if failed else "no run is recorded in this folder yet"
+    assert page.count(expected) == sum(1 for key in written if key.startswith("figure:")) > 0
