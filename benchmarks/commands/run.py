@@ -12,6 +12,8 @@ from pathlib import Path
 from benchmarks.executors import EXECUTORS, default_jobs
 from problem.errors import CdprError
 
+from ._options import add_method_file_argument, register_method_files
+
 NAME = "run"
 HELP = "run a benchmark suite with the chosen methods and write the results and their report"
 
@@ -34,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --scheduler: Dask configuration file with the TLS settings (distributed.comm.tls) for a tls:// scheduler",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_method_file_argument(parser)
 
 
 def parse_methods(text: str | None) -> list[str] | None:
@@ -64,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.report import build_report
     from benchmarks.runner import BenchmarkInterrupted, run_suite
 
+    register_method_files(args)
     executor = make_executor(
         args.executor, jobs=args.jobs, scheduler=args.scheduler, workers=args.workers,
         dashboard=args.dashboard, security=args.security,

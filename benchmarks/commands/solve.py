@@ -11,6 +11,8 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
+from ._options import add_method_file_argument, register_method_files
+
 if TYPE_CHECKING:
     from methods.base import Solution
 
@@ -28,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-iterations", type=int, default=None, help="iteration cap (generations for GAs)")
     parser.add_argument("--time-limit", type=float, default=None, help="wall-time limit in seconds")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    add_method_file_argument(parser)
 
 
 def solution_record(solution: Solution, stable: bool) -> dict[str, object]:
@@ -76,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from problem.robot import load_robot
     from problem.scoring import stability
 
+    register_method_files(args)
     method = make_method(args.method, **parse_params(args.param))
     problem = DKProblem(load_robot(args.robot), args.lengths)
     budget = Budget(max_iterations=args.max_iterations, time_limit=args.time_limit)
