@@ -130,7 +130,8 @@ class Budget:
         if cap is not None and (isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 0):
             raise MethodError(f"max_iterations must be a non-negative integer, got {cap!r}")
         limit = self.time_limit
-        if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0 or not math.isfinite(limit)):
+        bad_kind = isinstance(limit, bool) or not isinstance(limit, (int, float))
+        if limit is not None and (bad_kind or not limit > 0 or not math.isfinite(limit)):
             raise MethodError(f"time_limit must be a positive finite number of seconds, got {limit!r}")
 
 

@@ -94,7 +94,11 @@ class CasadiIpopt(LocalMethod):
     default_max_iterations = 500
     params = {
         **LocalMethod.params,
-        "formulation": Param("least-squares", "minimise Delta with bounds, or r = 0 as equality constraints", ("least-squares", "equality")),
+        "formulation": Param(
+            "least-squares",
+            "minimise Delta with bounds, or r = 0 as equality constraints",
+            ("least-squares", "equality"),
+        ),
         "ipopt_tol": Param(1e-16, "IPOPT's convergence tolerance (option tol, > 0)", low=1e-300, high=1.0),
     }
 

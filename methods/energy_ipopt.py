@@ -39,7 +39,9 @@ NO_TIME_LIMIT = 1e6
 
 class EnergyIpopt(Method):
     name = "energy-ipopt"
-    summary = "minimum potential energy s.t. |L_i| <= l_i (slack cables allowed), CasADi/IPOPT, tensions from multipliers"
+    summary = (
+        "minimum potential energy s.t. |L_i| <= l_i (slack cables allowed), CasADi/IPOPT, tensions from multipliers"
+    )
     iteration_meaning = "IPOPT iterations, summed over the starts"
     default_max_iterations = 500  # a solve needs ~10-40
     tolerance = 1e-12
@@ -47,7 +49,12 @@ class EnergyIpopt(Method):
     params = {
         **START_PARAMS,
         "ipopt_tol": Param(1e-12, "IPOPT's convergence tolerance (> 0)", low=1e-300, high=1.0),
-        "tol": Param(1e-12, "success when the square sum of the complementarity residual is below this", low=0.0, high=MAX_TOLERANCE),
+        "tol": Param(
+            1e-12,
+            "converged when the square sum of the complementarity residual is below this",
+            low=0.0,
+            high=MAX_TOLERANCE,
+        ),
     }
 
     def setup(self, robot: Robot) -> None:
@@ -77,5 +84,6 @@ class EnergyIpopt(Method):
             progress.offer(result.z, judged.judged_delta)
             progress.iteration_done(result.iterations)
         result = best[1]
-        message = f"IPOPT: {result.status}; energy {result.energy:.6g} J; {int(np.sum(result.tensions == 0))} slack cable(s)"
+        slack = int(np.sum(result.tensions == 0))
+        message = f"IPOPT: {result.status}; energy {result.energy:.6g} J; {slack} slack cable(s)"
         return Outcome(result.z, status, message)

@@ -36,7 +36,9 @@ from .base import Method, Outcome, Param, Progress
 MAX_RESTARTS = 1000
 #: the start policy's parameters, shared by every local method
 START_PARAMS = {
-    "start": Param("centre", "first start: the centre of the bounds or a seeded point uniform in them", ("centre", "random")),
+    "start": Param(
+        "centre", "first start: the centre of the bounds or a seeded point uniform in them", ("centre", "random")
+    ),
     "restarts": Param(0, "extra seeded starts uniform in the bounds, tried after the first", low=0, high=MAX_RESTARTS),
 }
 
@@ -66,7 +68,9 @@ def random_starts(problem: DKProblem, rng: np.random.Generator, count: int) -> n
     return lower + rng.random((count, problem.n_unknowns)) * (upper - lower)
 
 
-def start_points(problem: DKProblem, rng: np.random.Generator, config: dict[str, Any], centre: np.ndarray) -> np.ndarray:
+def start_points(
+    problem: DKProblem, rng: np.random.Generator, config: dict[str, Any], centre: np.ndarray
+) -> np.ndarray:
     """The starts of a run by the start policy.
 
     Parameters
@@ -137,5 +141,6 @@ class LocalMethod(Method):
                 return outcome
         assert best is not None
         if progress.should_stop():
-            return Outcome(best[1].z, progress.stop_reason, f"{progress.stop_reason} before a start was solved; {best[1].message}")
+            reason = progress.stop_reason
+            return Outcome(best[1].z, reason, f"{reason} before a start was solved; {best[1].message}")
         return best[1]

@@ -48,7 +48,9 @@ PAPER_SETTINGS = {
     "population": Param(200, "chromosomes per generation", low=2, high=MAX_POPULATION),
     "pc": Param(0.7, "crossover probability", low=0.0, high=1.0),
     "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
-    "max_generations": Param(20000, "generation cap when the budget sets none (shows the cap applied)", low=0, high=MAX_GENERATIONS),
+    "max_generations": Param(
+        20000, "generation cap when the budget sets none (shows the cap applied)", low=0, high=MAX_GENERATIONS
+    ),
 }
 #: how often "distinct" pairing redraws a mate that is the same chromosome
 _REDRAWS = 3
@@ -73,10 +75,20 @@ class PaperGA(Method):
     params = {
         **PAPER_SETTINGS,
         "crossover": Param("orientation-block", "genes exchanged by crossover", ("orientation-block", "split-after-6")),
-        "elitism": Param(0, "best chromosomes copied unchanged into the next generation (paper: silent)", low=0, high=MAX_POPULATION),
-        "mutation": Param("uniform", "mutated gene: redrawn uniformly in its range, or Gaussian step clipped", ("uniform", "gaussian")),
-        "mutation_scale": Param(0.1, "Gaussian mutation: standard deviation as a fraction of the gene's range", low=0.0, high=10.0),
-        "pairing": Param("any", "mates: consecutive roulette draws ('any') or redrawn when identical ('distinct')", ("any", "distinct")),
+        "elitism": Param(
+            0, "best chromosomes copied unchanged into the next generation (paper: silent)", low=0, high=MAX_POPULATION
+        ),
+        "mutation": Param(
+            "uniform", "mutated gene: redrawn uniformly in its range, or Gaussian step clipped", ("uniform", "gaussian")
+        ),
+        "mutation_scale": Param(
+            0.1, "Gaussian mutation: standard deviation as a fraction of the gene's range", low=0.0, high=10.0
+        ),
+        "pairing": Param(
+            "any",
+            "mates: consecutive roulette draws ('any') or redrawn when identical ('distinct')",
+            ("any", "distinct"),
+        ),
         "tol": Param(PAPER_TOLERANCE, "stop when the best Delta is below this", low=0.0, high=MAX_TOLERANCE),
     }
 
@@ -134,7 +146,9 @@ class PaperGA(Method):
         children = np.concatenate([np.where(swap, dad, mum), np.where(swap, mum, dad)])
         return children[:count]
 
-    def _mutate(self, children: np.ndarray, lower: np.ndarray, width: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _mutate(
+        self, children: np.ndarray, lower: np.ndarray, width: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
         """Each gene mutates with probability pm to a value inside its range (in place)."""
         rows, cols = np.nonzero(rng.random(children.shape) < self.config["pm"])
         if self.config["mutation"] == "uniform":

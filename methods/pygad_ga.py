@@ -68,6 +68,7 @@ class PyGadGA(Method):
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         cfg = self.config
         initial = random_starts(problem, rng, cfg["population"])
+        lower, upper = problem.bounds.lower, problem.bounds.upper
 
         def fitness(_ga: pygad.GA | None, solutions: np.ndarray, _indices: object) -> np.ndarray:
             solutions = np.asarray(solutions, dtype=float)
@@ -87,7 +88,7 @@ class PyGadGA(Method):
                 fitness_func=fitness,
                 fitness_batch_size=cfg["population"],
                 initial_population=initial,
-                gene_space=[{"low": lo, "high": hi} for lo, hi in zip(problem.bounds.lower, problem.bounds.upper)],
+                gene_space=[{"low": lo, "high": hi} for lo, hi in zip(lower, upper, strict=True)],
                 gene_type=float,
                 parent_selection_type="rws",
                 keep_parents=0,

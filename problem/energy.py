@@ -74,7 +74,7 @@ def hanging_start(robot: Robot, lengths: np.ndarray, sweeps: int = 100) -> np.nd
     ends = robot.anchors - robot.attachments  # where X would be for each cable at a level pose
     point = np.array([*ends[:, :2].mean(axis=0), ends[:, 2].min() - lengths.min()])
     for _ in range(sweeps):
-        for end, reach in zip(ends, lengths):
+        for end, reach in zip(ends, lengths, strict=True):
             offset = point - end
             distance = np.linalg.norm(offset)
             if distance > reach:
@@ -143,7 +143,9 @@ class EnergyNLP:
             self._solvers[key] = ca.nlpsol(f"energy_{self.robot.name}", "ipopt", self._nlp, options)
         return self._solvers[key]
 
-    def solve(self, lengths: np.ndarray, start: np.ndarray, *, max_iter: int = 500, max_wall_time: float = 1e6) -> EnergyResult:
+    def solve(
+        self, lengths: np.ndarray, start: np.ndarray, *, max_iter: int = 500, max_wall_time: float = 1e6
+    ) -> EnergyResult:
         """Minimise from the start pose ``start`` (6,) for the cable ``lengths`` (n,)."""
         lengths = np.asarray(lengths, dtype=float)
         lower, upper = self.robot.bounds.lower[:6], self.robot.bounds.upper[:6]

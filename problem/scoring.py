@@ -38,32 +38,89 @@ DEGENERATE = "degenerate"
 
 
 def position_error(z: np.ndarray, z_true: np.ndarray) -> float:
-    """Euclidean distance between the two platform positions (m)."""
+    """Distance between two platform positions.
+
+    Parameters
+    ----------
+    z, z_true : numpy.ndarray
+        The answer and the truth, shape (>= 3,).
+
+    Returns
+    -------
+    float
+        Euclidean distance of the positions X (m).
+    """
     return float(np.linalg.norm(np.asarray(z)[:3] - np.asarray(z_true)[:3]))
 
 
 def rotation_angles(rot: np.ndarray, references: np.ndarray) -> np.ndarray:
-    """Rotation angles (rad, in [0, pi]) of R_ref^T R between one rotation matrix ``rot``
-    (3, 3) and each of the matrices ``references`` (N, 3, 3)."""
+    """Angles of the relative rotations R_ref^T R.
+
+    Parameters
+    ----------
+    rot : numpy.ndarray
+        One rotation matrix R, shape (3, 3).
+    references : numpy.ndarray
+        Rotation matrices R_ref, shape (N, 3, 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (N,), rotation angles in [0, pi] (rad).
+    """
     rel = np.einsum("nji,jk->nik", references, rot)
     skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]], -1)
     return np.arctan2(np.linalg.norm(skew, axis=-1) / 2, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
 
 
 def orientation_errors(z: np.ndarray, references: np.ndarray) -> np.ndarray:
-    """Rotation angles (rad, in [0, pi]) of R_ref^T R between one answer z and every row of
-    ``references`` (N, >= 6); 0 for Euler aliases of one rotation."""
+    """Orientation errors of one answer against several references.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        The answer, shape (>= 6,).
+    references : numpy.ndarray
+        Poses, shape (N, >= 6) (or one, (>= 6,)).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (N,): rotation angles of R_ref^T R in [0, pi] (rad), 0 for Euler aliases.
+    """
     rot = model.rotation_matrix(np.asarray(z, dtype=float)[3:6])
     return rotation_angles(rot, model.rotation_matrix(np.atleast_2d(np.asarray(references, dtype=float))[:, 3:6]))
 
 
 def orientation_error(z: np.ndarray, z_true: np.ndarray) -> float:
-    """Rotation angle (rad) of R_true^T R, in [0, pi]; 0 for Euler aliases of one rotation."""
+    """Orientation error of an answer.
+
+    Parameters
+    ----------
+    z, z_true : numpy.ndarray
+        The answer and the truth, shape (>= 6,).
+
+    Returns
+    -------
+    float
+        Rotation angle of R_true^T R in [0, pi] (rad); 0 for Euler aliases of one rotation.
+    """
     return float(orientation_errors(z, np.asarray(z_true)[None])[0])
 
 
 def tension_error(z: np.ndarray, z_true: np.ndarray) -> float:
-    """Largest absolute tension difference (N)."""
+    """Tension error of an answer.
+
+    Parameters
+    ----------
+    z, z_true : numpy.ndarray
+        The answer and the truth, shape (6 + n,).
+
+    Returns
+    -------
+    float
+        Largest absolute tension difference (N).
+    """
     return float(np.max(np.abs(np.asarray(z)[6:] - np.asarray(z_true)[6:])))
 
 
@@ -130,7 +187,13 @@ class Verdict:
 
 
 def verdict(
-    robot: Robot, z: np.ndarray, lengths: np.ndarray, tol: float, *, slack_aware: bool = False, bounds: Bounds | None = None
+    robot: Robot,
+    z: np.ndarray,
+    lengths: np.ndarray,
+    tol: float,
+    *,
+    slack_aware: bool = False,
+    bounds: Bounds | None = None,
 ) -> Verdict:
     """Judge the answer ``z`` for the cable ``lengths``: its residual is evaluated once.
 
@@ -196,8 +259,22 @@ class Stability:
 
 
 def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
-    """Classify the equilibrium z: degenerate when dl/dq loses rank or the smallest reduced
-    eigenvalue is within ``tol`` (relative to the Hessian's scale) of zero."""
+    """Classify an equilibrium by its reduced Hessian (see the module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    z : numpy.ndarray
+        The equilibrium [X, angles, tensions], shape (6 + n,).
+    tol : float
+        Eigenvalues within ``tol`` (relative to the Hessian's scale) of zero are degenerate.
+
+    Returns
+    -------
+    Stability
+        Stable, unstable, or degenerate (also when dl/dq loses rank).
+    """
     z = np.asarray(z, dtype=float)
     (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
     (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])

@@ -73,5 +73,6 @@ def generate_slack_cases(
         lengths = model.inverse_kinematics(robot, taut[:6])
         lengths[slack] += rng.uniform(*extra)
         tensions = np.insert(taut[6:], slack, 0.0)
-        cases.append(Case(f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}", lengths, np.concatenate([taut[:6], tensions])))
+        case_id = f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}"
+        cases.append(Case(case_id, lengths, np.concatenate([taut[:6], tensions])))
     return cases

@@ -43,7 +43,8 @@ def check_well_formed(name: str, solution: Solution, problem: DKProblem) -> None
     assert np.all(np.diff(solution.history_nfev) >= 0) and solution.history_nfev[-1] <= solution.nfev
     if np.all(np.isfinite(solution.z)):
         # the numpy path of the equations, independent of the compiled one the verdict uses
-        assert math.isclose(solution.delta, float(model.deltas(problem.robot, solution.z, problem.lengths)), rel_tol=1e-6, abs_tol=1e-20)
+        numpy_delta = float(model.deltas(problem.robot, solution.z, problem.lengths))
+        assert math.isclose(solution.delta, numpy_delta, rel_tol=1e-6, abs_tol=1e-20)
     if solution.converged:
         assert solution.judged_delta < solution.tolerance
         assert solution.in_bounds and np.all(solution.tensions >= 0)

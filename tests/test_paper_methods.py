@@ -119,7 +119,9 @@ def test_ga_delta_falls_and_the_cap_is_reported(name, paper):
 @pytest.mark.parametrize("name", GAS)
 def test_ga_seeds_reproduce_and_differ(name, paper):
     runs = [
-        make_method(name, population=50).solve(DKProblem(paper, PAPER_LENGTHS), seed=s, budget=Budget(max_iterations=15))
+        make_method(name, population=50).solve(
+            DKProblem(paper, PAPER_LENGTHS), seed=s, budget=Budget(max_iterations=15)
+        )
         for s in (7, 7, 8)
     ]
     np.testing.assert_array_equal(runs[0].z, runs[1].z)
@@ -198,12 +200,15 @@ def test_mutation_stays_in_range_and_follows_pm(mutation, paper):
 def test_an_all_elite_population_never_changes(paper):
     """Elites pass unchanged: with elitism = population there are no offspring at all."""
     problem = DKProblem(paper, PAPER_LENGTHS)
-    solution = make_method("paper-ga", population=20, elitism=20).solve(problem, seed=5, budget=Budget(max_iterations=10))
+    method = make_method("paper-ga", population=20, elitism=20)
+    solution = method.solve(problem, seed=5, budget=Budget(max_iterations=10))
     check_well_formed("paper-ga", solution, problem)
     assert solution.iterations == 10 and len(set(solution.history)) == 1
 
 
-@pytest.mark.parametrize("name, params", [("pygad", {}), ("casadi-ipopt", {}), ("casadi-ipopt", {"formulation": "equality"})])
+@pytest.mark.parametrize(
+    "name, params", [("pygad", {}), ("casadi-ipopt", {}), ("casadi-ipopt", {"formulation": "equality"})]
+)
 def test_solvers_are_silent(name, params, paper, capfd):
     """PyGAD's logging and IPOPT's banner/iteration output must not reach stdout or stderr."""
     make_method(name, **params).solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=5))
@@ -216,7 +221,8 @@ def test_start_policy_random_draws_the_first_start_from_the_seed(paper):
     config = {"start": "random", "restarts": 2}
     starts = start_points(problem, np.random.default_rng(6), config, deterministic_start(problem))
     np.testing.assert_array_equal(starts, random_starts(problem, np.random.default_rng(6), 3))
-    centred = start_points(problem, np.random.default_rng(6), {"start": "centre", "restarts": 2}, deterministic_start(problem))
+    centre = {"start": "centre", "restarts": 2}
+    centred = start_points(problem, np.random.default_rng(6), centre, deterministic_start(problem))
     np.testing.assert_array_equal(centred[0], deterministic_start(problem))
     np.testing.assert_array_equal(centred[1:], starts[:2])
 

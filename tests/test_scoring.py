@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from problem import model, scoring
+from problem.robot import Bounds
+from problem.slack import generate_slack_cases
 from tests.paper_reference import PAPER_LENGTHS, PAPER_STABILITY_EIGENVALUE
 
 
@@ -87,3 +89,44 @@ def test_score_reports_every_figure(paper, the_paper_case):
     assert figures["delta"] > 0 and figures["feasible"] and figures["stability"] == "stable"
     broken = scoring.score(paper, np.full(10, np.nan), z, PAPER_LENGTHS)
     assert broken["delta"] == np.inf and not broken["feasible"]
+
+
+def test_verdict_at_the_truth_matches_the_numpy_equations_and_is_solved(paper, the_paper_case):
+    z = the_paper_case.truth
+    judged = scoring.verdict(paper, z + 1e-3, PAPER_LENGTHS, 1e-4)
+    r = model.residuals(paper, z + 1e-3, PAPER_LENGTHS)  # the numpy path, independent of the compiled one
+    assert judged.delta == pytest.approx(float(r @ r), rel=1e-10) == judged.judged_delta
+    assert judged.length_residual == pytest.approx(np.linalg.norm(r[:4]), rel=1e-10)
+    assert judged.wrench_residual == pytest.approx(np.linalg.norm(r[4:]), rel=1e-10)
+    assert scoring.verdict(paper, z, PAPER_LENGTHS, 1e-4).solved
+    assert not scoring.verdict(paper, z, PAPER_LENGTHS, 0.0).solved  # nothing is below a zero tolerance
+
+
+def test_verdict_refuses_malformed_out_of_bounds_and_pushing_answers(paper, the_paper_case):
+    z = the_paper_case.truth
+    for bad in (np.full(10, np.nan), z[:9]):
+        judged = scoring.verdict(paper, bad, PAPER_LENGTHS, 1e-4)
+        assert judged.delta == np.inf and not judged.solved
+    pushing = z.copy()
+    pushing[7] = -0.1
+    judged = scoring.verdict(paper, pushing, PAPER_LENGTHS, 1e9)
+    assert not judged.tensions_admissible and not judged.solved
+    box = Bounds(paper.bounds.lower, np.r_[z[:6] - 0.1, paper.bounds.upper[6:]])
+    judged = scoring.verdict(paper, z, PAPER_LENGTHS, 1e-4, bounds=box)
+    assert judged.judged_delta < 1e-4 and not judged.in_bounds and not judged.solved
+
+
+def test_slack_aware_verdict_accepts_a_slack_equilibrium_the_all_taut_one_rejects(paper):
+    case = generate_slack_cases(paper, 1, seed=3)[0]
+    taut = scoring.verdict(paper, case.truth, case.lengths, 1e-12)
+    slack = scoring.verdict(paper, case.truth, case.lengths, 1e-12, slack_aware=True)
+    assert slack.delta == taut.delta > 1e-4
+    assert slack.judged_delta < 1e-20 and slack.solved and not taut.solved
+
+
+def test_true_pose_reached_is_both_tolerances_and_feasibility():
+    at = (scoring.POSITION_TOLERANCE, scoring.ORIENTATION_TOLERANCE)
+    assert scoring.true_pose_reached(*at, True)
+    assert not scoring.true_pose_reached(*at, False)
+    assert not scoring.true_pose_reached(np.nextafter(at[0], 1), at[1], True)
+    assert not scoring.true_pose_reached(at[0], np.nextafter(at[1], 1), True)

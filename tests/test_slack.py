@@ -5,11 +5,11 @@ import pytest
 
 from benchmarks.casefile import read_cases
 from benchmarks.cli import main
+from benchmarks.suites import suites_folder
 from problem import model, scoring
 from problem.errors import PoseGenerationError
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases, without_cable
-from benchmarks.suites import suites_folder
 
 
 def test_slack_truth_is_a_stable_equilibrium_with_one_cable_slack(any_robot):
@@ -33,7 +33,7 @@ def test_slack_truth_is_a_stable_equilibrium_with_one_cable_slack(any_robot):
 def test_same_seed_same_cases_and_the_slack_cable_cycles(paper):
     a, b = generate_slack_cases(paper, 4, seed=4), generate_slack_cases(paper, 4, seed=4)
     assert [c.case_id for c in a] == [c.case_id for c in b]
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x.lengths, y.lengths)
         np.testing.assert_array_equal(x.truth, y.truth)
     assert [int(np.flatnonzero(c.truth[6:] == 0)[0]) for c in a] == [0, 1, 2, 3]

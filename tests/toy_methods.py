@@ -21,7 +21,10 @@ class Midpoint(Method):
     name = "toy-midpoint"
     summary = "best of a few seeded random points in the bounds (test method)"
     default_max_iterations = 3
-    params = {"pause": Param(0.0, "seconds to sleep before answering"), "points": Param(8, "points to try")}
+    params = {
+        "pause": Param(0.0, "seconds to sleep before answering", low=0.0, high=600.0),
+        "points": Param(8, "points to try per iteration", low=1, high=10_000),
+    }
 
     def run(self, problem, rng, progress):
         time.sleep(self.config["pause"])
