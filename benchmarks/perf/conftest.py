@@ -9,7 +9,7 @@ import pytest
 
 from benchmarks.worker import limit_threads
 from problem.dk import DKProblem
-from problem.poses import PAPER_LENGTHS
+from problem.poses import PAPER_LENGTHS, paper_case
 from problem.robot import load_robot
 
 from .figures import figure_lines
@@ -39,7 +39,8 @@ def pytest_benchmark_update_json(config, benchmarks, output_json):
 
 def pytest_terminal_summary(terminalreporter):
     if "json" not in _RESULTS:
-        terminalreporter.write_line("performance figures: run with --benchmark-json=FILE or --benchmark-save=NAME to get them")
+        hint = "performance figures: run with --benchmark-json=FILE or --benchmark-save=NAME to get them"
+        terminalreporter.write_line(hint)
         return
     terminalreporter.section("performance figures (one run)")
     for line in figure_lines(_RESULTS["json"]):
@@ -55,3 +56,9 @@ def paper():
 def paper_problem(paper) -> DKProblem:
     """The paper's case: its rounded lengths, nothing else (the methods never see the truth)."""
     return DKProblem(paper, PAPER_LENGTHS)
+
+
+@pytest.fixture(scope="session")
+def the_paper_truth(paper):
+    """The exact equilibrium of the paper's rounded lengths (z, 6 + n)."""
+    return paper_case(paper).truth

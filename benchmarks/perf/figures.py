@@ -5,6 +5,9 @@
 * newton: the median solve of the paper case (Method.solve and the fast path), its ratio to
   scipy-lsq, and how much of the fast path is the compiled arithmetic itself
   (kernel calls per solve x the median of one kernel call);
+* newton's one-call C solve (bench_newton.py): the paper case (target <= 5 us), the standard
+  suite (median <= 10 us) side by side with ``least_squares(method="lm")`` on compiled kernels
+  (median ratio >= 150x), a batch (>= 200,000 paper-case solves per second) and a tracking step;
 * the harness (bench_harness.py): overhead per run (target <= 1 ms) and the parallel
   efficiency of 2 workers on the quick suite, T1 / (2 T2) (target >= 90 %).
 
@@ -20,6 +23,10 @@ from pathlib import Path
 GA_TARGET = 50.0
 OVERHEAD_TARGET = 1e-3
 EFFICIENCY_TARGET = 0.9
+ONE_CALL_TARGET = 5e-6
+SUITE_TARGET = 10e-6
+LM_RATIO_TARGET = 150.0
+BATCH_RATE_TARGET = 200_000
 
 
 def _by_figure(results: dict) -> dict[tuple, dict]:
@@ -54,18 +61,24 @@ def figure_lines(results: dict) -> list[str]:
         lines.append(f"one generation at population 200, {method}: {_us(cost)} (median)")
     if "paper-ga" in costs and "pygad" in costs:
         ratio = costs["pygad"] / costs["paper-ga"]
-        lines.append(f"paper-ga generation is {ratio:.1f}x faster than a PyGAD generation ({_verdict(ratio >= GA_TARGET)} the {GA_TARGET:g}x target)")
+        verdict = _verdict(ratio >= GA_TARGET)
+        lines.append(
+            f"paper-ga generation is {ratio:.1f}x faster than a PyGAD generation ({verdict} the {GA_TARGET:g}x target)"
+        )
     else:
         lines.append("GA generation ratio: missing (need test_ga_run of paper-ga and pygad)")
     solve = {method: stats for (figure, method, _), stats in table.items() if figure == "local-solve"}
     fast = table.get(("newton-fast-path", None, None))
     kernel = table.get(("newton-kernel", None, None))
     for method, stats in sorted(solve.items()):
-        lines.append(f"local solve of the paper case, {method} (Method.solve): {_us(stats['median'])} median, IQR {_us(stats['iqr'])}")
+        median, iqr = _us(stats["median"]), _us(stats["iqr"])
+        lines.append(f"local solve of the paper case, {method} (Method.solve): {median} median, IQR {iqr}")
     if fast:
-        lines.append(f"newton fast path (NewtonSolver.solve): {_us(fast['median'])} median, IQR {_us(fast['iqr'])}, {fast['calls']} kernel calls")
+        median, iqr = _us(fast["median"]), _us(fast["iqr"])
+        lines.append(f"newton fast path (NewtonSolver.solve): {median} median, IQR {iqr}, {fast['calls']} kernel calls")
     if "scipy-lsq" in solve and "newton" in solve:
-        lines.append(f"newton vs scipy-lsq, both through Method.solve: {solve['scipy-lsq']['median'] / solve['newton']['median']:.1f}x faster")
+        ratio = solve["scipy-lsq"]["median"] / solve["newton"]["median"]
+        lines.append(f"newton vs scipy-lsq, both through Method.solve: {ratio:.1f}x faster")
         if fast:
             lines.append(f"newton fast path vs scipy-lsq: {solve['scipy-lsq']['median'] / fast['median']:.0f}x faster")
     if fast and kernel:
@@ -74,7 +87,50 @@ def figure_lines(results: dict) -> list[str]:
             f"arithmetic ({fast['calls']} kernel calls x {_us(kernel['median'])}) = {_us(arithmetic)}, "
             f"{100 * arithmetic / fast['median']:.0f} % of the fast-path solve"
         )
+    lines += _one_call_lines(table)
     lines += _harness_lines(table)
+    return lines
+
+
+def _one_call_lines(table: dict) -> list[str]:
+    """The figures of bench_newton.py: one-call solve, suite side by side with scipy's lm, batch, tracking."""
+    lines = []
+    one, loop = table.get(("newton-one-call", None, None)), table.get(("newton-python-loop", None, None))
+    if one:
+        verdict = _verdict(one["median"] <= ONE_CALL_TARGET)
+        lines.append(
+            f"newton one-call solve of the paper case: {_us(one['median'])} median, IQR {_us(one['iqr'])}, "
+            f"{one['calls']} step evaluations ({verdict} the {_us(ONE_CALL_TARGET)} target)"
+        )
+        if loop:
+            slower = loop["median"] / one["median"]
+            lines.append(f"  the Python loop around the same kernel: {_us(loop['median'])} ({slower:.1f}x slower)")
+    side = table.get(("newton-vs-lm", None, None))
+    if side:
+        lines.append(
+            f"standard suite ({side['cases']} cases, side by side): newton one-call "
+            f"{_us(side['newton_median'])} median per case "
+            f"({_verdict(side['newton_median'] <= SUITE_TARGET)} the {_us(SUITE_TARGET)} target), "
+            f"least_squares(method='lm') {_us(side['lm_median'])}"
+        )
+        lines.append(
+            f"  newton one-call vs lm: {side['ratio_median']:.0f}x faster, median over cases "
+            f"({_verdict(side['ratio_median'] >= LM_RATIO_TARGET)} the {LM_RATIO_TARGET:g}x target)"
+        )
+        lines.append(f"  the whole suite as one solve_many batch: {_us(side['median'] / side['cases'])} per case")
+    batch = table.get(("newton-batch", None, None))
+    if batch:
+        rate = batch["rows"] / batch["median"]
+        lines.append(
+            f"newton solve_many, {batch['rows']} paper cases: {rate:,.0f} solves/s on one core "
+            f"({_us(1 / rate)} each; {_verdict(rate >= BATCH_RATE_TARGET)} the {BATCH_RATE_TARGET:,} /s target)"
+        )
+    track = table.get(("newton-track", None, None))
+    if track:
+        lines.append(
+            f"newton track, {track['steps']} steps: {_us(track['median'] / track['steps'])} per step "
+            f"({track['calls']:.1f} step evaluations each, warm-started from the previous answer)"
+        )
     return lines
 
 
@@ -92,13 +148,16 @@ def _harness_lines(table: dict) -> list[str]:
             f"fixed start-up {overhead['fixed']:.2f} s)"
         )
         if "labelling" in overhead:
-            lines.append(f"  first run of the suite (equilibrium labels of its cases, start-up): {overhead['labelling']:.1f} s beyond its solves")
+            labelling = overhead["labelling"]
+            lines.append(f"  first run of the suite (equilibrium labels of its cases, start-up): {labelling:.1f} s "
+                         "beyond its solves")
     one, two = table.get(("quick-suite", None, 1)), table.get(("quick-suite", None, 2))
     if one and two:
         efficiency = one["median"] / (2 * two["median"])
         lines.append(
             f"quick suite ({one['runs']} runs): {one['median']:.1f} s on 1 worker, {two['median']:.1f} s on 2: "
-            f"parallel efficiency {100 * efficiency:.0f} % ({_verdict(efficiency >= EFFICIENCY_TARGET)} the 90 % target)"
+            f"parallel efficiency {100 * efficiency:.0f} % "
+            f"({_verdict(efficiency >= EFFICIENCY_TARGET)} the 90 % target)"
         )
         if "longest" in two:
             lines.append(
@@ -106,8 +165,9 @@ def _harness_lines(table: dict) -> list[str]:
                 f"(more means the 2 workers slowed each other: shared cores); longest run {two['longest']:.1f} s"
             )
             lines.append(
-                f"  the 2 workers were busy {100 * two['inside'] / (2 * two['median']):.0f} % of the wall time (the harness's "
-                f"share); time inside the runs {100 * (two['inside'] / one['inside'] - 1):+.0f} % against 1 worker (the machine's share)"
+                f"  the 2 workers were busy {100 * two['inside'] / (2 * two['median']):.0f} % of the wall time "
+                f"(the harness's share); time inside the runs {100 * (two['inside'] / one['inside'] - 1):+.0f} % "
+                "against 1 worker (the machine's share)"
             )
     return lines
 

@@ -1,0 +1,116 @@
+"""newton's one-call C solve (methods.newton_loop): one solve, a batch, a tracking step, the Python
+loop it replaced, and the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")``
+on compiled residual and Jacobian kernels over the standard suite (figures.py prints the ratios)."""
+
+from __future__ import annotations
+
+import statistics
+import timeit
+
+import numpy as np
+import pytest
+from scipy.optimize import least_squares
+
+from benchmarks.casefile import read_cases
+from benchmarks.suites import suites_folder
+from methods.local import deterministic_start
+from methods.newton import NewtonSolver
+from problem import model
+from problem.compiled import thread_kernel
+from problem.dk import DKProblem
+from problem.robot import Robot
+
+#: rows of the batch benchmark (copies of the paper case)
+BATCH_ROWS = 20_000
+#: steps of the tracking benchmark: every cable paid out by TRACK_PAYOUT metres in TRACK_STEPS steps
+TRACK_STEPS, TRACK_PAYOUT = 1_000, 0.05
+#: timed repeats per case in the side-by-side comparison (median of each), and loops per repeat
+SIDE_BY_SIDE_REPEATS, ONE_CALL_LOOPS = 5, 50
+
+
+@pytest.fixture(scope="module")
+def solver(paper) -> NewtonSolver:
+    return NewtonSolver(paper)
+
+
+@pytest.fixture(scope="module")
+def start(paper) -> np.ndarray:
+    return deterministic_start(DKProblem(paper, np.full(paper.n_cables, 2.5)))
+
+
+def test_one_call_solve(benchmark, solver, paper_problem, start):
+    """One solve of the paper case from the deterministic start, one C call (NewtonSolver.solve)."""
+    found = solver.solve(paper_problem.lengths, start)
+    assert found.root and solver.loop is not None
+    benchmark.extra_info.update(figure="newton-one-call", calls=found.calls, iterations=found.iterations)
+    benchmark(solver.solve, paper_problem.lengths, start)
+
+
+def test_python_loop_solve(benchmark, solver, paper_problem, start):
+    """The same solve by the Python loop around the step kernel (the reference and fallback)."""
+    assert solver.solve_reference(paper_problem.lengths, start).root
+    benchmark.extra_info.update(figure="newton-python-loop")
+    benchmark(solver.solve_reference, paper_problem.lengths, start)
+
+
+def test_batch(benchmark, solver, paper_problem, start):
+    """solve_many over BATCH_ROWS copies of the paper case: one C call for the whole batch."""
+    lengths = np.repeat(paper_problem.lengths[None], BATCH_ROWS, axis=0)
+    assert solver.solve_many(lengths, start).root.all()
+    benchmark.extra_info.update(figure="newton-batch", rows=BATCH_ROWS)
+    benchmark(solver.solve_many, lengths, start)
+
+
+def test_tracking(benchmark, solver, paper, paper_problem, the_paper_truth):
+    """track over TRACK_STEPS steps, every cable paid out together (the platform lowered by a few
+    cm), each step from the previous answer: one C call for the sequence."""
+    sequence = paper_problem.lengths + np.linspace(0.0, TRACK_PAYOUT, TRACK_STEPS)[:, None]
+    track = solver.track(sequence, the_paper_truth)
+    assert track.root.all() and not track.left_branch.any()
+    benchmark.extra_info.update(figure="newton-track", steps=TRACK_STEPS, calls=float(np.mean(track.calls)))
+    benchmark(solver.track, sequence, the_paper_truth)
+
+
+def _lm(robot: Robot):
+    """``least_squares(method="lm")`` with its defaults, on the model's residual and analytic
+    Jacobian compiled to C (problem.compiled kernels, one ctypes call each)."""
+    cm = model.casadi_model(robot)
+    residual = thread_kernel(("bench-residual", robot), lambda: cm.residual)
+    jacobian = thread_kernel(("bench-jacobian", robot), lambda: cm.jacobian)
+    shape = (robot.n_cables + 6, robot.n_unknowns)
+
+    def fun(z, lengths):
+        residual.inputs[0][:], residual.inputs[1][:] = z, lengths
+        residual.call()
+        return residual.outputs[0].copy()
+
+    def jac(z, lengths):
+        jacobian.inputs[0][:] = z
+        jacobian.call()
+        return jacobian.outputs[0].reshape(shape, order="F").copy()
+
+    return lambda lengths, z0: least_squares(fun, z0, jac=jac, method="lm", args=(lengths,))
+
+
+def test_side_by_side_with_scipy_lm(benchmark, solver, paper, start):
+    """Every case of the standard suite from the deterministic start, solved by the one-call
+    newton and by least_squares(method="lm") alternately in this one run: per case the median
+    of SIDE_BY_SIDE_REPEATS timings of each, then the median over cases of both and of their ratio."""
+    cases = read_cases(suites_folder() / "standard.csv", paper)
+    lm = _lm(paper)
+    rows = []
+    for case in cases:
+        newton_times, lm_times = [], []
+        for _ in range(SIDE_BY_SIDE_REPEATS):
+            one_call = timeit.timeit(lambda c=case: solver.solve(c.lengths, start), number=ONE_CALL_LOOPS)
+            newton_times.append(one_call / ONE_CALL_LOOPS)
+            lm_times.append(timeit.timeit(lambda c=case: lm(c.lengths, start), number=1))
+        rows.append((statistics.median(newton_times), statistics.median(lm_times)))
+    newton_medians, lm_medians = zip(*rows, strict=True)
+    ratio = statistics.median(b / a for a, b in rows)
+    benchmark.extra_info.update(
+        figure="newton-vs-lm", cases=len(cases), newton_median=statistics.median(newton_medians),
+        lm_median=statistics.median(lm_medians), ratio_median=ratio,
+    )
+    lengths = np.array([case.lengths for case in cases])
+    benchmark.pedantic(solver.solve_many, args=(lengths, start), rounds=20)  # the whole suite as one batch
