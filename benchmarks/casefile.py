@@ -40,7 +40,18 @@ class CaseFileError(CdprError):
 
 
 def case_columns(n_cables: int) -> list[str]:
-    """The required header for a robot with ``n_cables`` cables."""
+    """The required header for a robot with ``n_cables`` cables.
+
+    Parameters
+    ----------
+    n_cables
+        The robot's number of cables n.
+
+    Returns
+    -------
+    list of str
+        ``case_id, l1..ln, x, y, z, theta, phi, psi, f1..fn``.
+    """
     return (
         ["case_id"]
         + [f"l{i}" for i in range(1, n_cables + 1)]
@@ -50,18 +61,37 @@ def case_columns(n_cables: int) -> list[str]:
 
 
 def write_cases(cases: list[Case], path: str | Path) -> Path:
-    """Write ``cases`` (all of one robot) to ``path`` in the case CSV format."""
+    """Write ``cases`` (all of one robot) to ``path`` in the case CSV format.
+
+    Parameters
+    ----------
+    cases
+        Cases of one robot. A case type may offer ``extra_columns`` (name -> number, the same
+        names for every case), written after the standard columns (and ``ambiguous``), in order.
+    path
+        The CSV file; its folder is created if missing.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     n = len(cases[0].lengths) if cases else 0
     if path.parent and not path.parent.exists():
         path.parent.mkdir(parents=True)
     flagged = any(case.ambiguous is not None for case in cases)
+    extra = list(getattr(cases[0], "extra_columns", {})) if cases else []
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []))
+        writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
         for case in cases:
             flag = [str(case.ambiguous).lower()] if flagged else []
-            writer.writerow([case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag])
+            values = getattr(case, "extra_columns", {})
+            writer.writerow([
+                case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag,
+                *(repr(float(values[name])) for name in extra),
+            ])
     return path
 
 
@@ -135,13 +165,33 @@ def truth_problem(robot: Robot, lengths: np.ndarray, truth: np.ndarray) -> str |
         )
     imbalance = float(np.linalg.norm(residual[n:]))
     if not imbalance <= TRUTH_TOLERANCE * robot.weight:
-        return f"the truth is not an equilibrium: its force and moment balance is off by {imbalance:.3g} (tolerance {TRUTH_TOLERANCE:g} m g)"
+        return (
+            f"the truth is not an equilibrium: its force and moment balance is off by {imbalance:.3g} "
+            f"(tolerance {TRUTH_TOLERANCE:g} m g)"
+        )
     return None
 
 
 def read_cases(path: str | Path, robot: Robot) -> list[Case]:
-    """Read and validate a case CSV for ``robot``; raise :class:`CaseFileError` naming the
-    row (1 = first data row) and column of the first problem."""
+    """Read and validate a case CSV for ``robot`` (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    path
+        The case file.
+    robot
+        The robot its cases are for (its cable count fixes the columns).
+
+    Returns
+    -------
+    list of Case
+        Its cases in file order, at least one.
+
+    Raises
+    ------
+    CaseFileError
+        Naming the row (1 = first data row) or line and the column of the first problem.
+    """
     path = Path(path)
     rows = _read_rows(path)
     if not rows:
@@ -172,7 +222,8 @@ def read_cases(path: str | Path, robot: Robot) -> list[Case]:
         if case_id in seen:
             raise CaseFileError(f"case file '{path}' row {number}, column 'case_id': duplicate id {case_id!r}")
         seen.add(case_id)
-        values = {c: _parse_float(row[index[c]], f"case file '{path}' row {number}, column '{c}'") for c in required[1:]}
+        where = f"case file '{path}' row {number}"
+        values = {c: _parse_float(row[index[c]], f"{where}, column '{c}'") for c in required[1:]}
         lengths = np.array([values[f"l{i}"] for i in range(1, robot.n_cables + 1)])
         try:
             validate_lengths(robot, lengths)

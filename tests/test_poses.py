@@ -1,5 +1,6 @@
 """Random feasible poses: truths are equilibria, within limits, stable; seeds reproduce."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -9,7 +10,7 @@ import pytest
 from benchmarks.casefile import TRUTH_TOLERANCE, CaseFileError, read_cases, write_cases
 from problem import model, scoring
 from problem.errors import PoseGenerationError
-from problem.poses import check_tension_margin, generate_poses
+from problem.poses import Case, check_tension_margin, generate_poses
 from problem.slack import generate_slack_cases
 
 
@@ -49,7 +50,7 @@ def test_the_same_seed_gives_an_identical_csv(tmp_path):
 def test_csv_round_trip_is_exact(tmp_path, any_robot):
     cases = generate_poses(any_robot, 4, seed=3)
     back = read_cases(write_cases(cases, tmp_path / "p.csv"), any_robot)
-    for a, b in zip(cases, back):
+    for a, b in zip(cases, back, strict=True):
         assert a.case_id == b.case_id
         assert np.array_equal(a.lengths, b.lengths) and np.array_equal(a.truth, b.truth)
 
@@ -58,7 +59,7 @@ def test_csv_round_trip_is_exact(tmp_path, any_robot):
     "edit, message",
     [
         (lambda lines: [lines[0].replace(",f3", ",fthree")] + lines[1:], "lacks column"),
-        (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[2], "nan", 1)] + lines[2:], "row 1, column 'l2'"),
+        (lambda ls: [ls[0], ls[1].replace(ls[1].split(",")[2], "nan", 1), *ls[2:]], "row 1, column 'l2'"),
         (lambda lines: lines[:2] + [lines[2].replace(lines[2].split(",")[6], "abc", 1)], "row 2, column 'y'"),
         (lambda lines: lines + [lines[1]], "duplicate id"),
     ],
@@ -156,3 +157,17 @@ def test_slack_cases_read_back(tmp_path, paper):
     """A cable of zero true tension may be slack: longer than its distance at the true pose."""
     cases = generate_slack_cases(paper, 4, seed=5)
     assert len(read_cases(write_cases(cases, tmp_path / "s.csv"), paper)) == 4
+
+
+def test_extra_columns_of_a_case_type_are_written_after_the_standard_ones(tmp_path, paper):
+    @dataclasses.dataclass(frozen=True)
+    class Tagged(Case):
+        extra_columns: dict = dataclasses.field(default_factory=dict)
+
+    cases = [Tagged(c.case_id, c.lengths, c.truth, extra_columns={"noise_sigma": 0.01 * k, "tag": 3.0})
+             for k, c in enumerate(generate_poses(paper, 2, seed=3))]
+    path = write_cases(cases, tmp_path / "extra.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0].endswith(",f4,noise_sigma,tag") and lines[2].endswith(",0.01,3.0")
+    back = read_cases(path, paper)
+    assert [np.array_equal(a.truth, b.truth) for a, b in zip(cases, back, strict=True)] == [True, True]
