@@ -1,13 +1,14 @@
 """The direct-kinematics problem object every method solves: robot + given lengths + bounds.
 
 It is the only door to the equations a method uses, and it counts every evaluation so that
-methods can be compared by function evaluations as well as by time.
+methods can be compared by function evaluations as well as by time (the model: docs/model.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -20,13 +21,12 @@ from .robot import Bounds, Robot
 class EvaluationCounts:
     """How often the equations were evaluated.
 
-    ``nfev`` counts residual evaluations (one per single call, one per row of a batch);
-    ``njev`` counts Jacobian evaluations the same way.
+    ``nfev`` counts residual evaluations (one per single call, one per row of a batch, plus
+    those compiled code reported); ``njev`` counts Jacobian evaluations the same way.
     """
 
     residual_calls: int = 0
     jacobian_calls: int = 0
-    batch_calls: int = 0
     batch_rows: int = 0
     jacobian_rows: int = 0
     external_fev: int = 0
@@ -56,7 +56,7 @@ class _Reach:
 def _reach(robot: Robot) -> _Reach:
     anchors, attachments = robot.anchors, robot.attachments
     lo, hi = robot.bounds.lower[:3], robot.bounds.upper[:3]
-    corners = np.array(np.meshgrid(*zip(lo, hi))).reshape(3, -1).T
+    corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(3, -1).T
     reach = np.linalg.norm(attachments, axis=1)
     nearest = np.linalg.norm(np.maximum(0.0, np.maximum(lo - anchors, anchors - hi)), axis=1) - reach
     farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
@@ -65,13 +65,30 @@ def _reach(robot: Robot) -> _Reach:
     return _Reach(nearest, farthest, gap, spread)
 
 
-def validate_lengths(robot: Robot, lengths) -> np.ndarray:
-    """Return the lengths as a float array or raise :class:`LengthsError` naming the problem.
+def validate_lengths(robot: Robot, lengths: Any) -> np.ndarray:
+    """Check cable lengths for a robot.
 
     Checks the count, NaN/inf, positivity, and two necessary reachability conditions: each
     cable's length lies between the nearest and farthest distance from its anchor to where its
     attachment can be (position box grown by |B_i|), and every pair of cables can span the
     distance between their anchors (|P_i - P_j| <= l_i + l_j + |B_i - B_j|).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the lengths are for.
+    lengths : array_like
+        One length per cable (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        The lengths as floats, shape (n,).
+
+    Raises
+    ------
+    LengthsError
+        Naming the first problem found.
     """
     try:
         arr = np.asarray(lengths, dtype=float).reshape(-1)
@@ -108,9 +125,19 @@ class DKProblem:
     """Find z = [X, angles, tensions] with r(z; lengths) = 0 inside ``bounds``.
 
     Methods see only this object: the robot, the given lengths and the bounds, never the truth.
+    Every evaluation through it is counted (``nfev``, ``njev``).
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    lengths : array_like
+        The given cable lengths (checked by :func:`validate_lengths`).
+    bounds : Bounds, optional
+        The box of admissible answers; default: the robot's.
     """
 
-    def __init__(self, robot: Robot, lengths, bounds: Bounds | None = None):
+    def __init__(self, robot: Robot, lengths: Any, bounds: Bounds | None = None):
         self.robot = robot
         self.lengths = validate_lengths(robot, lengths)
         self.bounds = bounds if bounds is not None else robot.bounds
@@ -126,63 +153,128 @@ class DKProblem:
 
     @property
     def nfev(self) -> int:
+        """Residual evaluations so far."""
         return self.counts.nfev
 
     @property
     def njev(self) -> int:
+        """Jacobian evaluations so far."""
         return self.counts.njev
 
     def reset_counts(self) -> None:
+        """Start counting from zero (:meth:`methods.base.Method.solve` does it before each run)."""
         self.counts = EvaluationCounts()
 
     def residual(self, z: np.ndarray) -> np.ndarray:
-        """r(z), shape (n + 6,): length residuals, force balance, moment balance."""
+        """The residual at one point.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            [X, angles, tensions], shape (6 + n,).
+
+        Returns
+        -------
+        numpy.ndarray
+            r(z), shape (n + 6,): length residuals, force balance, moment balance.
+        """
         self.counts.residual_calls += 1
         return model.residual_at(self.robot, z, self.lengths)
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
-        """Analytic dr/dz, shape (n + 6, 6 + n)."""
+        """The analytic Jacobian at one point.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            Shape (6 + n,).
+
+        Returns
+        -------
+        numpy.ndarray
+            dr/dz, shape (n + 6, 6 + n).
+        """
         self.counts.jacobian_calls += 1
         return model.jacobian_at(self.robot, z)
 
-    def delta(self, z: np.ndarray) -> float:
-        """Delta = r . r at one point."""
-        r = self.residual(z)
-        return float(r @ r)
-
-    def _count_batch(self, population: np.ndarray) -> np.ndarray:
+    def _count_rows(self, population: np.ndarray) -> np.ndarray:
         population = np.atleast_2d(population)
-        self.counts.batch_calls += 1
         self.counts.batch_rows += population.shape[0]
         return population
 
     def batch_residual(self, population: np.ndarray) -> np.ndarray:
-        """Residuals of a whole population, shape (N, n + 6) for (N, 6 + n)."""
-        return model.residuals(self.robot, self._count_batch(population), self.lengths)
+        """Residuals of a whole population.
+
+        Parameters
+        ----------
+        population : numpy.ndarray
+            Shape (N, 6 + n).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (N, n + 6); counted as N evaluations.
+        """
+        return model.residuals(self.robot, self._count_rows(population), self.lengths)
 
     def batch_jacobian(self, population: np.ndarray) -> np.ndarray:
-        """Jacobians of a whole population, shape (N, n + 6, 6 + n)."""
+        """Jacobians of a whole population.
+
+        Parameters
+        ----------
+        population : numpy.ndarray
+            Shape (N, 6 + n).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (N, n + 6, 6 + n); counted as N Jacobian evaluations.
+        """
         population = np.atleast_2d(population)
         self.counts.jacobian_rows += population.shape[0]
         return model.jacobians(self.robot, population)
 
     def batch_delta(self, population: np.ndarray) -> np.ndarray:
-        """Delta for every row of a population (N, 6 + n); non-finite values become inf.
-        Counted like :meth:`batch_residual`, evaluated by the compiled batched Delta
-        (:func:`problem.model.compiled_deltas`, ~20x faster than the numpy residuals at N = 200)."""
-        d = model.compiled_deltas(self.robot, self._count_batch(population), self.lengths)
-        return np.where(np.isfinite(d), d, np.inf)
+        """Delta = r . r for every row of a population, by the compiled batched Delta
+        (:func:`problem.model.compiled_deltas`, ~20x faster than the numpy residuals at N = 200).
 
-    def fitness(self, population: np.ndarray) -> np.ndarray:
-        """The paper's fitness 1 / Delta for every row (inf at an exact solution)."""
-        with np.errstate(divide="ignore"):
-            return 1.0 / self.batch_delta(population)
+        Parameters
+        ----------
+        population : numpy.ndarray
+            Shape (N, 6 + n).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (N,), non-finite values as inf; counted like :meth:`batch_residual`.
+        """
+        d = model.compiled_deltas(self.robot, self._count_rows(population), self.lengths)
+        return np.where(np.isfinite(d), d, np.inf)
 
     def record_external(self, nfev: int = 0, njev: int = 0) -> None:
         """Count evaluations done by compiled code outside this object (e.g. CasADi's own
-        Function calls inside IPOPT), as reported by that code's call counters."""
+        Function calls inside IPOPT), as reported by that code's call counters.
+
+        Parameters
+        ----------
+        nfev, njev : int
+            Residual and Jacobian evaluations to add.
+        """
         self.counts.external_fev += int(nfev)
         self.counts.external_jev += int(njev)
 
     def in_bounds(self, z: np.ndarray, tol: float = 1e-9) -> bool:
+        """Whether z lies in the problem's bounds, to within ``tol``.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            Shape (6 + n,).
+        tol : float
+            How far outside still counts as inside.
+
+        Returns
+        -------
+        bool
+        """
         return self.bounds.contains(z, tol)

@@ -231,11 +231,12 @@ def verdict(
     else:
         judged_delta = delta
     inside = (robot.bounds if bounds is None else bounds).contains(z, BOUNDS_TOLERANCE)
+    lengths_part, wrench_part = r[:n], r[n:]
     return Verdict(
         delta=delta,
         judged_delta=judged_delta,
-        length_residual=float(np.linalg.norm(r[:n])),
-        wrench_residual=float(np.linalg.norm(r[n:])),
+        length_residual=math.sqrt(lengths_part @ lengths_part),
+        wrench_residual=math.sqrt(wrench_part @ wrench_part),
         in_bounds=bool(inside),
         tensions_admissible=bool(np.all(z[6:] >= 0.0)),
         tolerance=float(tol),

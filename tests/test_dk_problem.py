@@ -13,15 +13,15 @@ def test_counts_every_evaluation(paper, the_paper_case):
     problem = DKProblem(paper, PAPER_LENGTHS)
     z = the_paper_case.truth
     problem.residual(z)
-    problem.delta(z)
     problem.jacobian(z)
     problem.batch_delta(np.tile(z, (7, 1)))
+    problem.batch_residual(np.tile(z, (2, 1)))
     problem.batch_jacobian(np.tile(z, (3, 1)))
     counts = problem.counts
-    assert (counts.residual_calls, counts.jacobian_calls, counts.batch_calls, counts.batch_rows) == (2, 1, 1, 7)
-    assert problem.nfev == 2 + 7 and problem.njev == 1 + 3
+    assert (counts.residual_calls, counts.jacobian_calls, counts.batch_rows, counts.jacobian_rows) == (1, 1, 9, 3)
+    assert problem.nfev == 1 + 9 and problem.njev == 1 + 3
     problem.record_external(nfev=5, njev=2)
-    assert problem.nfev == 14 and problem.njev == 6
+    assert problem.nfev == 15 and problem.njev == 6
     problem.reset_counts()
     assert problem.nfev == 0 and problem.njev == 0
 
@@ -31,8 +31,8 @@ def test_problem_evaluations_equal_the_model(paper, the_paper_case):
     z = the_paper_case.truth + 0.01
     np.testing.assert_allclose(problem.residual(z), model.residuals(paper, z, PAPER_LENGTHS), atol=1e-13)
     np.testing.assert_allclose(problem.jacobian(z), model.jacobians(paper, z), atol=1e-13)
-    assert problem.delta(z) == pytest.approx(model.deltas(paper, z, PAPER_LENGTHS), rel=1e-13)
-    assert problem.fitness(z[None])[0] == pytest.approx(1 / problem.delta(z))
+    batch = np.stack([z, z + 0.02])
+    np.testing.assert_allclose(problem.batch_delta(batch), model.deltas(paper, batch, PAPER_LENGTHS), rtol=1e-12)
 
 
 def test_batch_delta_maps_non_finite_to_inf(paper):

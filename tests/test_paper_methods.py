@@ -1,6 +1,7 @@
 """The four methods of the paper comparison against independent truth: the exact equilibrium of
-paper-notes.md, generated equilibria of every bundled robot (problem.poses), and the GA
-operators' defining properties (roulette frequencies, which genes crossover exchanges)."""
+the paper's rounded lengths (tests/paper_reference.py), generated equilibria of every bundled
+robot (problem.poses), and the GA operators' defining properties (roulette frequencies, which
+genes crossover exchanges); the shared start policy of the local methods."""
 
 import numpy as np
 import pytest

@@ -14,7 +14,7 @@ from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from methods.registry import available_methods, make_method
 
-#: the GAs whose generation cost issue 5 compares
+#: the GAs whose cost per generation is compared
 GENETIC = ["paper-ga", "pygad"]
 #: every registered method that does not evolve populations
 LOCAL = [name for name, cls in available_methods().items() if cls.iteration_meaning != "generations"]
