@@ -8,6 +8,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import pickle
+import re
 import shutil
 import subprocess
 import sys
@@ -273,3 +274,15 @@ def test_a_failing_program_fails_its_run_only(flaky, paper):
     restarted = method.solve(problem, seed=0)  # a fresh program, its start-up counted as setup
     assert restarted.status == CONVERGED and restarted.setup_time > 0
 
+
+@needs_octave
+def test_the_docs_octave_example_solves_and_conforms(tmp_path, registered, paper):
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "adding-a-method.md").read_text(encoding="utf-8")
+    (tmp_path / "minimal.m").write_text(re.search(r"```octave\n(.*?)```", doc, re.S).group(1), encoding="utf-8")
+    manifest = re.search(r"## A method in another language.*?```toml\n(.*?)```", doc, re.S).group(1)
+    (tmp_path / "minimal.toml").write_text(manifest, encoding="utf-8")
+    registered([tmp_path / "minimal.toml"])
+    solution = registry.make_method("octave-minimal").solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    np.testing.assert_allclose(solution.z, EXACT_EQUILIBRIUM, atol=2e-7)
+    for check in conformance.ALL_CHECKS:
+        check("octave-minimal", paper, PAPER_LENGTHS)
