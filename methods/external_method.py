@@ -73,7 +73,20 @@ class ExternalSolution(Solution):
 
 
 def robot_request(robot: Robot, bounds: Bounds) -> dict[str, Any]:
-    """The ``robot`` object of a request: plain lists in SI units, and the box of z."""
+    """The ``robot`` object of a request.
+
+    Parameters
+    ----------
+    robot
+        The robot (geometry, mass, gravity, centre of gravity).
+    bounds
+        The box of z the run uses.
+
+    Returns
+    -------
+    dict
+        Plain lists and floats in SI units, as the protocol spells them.
+    """
     return {
         "anchors": robot.anchors.tolist(),
         "attachments": robot.attachments.tolist(),
@@ -158,7 +171,24 @@ class ExternalMethod(LocalMethod):
 
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> ExternalSolution:
         """:meth:`Method.solve`, with the program (re)started beforehand when it is not running
-        (first run, or the previous run crashed or was killed): that time is setup time."""
+        (first run, or the previous run crashed or was killed): that time is setup time.
+
+        Parameters
+        ----------
+        problem, seed, budget
+            As for :meth:`Method.solve`.
+
+        Returns
+        -------
+        ExternalSolution
+            The judged solution, with the program's own ``solve_time`` (summed over the starts).
+
+        Raises
+        ------
+        ProgramFailure
+            The program crashed, did not answer in time, or answered something that is not an
+            answer (its ``status`` says which).
+        """
         restart = 0.0
         if not self._program.running:
             began = time.perf_counter()
