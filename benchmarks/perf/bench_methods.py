@@ -97,6 +97,6 @@ def test_newton_honest_clock(benchmark, paper, paper_problem, capsys):
     with capsys.disabled():
         print(
             f"\nhonest clock: newton wall_time {statistics.median(recorded) * 1e6:.2f} us, NewtonSolver.solve "
-            f"{statistics.median(direct) * 1e6:.2f} us (medians of {HONEST_CLOCK_ROUNDS}): ratio {ratio:.2f}, "
+            f"{statistics.median(direct) * 1e6:.2f} us (medians of {len(recorded)}): ratio {ratio:.2f}, "
             f"target <= {HONEST_CLOCK_TARGET} {verdict}"
         )
