@@ -138,12 +138,13 @@ class NewtonSolver:
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
         self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
         self.loop: Loop | None = load_loop(robot, lambda: step_function(robot), MIN_STEP) if one_call else None
-        n, width = robot.n_cables, result_width(robot)
+        n, width, self._size = robot.n_cables, result_width(robot), robot.n_unknowns
         # the block of cdpr_solve: [ftol, cap, number of starts], lengths, result, starts
         self._block = np.zeros(3 + n + width + 6)
         self._lengths, self._result = self._block[3 : 3 + n], self._block[3 + n : 3 + n + width]
         self._starts = self._block[3 + n + width :].reshape(1, 6)
         self._address = ctypes.c_void_p(self._block.ctypes.data)
+        self._solve_c = None if self.loop is None else self.loop.solve
 
     @functools.cached_property
     def kernel(self) -> Kernel:
@@ -151,7 +152,7 @@ class NewtonSolver:
         return thread_kernel(("newton-step", self.robot), lambda: step_function(self.robot))
 
     def _check(self, lengths: np.ndarray) -> None:
-        if np.shape(lengths) != (self.robot.n_cables,):
+        if lengths.shape != self._lengths.shape:
             n, shape = self.robot.n_cables, np.shape(lengths)
             raise LengthsError(f"robot '{self.robot.name}' has {n} cables, got lengths of shape {shape}")
 
@@ -172,32 +173,39 @@ class NewtonSolver:
     def solve(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """Try the poses ``starts`` (rows of at least 6 entries; tensions are ignored) in order
         until one reaches an admissible root; return that, or the best failed descent."""
+        lengths = np.asarray(lengths, dtype=float)
         self._check(lengths)
         if self.loop is None:
             return self.solve_reference(lengths, starts)
-        return self._one_call(lengths, np.atleast_2d(starts), self.iterations_per_start)
+        return self._one_call(lengths, np.asarray(starts, dtype=float), self.iterations_per_start)
 
     def descend(self, start: np.ndarray, lengths: np.ndarray, max_iterations: int | None = None) -> Descent:
         """Damped, projected Newton from the pose ``start[:6]``."""
         if self.loop is None:
             return self.descend_reference(start, lengths, max_iterations)
         cap = self.iterations_per_start if max_iterations is None else min(max_iterations, self.iterations_per_start)
-        return self._one_call(lengths, np.atleast_2d(start), cap)
+        return self._one_call(lengths, np.asarray(start, dtype=float), cap)
 
     def _one_call(self, lengths: np.ndarray, starts: np.ndarray, cap: int) -> Descent:
-        """One cdpr_solve call: the lengths and starts written into the block, the result read."""
-        if len(starts) == 0:
-            raise ValueError("no start given")
-        if len(starts) > len(self._starts):
-            self._grow(len(starts))
+        """One cdpr_solve call: the lengths and starts (one pose, or rows of poses) written into
+        the block, the result read back (kept to the few numpy operations a microsecond allows)."""
+        if starts.ndim == 1:
+            count = 1
+            self._starts[0] = starts[:6]
+        else:
+            count = len(starts)
+            if count == 0:
+                raise ValueError("no start given")
+            if count > len(self._starts):
+                self._grow(count)
+            self._starts[:count] = starts[:, :6]
         block = self._block
-        block[0], block[1], block[2] = self.ftol, cap, len(starts)
+        block[0], block[1], block[2] = self.ftol, cap, count
         self._lengths[:] = lengths
-        self._starts[: len(starts)] = starts[:, :6]
-        self.loop.solve(self._address)
-        z_size = self.robot.n_unknowns
-        delta, iterations, calls, root, tried = self._result[z_size:].tolist()
-        return Descent(self._result[:z_size].copy(), delta, int(iterations), int(calls), root > 0, int(tried))
+        self._solve_c(self._address)
+        size = self._size
+        delta, iterations, calls, root, tried = self._result[size:].tolist()
+        return Descent(self._result[:size].copy(), delta, int(iterations), int(calls), root > 0, int(tried))
 
     def _grow(self, count: int) -> None:
         """Room for ``count`` starts in the block."""
@@ -275,10 +283,10 @@ class NewtonSolver:
 
     def solve_reference(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """:meth:`solve` by the Python loop around the step kernel (the fallback and reference)."""
+        lengths = np.asarray(lengths, dtype=float)
         self._check(lengths)
         best: Descent | None = None
-        iterations = calls = 0
-        tried = 0
+        iterations = calls = tried = 0
         for start in np.atleast_2d(starts):
             found = self.descend_reference(start, lengths)
             iterations, calls, tried = iterations + found.iterations, calls + found.calls, tried + 1
