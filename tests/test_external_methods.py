@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from benchmarks.cli import main
 from methods import registry
 from methods.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError
 from methods.external_method import ANSWER_GRACE, robot_request
@@ -286,3 +287,16 @@ def test_the_docs_octave_example_solves_and_conforms(tmp_path, registered, paper
     np.testing.assert_allclose(solution.z, EXACT_EQUILIBRIUM, atol=2e-7)
     for check in conformance.ALL_CHECKS:
         check("octave-minimal", paper, PAPER_LENGTHS)
+
+
+def test_the_cli_registers_method_files_and_refuses_a_bad_one(registered, tmp_path, capsys):
+    solve = ["solve", "--method-file", str(PYTHON_LM), "--method", "python-lm", "--json", "--lengths"]
+    assert main([*solve, *(str(v) for v in PAPER_LENGTHS)]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert (record["method"], record["status"], record["success"]) == ("python-lm", CONVERGED, True)
+    np.testing.assert_allclose(record["position"], EXACT_EQUILIBRIUM[:3], atol=2e-7)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(f'name = "x"\n{HEAD}\n', encoding="utf-8")
+    assert main(["methods", "--method-file", str(bad)]) == 2
+    expected = f"cdpr-bench methods: error: method file {bad}: field 'command' is missing"
+    assert capsys.readouterr().err.strip() == expected
