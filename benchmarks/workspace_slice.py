@@ -65,11 +65,10 @@ def draw(out: Path, points: int = POINTS) -> str:
     ax.set_title(f"Platform tilt, paper robot, l3 = {PAPER_LENGTHS[2]} m, l4 = {PAPER_LENGTHS[3]} m")
     fig.colorbar(image, ax=ax, label="tilt of the platform (degrees)")
     ax.legend(loc="upper right", fontsize=8)
-    summary = (
-        f"{tilt.size} solves in {seconds:.2f} s ({tilt.size / seconds:,.0f} per second), "
-        f"{solved.sum()} admissible equilibria; blank: no admissible equilibrium found"
-    )
-    ax.text(0.01, -0.16, summary, transform=ax.transAxes, fontsize=7)
+    note = f"{tilt.size} solves in one solve_many call, {solved.sum()} admissible equilibria; blank: none found"
+    ax.text(0.0, -0.16, note, transform=ax.transAxes, fontsize=7)
+    rate = tilt.size / seconds
+    summary = f"{tilt.size} solves in {seconds:.2f} s ({rate:,.0f} per second), {solved.sum()} admissible"
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
