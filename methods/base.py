@@ -190,24 +190,57 @@ class Progress:
         return left if left > 0 else 0
 
     def offer(self, z: np.ndarray, delta: float) -> None:
-        """A point the method evaluated, with its Delta (or the residual it is judged by)."""
+        """Show the meter a point the method evaluated; it keeps the best.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            The point (copied if it is the best so far).
+        delta : float
+            Its Delta (or the square sum of the residual the method is judged by).
+        """
         if delta < self.best_delta:
             self.best_z, self.best_delta = np.array(z, dtype=float), float(delta)
 
     def offer_batch(self, population: np.ndarray, deltas: np.ndarray) -> None:
-        """Every row of ``population`` with its Delta."""
+        """:meth:`offer` every row of a population.
+
+        Parameters
+        ----------
+        population : numpy.ndarray
+            Shape (N, 6 + n).
+        deltas : numpy.ndarray
+            Their Delta, shape (N,).
+        """
         best = int(np.argmin(deltas))
         self.offer(population[best], deltas[best])
 
     def iteration_done(self, count: int = 1) -> None:
-        """``count`` iterations are done: one history point (best Delta, nfev so far)."""
+        """Count finished iterations and record one history point (best Delta, nfev so far).
+
+        Parameters
+        ----------
+        count : int
+            Iterations done since the last call (a library that reports only its total).
+        """
         self.iterations += count
         self.history.append(self.best_delta)
         self.history_nfev.append(self.problem.nfev)
 
     def should_stop(self, solved: bool = False) -> bool:
-        """Stop now? ``solved`` (the method's own stop rule), else at the cap or the deadline;
-        ``stop_reason`` says which."""
+        """Whether the run must stop now; ``stop_reason`` then says why.
+
+        Parameters
+        ----------
+        solved : bool
+            The method's own stop rule holds (reason CONVERGED).
+
+        Returns
+        -------
+        bool
+            ``solved``, or the iteration cap reached (MAX_ITERATIONS), or the deadline passed
+            (TIME_LIMIT).
+        """
         if solved:
             self.stop_reason = CONVERGED
         elif self.iterations >= self.max_iterations:
@@ -219,14 +252,37 @@ class Progress:
         return self.stop_reason is not None
 
     def outcome(self, message: str = "", *, status: str | None = None, z: np.ndarray | None = None) -> Outcome:
-        """The run's :class:`Outcome`: ``z`` (default: the best point offered) and ``status``
-        (default: the last stop reason, or failed)."""
+        """The :class:`Outcome` of a run (or of one start).
+
+        Parameters
+        ----------
+        message : str
+            What the solver said.
+        status : str, optional
+            The solver's own status; default: the last stop reason, else FAILED.
+        z : numpy.ndarray, optional
+            The answer; default: the best point offered.
+
+        Returns
+        -------
+        Outcome
+        """
         return Outcome(self.best_z if z is None else z, status or self.stop_reason or FAILED, message)
 
     def record_external(self, nfev: int, njev: int, since: int) -> None:
-        """Count evaluations a library reports only when it is done (see
-        :meth:`DKProblem.record_external`), spread evenly over the history points recorded
-        since point ``since`` (an estimate: the library does not say when it made them)."""
+        """Count evaluations a library reports only when it is done.
+
+        They go to :meth:`DKProblem.record_external`, and the nfev of the history points
+        recorded since then is spread evenly over them (an estimate: the library does not say
+        when it made them).
+
+        Parameters
+        ----------
+        nfev, njev : int
+            The library's residual and Jacobian evaluations.
+        since : int
+            ``len(progress.history)`` before the library was called.
+        """
         before = self.problem.nfev
         self.problem.record_external(nfev, njev)
         points = len(self.history) - since
@@ -369,7 +425,18 @@ class Method:
         return float(self.config.get("tol", self.tolerance))
 
     def max_iterations(self, budget: Budget) -> int:
-        """The iteration cap of a run: the budget's, else ``cap_param``'s value or ``default_max_iterations``."""
+        """The iteration cap of a run.
+
+        Parameters
+        ----------
+        budget : Budget
+            The run's budget.
+
+        Returns
+        -------
+        int
+            The budget's cap, else ``cap_param``'s value, else ``default_max_iterations``.
+        """
         if budget.max_iterations is not None:
             return int(budget.max_iterations)
         return int(self.config[self.cap_param]) if self.cap_param else self.default_max_iterations
@@ -397,7 +464,20 @@ class Method:
         raise NotImplementedError
 
     def judge(self, problem: DKProblem, z: np.ndarray) -> Verdict:
-        """The verdict on ``z`` by this method's tolerance (:func:`problem.scoring.verdict`)."""
+        """Judge an answer by this method's tolerance and judging rule.
+
+        Parameters
+        ----------
+        problem : DKProblem
+            The case (robot, lengths, bounds); nothing is counted.
+        z : numpy.ndarray
+            The answer.
+
+        Returns
+        -------
+        Verdict
+            :func:`problem.scoring.verdict` with ``tol`` and ``slack_aware``.
+        """
         return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=self.slack_aware, bounds=problem.bounds)
 
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
