@@ -275,11 +275,15 @@ def _resumed_meta(folder: Path, suite: Suite, entries: Sequence[MethodEntry], co
     """meta.json of the folder, checked against what this resume would run and extended by it."""
     meta = read_meta(folder)
     if meta["suite"]["hash"] != suite.digest:
-        raise ResultsError(f"cannot resume '{folder}': it holds suite '{meta['suite']['name']}' with other cases than '{suite.name}'")
+        raise ResultsError(
+            f"cannot resume '{folder}': it holds suite '{meta['suite']['name']}' with other cases than '{suite.name}'"
+        )
     for entry in entries:
         recorded = meta["methods"].get(entry.label)
         if recorded is not None and recorded != entry.describe():
-            raise ResultsError(f"cannot resume '{folder}': method '{entry.label}' ran there with {recorded}, not {entry.describe()}")
+            raise ResultsError(
+                f"cannot resume '{folder}': method '{entry.label}' ran there with {recorded}, not {entry.describe()}"
+            )
         meta["methods"][entry.label] = entry.describe()
     meta["resumed"].append(dict(command=command, at=_now()))
     meta["finished"] = None
@@ -376,6 +380,8 @@ def run_benchmark(
         On Ctrl-C, after the runs in flight were stopped; the stored rows stay valid.
     """
     check_main_guard()
+    if not str(out).strip():
+        raise ResultsError("the output folder name is empty; give --out a folder")
     folder = Path(out)
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
