@@ -10,7 +10,7 @@ import pytest
 from benchmarks.casefile import read_cases
 from benchmarks.cli import main
 from problem import model
-from problem.equilibria import UnsupportedRobotError, all_equilibria, classify_answer
+from problem.equilibria import all_equilibria, classify_answer
 from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, OTHER_STABLE_FEASIBLE
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system, unknowns_from_z
@@ -115,10 +115,16 @@ def test_symmetric_lengths_are_reported_degenerate(paper):
     assert "degenerate" in found.message and "not isolated" in found.message
 
 
-def test_non_coplanar_attachments_are_refused(paper):
-    bent = dataclasses.replace(paper, attachments=paper.attachments + np.array([0.0, 0.0, 0.05]))
-    with pytest.raises(UnsupportedRobotError, match="z = 0 plane"):
-        all_equilibria(bent, PAPER_LENGTHS)
+def test_spatial_system_vanishes_at_a_non_coplanar_equilibrium(paper):
+    bent = dataclasses.replace(paper, name="paper-bent", attachments=paper.attachments + np.array([0.0, 0.0, 0.05]))
+    (case,) = generate_poses(bent, 1, seed=3)
+    system = quadratic_system(bent)
+    assert system.spatial and not quadratic_system(paper).spatial
+    x = unknowns_from_z(system, bent, case.truth, case.lengths)
+    values, _ = system.evaluate(np.r_[x, 1.0][None], (case.lengths**2)[None])
+    assert np.max(np.abs(values)) < 1e-9
+    values, _ = system.evaluate(np.r_[x + 1e-3, 1.0][None], (case.lengths**2)[None])
+    assert np.max(np.abs(values)) > 1e-4
 
 
 def test_bad_lengths_raise_lengths_error(paper):
@@ -128,7 +134,7 @@ def test_bad_lengths_raise_lengths_error(paper):
 
 def test_polynomial_system_vanishes_at_the_exact_equilibrium(paper):
     system = quadratic_system(paper)
-    x = unknowns_from_z(paper, EXACT_EQUILIBRIUM, PAPER_LENGTHS, system.cables)
+    x = unknowns_from_z(system, paper, EXACT_EQUILIBRIUM, PAPER_LENGTHS)
     values, _ = system.evaluate(np.r_[x, 1.0][None], (PAPER_LENGTHS**2)[None])
     assert np.max(np.abs(values)) < 1e-6  # the notes' 7 digits
     perturbed = x + 1e-3
@@ -171,7 +177,7 @@ def test_real_roots_equal_msolve_on_20_random_cases(paper):
         lengths = np.round(case.lengths, 4)
         exact = solve_with_msolve(system, lengths)
         found = all_equilibria(paper, lengths, slack=False)
-        ours = np.array([unknowns_from_z(paper, s.z, lengths, system.cables) for s in found.solutions])
+        ours = np.array([unknowns_from_z(system, paper, s.z, lengths) for s in found.solutions])
         assert not exact.positive_dimensional and found.complete
         assert len(ours) == len(exact.real), case.case_id
         for root in exact.real:

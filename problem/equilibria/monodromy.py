@@ -7,7 +7,8 @@ seed point is added on every loop, so several components would be found too. The
 at the ``expected`` root count when one is known (from msolve, see
 :func:`problem.equilibria.startdata.expected_root_count`), else when ``stall_loops`` loops in a
 row add nothing (which can stop a few roots short: the last ones are found slowly; with a
-known count, four times as many idle loops end the search and the shortfall shows in the data). This is offline work: the result is stored
+known count, four times as many idle loops end the search and the shortfall shows in the data).
+This is offline work: the result is stored
 (:mod:`problem.equilibria.startdata`) and every later solve is one parameter homotopy.
 """
 
@@ -31,7 +32,8 @@ SINGULAR_SEED = 1e11
 
 @dataclass(frozen=True)
 class StartSystem:
-    """All complex roots ``solutions`` (S, m) of ``system`` at the generic parameter ``parameters``.
+    """All complex roots ``solutions`` (S, m) of ``system`` at the generic squared lengths
+    ``parameters`` (n,) (entries of slack cables unused).
 
     ``degenerate`` marks a system whose roots are never isolated (its Jacobian is singular at a
     generic root, e.g. two cables whose attachment line passes through the centre of gravity,
@@ -56,34 +58,34 @@ def dehomogenise(points: np.ndarray) -> np.ndarray:
 
 
 def _length_rows(system: QuadraticSystem) -> np.ndarray:
-    return np.flatnonzero(np.any(system.parameter_matrix != 0, axis=1))
+    """The rows that hold a parameter: the length equations of the taut cables."""
+    return system.length_rows[system.taut_mask]
 
 
 def seed_point(system: QuadraticSystem, rng: np.random.Generator, attempts: int = 20) -> tuple[np.ndarray, np.ndarray]:
     """A random complex root x of the parameter-free equations and the parameter p it solves.
 
-    Gauss-Newton with minimum-norm steps on the 9 parameter-free equations in 9 + k unknowns
-    from a random complex rotation; raises UnsupportedRobotError if no attempt converges."""
+    Gauss-Newton with minimum-norm steps on the parameter-free equations (every row but the taut
+    cables' lengths) from a random complex rotation; raises UnsupportedRobotError if no attempt
+    converges."""
     m = system.n_unknowns
-    k = system.parameter_matrix.shape[1]
+    n = system.n_cables
     free = np.setdiff1d(np.arange(m), _length_rows(system))
+    columns = 3 if system.spatial else 2
     for _ in range(attempts):
         skew = rng.normal(size=(3, 3)) + 1j * rng.normal(size=(3, 3))
         rot = expm((skew - skew.T) / 2)
-        x = np.concatenate([1.0 + rng.normal(size=3) + 1j * rng.normal(size=3), rot[:, 0], rot[:, 1],
-                            rng.normal(size=k) + 1j * rng.normal(size=k)])
+        tensions = (rng.normal(size=n) + 1j * rng.normal(size=n)) * system.taut_mask
+        x = np.concatenate([1.0 + rng.normal(size=3) + 1j * rng.normal(size=3), rot.T[:columns].ravel(), tensions])
         for _ in range(60):
-            values, jac = system.evaluate(homogenise(x[None]), np.zeros((1, k), complex))
+            values, jac = system.evaluate(homogenise(x[None]), np.zeros((1, n), complex))
             g, dg = values[0, free], jac[0][free][:, :m]
             if np.linalg.norm(g) < 1e-13 * max(1.0, np.linalg.norm(x)):
                 break
             x = x - np.linalg.lstsq(dg, g, rcond=None)[0]
         else:
             continue
-        values, _ = system.evaluate(homogenise(x[None]), np.zeros((1, k), complex))
-        rows = _length_rows(system)
-        p = np.linalg.solve(system.parameter_matrix[rows], -values[0, rows])
-        return x, p
+        return x, system.length_parameters(x)
     raise UnsupportedRobotError("monodromy could not find a seed point on the equilibrium equations")
 
 
@@ -96,20 +98,20 @@ def merge_roots(known: np.ndarray, found: np.ndarray) -> np.ndarray:
     return known
 
 
-def _finite_roots(system: QuadraticSystem, points: np.ndarray, success: np.ndarray) -> np.ndarray:
+def _finite_roots(points: np.ndarray, success: np.ndarray) -> np.ndarray:
     keep = success & (np.abs(points[:, -1]) > 1e-8)
     return dehomogenise(points[keep])
 
 
 def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Track ``roots`` around a random triangle based at p0; return the finite endpoints."""
-    size = np.abs(p0).mean()
+    size = np.abs(p0[system.taut_mask]).mean()
     corners = [p0 + size * (rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size)) for _ in range(2)]
     points, success = homogenise(roots), np.ones(len(roots), dtype=bool)
-    for start, end in zip([p0, *corners], [*corners, p0]):
+    for start, end in zip([p0, *corners], [*corners, p0], strict=True):
         ends = track(system, points, start, end)
         points, success = ends.points, success & ends.success
-    return _finite_roots(system, points, success)
+    return _finite_roots(points, success)
 
 
 def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
@@ -125,7 +127,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         before = len(roots)
         x_new, p_new = seed_point(system, rng)
         fresh = track(system, homogenise(x_new[None]), p_new, p0)
-        roots = merge_roots(roots, _finite_roots(system, fresh.points, fresh.success))
+        roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
         if len(roots) == expected or stalled >= (stall_loops if expected is None else 4 * stall_loops):

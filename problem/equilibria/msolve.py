@@ -64,7 +64,7 @@ def msolve_binary() -> Path | None:
 
 def _exact_lengths(lengths: np.ndarray) -> list[Fraction]:
     exact = [Fraction(f"{value:.{LENGTH_DIGITS}f}") for value in lengths]
-    for value, frac in zip(lengths, exact):
+    for value, frac in zip(lengths, exact, strict=True):
         if abs(float(frac) - value) > 1e-12 * max(1.0, abs(value)):
             raise MsolveError(f"length {value!r} has more than {LENGTH_DIGITS} decimals; round it before msolve")
     return exact
@@ -74,20 +74,18 @@ def polynomials(system: QuadraticSystem, lengths: np.ndarray) -> list[dict[tuple
     """The affine system as integer polynomials: one {monomial (sorted variable indices): coefficient}
     per equation; monomial () is the constant, indices >= m do not occur (h = 1)."""
     m = system.n_unknowns
-    squares = [value * value for value in _exact_lengths(np.asarray(lengths)[list(system.cables)])]
+    squares = [value * value for value in _exact_lengths(np.asarray(lengths))]
+    rows = system.affine_rows(np.zeros(system.n_cables))  # the taut rows' -l_i^2 is added exactly below
+    constants = {int(row): -squares[i] for i, row in enumerate(system.length_rows) if system.taut_mask[i]}
     result = []
     for e in range(m):
-        terms: dict[tuple[int, ...], Fraction] = {}
-        q = system.forms[e]
+        terms: dict[tuple[int, ...], Fraction] = {(): constants.get(e, Fraction(0))}
         for u in range(m + 1):
             for v in range(u, m + 1):
-                coeff = Fraction(f"{q[u, v] * (1 if u == v else 2):.{COEFFICIENT_DIGITS}f}")
+                coeff = Fraction(f"{rows[e, u, v] * (1 if u == v else 2):.{COEFFICIENT_DIGITS}f}")
                 if coeff:
                     key = tuple(i for i in (u, v) if i < m)
                     terms[key] = terms.get(key, Fraction(0)) + coeff
-        terms[()] = terms.get((), Fraction(0)) + sum(
-            Fraction(f"{c:.{COEFFICIENT_DIGITS}f}") * s for c, s in zip(system.parameter_matrix[e], squares)
-        )
         scale = math.lcm(*(t.denominator for t in terms.values()))
         result.append({key: int(value * scale) for key, value in terms.items() if value})
     return result

@@ -1,30 +1,37 @@
 """The equilibrium equations as a square system of quadratics, for homotopy continuation.
 
 This is a second algebraic form of the physics in :mod:`problem.equations` (tests prove that
-every real root it yields is a root of :func:`problem.model.residuals`). For a subset S of k taut
-cables the unknowns are
+every real root it yields is a root of :func:`problem.model.residuals`). For a robot with n
+cables of which the subset S is taut the unknowns are
 
-    x = (X (3), r1 (3), r2 (3), t (k)),   t_i = f_i / (l_i m g),
+    x = (X (3), r1 (3), r2 (3), [r3 (3)], t (n)),   t_i = f_i / (l_i m g),
 
-where r1, r2 are the first two columns of R. When every attachment B_i lies in the platform's
-z = 0 plane, R B_i = B_ix r1 + B_iy r2, so only those two columns enter and the equations are
-quadratic in x (9 + k equations, 9 + k unknowns):
+where r1, r2, r3 are the columns of R. R B_i = B_ix r1 + B_iy r2 + B_iz r3 is linear in x, so
+every equation is quadratic (9 + n equations, 9 + n unknowns, 3 more of each with r3):
 
-* orthonormality   r1.r1 = 1, r2.r2 = 1, r1.r2 = 0;
-* squared lengths  |L_1|^2 = l_1^2 and |L_i|^2 - |L_1|^2 = l_i^2 - l_1^2 (i > 1), L_i = P_i - X - R B_i;
+* orthonormality   r1.r1 = 1, r2.r2 = 1, r1.r2 = 0, and r3 = r1 x r2 (a proper rotation);
+* cable i taut     |L_i|^2 = l_i^2, L_i = P_i - X - R B_i;  cable i slack   t_i = 0;
 * force balance    sum_i t_i L_i - e_z = 0 (divided by m g, so the weight drops out);
-* moment balance about the world origin  sum_i t_i (X + R B_i) x P_i + (X + R c) x (-e_z) = 0,
-  with R c = c_x r1 + c_y r2 + c_z (r1 x r2) (still quadratic).
+* moment balance about the world origin  sum_i t_i (X + R B_i) x P_i + (X + R c) x (-e_z) = 0.
+
+When every attachment lies in the platform's z = 0 plane (the paper's lamina), r3 enters only
+through R c = c_x r1 + c_y r2 + c_z (r1 x r2), still
+quadratic, so r3 and its 3 equations are left out ("planar" systems: fewer unknowns, faster
+paths); otherwise r3 is an unknown ("spatial" systems, any attachment geometry).
 
 Cayley/Rodrigues parameters would miss the 180-degree rotations; the columns do not. The
-squared lengths p_i = l_i^2 are the only parameters, entering linearly as -(C p) h^2. The
-system is stored homogenised, y = (x, h): equation e reads y^T Q_e y + (C p)_e h^2 = 0, so
-solutions at infinity (h = 0) stay finite for the path tracker.
+squared lengths p_i = l_i^2 are the only parameters, entering linearly as -p_i h^2. All
+subsets of one robot share the unknowns and the forms (a slack cable's row becomes t_i = 0),
+so the tracker can follow the paths of every subset in one batch. The system is homogenised,
+y = (x, h): a taut row reads y^T Q_e y - p_i h^2, so solutions at infinity (h = 0) stay finite
+for the path tracker; the slack rows t_i = 0 are linear (homogeneous of degree 1), which keeps
+them regular at infinity.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -32,57 +39,125 @@ from .. import model
 from ..errors import CdprError
 from ..robot import Robot
 
-#: attachments farther than this from the platform's z = 0 plane make the system non-quadratic
+#: attachments within this of the platform's z = 0 plane count as coplanar, which allows the
+#: smaller planar system
 COPLANAR_TOLERANCE = 1e-12
 
 
 class UnsupportedRobotError(CdprError):
-    """The polynomial formulation does not cover this robot (e.g. non-coplanar attachments)."""
+    """The polynomial formulation does not cover this robot."""
 
 
 @dataclass(frozen=True)
 class QuadraticSystem:
-    """F(y; p)_e = y^T Q_e y + (C p)_e h^2 for the cables ``cables`` of a robot.
+    """F(y; p) for one robot with the cables ``cables`` taut (0-based).
 
-    ``forms`` is Q (m, m + 1, m + 1), symmetric; ``parameter_matrix`` is C (m, k); m = 9 + k
-    unknowns plus the homogenising coordinate h = y[m].
+    ``forms`` is Q (m, m + 1, m + 1), symmetric, the same for every subset of the robot; a taut
+    cable's row e = ``length_rows[i]`` is y^T Q_e y - p_i h^2, a slack cable's row is
+    y[``tension_columns[i]``]. ``spatial`` tells whether r3 is an unknown.
     """
 
     forms: np.ndarray
-    parameter_matrix: np.ndarray
     cables: tuple[int, ...]
+    n_cables: int
+    spatial: bool
 
     @property
     def n_unknowns(self) -> int:
         return self.forms.shape[0]
 
-    def evaluate(self, y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """F (B, m) and dF/dy (B, m, m + 1) at homogeneous points y (B, m + 1), parameters p (B, k)."""
+    @property
+    def first_tension(self) -> int:
+        return 12 if self.spatial else 9
+
+    @property
+    def length_rows(self) -> np.ndarray:
+        """Row of each cable's length equation (or slack row)."""
+        start = 6 if self.spatial else 3
+        return np.arange(start, start + self.n_cables)
+
+    @property
+    def tension_columns(self) -> np.ndarray:
+        return np.arange(self.first_tension, self.first_tension + self.n_cables)
+
+    @cached_property
+    def taut_mask(self) -> np.ndarray:
+        """(n,) True for the taut cables of this subset."""
+        return np.isin(np.arange(self.n_cables), self.cables)
+
+    @cached_property
+    def _flat_forms(self) -> np.ndarray:
         m = self.n_unknowns
-        qy = np.matmul(self.forms, y.T[None]).transpose(2, 0, 1)  # (B, m, m + 1): Q_e y
-        h2_coeff = p @ self.parameter_matrix.T  # (B, m)
-        h = y[:, m]
-        values = np.einsum("beu,bu->be", qy, y) + h2_coeff * (h * h)[:, None]
+        return self.forms.reshape(m * (m + 1), m + 1).astype(complex)
+
+    @cached_property
+    def _slack_rows(self) -> np.ndarray:
+        """(n, m + 1): the Jacobian row of each cable's slack equation t_i = 0."""
+        unit = np.zeros((self.n_cables, self.n_unknowns + 1))
+        unit[np.arange(self.n_cables), self.tension_columns] = 1.0
+        return unit
+
+    def with_cables(self, cables: tuple[int, ...]) -> QuadraticSystem:
+        """The same robot's system with another subset of taut cables."""
+        return QuadraticSystem(self.forms, tuple(cables), self.n_cables, self.spatial)
+
+    def evaluate(self, y: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """F (B, m) and dF/dy (B, m, m + 1) at homogeneous points y (B, m + 1), squared lengths
+        p (B, n) (entries of slack cables are ignored); ``taut`` (B, n) gives each point its own
+        subset of taut cables (default: this system's)."""
+        m = self.n_unknowns
+        count = len(y)
+        taut = np.broadcast_to(self.taut_mask if taut is None else taut, (count, self.n_cables))
+        qy = (y @ self._flat_forms.T).reshape(count, m, m + 1)  # Q_e y (Q_e symmetric)
+        values = (qy @ y[:, :, None])[..., 0]
         jac = 2.0 * qy
-        jac[:, :, m] += 2.0 * h2_coeff * h[:, None]
+        h = y[:, m]
+        rows, cols = self.length_rows, self.tension_columns
+        values[:, rows] = np.where(taut, values[:, rows] - p * (h * h)[:, None], y[:, cols])
+        length_jac = jac[:, rows, :]
+        length_jac[:, :, m] -= 2.0 * p * h[:, None]
+        jac[:, rows, :] = np.where(taut[..., None], length_jac, self._slack_rows)
         return values, jac
 
-    def parameter_derivative(self, y: np.ndarray) -> np.ndarray:
-        """dF/dp (B, m, k) at homogeneous points y (B, m + 1)."""
+    def parameter_derivative(self, y: np.ndarray, dp: np.ndarray, taut: np.ndarray | None = None) -> np.ndarray:
+        """dF/dp . dp (B, m) at homogeneous points y (B, m + 1) for parameter velocities dp (B, n)."""
+        taut = np.broadcast_to(self.taut_mask if taut is None else taut, dp.shape)
         h = y[:, self.n_unknowns]
-        return self.parameter_matrix[None] * (h * h)[:, None, None]
+        out = np.zeros(y[:, :-1].shape, dtype=np.result_type(y, dp))
+        out[:, self.length_rows] = np.where(taut, -dp * (h * h)[:, None], 0.0)
+        return out
+
+    def affine_rows(self, p: np.ndarray) -> np.ndarray:
+        """The affine system (h = 1) at squared lengths p (n,) as one symmetric form per row
+        (m, m + 1, m + 1): y^T Q_e y with y = (x, 1) (a slack row as the form t_i h)."""
+        m = self.n_unknowns
+        rows = self.forms.astype(np.result_type(self.forms, p)).copy()
+        for i, (row, col) in enumerate(zip(self.length_rows, self.tension_columns, strict=True)):
+            if self.taut_mask[i]:
+                rows[row, m, m] -= p[i]
+            else:
+                rows[row] = 0.0
+                rows[row, col, m] = rows[row, m, col] = 0.5
+        return rows
+
+    def length_parameters(self, x: np.ndarray) -> np.ndarray:
+        """The squared lengths p (n,) for which the affine point x solves the taut length rows
+        (|L_i(x)|^2; slack entries 0)."""
+        y = np.append(x, 1.0)
+        squared = np.einsum("u,euv,v->e", y, self.forms[self.length_rows], y)
+        return np.where(self.taut_mask, squared, 0.0)
+
+
+def is_spatial(robot: Robot) -> bool:
+    """True unless every attachment lies in the platform's z = 0 plane."""
+    return bool(np.any(np.abs(robot.attachments[:, 2]) > COPLANAR_TOLERANCE))
 
 
 def check_supported(robot: Robot) -> None:
-    """Raise :class:`UnsupportedRobotError` unless every attachment has B_iz = 0."""
-    off_plane = np.abs(robot.attachments[:, 2])
-    if np.any(off_plane > COPLANAR_TOLERANCE):
-        worst = int(np.argmax(off_plane))
-        raise UnsupportedRobotError(
-            f"robot '{robot.name}': the all-solutions oracle needs every attachment in the platform's "
-            f"z = 0 plane (attachment B{worst + 1} has z = {robot.attachments[worst, 2]:g}); R's third "
-            "column would enter the equations, which this formulation does not cover"
-        )
+    """Raise :class:`UnsupportedRobotError` unless the robot has 3 to 6 cables (any attachment
+    geometry is covered)."""
+    if not 3 <= robot.n_cables <= 6:
+        raise UnsupportedRobotError(f"robot '{robot.name}': the all-solutions oracle covers 3 to 6 cables")
 
 
 def _quad(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -106,52 +181,54 @@ def _cross_constant(a: np.ndarray, c: np.ndarray) -> np.ndarray:
 def quadratic_system(robot: Robot, cables: tuple[int, ...] | None = None) -> QuadraticSystem:
     """Build the quadratic system of ``robot`` with only ``cables`` (0-based) taut (default: all)."""
     check_supported(robot)
-    cables = tuple(range(robot.n_cables)) if cables is None else tuple(cables)
-    k = len(cables)
-    m = 9 + k
+    n = robot.n_cables
+    cables = tuple(range(n)) if cables is None else tuple(cables)
+    spatial = is_spatial(robot)
+    first_tension = 12 if spatial else 9
+    m = first_tension + n
     eye = np.eye(m + 1)
-    pos, r1, r2, h = eye[0:3], eye[3:6], eye[6:9], eye[m]
-    tension = eye[9 : 9 + k]
+    pos, r1, r2, r3, h = eye[0:3], eye[3:6], eye[6:9], eye[9:12], eye[m]
+    tension = eye[first_tension:m]
     down = np.array([0.0, 0.0, -1.0])
 
     def squared_norm(v: np.ndarray) -> np.ndarray:
         return sum(_quad(v[a], v[a]) for a in range(3))
 
-    attach_world = [robot.attachments[i, 0] * r1 + robot.attachments[i, 1] * r2 for i in cables]
-    cable_vectors = [np.outer(robot.anchors[i], h) - pos - b for i, b in zip(cables, attach_world)]
-    squared = [squared_norm(v) for v in cable_vectors]
+    def rotate(vector: np.ndarray) -> np.ndarray:
+        return vector[0] * r1 + vector[1] * r2 + (vector[2] * r3 if spatial else 0.0)
+
+    attach_world = [rotate(robot.attachments[i]) for i in range(n)]
+    cable_vectors = [np.outer(robot.anchors[i], h) - pos - b for i, b in enumerate(attach_world)]
 
     forms = [squared_norm(r1) - _quad(h, h), squared_norm(r2) - _quad(h, h), sum(_quad(r1[a], r2[a]) for a in range(3))]
-    forms += [squared[0]] + [s - squared[0] for s in squared[1:]]
+    if spatial:
+        forms += list(np.stack([_quad(r3[a], h) for a in range(3)]) - _cross_forms(r1, r2))
+    forms += [squared_norm(v) for v in cable_vectors]
     force = sum(np.stack([_quad(tension[j], v[a]) for a in range(3)]) for j, v in enumerate(cable_vectors))
     forms += list(force + np.stack([_quad(h, h) * down[a] for a in range(3)]))
     moment = sum(
-        np.stack([_quad(tension[j], arm[a]) for a in range(3)])
-        for j, arm in enumerate(_cross_constant(pos + b, robot.anchors[i]) for i, b in zip(cables, attach_world))
+        np.stack([_quad(tension[i], arm[a]) for a in range(3)])
+        for i, arm in enumerate(_cross_constant(pos + b, robot.anchors[i]) for i, b in enumerate(attach_world))
     )
-    cx, cy, cz = robot.center_of_gravity
-    planar_cog = _cross_constant(pos + cx * r1 + cy * r2, down)
-    moment = moment + np.stack([_quad(h, planar_cog[a]) for a in range(3)]) + cz * _cross_constant(_cross_forms(r1, r2), down)
+    cog = _cross_constant(pos + rotate(robot.center_of_gravity), down)
+    moment = moment + np.stack([_quad(h, cog[a]) for a in range(3)])
+    if not spatial:
+        moment = moment + robot.center_of_gravity[2] * _cross_constant(_cross_forms(r1, r2), down)
     forms += list(moment)
-
-    coeff = np.zeros((m, k))
-    coeff[3, 0] = -1.0
-    for j in range(1, k):
-        coeff[3 + j, j], coeff[3 + j, 0] = -1.0, 1.0
-    return QuadraticSystem(np.array(forms), coeff, cables)
+    return QuadraticSystem(np.array(forms), cables, n, spatial)
 
 
-def weight_scaled_tensions(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> np.ndarray:
-    """t_i = f_i / (l_i m g) for the taut cables."""
-    idx = list(cables)
-    return np.asarray(z)[6:][idx] / (np.asarray(lengths)[idx] * robot.weight)
+def weight_scaled_tensions(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """t_i = f_i / (l_i m g) of every cable."""
+    return np.asarray(z)[6:] / (np.asarray(lengths) * robot.weight)
 
 
-def unknowns_from_z(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> np.ndarray:
-    """x = (X, r1, r2, t) of a pose-and-tensions vector z (the inverse of :func:`z_from_unknowns`)."""
+def unknowns_from_z(system: QuadraticSystem, robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """x = (X, r1, r2, [r3], t) of a pose-and-tensions vector z (the inverse of :func:`z_from_unknowns`)."""
     z = np.asarray(z, dtype=float)
     rot = model.rotation_matrix(z[3:6])
-    return np.concatenate([z[:3], rot[:, 0], rot[:, 1], weight_scaled_tensions(robot, z, lengths, cables)])
+    columns = rot.T[: 3 if system.spatial else 2].ravel()
+    return np.concatenate([z[:3], columns, weight_scaled_tensions(robot, z, lengths)])
 
 
 def rotation_from_columns(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
@@ -170,7 +247,7 @@ def euler_candidates(rot: np.ndarray) -> np.ndarray:
     return np.stack([principal, np.angle(np.exp(1j * alias))])
 
 
-def z_from_unknowns(robot: Robot, x: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> np.ndarray:
+def z_from_unknowns(system: QuadraticSystem, robot: Robot, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """z = [X, angles, f] of a real solution x; the Euler alias inside the angle bounds is chosen
     where one exists; slack cables get f = 0."""
     rot = rotation_from_columns(x[3:6], x[6:9])
@@ -178,7 +255,5 @@ def z_from_unknowns(robot: Robot, x: np.ndarray, lengths: np.ndarray, cables: tu
     candidates = euler_candidates(rot)
     inside = [c for c in candidates if np.all(c >= lo - 1e-9) and np.all(c <= hi + 1e-9)]
     angles = inside[0] if inside else candidates[0]
-    tensions = np.zeros(robot.n_cables)
-    idx = list(cables)
-    tensions[idx] = x[9:] * np.asarray(lengths)[idx] * robot.weight
+    tensions = np.where(system.taut_mask, x[system.tension_columns], 0.0) * np.asarray(lengths) * robot.weight
     return np.concatenate([x[:3], angles, tensions])

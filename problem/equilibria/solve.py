@@ -1,12 +1,14 @@
 """``all_equilibria(robot, lengths)``: every equilibrium for the given cable lengths.
 
-For the all-taut system and every subset with one or two slack cables, the stored start roots
-(:mod:`problem.equilibria.startdata`) are tracked to the target squared lengths by a parameter
-homotopy (:mod:`problem.equilibria.tracker`). Finite endpoints are polished by complex Newton;
-real ones become poses z (Euler angles from the rotation, the alias inside the angle bounds
-where one exists) and are refined by Newton on :func:`problem.model.residuals`. The result
-carries a certificate: paths tracked / failed / at infinity, duplicate endpoints (a sign of path
-jumping), the largest residual and condition number, so that a gap is reported, never hidden.
+The stored start roots (:mod:`problem.equilibria.startdata`) of the all-taut system and of every
+subset with one or two slack cables are tracked to the target squared lengths by a parameter
+homotopy (:mod:`problem.equilibria.tracker`), all subsets in one batch. Finite endpoints are
+polished by complex Newton; real ones become poses z (Euler angles from the rotation, the alias
+inside the angle bounds where one exists) and are refined by Newton on the taut cables' rows of
+the model's residual through its compiled single-point kernels (:func:`problem.model.residual_at`).
+The result carries a certificate: paths tracked / failed / at infinity, duplicate endpoints (a
+sign of path jumping), the largest residual and condition number, so that a gap is reported,
+never hidden.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import model, scoring
 from ..dk import validate_lengths
@@ -23,7 +26,7 @@ from ..unknowns import UnknownsView
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
-from .tracker import track
+from .tracker import PathEnds, batched_solve, track
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
@@ -69,7 +72,8 @@ class Equilibrium(UnknownsView):
 @dataclass(frozen=True)
 class Certificate:
     """How one taut-cable subset was solved; counts are of homotopy paths. ``paths_at_infinity``
-    counts paths ending at (or, stopped short, diverging to) roots with |x| > ~1e3."""
+    counts paths ending at (or, stopped short, diverging to) roots with |x| > ~1e3;
+    ``max_condition`` is the largest condition number of the real roots' Jacobians."""
 
     cables: tuple[int, ...]
     paths_tracked: int
@@ -156,39 +160,52 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
     return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
 
 
-def _polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, iterations: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """Complex Newton on the affine system; returns the roots and their Jacobians' condition numbers."""
-    if len(x) == 0:
-        return x, np.zeros(0)
-    params = np.broadcast_to(p, (len(x), p.size))
+def _polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray,
+            iterations: int = 3) -> np.ndarray:
+    """Complex Newton on the affine system of each point's subset (``taut`` (B, n))."""
+    params = np.broadcast_to(p, (len(x), system.n_cables))
     with np.errstate(all="ignore"):
         for _ in range(iterations):
-            values, jac = system.evaluate(homogenise(x), params)
-            x = x - np.linalg.solve(jac[:, :, :-1], values[..., None])[..., 0]
-        _, jac = system.evaluate(homogenise(x), params)
-        cond = np.linalg.cond(jac[:, :, :-1])
-    return x, cond
+            values, jac = system.evaluate(homogenise(x), params, taut)
+            x = x - batched_solve(jac[:, :, :-1], values[..., None])[..., 0]
+    return x
 
 
-def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...], iterations: int = 4) -> tuple[np.ndarray, float]:
-    """Newton on the taut cables' rows of problem.model.residuals; returns z and max |r|."""
-    sub = _taut_robot(robot, cables)
-    idx = list(cables)
-    cols = np.r_[0:6, [6 + i for i in idx]]
-    w = z[cols]
-    best = w, np.max(np.abs(model.residuals(sub, w, lengths[idx])))
+def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray) -> np.ndarray:
+    """Condition numbers of the affine Jacobians at the points x (B, m)."""
+    if len(x) == 0:
+        return np.zeros(0)
+    _, jac = system.evaluate(homogenise(x), np.broadcast_to(p, (len(x), system.n_cables)), taut)
+    with np.errstate(all="ignore"):
+        return np.linalg.cond(jac[:, :, :-1])
+
+
+def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
+            iterations: int = 4) -> tuple[np.ndarray, float]:
+    """Newton on the taut cables' rows of problem.model's residual (compiled single-point
+    kernels), over the pose and the taut tensions (the slack ones stay 0); returns z and max |r|."""
+    rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
+    cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
+
+    def size_at(w: np.ndarray) -> float:
+        return float(np.max(np.abs(model.residual_at(robot, w, lengths)[rows])))
+
+    best = z, size_at(z)
+    w = z.copy()
     for _ in range(iterations):
-        r = model.residuals(sub, w, lengths[idx])
+        r = model.residual_at(robot, w, lengths)[rows]
         try:
-            w = w - np.linalg.solve(model.jacobians(sub, w), r)
+            step = np.linalg.solve(model.jacobian_at(robot, w)[np.ix_(rows, cols)], r)
         except np.linalg.LinAlgError:
             break
-        size = float(np.max(np.abs(model.residuals(sub, w, lengths[idx]))))
+        w = w.copy()
+        w[cols] -= step
+        size = size_at(w)
         if np.isfinite(size) and size < best[1]:
             best = w, size
-    out = z.copy()
-    out[cols] = best[0]
-    return out, float(best[1])
+        if size < 1e-14:
+            break
+    return best[0], float(best[1])
 
 
 def _count_duplicates(x: np.ndarray) -> int:
@@ -200,18 +217,28 @@ def _count_duplicates(x: np.ndarray) -> int:
     return int(np.sum(np.triu(dist < SAME_ROOT, k=1)))
 
 
-def _equilibrium(robot: Robot, x: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...], cond: float) -> Equilibrium:
-    z, residual = _refine(robot, z_from_unknowns(robot, x, lengths, cables), lengths, cables)
-    sub = _taut_robot(robot, cables)
-    idx = list(cables)
-    stab = scoring.stability(sub, np.r_[z[:6], z[6:][idx]])
-    taut = tuple(i in cables for i in range(robot.n_cables))
+def _stability(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> str:
+    """The stability verdict of the equilibrium z with ``cables`` taut."""
+    if len(cables) == robot.n_cables:
+        return scoring.stability(robot, z).classification
+    return scoring.stability(_taut_robot(robot, cables), np.r_[z[:6], z[6:][list(cables)]]).classification
+
+
+def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray,
+                 cond: float) -> Equilibrium | None:
+    """The refined equilibrium of the real root x of ``system``'s subset; None for a slack-cable
+    root that is infeasible or whose slack cables would have to stretch."""
+    cables = system.cables
+    z, residual = _refine(robot, z_from_unknowns(system, robot, x, lengths), lengths, system.taut_mask)
+    feasible = bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight))
+    if len(cables) < robot.n_cables and not (feasible and _slack_cables_fit(robot, z, lengths, cables)):
+        return None
     return Equilibrium(
         z=z,
-        taut=taut,
-        feasible=bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight)),
+        taut=tuple(bool(t) for t in system.taut_mask),
+        feasible=feasible,
         in_bounds=robot.bounds.contains(z),
-        stability=stab.classification,
+        stability=_stability(robot, z, cables),
         residual=residual,
         condition=float(cond),
     )
@@ -224,24 +251,44 @@ def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: 
     return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
 
 
-def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
+def _track_all(starts: list[StartSystem], target: np.ndarray) -> list[PathEnds]:
+    """Track the start roots of every subset to ``target`` in one batch; the ends per subset."""
+    offsets = np.cumsum([0] + [len(start.solutions) for start in starts])
+    live = [start for start in starts if len(start.solutions)]
+    if not live:
+        width = starts[0].system.n_unknowns + 1
+        return [PathEnds(np.zeros((0, width)), np.zeros(0, bool), np.zeros(0, int), np.zeros(0)) for _ in starts]
+    shapes = [(len(start.solutions), target.size) for start in live]
+    ends = track(
+        live[0].system,
+        np.concatenate([homogenise(start.solutions) for start in live]),
+        np.concatenate([np.broadcast_to(start.parameters, shape) for start, shape in zip(live, shapes, strict=True)]),
+        target,
+        taut=np.concatenate(
+            [np.broadcast_to(start.system.taut_mask, shape) for start, shape in zip(live, shapes, strict=True)]
+        ),
+    )
+    return [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
+            for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+
+
+def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
+                  lengths: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
     system = start.system
     cables = system.cables
     if start.degenerate:
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
-    target = lengths[list(cables)] ** 2
-    ends = track(system, homogenise(start.solutions), start.parameters, target)
+    target = lengths**2
+    taut = system.taut_mask[None]
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = ends.success & ~at_infinity
-    x, cond = _polish(system, dehomogenise(ends.points[finite]), target)
+    x = _polish(system, dehomogenise(ends.points[finite]), target, taut)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
-    _, stuck_jac = system.evaluate(ends.points[failed], stuck_params)
-    stuck_cond = np.linalg.cond(stuck_jac[:, :, :-1]) if failed.any() else np.zeros(0)
-    roots = [_equilibrium(robot, xi.real, lengths, cables, ci) for xi, ci in zip(x[real], cond[real])]
-    if len(cables) < robot.n_cables:
-        roots = [e for e in roots if e.feasible and _slack_cables_fit(robot, e.z, lengths, cables)]
+    stuck_cond = _conditions(system, dehomogenise(ends.points[failed]), stuck_params, taut)
+    cond = _conditions(system, x[real].real, target, taut)
+    found = [_equilibrium(robot, system, xi.real, lengths, ci) for xi, ci in zip(x[real], cond, strict=True)]
     certificate = Certificate(
         cables=cables,
         paths_tracked=len(ends.success),
@@ -254,7 +301,7 @@ def _solve_subset(robot: Robot, start: StartSystem, lengths: np.ndarray) -> tupl
         failed_singular=int(np.sum(stuck_cond > SINGULAR_CONDITION)),
         start_roots_verified=start.verified_count,
     )
-    return roots, certificate
+    return [root for root in found if root is not None], certificate
 
 
 def _same_root(a: Equilibrium, b: Equilibrium) -> bool:
@@ -285,15 +332,25 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumS
     """Every equilibrium of ``robot`` for ``lengths``: all real roots with every cable taut, and
     (``slack=True``) the feasible equilibria with 1 or 2 slack cables. Raises
     :class:`problem.errors.LengthsError` for bad lengths and
-    :class:`problem.equilibria.polynomial.UnsupportedRobotError` for robots it cannot solve."""
+    :class:`problem.equilibria.polynomial.UnsupportedRobotError` for robots it cannot solve.
+    BLAS runs single-threaded: the batched products are too small for its threads, which only
+    contend (up to 40x slower measured on a busy 2-core machine)."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _all_equilibria(robot, lengths, slack)
+
+
+def _all_equilibria(robot: Robot, lengths, slack: bool) -> EquilibriumSet:
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
     solutions: list[Equilibrium] = []
     certificates: list[Certificate] = []
-    for cables in subsets:
-        found, certificate = _solve_subset(robot, start_system(robot, cables), lengths)
-        solutions += [root for root in found if not any(_same_root(root, known) for known in solutions)]
+    starts = [start_system(robot, cables) for cables in subsets]
+    for start, ends in zip(starts, _track_all(starts, lengths**2), strict=True):
+        found, certificate = _solve_subset(robot, start, ends, lengths)
+        for root in found:
+            if not any(_same_root(root, known) for known in solutions):
+                solutions.append(root)
         certificates.append(certificate)
     message = _degeneracy_message(certificates, solutions)
     return EquilibriumSet(

@@ -26,7 +26,7 @@ from .. import model
 from ..robot import Robot
 from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
-from .polynomial import quadratic_system
+from .polynomial import QuadraticSystem, quadratic_system
 from .tracker import track
 
 #: seed of every monodromy run, so that regenerated data are the same
@@ -60,7 +60,8 @@ def expected_root_count(robot: Robot, cables: tuple[int, ...], rng: np.random.Ge
     if msolve_binary() is None:
         return None
     try:
-        answer = solve_with_msolve(quadratic_system(robot, cables), _random_lengths(robot, rng), count=True, timeout=600.0)
+        system = quadratic_system(robot, cables)
+        answer = solve_with_msolve(system, _random_lengths(robot, rng), count=True, timeout=600.0)
     except MsolveError:
         return None
     return None if answer.positive_dimensional else answer.complex_count
@@ -82,11 +83,12 @@ def fill_from_real_roots(robot: Robot, start: StartSystem, expected: int, rng: n
         if len(roots) >= expected:
             break
         lengths = _random_lengths(robot, rng)
-        target = lengths[list(system.cables)] ** 2
+        target = lengths**2
         ends = track(system, homogenise(roots), start.parameters, target)
         ours = dehomogenise(ends.points[ends.success])
         exact = solve_with_msolve(system, lengths, timeout=600.0).real
-        missing = [r for r in exact if len(ours) == 0 or np.min(np.linalg.norm(ours - r, axis=1)) > 1e-6 * max(1.0, np.linalg.norm(r))]
+        missing = [r for r in exact
+                   if len(ours) == 0 or np.min(np.linalg.norm(ours - r, axis=1)) > 1e-6 * max(1.0, np.linalg.norm(r))]
         if missing:
             back = track(system, homogenise(np.array(missing, dtype=complex)), target, start.parameters)
             roots = merge_roots(roots, dehomogenise(back.points[back.success]))
@@ -104,20 +106,34 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...]) -> tuple[StartSy
     return start, expected
 
 
+def _stored_columns(system: QuadraticSystem) -> np.ndarray:
+    """The unknowns a start root is stored with: pose columns and the taut cables' tensions (the
+    slack cables' tensions are 0), so a file does not depend on the robot's other cables."""
+    return np.r_[0 : system.first_tension, system.tension_columns[system.taut_mask]]
+
+
 def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.ndarray]) -> StartSystem:
+    system = quadratic_system(robot, cables)
+    stored = arrays["solutions"]
+    solutions = np.zeros((len(stored), system.n_unknowns), dtype=complex)
+    solutions[:, _stored_columns(system)] = stored
+    parameters = np.zeros(system.n_cables, dtype=complex)
+    parameters[list(cables)] = arrays["parameters"]
     return StartSystem(
-        quadratic_system(robot, cables),
-        arrays["parameters"],
-        arrays["solutions"],
+        system,
+        parameters,
+        solutions,
         degenerate=bool(arrays["degenerate"]),
         verified_count=int(arrays["verified_count"]),
     )
 
 
 def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarray]:
+    """The arrays a start system is stored as (see :func:`_stored_columns`)."""
+    system = start.system
     return {
-        "parameters": start.parameters,
-        "solutions": start.solutions,
+        "parameters": start.parameters[list(system.cables)],
+        "solutions": start.solutions[:, _stored_columns(system)],
         "degenerate": np.array(start.degenerate),
         "verified_count": np.array(-1 if expected is None else expected),
     }

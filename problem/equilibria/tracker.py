@@ -1,12 +1,24 @@
 """A batched predictor-corrector path tracker for parameter homotopies of a QuadraticSystem.
 
-The parameters move on the straight segment p(s) = p0 + s (p1 - p0), s in [0, 1]; with a
-complex generic p0 this segment misses the discriminant with probability one. Points live in
-projective space on a moving orthogonal patch: before each step a path's point is scaled to
+Each path b moves its parameters on the straight segment p_b(s) = p0_b + s (p1_b - p0_b),
+s in [0, 1]; with a complex generic p0 the segment misses the discriminant with probability one.
+Every path carries its own subset of taut cables, so the paths of all subsets of a robot (which
+share the unknowns, see :mod:`problem.equilibria.polynomial`) advance together in one batch:
+one evaluation of the quadratic forms and one batched LAPACK solve per corrector iteration for
+the whole batch.
+
+Points live in projective space on a moving orthogonal patch: a path's point is kept at
 |y| = 1 and fixed by a . y = 1 with a = conj(y), so a path heading to a solution at infinity
-stays finite (its h tends to 0) and no path can run off to a chart's edge. All paths advance together in numpy: each has its own
-step size, chosen from the size of its first Newton correction (RK4 predictor, error ~ step^5).
-A step is accepted only when that first correction is small, which guards against path jumping.
+stays finite (its h tends to 0). A step costs two batched solves:
+
+* predictor: cubic Hermite extrapolation through the last two points and their tangents
+  (error ~ step^4; the first step of a path is an Euler step from the tangent);
+* corrector: two Newton iterations at the new s; the second solves for the tangent there as a
+  second right-hand side, so the next prediction needs no solve of its own.
+
+A step is accepted only when the first Newton correction is below ``predictor_tolerance``
+(relative to |y|) and the second shows quadratic convergence, which guards against path jumping;
+the step size follows the first correction.
 """
 
 from __future__ import annotations
@@ -14,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .polynomial import QuadraticSystem
 
@@ -22,18 +35,18 @@ from .polynomial import QuadraticSystem
 class TrackSettings:
     """Step-size and accuracy controls of :func:`track`."""
 
-    initial_step: float = 0.05
-    max_step: float = 0.25
-    min_step: float = 1e-10
+    initial_step: float = 0.02
+    max_step: float = 1.0
+    min_step: float = 1e-9
     #: largest accepted first Newton correction, relative to |y|
-    predictor_tolerance: float = 1e-6
-    #: largest accepted final Newton correction, relative to |y|
+    predictor_tolerance: float = 1e-4
+    #: a second correction below this (or below ``contraction`` x the first) counts as converged
     corrector_tolerance: float = 1e-9
-    corrector_iterations: int = 2
+    contraction: float = 0.05
     final_iterations: int = 3
     max_iterations: int = 5000
     #: accepted steps after which a path counts as failed (it is crawling near a singularity)
-    max_steps: int = 1000
+    max_steps: int = 2000
 
 
 @dataclass(frozen=True)
@@ -51,33 +64,11 @@ def normalised(points: np.ndarray) -> np.ndarray:
     return points / np.linalg.norm(points, axis=1, keepdims=True)
 
 
-class _Homotopy:
-    """H(y, s) = [F(y; p(s)); a . y - 1] and its derivatives for a batch of paths."""
-
-    def __init__(self, system: QuadraticSystem, p0: np.ndarray, p1: np.ndarray):
-        self.system, self.p0, self.dp = system, p0, p1 - p0
-        self.patch = np.zeros((0, system.n_unknowns + 1), complex)
-
-    def params(self, s: np.ndarray) -> np.ndarray:
-        return self.p0[None] + s[:, None] * self.dp[None]
-
-    def newton_step(self, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-        values, jac = self.system.evaluate(y, self.params(s))
-        full = np.concatenate([jac, self.patch[:, None, :]], axis=1)
-        rhs = np.concatenate([values, (np.einsum("bu,bu->b", y, self.patch) - 1.0)[:, None]], axis=1)
-        return _solve(full, rhs)
-
-    def velocity(self, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-        _, jac = self.system.evaluate(y, self.params(s))
-        full = np.concatenate([jac, self.patch[:, None, :]], axis=1)
-        ds = self.system.parameter_derivative(y) @ self.dp
-        return -_solve(full, np.concatenate([ds, np.zeros((len(y), 1))], axis=1))
-
-
-def _solve(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Batched solve; a singular matrix gives a NaN row instead of an exception."""
+def batched_solve(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Batched solve of (B, M, M) with right-hand sides (B, M, r); a singular matrix gives a
+    NaN row instead of an exception."""
     try:
-        return np.linalg.solve(matrices, rhs[..., None])[..., 0]
+        return np.linalg.solve(matrices, rhs)
     except np.linalg.LinAlgError:
         out = np.full_like(rhs, np.nan)
         for i in range(len(rhs)):
@@ -88,13 +79,39 @@ def _solve(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         return out
 
 
-def _rk4(hom: _Homotopy, y: np.ndarray, s: np.ndarray, step: np.ndarray) -> np.ndarray:
-    h = step[:, None]
-    k1 = hom.velocity(y, s)
-    k2 = hom.velocity(y + h / 2 * k1, s + step / 2)
-    k3 = hom.velocity(y + h / 2 * k2, s + step / 2)
-    k4 = hom.velocity(y + h * k3, s + step)
-    return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+def _to_patch(patch: np.ndarray, y: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A point y and its tangent v moved to the chart patch . y = 1 (the same projective curve)."""
+    scale = np.einsum("bu,bu->b", patch, y)[:, None]
+    slope = np.einsum("bu,bu->b", patch, v)[:, None]
+    return y / scale, v / scale - y * slope / scale**2
+
+
+def _hermite(y0, v0, y1, v1, d, h):
+    """The cubic through (0, y0, v0) and (d, y1, v1), evaluated at d + h (all per path)."""
+    t = (1.0 + h / d)[:, None]
+    dd = d[:, None]
+    t2, t3 = t * t, t * t * t
+    return (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * dd * v0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * dd * v1
+
+
+class _Homotopy:
+    """H(y, s) = [F(y; p(s)); a . y - 1] for a batch of paths with their own parameters and subsets."""
+
+    def __init__(self, system: QuadraticSystem, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray):
+        self.system, self.p0, self.dp, self.taut = system, p0, p1 - p0, taut
+
+    def newton(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray, patch: np.ndarray,
+               tangent: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """The Newton correction at (y, s) for paths ``idx`` (and the tangent dy/ds there)."""
+        taut = self.taut[idx]
+        values, jac = self.system.evaluate(y, self.p0[idx] + s[:, None] * self.dp[idx], taut)
+        full = np.concatenate([jac, patch[:, None, :]], axis=1)
+        rhs = [np.concatenate([values, (np.einsum("bu,bu->b", y, patch) - 1.0)[:, None]], axis=1)]
+        if tangent:
+            ds = self.system.parameter_derivative(y, self.dp[idx], taut)
+            rhs.append(np.concatenate([ds, np.zeros((len(y), 1))], axis=1))
+        out = batched_solve(full, np.stack(rhs, axis=-1))
+        return out[..., 0], (-out[..., 1] if tangent else None)
 
 
 def track(
@@ -103,13 +120,31 @@ def track(
     p0: np.ndarray,
     p1: np.ndarray,
     settings: TrackSettings = TrackSettings(),
+    taut: np.ndarray | None = None,
 ) -> PathEnds:
     """Follow every start root y (B, m + 1) of F(.; p0) to a root of F(.; p1); the endpoints
-    come back with unit norm."""
-    hom = _Homotopy(system, np.asarray(p0, complex), np.asarray(p1, complex))
+    come back with unit norm. ``p0``, ``p1`` are (n,) or per path (B, n); ``taut`` (B, n) gives
+    each path its subset of taut cables (default: the system's). BLAS runs single-threaded
+    here: its threads only contend on products this small."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _track(system, starts, p0, p1, settings, taut)
+
+
+def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray,
+           settings: TrackSettings, taut: np.ndarray | None) -> PathEnds:
     y = normalised(np.asarray(starts, complex))
-    count = len(y)
+    count, width = y.shape
+    n = system.n_cables
+    p0 = np.broadcast_to(np.asarray(p0, complex), (count, n))
+    p1 = np.broadcast_to(np.asarray(p1, complex), (count, n))
+    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (count, n))
+    hom = _Homotopy(system, p0, p1, taut)
+    every = np.arange(count)
     s = np.zeros(count)
+    with np.errstate(all="ignore"):
+        _, v = hom.newton(every, y, s, y.conj(), tangent=True)
+    y_prev, v_prev = np.zeros_like(y), np.zeros_like(y)
+    d_prev = np.zeros(count)  # s-distance to the previous point (0: no history yet)
     step = np.full(count, settings.initial_step)
     steps = np.zeros(count, dtype=int)
     active = np.ones(count, dtype=bool)
@@ -120,33 +155,46 @@ def track(
             break
         h = np.minimum(step[idx], 1.0 - s[idx])
         s_new = s[idx] + h
-        y[idx] = normalised(y[idx])
-        hom.patch = y[idx].conj()
+        patch = y[idx].conj()
+        history = d_prev[idx] > 0
         with np.errstate(all="ignore"):
-            guess = _rk4(hom, y[idx], s[idx], h)
-            scale = np.maximum(1.0, np.linalg.norm(guess, axis=1))
-            first = np.inf
-            for it in range(settings.corrector_iterations):
-                delta = hom.newton_step(guess, s_new)
-                guess = guess - delta
-                size = np.linalg.norm(delta, axis=1) / scale
-                first = size if it == 0 else first
-            ok = np.isfinite(size) & (first < settings.predictor_tolerance) & (size < settings.corrector_tolerance)
+            guess = y[idx] + h[:, None] * v[idx]
+            if history.any():
+                k = np.flatnonzero(history)
+                j = idx[k]
+                guess[k] = _hermite(y_prev[j], v_prev[j], y[j], v[j], d_prev[j], h[k])
+            delta, _ = hom.newton(idx, guess, s_new, patch)
+            guess = guess - delta
+            first = np.linalg.norm(delta, axis=1)
+            delta, tangent = hom.newton(idx, guess, s_new, patch, tangent=True)
+            guess = guess - delta
+            second = np.linalg.norm(delta, axis=1)
+            scale = np.linalg.norm(guess, axis=1)
+            first, second = first / scale, second / scale
+            ok = (np.isfinite(second) & np.isfinite(first) & (first < settings.predictor_tolerance)
+                  & ((second < settings.corrector_tolerance) | (second < settings.contraction * first)))
+            order = np.where(history, 4.0, 2.0)
             ratio = np.where(np.isfinite(first) & (first > 0), settings.predictor_tolerance / first, 0.0)
-            factor = np.clip(0.8 * ratio**0.2, 0.25, 2.0)
-        acc, rej = idx[ok], idx[~ok]
-        y[acc], s[acc] = guess[ok], np.where(s_new[ok] >= 1.0 - 1e-15, 1.0, s_new[ok])
-        steps[acc] += 1
+            factor = np.clip(0.8 * ratio ** (1.0 / order), 0.2, 3.0)
+        acc = idx[ok]
+        if acc.size:
+            new_patch = normalised(guess[ok]).conj()
+            y_prev[acc], v_prev[acc] = _to_patch(new_patch, y[acc], v[acc])
+            y[acc], v[acc] = _to_patch(new_patch, guess[ok], tangent[ok])
+            d_prev[acc] = h[ok]
+            s[acc] = np.where(s_new[ok] >= 1.0 - 1e-14, 1.0, s_new[ok])
+            steps[acc] += 1
         step[idx] = np.minimum(settings.max_step, h * np.where(ok, factor, np.minimum(factor, 0.5)))
         active[acc[s[acc] >= 1.0]] = False
+        rej = idx[~ok]
         too_small = rej[(step[rej] < settings.min_step) | (steps[rej] >= settings.max_steps)]
         failed[too_small], active[too_small] = True, False
     failed |= active
-    done = ~failed
+    done = np.flatnonzero(~failed)
     with np.errstate(all="ignore"):
-        ones = np.ones(int(done.sum()))
-        y[done] = normalised(y[done])
-        hom.patch = y[done].conj()
+        ones = np.ones(done.size)
         for _ in range(settings.final_iterations):
-            y[done] = y[done] - hom.newton_step(y[done], ones)
-    return PathEnds(normalised(y), done, steps, s)
+            y[done] = normalised(y[done])
+            delta, _ = hom.newton(done, y[done], ones, y[done].conj())
+            y[done] = y[done] - delta
+    return PathEnds(normalised(y), ~failed, steps, s)
