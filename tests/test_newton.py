@@ -1,6 +1,8 @@
 """The compiled Newton method against independent truth: the paper's exact equilibrium and the
 generated equilibria of every bundled robot (problem.poses), bounds kept, bad input refused."""
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -247,3 +249,22 @@ def test_bad_batches_are_refused(paper):
         solver.solve_many(np.ones((3, 4)), np.zeros((2, 1, 6)))
     with pytest.raises(ValueError, match="no start"):
         solver.solve(PAPER_LENGTHS, np.zeros((0, 6)))
+
+
+def test_threads_share_the_library_but_not_the_buffers(paper):
+    """The C call releases the GIL and keeps its state on the stack: solvers in four threads at
+    once give the answers of one thread alone."""
+    cases = generate_poses(paper, 8, seed=13)
+    lengths = np.array([case.lengths for case in cases])
+    start = deterministic_start(DKProblem(paper, lengths[0]))
+    expected = NewtonSolver(paper).solve_many(lengths, start)
+
+    def work(_):
+        solver = NewtonSolver(paper)
+        singles = [solver.solve(row, start).z for row in lengths]
+        return solver.solve_many(np.repeat(lengths, 50, axis=0), start).z[::50], np.array(singles)
+
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        for batch, singles in pool.map(work, range(8)):
+            np.testing.assert_array_equal(batch, expected.z)
+            np.testing.assert_array_equal(singles, expected.z)
