@@ -2,8 +2,8 @@
 
 For a pose q the balance W(q) f + w_g(q) = 0 is linear in the tensions, so the tensions are
 eliminated in closed form: f*(q) = argmin |W f + w_g| (normal equations, iterated Tikhonov, so
-statically indeterminate poses do not divide by zero and regular ones keep no bias). What remains is a problem in
-the 6 pose coordinates, solved by variable projection (Kaufman's form): the Newton step of the
+statically indeterminate poses do not divide by zero and regular ones keep no bias). What
+remains is a problem in the 6 pose coordinates, solved by variable projection (Kaufman's form): the Newton step of the
 full square system r(z) = 0 at z = [q, f*(q)] gives dq, then f is eliminated again at q + dq.
 The merit is the paper's Delta at [q, f*(q)]; steps are projected onto the pose bounds and
 halved until Delta decreases. A start ends at a root (Delta <= ftol), at a stalled line search or at
@@ -11,13 +11,18 @@ its iteration cap; a root whose tensions leave their bounds is another root of t
 not an answer. Starts and restarts are the shared policy of :mod:`methods.local`.
 
 Everything the loop needs at a trial point (projection, f*, Delta, the next Newton step) is one
-CasADi Function built from :func:`problem.model.casadi_model` and compiled by
-:mod:`problem.compiled`, so an iteration costs one ctypes call.
+CasADi Function built from :func:`problem.model.casadi_model` (:func:`step_function`). Its
+generated C code and a C loop doing the rest of the algorithm are compiled into one library
+(:mod:`methods.newton_loop`), so a whole solve, a batch (:meth:`NewtonSolver.solve_many`) or a
+tracked sequence (:meth:`NewtonSolver.track`) is one ctypes call. The Python loop calling the
+same Function once per trial point (:meth:`NewtonSolver.descend_reference`) stays as the
+reference the tests compare with, and as the fallback without a C compiler.
 
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the
 benchmarks: trusted lengths, caller-chosen starts (e.g. the previous answer), none of the
-per-call bookkeeping of ``Method.solve`` (which costs ~10x the solve itself; docs/performance.md).
+per-call bookkeeping of ``Method.solve`` (which costs several times the solve itself;
+docs/performance.md).
 """
 
 from __future__ import annotations
