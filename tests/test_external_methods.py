@@ -5,6 +5,7 @@ The Python example runs everywhere; the Octave example's tests need ``octave-cli
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import pickle
@@ -19,6 +20,10 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
+from benchmarks.executors.local import LocalExecutor
+from benchmarks.runner import method_entries, run_benchmark
+from benchmarks.storage import load_runs
+from benchmarks.suites import load_suite
 from methods import registry
 from methods.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError
 from methods.external_method import ANSWER_GRACE, robot_request
@@ -300,3 +305,18 @@ def test_the_cli_registers_method_files_and_refuses_a_bad_one(registered, tmp_pa
     assert main(["methods", "--method-file", str(bad)]) == 2
     expected = f"cdpr-bench methods: error: method file {bad}: field 'command' is missing"
     assert capsys.readouterr().err.strip() == expected
+
+
+def test_the_benchmark_records_a_crashed_program_and_goes_on(flaky, registered, tmp_path):
+    registered([PYTHON_LM])
+    suite = load_suite("quick")
+    suite = dataclasses.replace(suite, cases=suite.cases[:2])
+    entries = [dataclasses.replace(e, budget=dataclasses.replace(e.budget, max_iterations=7))
+               for e in method_entries(suite, ["flaky"], time_limit=10.0)]
+    entries += method_entries(suite, ["python-lm"], time_limit=10.0)
+    run_benchmark(suite, entries, tmp_path / "out", executor=LocalExecutor(1), progress=False, command=["test"])
+    rows = load_runs(tmp_path / "out").set_index(["method", "case_id"]).sort_index()
+    # both runs crashed: the second in a program started again after the first crash
+    assert rows.loc["flaky", "message"].str.contains("exited with code 3 before answering; stderr: flaky: giving").all()
+    python = rows.loc["python-lm"]
+    assert python["success"].all() and (python["solve_time"] <= python["wall_time"]).all()
