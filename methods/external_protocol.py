@@ -14,7 +14,7 @@ A program that crashed or was killed is started again by the next :meth:`Externa
 a pipe nobody reads (a chatty program would fill the pipe and stall); the part written during
 a failed request is quoted in the failure's message. The program runs in its own session (so
 Ctrl-C in a terminal reaches the benchmark, which decides) and, on Linux, is killed by the
-kernel when the process that started it dies.
+kernel when the process that started it dies. POSIX only (``select`` on pipes, process groups).
 """
 
 from __future__ import annotations
@@ -71,6 +71,15 @@ def _parent_death_hook() -> Any:
     return lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
+def _kill(process: subprocess.Popen) -> None:
+    """SIGKILL the process group of ``process`` (the program and whatever it started)."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:  # it has just ended by itself
+        pass
+    process.wait()
+
+
 def _stop(process: subprocess.Popen, stderr: IO[bytes]) -> None:
     """End ``process``: close its stdin (a well-behaved program exits on EOF), then SIGKILL its
     process group if it is still running after a moment."""
@@ -79,11 +88,7 @@ def _stop(process: subprocess.Popen, stderr: IO[bytes]) -> None:
             process.stdin.close()
             process.wait(timeout=1.0)
         except (OSError, subprocess.TimeoutExpired):
-            try:
-                os.killpg(process.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            process.wait()
+            _kill(process)
     for pipe in (process.stdin, process.stdout):
         try:
             pipe.close()
@@ -138,9 +143,9 @@ class ExternalProgram:
 
     def stop(self, kill: bool = False) -> None:
         """End the program if it runs (see :func:`_stop`); ``kill``: SIGKILL it right away."""
-        if kill and self.running:
+        if kill and self.running:  # not yet reaped, so its pid cannot belong to another group
             assert self._process is not None
-            os.killpg(self._process.pid, signal.SIGKILL)
+            _kill(self._process)
         if self._finalizer is not None:
             self._finalizer()
         self._process, self._stderr, self._finalizer = None, None, None
