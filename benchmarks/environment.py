@@ -11,7 +11,20 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-PACKAGES = ("cdpr-bench", "numpy", "scipy", "casadi", "pygad", "cvxpy", "pandas", "pyarrow", "matplotlib", "tqdm", "dask", "distributed")
+PACKAGES = (
+    "cdpr-bench",
+    "numpy",
+    "scipy",
+    "casadi",
+    "pygad",
+    "cvxpy",
+    "pandas",
+    "pyarrow",
+    "matplotlib",
+    "tqdm",
+    "dask",
+    "distributed",
+)
 
 
 def package_versions() -> dict[str, str]:
@@ -40,7 +53,9 @@ def git_commit(folder: Path | None = None) -> str:
     where = folder or Path(__file__).resolve().parent
 
     def git(*args: str) -> str:
-        return subprocess.run(["git", *args], cwd=where, capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", *args], cwd=where, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
 
     try:
         commit = git("rev-parse", "HEAD")

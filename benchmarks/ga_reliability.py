@@ -120,14 +120,20 @@ def main(argv: list[str] | None = None) -> int:
     from problem.errors import CdprError
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--method", action="append", dest="methods", help="method spec (repeatable); default paper-ga and pygad")
+    parser.add_argument(
+        "--method", action="append", dest="methods", help="method spec (repeatable); default paper-ga and pygad"
+    )
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 (default 10)")
     parser.add_argument("--max-generations", type=int, default=20000)
     parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help="safety net of one run, s")
-    parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new results/ga-reliability-*)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="results folder (default: a new results/ga-reliability-*)"
+    )
     parser.add_argument("--resume", action="store_true", help="continue the runs of --out")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1, so that times compare)")
-    parser.add_argument("--summarise-only", action="store_true", help="only rebuild summary.json from the rows in --out")
+    parser.add_argument(
+        "--summarise-only", action="store_true", help="only rebuild summary.json from the rows in --out"
+    )
     args = parser.parse_args(argv)
     try:
         if args.summarise_only:
@@ -138,11 +144,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.seeds < 1 or args.max_generations < 1:
             raise CdprError("--seeds and --max-generations must be >= 1")
         check_budget_overrides(None, args.time_limit)
-        entries = reliability_entries(list(args.methods or DEFAULT_METHODS), args.seeds, args.max_generations,
-                                      args.time_limit)
+        entries = reliability_entries(
+            list(args.methods or DEFAULT_METHODS), args.seeds, args.max_generations, args.time_limit
+        )
         folder = run_benchmark(
-            paper_suite(), entries, args.out or default_out_folder("ga-reliability"), executor=LocalExecutor(args.jobs),
-            resume=args.resume, command=["python3", "-m", "benchmarks.ga_reliability", *(argv or sys.argv[1:])],
+            paper_suite(),
+            entries,
+            args.out or default_out_folder("ga-reliability"),
+            executor=LocalExecutor(args.jobs),
+            resume=args.resume,
+            command=["python3", "-m", "benchmarks.ga_reliability", *(argv or sys.argv[1:])],
         )
         write_summary(folder)
     except CdprError as exc:

@@ -295,7 +295,9 @@ def _inside_main_guard(line: int, tree: ast.Module) -> bool:
     for node in tree.body:
         test = node.test if isinstance(node, ast.If) else None
         guard = (
-            isinstance(test, ast.Compare) and isinstance(test.left, ast.Name) and test.left.id == "__name__"
+            isinstance(test, ast.Compare)
+            and isinstance(test.left, ast.Name)
+            and test.left.id == "__name__"
             and any(isinstance(c, ast.Constant) and c.value == "__main__" for c in test.comparators)
         )
         if guard and node.lineno <= line <= (node.end_lineno or node.lineno):
@@ -311,7 +313,7 @@ def check_main_guard() -> None:
     every one of them. Checked before anything is created: inside such a process, and in a main
     script whose top-level statement running now lies outside the guard.
     """
-    message = "a script that starts a benchmark must do it under `if __name__ == \"__main__\":`"
+    message = 'a script that starts a benchmark must do it under `if __name__ == "__main__":`'
     if multiprocessing.parent_process() is not None:
         raise ResultsError(f"a benchmark was started inside a worker process: {message}")
     main = sys.modules.get("__main__")

@@ -44,12 +44,20 @@ def measure_scaling(
             for n_cases in cases:
                 subset = dataclasses.replace(suite, cases=suite.cases[:n_cases])
                 entries = method_entries(subset, [method], repeats=1)
-                entries = [dataclasses.replace(e, budget=dataclasses.replace(e.budget, max_iterations=max_iterations)) for e in entries]
+                entries = [
+                    dataclasses.replace(e, budget=dataclasses.replace(e.budget, max_iterations=max_iterations))
+                    for e in entries
+                ]
                 executor = make_executor(kind, jobs=count) if kind == "local" else make_executor(kind, workers=count)
                 with tempfile.TemporaryDirectory() as scratch:
                     start = time.perf_counter()
                     run_benchmark(
-                        subset, entries, Path(scratch) / "out", executor=executor, progress=False, command=["scaling"],
+                        subset,
+                        entries,
+                        Path(scratch) / "out",
+                        executor=executor,
+                        progress=False,
+                        command=["scaling"],
                         label_equilibria=False,  # labelling in the main process would distort the wall time
                     )
                     wall = time.perf_counter() - start
@@ -61,6 +69,9 @@ def record_scaling(folder: str | Path, rows: list[dict[str, Any]], method: str, 
     """Store the measurement in ``folder``'s meta.json (key ``scaling``)."""
     meta = read_meta(folder)
     meta["scaling"] = dict(
-        method=method, max_iterations=max_iterations, measured=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"), rows=rows
+        method=method,
+        max_iterations=max_iterations,
+        measured=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        rows=rows,
     )
     write_meta(folder, meta)

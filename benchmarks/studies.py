@@ -54,17 +54,23 @@ class Study:
 
 STUDIES = {
     "population": Study(
-        "population", "population", (20, 100, 200, 500, 2000),
+        "population",
+        "population",
+        (20, 100, 200, 500, 2000),
         "IV.A: with 20 chromosomes the GA failed to converge; 200 produced good solutions; "
         "larger populations converged more slowly.",
     ),
     "mutation": Study(
-        "mutation", "pm", (0.05, 0.1, 0.2, 0.3, 0.5),
+        "mutation",
+        "pm",
+        (0.05, 0.1, 0.2, 0.3, 0.5),
         "IV.C: pm = 0.2 gave a better solution than pm = 0.1 but needed more iterations; "
         "with higher pm the GA failed to converge.",
     ),
     "crossover": Study(
-        "crossover", "crossover", ("orientation-block", "split-after-6"),
+        "crossover",
+        "crossover",
+        ("orientation-block", "split-after-6"),
         "IV.B: swapping the first six genes with the last four ('split-after-6') lost variety and "
         "failed to converge to a good solution: best 450.6 vs average 393.8 fitness after 4000 iterations.",
     ),
@@ -84,7 +90,9 @@ def study_suite(robot: Robot, random_cases: int) -> Suite:
     return Suite(f"study-cases-{random_cases}", robot, cases, digest, {}, MethodBudget())
 
 
-def study_entries(study: Study, seeds: int, max_generations: int, time_limit: float, observe_at: int) -> list[MethodEntry]:
+def study_entries(
+    study: Study, seeds: int, max_generations: int, time_limit: float, observe_at: int
+) -> list[MethodEntry]:
     """One grid point per value of the study's parameter, all with the seeds 0..seeds-1."""
     from methods.paper_ga import PaperGA
 
@@ -92,8 +100,9 @@ def study_entries(study: Study, seeds: int, max_generations: int, time_limit: fl
     from .runner import MethodEntry, check_entries
     from .suites import MethodBudget
 
-    budget = MethodBudget(repeats=seeds, max_iterations=max_generations, time_limit=time_limit,
-                          params={"observe_at": observe_at})
+    budget = MethodBudget(
+        repeats=seeds, max_iterations=max_generations, time_limit=time_limit, params={"observe_at": observe_at}
+    )
     entries = [
         MethodEntry(PaperGA.name, ObservedGA, budget, variant={study.parameter: value}, seeds=tuple(range(seeds)))
         for value in study.values
@@ -164,6 +173,11 @@ def run_study(
     entries = study_entries(study, seeds, max_generations, time_limit, observe_at)
     folder = Path(out) if out is not None else default_out_folder(f"study-{name}")
     return run_benchmark(
-        suite, entries, folder, executor=executor or LocalExecutor(1), resume=resume, progress=progress,
+        suite,
+        entries,
+        folder,
+        executor=executor or LocalExecutor(1),
+        resume=resume,
+        progress=progress,
         command=command,
     )

@@ -59,23 +59,28 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
         converged = group[group["converged"]]
         observed = group[np.isfinite(group["mean_fitness_observed"].astype(float))]
         ratio = (observed["mean_fitness_observed"] / observed["best_fitness_observed"]).astype(float)
-        rows.append({
-            group["parameter"].iloc[0]: value,
-            "converged (Delta < 1e-4)": _rate(group["converged"]),
-            f"accurate ({POSITION_TOLERANCE:g} m, {ORIENTATION_TOLERANCE:g} rad)": _rate(group["accurate"]),
-            "generations to converge": median_iqr(converged["generations"], "{:.0f}"),
-            "time to converge (s)": median_iqr(converged["wall_time"], "{:.2f}"),
-            "position error when converged (m)": median_iqr(converged["position_error"], "{:.2g}"),
-            "final Delta": median_iqr(group["delta"]),
-            "position error (m)": median_iqr(group["position_error"], "{:.2g}"),
-            "wall time per run (s)": median_iqr(group["wall_time"], "{:.2f}"),
-            "ms per generation": f"{group['ms_per_generation'].median():.3f}",
-            "best / mean fitness at the observed generation": (
-                f"{observed['best_fitness_observed'].median():.4g} / {observed['mean_fitness_observed'].median():.4g} "
-                f"(mean/best {ratio.median():.2f})" if len(observed) else "-"
-            ),
-            "converged per case": _per_case(group),
-        })
+        rows.append(
+            {
+                group["parameter"].iloc[0]: value,
+                "converged (Delta < 1e-4)": _rate(group["converged"]),
+                f"accurate ({POSITION_TOLERANCE:g} m, {ORIENTATION_TOLERANCE:g} rad)": _rate(group["accurate"]),
+                "generations to converge": median_iqr(converged["generations"], "{:.0f}"),
+                "time to converge (s)": median_iqr(converged["wall_time"], "{:.2f}"),
+                "position error when converged (m)": median_iqr(converged["position_error"], "{:.2g}"),
+                "final Delta": median_iqr(group["delta"]),
+                "position error (m)": median_iqr(group["position_error"], "{:.2g}"),
+                "wall time per run (s)": median_iqr(group["wall_time"], "{:.2f}"),
+                "ms per generation": f"{group['ms_per_generation'].median():.3f}",
+                "best / mean fitness at the observed generation": (
+                    f"{observed['best_fitness_observed'].median():.4g} / "
+                    f"{observed['mean_fitness_observed'].median():.4g} "
+                    f"(mean/best {ratio.median():.2f})"
+                    if len(observed)
+                    else "-"
+                ),
+                "converged per case": _per_case(group),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -123,24 +128,26 @@ def study_runs(runs: pd.DataFrame, name: str) -> pd.DataFrame:
     study = STUDIES[name]
     observed = np.array([read_observation(m) for m in runs["message"]], dtype=float).reshape(-1, 3)
     iterations = runs["iterations"].astype(float)
-    return pd.DataFrame({
-        "study": name,
-        "parameter": study.parameter,
-        "value": [json.loads(p).get(study.parameter) if p else None for p in runs["params"]],
-        "case_id": runs["case_id"],
-        "seed": runs["seed"],
-        "status": runs["status"],
-        "converged": runs["converged"].astype(bool),
-        "accurate": runs["success"].astype(bool),
-        "generations": iterations,
-        "delta": runs["delta"].astype(float),
-        "position_error": runs["position_error"].astype(float),
-        "wall_time": runs["wall_time"].astype(float),
-        "ms_per_generation": 1e3 * runs["wall_time"].astype(float) / iterations.clip(lower=1),
-        "observed_generation": observed[:, 0],
-        "best_fitness_observed": observed[:, 1],
-        "mean_fitness_observed": observed[:, 2],
-    })
+    return pd.DataFrame(
+        {
+            "study": name,
+            "parameter": study.parameter,
+            "value": [json.loads(p).get(study.parameter) if p else None for p in runs["params"]],
+            "case_id": runs["case_id"],
+            "seed": runs["seed"],
+            "status": runs["status"],
+            "converged": runs["converged"].astype(bool),
+            "accurate": runs["success"].astype(bool),
+            "generations": iterations,
+            "delta": runs["delta"].astype(float),
+            "position_error": runs["position_error"].astype(float),
+            "wall_time": runs["wall_time"].astype(float),
+            "ms_per_generation": 1e3 * runs["wall_time"].astype(float) / iterations.clip(lower=1),
+            "observed_generation": observed[:, 0],
+            "best_fitness_observed": observed[:, 1],
+            "mean_fitness_observed": observed[:, 2],
+        }
+    )
 
 
 def write_study_tables(folder: str | Path, name: str, command: str) -> Path:

@@ -13,7 +13,23 @@ def test_poses_writes_the_contract_columns(tmp_path, paper):
     out = tmp_path / "p.csv"
     assert main(["poses", "--count", "20", "--seed", "7", "--out", str(out)]) == 0
     header = out.read_text().splitlines()[0].split(",")
-    assert header[: len(case_columns(4))] == ["case_id", "l1", "l2", "l3", "l4", "x", "y", "z", "theta", "phi", "psi", "f1", "f2", "f3", "f4"]
+    assert header[: len(case_columns(4))] == [
+        "case_id",
+        "l1",
+        "l2",
+        "l3",
+        "l4",
+        "x",
+        "y",
+        "z",
+        "theta",
+        "phi",
+        "psi",
+        "f1",
+        "f2",
+        "f3",
+        "f4",
+    ]
     assert len(read_cases(out, paper)) == 20
 
 
@@ -26,7 +42,7 @@ def test_poses_for_another_robot(tmp_path):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--count", "-3", "--seed", "1"], "count must be a non-negative integer"),
+        (["--count", "-3", "--seed", "1"], "count must be an integer from 0 to"),
         (["--count", "2", "--seed", "1", "--robot", "missing.toml"], "robot file 'missing.toml' does not exist"),
     ],
 )
@@ -37,5 +53,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
 
 
 def test_console_script_help_lists_the_commands():
-    result = subprocess.run([sys.executable, "-m", "benchmarks.cli", "--help"], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "benchmarks.cli", "--help"], capture_output=True, text=True, check=True
+    )
     assert "poses" in result.stdout

@@ -71,7 +71,6 @@ def test_only_a_worker_busy_with_a_quick_method_gets_a_second_run(small_suite):
     assert list(queue) == pending[1:]
 
 
-
 def test_a_worker_caps_every_thread_pool_at_one(monkeypatch):
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         monkeypatch.setenv(name, "2")  # restored after the test, as are the pools below

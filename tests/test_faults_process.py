@@ -80,8 +80,13 @@ def _environment() -> dict[str, str]:
 
 def _start(script: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, str(script), *args], cwd=ROOT, start_new_session=True, env=_environment(),
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        [sys.executable, str(script), *args],
+        cwd=ROOT,
+        start_new_session=True,
+        env=_environment(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
 
@@ -141,10 +146,23 @@ def _cli(*args: str) -> list[str]:
 def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path):
     out = tmp_path / "out"
     # paper-ga's runs stop at the 2 s time limit (the file suite's budget sets no generation cap)
-    argv = _cli("run", "--suite", str(_suite_file(tmp_path, 3)), "--methods", "paper-ga", "--repeats", "30",
-                "--time-limit", "2", "--no-progress", "--out", str(out))
-    runner = subprocess.Popen(argv, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True)
+    argv = _cli(
+        "run",
+        "--suite",
+        str(_suite_file(tmp_path, 3)),
+        "--methods",
+        "paper-ga",
+        "--repeats",
+        "30",
+        "--time-limit",
+        "2",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
+    runner = subprocess.Popen(
+        argv, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         assert _wait_until(lambda: _rows(out / "runs.csv") >= 1 or runner.poll() is not None, 120)
         assert runner.poll() is None
@@ -168,8 +186,9 @@ def test_two_runs_into_one_new_folder_never_share_it(tmp_path):
     out = tmp_path / "shared"
     suite = str(_suite_file(tmp_path, 1))
     argv = _cli("run", "--suite", suite, "--methods", "scipy-lsq", "--repeats", "2", "--no-progress", "--out", str(out))
-    runs = [subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            for _ in range(2)]
+    runs = [
+        subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     results = [(run.wait(timeout=180), run.stderr.read()) for run in runs]
     assert sorted(code for code, _ in results) == [0, 2], results
     refused = next(err for code, err in results if code == 2)
@@ -245,17 +264,21 @@ def test_resuming_a_finished_folder_says_there_was_nothing_left_to_do(tmp_path, 
 def test_a_script_without_the_main_guard_is_refused_before_any_run(tmp_path):
     out = tmp_path / "out"
     script = tmp_path / "unguarded.py"
-    script.write_text(textwrap.dedent(f"""
+    script.write_text(
+        textwrap.dedent(f"""
         from benchmarks.runner import run_suite
         run_suite({str(_suite_file(tmp_path, 1))!r}, methods=["scipy-lsq"], out={str(out)!r}, progress=False)
-    """))
-    done = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=_environment(), capture_output=True,
-                          text=True, timeout=120)
+    """)
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)], cwd=ROOT, env=_environment(), capture_output=True, text=True, timeout=120
+    )
     assert done.returncode != 0
-    assert "must do it under `if __name__ == \"__main__\":`" in done.stderr and "line 3" in done.stderr
+    assert 'must do it under `if __name__ == "__main__":`' in done.stderr and "line 3" in done.stderr
     assert not out.exists()
     guarded = tmp_path / "guarded.py"
-    guarded.write_text(textwrap.dedent(f"""
+    guarded.write_text(
+        textwrap.dedent(f"""
         from benchmarks.runner import run_suite
 
         def main():
@@ -263,8 +286,10 @@ def test_a_script_without_the_main_guard_is_refused_before_any_run(tmp_path):
 
         if __name__ == "__main__":
             main()
-    """))
-    done = subprocess.run([sys.executable, str(guarded)], cwd=ROOT, env=_environment(), capture_output=True,
-                          text=True, timeout=120)
+    """)
+    )
+    done = subprocess.run(
+        [sys.executable, str(guarded)], cwd=ROOT, env=_environment(), capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert len(load_runs(out)) == 1

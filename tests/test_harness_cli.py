@@ -91,7 +91,12 @@ def test_an_existing_output_folder_is_not_overwritten(tmp_path, capsys):
 def test_run_writes_rows_meta_and_report(tmp_path, capsys):
     suite = _write(tmp_path / "three.csv", _quick_rows()[:4])
     out = tmp_path / "out"
-    assert main(["run", "--suite", str(suite), "--methods", "scipy-lsq", "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            ["run", "--suite", str(suite), "--methods", "scipy-lsq", "--jobs", "1", "--out", str(out), "--no-progress"]
+        )
+        == 0
+    )
     runs = load_runs(out)
     assert len(runs) == 3 and set(runs["method"]) == {"scipy-lsq"}
     paper = runs[runs["case_id"] == "paper"].iloc[0]

@@ -24,19 +24,30 @@ pytest_plugins = ["tests.harness_fixtures"]
 
 def _runs(rows):
     columns = [
-        "case_id", "method", "status", "success", "converged", "wall_time", "position_error", "delta", "iterations", "nfev",
+        "case_id",
+        "method",
+        "status",
+        "success",
+        "converged",
+        "wall_time",
+        "position_error",
+        "delta",
+        "iterations",
+        "nfev",
     ]
     return pd.DataFrame(rows, columns=columns)
 
 
-RUNS = _runs([
-    ("A", "fast", "converged", True, True, 1.0, 1e-9, 1e-20, 5, 10),
-    ("A", "slow", "converged", True, True, 2.0, 1e-9, 1e-20, 7, 30),
-    ("B", "fast", "converged", False, True, 0.5, 5e-3, 5e-5, 9, 50),
-    ("B", "slow", "converged", True, True, 3.0, 1e-9, 1e-20, 11, 70),
-    ("C", "fast", "timeout", False, False, 0.1, math.nan, math.inf, 1, 1),
-    ("C", "slow", "time-limit", False, False, 9.0, 1.0, 1.0, 20, 90),
-])
+RUNS = _runs(
+    [
+        ("A", "fast", "converged", True, True, 1.0, 1e-9, 1e-20, 5, 10),
+        ("A", "slow", "converged", True, True, 2.0, 1e-9, 1e-20, 7, 30),
+        ("B", "fast", "converged", False, True, 0.5, 5e-3, 5e-5, 9, 50),
+        ("B", "slow", "converged", True, True, 3.0, 1e-9, 1e-20, 11, 70),
+        ("C", "fast", "timeout", False, False, 0.1, math.nan, math.inf, 1, 1),
+        ("C", "slow", "time-limit", False, False, 9.0, 1.0, 1.0, 20, 90),
+    ]
+)
 
 
 def test_performance_ratios_put_failures_at_infinity():

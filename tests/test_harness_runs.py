@@ -16,7 +16,7 @@ from benchmarks.records import RECORD_COLUMNS
 from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.seeds import run_seed
-from benchmarks.storage import ResultsError, load_runs
+from benchmarks.storage import ResultsError
 from benchmarks.worker import execute
 from problem import model, scoring
 from tests.toy_methods import TIME_LIMIT, Midpoint
@@ -54,7 +54,9 @@ def test_honest_rows_are_complete_and_scored_against_the_truth(broken_run, small
         history = np.array(json.loads(row["history"]))
         assert history[-1, 2] == pytest.approx(row["delta"]) and np.all(np.diff(history[:, 2]) <= 0)
         assert row["nfev"] == history[-1, 1] == 3 * Midpoint.params["points"].default
-        assert row["success"] == bool(row["feasible"] and row["position_error"] <= 1e-3 and row["orientation_error"] <= 1e-3)
+        assert row["success"] == bool(
+            row["feasible"] and row["position_error"] <= 1e-3 and row["orientation_error"] <= 1e-3
+        )
         assert row["stable"] == scoring.stability(small_suite.robot, z).stable
 
 

@@ -19,7 +19,7 @@ from problem.robot import load_robot
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "studies"
 #: columns that differ between two runs of the same study (clock, machine, compiled-kernel timing)
-TIMING = ["wall_time", "setup_time", "host"]
+TIMING = ["wall_time", "setup_time", "solve_time", "host"]
 
 
 def _rows(folder):
@@ -49,7 +49,9 @@ def test_a_study_runs_every_setting_case_and_seed_and_reproduces(tmp_path):
 def test_a_committed_study_row_is_reproduced():
     """The mutation study's pm = 0.3 run on the paper case with seed 7 (results/studies)."""
     with open(COMMITTED / "mutation-runs.csv", newline="") as handle:
-        committed = next(r for r in csv.DictReader(handle) if (r["value"], r["case_id"], r["seed"]) == ("0.3", "paper", "7"))
+        committed = next(
+            r for r in csv.DictReader(handle) if (r["value"], r["case_id"], r["seed"]) == ("0.3", "paper", "7")
+        )
     entries = [e for e in study_entries(STUDIES["mutation"], 8, 6000, 60.0, 4000) if e.variant == {"pm": 0.3}]
     spec = next(s for s in plan_runs(study_suite(load_robot("paper"), 0), entries) if s.repeat == 7)
     row = execute(spec)
@@ -81,13 +83,22 @@ def test_unknown_study_is_an_error(tmp_path):
 
 
 def test_summary_counts_successes_per_setting():
-    runs = pd.DataFrame({
-        "parameter": "pm", "value": [0.1, 0.1, 0.2, 0.2], "case_id": "paper",
-        "converged": [True, False, False, False], "accurate": [True, False, False, True],
-        "generations": [100, 500, 500, 500], "delta": [5e-5, 1e-3, 2e-3, 3e-3], "position_error": [1e-4] * 4,
-        "wall_time": [1.0] * 4, "ms_per_generation": [0.3] * 4,
-        "best_fitness_observed": [400.0] * 4, "mean_fitness_observed": [200.0] * 4,
-    })
+    runs = pd.DataFrame(
+        {
+            "parameter": "pm",
+            "value": [0.1, 0.1, 0.2, 0.2],
+            "case_id": "paper",
+            "converged": [True, False, False, False],
+            "accurate": [True, False, False, True],
+            "generations": [100, 500, 500, 500],
+            "delta": [5e-5, 1e-3, 2e-3, 3e-3],
+            "position_error": [1e-4] * 4,
+            "wall_time": [1.0] * 4,
+            "ms_per_generation": [0.3] * 4,
+            "best_fitness_observed": [400.0] * 4,
+            "mean_fitness_observed": [200.0] * 4,
+        }
+    )
     table = summary_table(runs)
     assert list(table["pm"]) == [0.1, 0.2]
     assert table["converged (Delta < 1e-4)"][0].startswith("1/2 (50 %")

@@ -8,7 +8,10 @@ import argparse
 def add_method_file_argument(parser: argparse.ArgumentParser) -> None:
     """``--method-file FILE.toml`` (repeatable): external methods to register before the command runs."""
     parser.add_argument(
-        "--method-file", action="append", default=[], metavar="FILE.toml",
+        "--method-file",
+        action="append",
+        default=[],
+        metavar="FILE.toml",
         help="register the external method a TOML method file declares (repeatable; see docs/adding-a-method.md)",
     )
 

@@ -13,13 +13,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, required=True, help="random seed (same seed, same file)")
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
     parser.add_argument("--out", required=True, help="output CSV path")
-    parser.add_argument("--tension-margin", type=float, default=0.01, help="fraction of the tension range kept clear of the limits")
     parser.add_argument(
-        "--slack", action="store_true",
+        "--tension-margin", type=float, default=0.01, help="fraction of the tension range kept clear of the limits"
+    )
+    parser.add_argument(
+        "--slack",
+        action="store_true",
         help="cases whose equilibrium has one slack cable (f = 0), cycling through the cables (problem/slack.py)",
     )
     parser.add_argument(
-        "--mark-ambiguous", action="store_true",
+        "--mark-ambiguous",
+        action="store_true",
         help="add a column 'ambiguous': more than one stable, feasible, in-bounds equilibrium (all-solutions oracle)",
     )
 

@@ -19,21 +19,51 @@ HELP = "run a benchmark suite with the chosen methods and write the results and 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--suite", default="quick", help="quick (default), standard, or a case CSV written by 'cdpr-bench poses'")
-    parser.add_argument("--methods", default=None, help="comma-separated method names (default: all; see 'cdpr-bench methods')")
-    parser.add_argument("--repeats", type=int, default=None, help="runs (seeds) per case and method, overriding the suite's budgets")
-    parser.add_argument("--jobs", type=int, default=None, help=f"parallel worker processes (default: all cores, here {default_jobs()})")
-    parser.add_argument("--time-limit", type=float, default=None, help="wall-time limit of one run in seconds, overriding the suite's budgets")
-    parser.add_argument("--out", default=None, help="results folder (default: a new results/run-YYYYmmdd-HHMMSS)")
-    parser.add_argument("--resume", action="store_true", help="continue the runs of an existing --out folder, skipping completed ones")
-    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name for a --suite FILE.csv (default: paper)")
-    parser.add_argument("--executor", default="local", choices=EXECUTORS, help="local processes (default) or a Dask cluster")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="with --executor dask: address of a running Dask scheduler")
-    parser.add_argument("--workers", type=int, default=None, help="with --executor dask: workers of a loopback LocalCluster (default 2)")
-    parser.add_argument("--dashboard", action="store_true", help="with --executor dask: start the LocalCluster's dashboard (127.0.0.1:8787)")
     parser.add_argument(
-        "--security", default=None, metavar="FILE.yaml",
-        help="with --scheduler: Dask configuration file with the TLS settings (distributed.comm.tls) for a tls:// scheduler",
+        "--suite", default="quick", help="quick (default), standard, or a case CSV written by 'cdpr-bench poses'"
+    )
+    parser.add_argument(
+        "--methods", default=None, help="comma-separated method names (default: all; see 'cdpr-bench methods')"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=None, help="runs (seeds) per case and method, overriding the suite's budgets"
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=None, help=f"parallel worker processes (default: all cores, here {default_jobs()})"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help="wall-time limit of one run in seconds, overriding the suite's budgets",
+    )
+    parser.add_argument("--out", default=None, help="results folder (default: a new results/run-YYYYmmdd-HHMMSS)")
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the runs of an existing --out folder, skipping completed ones"
+    )
+    parser.add_argument(
+        "--robot", default=None, help="robot TOML file or bundled name for a --suite FILE.csv (default: paper)"
+    )
+    parser.add_argument(
+        "--executor", default="local", choices=EXECUTORS, help="local processes (default) or a Dask cluster"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="with --executor dask: address of a running Dask scheduler"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="with --executor dask: workers of a loopback LocalCluster (default 2)"
+    )
+    parser.add_argument(
+        "--dashboard",
+        action="store_true",
+        help="with --executor dask: start the LocalCluster's dashboard (127.0.0.1:8787)",
+    )
+    parser.add_argument(
+        "--security",
+        default=None,
+        metavar="FILE.yaml",
+        help="with --scheduler: Dask configuration file with the TLS settings (distributed.comm.tls) "
+        "for a tls:// scheduler",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_method_file_argument(parser)
@@ -69,8 +99,12 @@ def run(args: argparse.Namespace) -> int:
 
     register_method_files(args)
     executor = make_executor(
-        args.executor, jobs=args.jobs, scheduler=args.scheduler, workers=args.workers,
-        dashboard=args.dashboard, security=args.security,
+        args.executor,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        dashboard=args.dashboard,
+        security=args.security,
     )
     try:
         folder = run_suite(

@@ -22,11 +22,17 @@ DEFAULT_METHOD = "scipy-lsq"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)")
-    parser.add_argument("--method", default=DEFAULT_METHOD, help=f"method name (default {DEFAULT_METHOD}; see 'cdpr-bench methods')")
+    parser.add_argument(
+        "--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)"
+    )
+    parser.add_argument(
+        "--method", default=DEFAULT_METHOD, help=f"method name (default {DEFAULT_METHOD}; see 'cdpr-bench methods')"
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed of the run (default 0)")
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
-    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)")
+    parser.add_argument(
+        "--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)"
+    )
     parser.add_argument("--max-iterations", type=int, default=None, help="iteration cap (generations for GAs)")
     parser.add_argument("--time-limit", type=float, default=None, help="wall-time limit in seconds")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")

@@ -18,15 +18,21 @@ HELP = "rerun one of the paper's parameter studies of paper-ga with seeds; write
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("study", choices=tuple(STUDIES), help="which study of the paper's Section IV")
     parser.add_argument("--seeds", type=int, default=10, help="seeds per setting and case (default 10)")
-    parser.add_argument("--random-cases", type=int, default=2, help="seeded random poses after the paper case (default 2)")
+    parser.add_argument(
+        "--random-cases", type=int, default=2, help="seeded random poses after the paper case (default 2)"
+    )
     parser.add_argument("--max-generations", type=int, default=6000, help="generation cap of every run (default 6000)")
     parser.add_argument("--time-limit", type=float, default=60.0, help="wall-time limit of every run, s (default 60)")
-    parser.add_argument("--observe-at", type=int, default=4000,
-                        help="generation at which the population's fitness is recorded")
-    parser.add_argument("--out", default=None, help="results folder (default: a new results/study-NAME-YYYYmmdd-HHMMSS)")
+    parser.add_argument(
+        "--observe-at", type=int, default=4000, help="generation at which the population's fitness is recorded"
+    )
+    parser.add_argument(
+        "--out", default=None, help="results folder (default: a new results/study-NAME-YYYYmmdd-HHMMSS)"
+    )
     parser.add_argument("--resume", action="store_true", help="continue an interrupted study, skipping finished runs")
-    parser.add_argument("--jobs", type=int, default=1,
-                        help="worker processes (default 1, so that the runs' times compare)")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="worker processes (default 1, so that the runs' times compare)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -37,9 +43,17 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.study_tables import write_study_tables
 
     folder = run_study(
-        args.study, args.out, seeds=args.seeds, random_cases=args.random_cases, max_generations=args.max_generations,
-        time_limit=args.time_limit, observe_at=args.observe_at, resume=args.resume,
-        executor=LocalExecutor(args.jobs), progress=not args.no_progress, command=args.argv,
+        args.study,
+        args.out,
+        seeds=args.seeds,
+        random_cases=args.random_cases,
+        max_generations=args.max_generations,
+        time_limit=args.time_limit,
+        observe_at=args.observe_at,
+        resume=args.resume,
+        executor=LocalExecutor(args.jobs),
+        progress=not args.no_progress,
+        command=args.argv,
     )
     command = (
         f"cdpr-bench study {args.study} --seeds {args.seeds} --random-cases {args.random_cases} "

@@ -114,8 +114,12 @@ class DaskExecutor:
                 raise CdprError(f"cannot reach the Dask scheduler at {self.scheduler}: {exc}") from None
         with dask.config.set({"distributed.worker.daemon": False}):
             cluster = LocalCluster(
-                n_workers=self.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=DASHBOARD_ADDRESS if self.dashboard else None, silence_logs=logging.CRITICAL,
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=DASHBOARD_ADDRESS if self.dashboard else None,
+                silence_logs=logging.CRITICAL,
             )
         return Client(cluster), cluster
 
@@ -132,7 +136,9 @@ class DaskExecutor:
                 try:
                     yield future.result()
                 except Exception as exc:  # noqa: BLE001 - a lost Dask task is a recorded failure
-                    yield failure_row(futures[future], CRASHED, f"the Dask task failed: {type(exc).__name__}: {exc}", 0.0)
+                    yield failure_row(
+                        futures[future], CRASHED, f"the Dask task failed: {type(exc).__name__}: {exc}", 0.0
+                    )
         finally:
             client.close()
             if cluster is not None:

@@ -98,7 +98,9 @@ class IsolatedWorker:
             message = f"the worker process died (exit code {self.process.exitcode})"
             status = CRASHED
         elif time.monotonic() >= self.deadline:
-            message = f"killed: the run ignored its time limit of {spec.time_limit:g} s (and {self.kill_grace:g} s of grace)"
+            message = (
+                f"killed: the run ignored its time limit of {spec.time_limit:g} s (and {self.kill_grace:g} s of grace)"
+            )
             status = TIMEOUT
         else:
             return rows, False

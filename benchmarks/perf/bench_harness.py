@@ -75,7 +75,15 @@ def _steady_overhead(suite: Suite, out: Path) -> tuple[float, int, float]:
     """(harness seconds per run in the steady state, runs, wall seconds outside that state)."""
     clock = ArrivalClock(LocalExecutor(jobs=1))
     start = time.perf_counter()
-    folder = run_suite(suite, out=out, methods=["newton"], repeats=OVERHEAD_REPEATS, executor=clock, progress=False, command=["bench_harness"])
+    folder = run_suite(
+        suite,
+        out=out,
+        methods=["newton"],
+        repeats=OVERHEAD_REPEATS,
+        executor=clock,
+        progress=False,
+        command=["bench_harness"],
+    )
     wall = time.perf_counter() - start
     inside = _inside(load_runs(folder))  # rows in arrival order: runs.csv is appended as they come
     cycles = len(clock.arrivals) - 1
@@ -94,7 +102,9 @@ def quick(tmp_path_factory) -> tuple[Suite, float]:
 def test_harness_overhead_per_run(benchmark, tmp_path, quick):
     suite, labelling = quick
     per_run, runs, fixed = benchmark.pedantic(_steady_overhead, args=(suite, tmp_path / "overhead"), rounds=1)
-    benchmark.extra_info.update(figure="harness-overhead", overhead_per_run=per_run, runs=runs, fixed=fixed, labelling=labelling)
+    benchmark.extra_info.update(
+        figure="harness-overhead", overhead_per_run=per_run, runs=runs, fixed=fixed, labelling=labelling
+    )
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
@@ -106,5 +116,7 @@ def test_quick_suite_wall_time(benchmark, tmp_path, quick, jobs):
         rounds.append(_timed_suite(suite, tmp_path / f"jobs{jobs}-{len(rounds)}", jobs=jobs))
 
     benchmark.pedantic(one_round, rounds=SUITE_ROUNDS)
-    _, inside, runs, longest = zip(*rounds)
-    benchmark.extra_info.update(figure="quick-suite", jobs=jobs, runs=runs[0], inside=statistics.median(inside), longest=max(longest))
+    _, inside, runs, longest = zip(*rounds, strict=True)
+    benchmark.extra_info.update(
+        figure="quick-suite", jobs=jobs, runs=runs[0], inside=statistics.median(inside), longest=max(longest)
+    )

@@ -38,7 +38,7 @@ def method_order(runs: pd.DataFrame) -> list[str]:
 
 
 def median_iqr(values: pd.Series, fmt: str = "{:.3g}") -> str:
-    """"median [q1, q3]" of the finite values, or "-" when there are none."""
+    """ "median [q1, q3]" of the finite values, or "-" when there are none."""
     finite = values[np.isfinite(values.astype(float))]
     if finite.empty:
         return "-"

@@ -19,7 +19,7 @@ PANELS = (
 def build(runs: pd.DataFrame, meta: dict) -> Section:
     methods = method_order(runs)
     fig, axes = new_figure(11.0, 7.5, nrows=2, ncols=2)
-    for ax, (column, label) in zip(axes.ravel(), PANELS):
+    for ax, (column, label) in zip(axes.ravel(), PANELS, strict=True):
         data = []
         for method in methods:
             values = runs.loc[runs["method"] == method, column].astype(float).to_numpy()

@@ -32,7 +32,9 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         if not histories:
             continue
         nfev = np.concatenate([h[:, 1] for h in histories])
-        grid = np.geomspace(max(1.0, nfev[nfev > 0].min() if (nfev > 0).any() else 1.0), max(2.0, nfev.max()), GRID_POINTS)
+        grid = np.geomspace(
+            max(1.0, nfev[nfev > 0].min() if (nfev > 0).any() else 1.0), max(2.0, nfev.max()), GRID_POINTS
+        )
         values = best_delta_on_grid(histories, grid)
         enough = np.sum(np.isfinite(values), axis=0) >= max(1, len(histories) // 2)
         if not enough.any():

@@ -14,7 +14,11 @@ def environment_table(meta: dict) -> pd.DataFrame:
     suite = meta.get("suite", {})
     items = [
         ("command", " ".join(meta.get("command", []))),
-        ("suite", f"{suite.get('name')} ({suite.get('cases')} cases, robot {suite.get('robot')}, sha256 {suite.get('hash', '')[:16]})"),
+        (
+            "suite",
+            f"{suite.get('name')} ({suite.get('cases')} cases, robot {suite.get('robot')}, "
+            f"sha256 {suite.get('hash', '')[:16]})",
+        ),
         ("executor", json.dumps(meta.get("executor"))),
         ("started", meta.get("started")),
         ("finished", meta.get("finished")),
@@ -24,7 +28,9 @@ def environment_table(meta: dict) -> pd.DataFrame:
         ("OS", env.get("os")),
         ("host", env.get("host")),
     ]
-    items += [(f"budget: {name}", json.dumps(budget, sort_keys=True)) for name, budget in meta.get("methods", {}).items()]
+    items += [
+        (f"budget: {name}", json.dumps(budget, sort_keys=True)) for name, budget in meta.get("methods", {}).items()
+    ]
     items += [(f"package: {name}", version) for name, version in env.get("packages", {}).items()]
     return pd.DataFrame(items, columns=["item", "value"])
 

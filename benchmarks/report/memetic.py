@@ -24,18 +24,20 @@ def comparison_table(runs: pd.DataFrame) -> pd.DataFrame:
     for method in (PLAIN, MEMETIC):
         mine = runs[runs["method"] == method]
         hard = mine[mine["case_id"].isin(stalled)]
-        rows.append({
-            "method": method,
-            "runs": len(mine),
-            "success": f"{mine['success'].astype(bool).mean():.0%}",
-            f"success where {PLAIN} stalls ({len(stalled)} cases)": (
-                f"{int(hard['success'].astype(bool).sum())}/{len(hard)}" if len(hard) else "-"
-            ),
-            "generations": median_iqr(mine["iterations"], "{:.0f}"),
-            "wall time (s)": median_iqr(mine["wall_time"], "{:.3g}"),
-            "position error (m)": median_iqr(mine["position_error"], "{:.2g}"),
-            "Delta": median_iqr(mine["delta"]),
-        })
+        rows.append(
+            {
+                "method": method,
+                "runs": len(mine),
+                "success": f"{mine['success'].astype(bool).mean():.0%}",
+                f"success where {PLAIN} stalls ({len(stalled)} cases)": (
+                    f"{int(hard['success'].astype(bool).sum())}/{len(hard)}" if len(hard) else "-"
+                ),
+                "generations": median_iqr(mine["iterations"], "{:.0f}"),
+                "wall time (s)": median_iqr(mine["wall_time"], "{:.3g}"),
+                "position error (m)": median_iqr(mine["position_error"], "{:.2g}"),
+                "Delta": median_iqr(mine["delta"]),
+            }
+        )
     return pd.DataFrame(rows)
 
 

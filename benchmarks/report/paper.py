@@ -34,19 +34,23 @@ def paper_rows() -> list[dict]:
     rows = []
     for number, (z, reported) in enumerate(PAPER_ANSWERS, start=1):
         figures = scoring.score(robot, np.array(z), case.truth, case.lengths)
-        rows.append({
-            "source": f"paper, GA answer {number}",
-            "runs": 1,
-            "converged": "yes (reported)",
-            "success": "yes" if scoring.true_pose_reached(
-                figures["position_error"], figures["orientation_error"], figures["feasible"]
-            ) else "no",
-            "iterations": f"{PAPER_GENERATIONS} (reported run)" if number == 1 else "-",
-            "Delta": f"{reported:.2g} reported, {figures['delta']:.2g} recomputed",
-            "position error (m)": f"{figures['position_error']:.2g}",
-            "orientation error (rad)": f"{figures['orientation_error']:.2g}",
-            "wall time (s)": "-",
-        })
+        rows.append(
+            {
+                "source": f"paper, GA answer {number}",
+                "runs": 1,
+                "converged": "yes (reported)",
+                "success": "yes"
+                if scoring.true_pose_reached(
+                    figures["position_error"], figures["orientation_error"], figures["feasible"]
+                )
+                else "no",
+                "iterations": f"{PAPER_GENERATIONS} (reported run)" if number == 1 else "-",
+                "Delta": f"{reported:.2g} reported, {figures['delta']:.2g} recomputed",
+                "position error (m)": f"{figures['position_error']:.2g}",
+                "orientation error (rad)": f"{figures['orientation_error']:.2g}",
+                "wall time (s)": "-",
+            }
+        )
     return rows
 
 
@@ -61,17 +65,19 @@ def our_rows(runs: pd.DataFrame) -> list[dict]:
     rows = []
     for method in method_order(runs):
         mine = runs[runs["method"] == method]
-        rows.append({
-            "source": f"this run, {method}",
-            "runs": len(mine),
-            "converged": f"{int(mine['converged'].astype(bool).sum())}/{len(mine)}",
-            "success": f"{int(mine['success'].astype(bool).sum())}/{len(mine)}",
-            "iterations": _median(mine["iterations"], ".0f", " (median)"),
-            "Delta": _median(mine["delta"], ".2g", " (median)"),
-            "position error (m)": _median(mine["position_error"], ".2g"),
-            "orientation error (rad)": _median(mine["orientation_error"], ".2g"),
-            "wall time (s)": _median(mine["wall_time"], ".3g"),
-        })
+        rows.append(
+            {
+                "source": f"this run, {method}",
+                "runs": len(mine),
+                "converged": f"{int(mine['converged'].astype(bool).sum())}/{len(mine)}",
+                "success": f"{int(mine['success'].astype(bool).sum())}/{len(mine)}",
+                "iterations": _median(mine["iterations"], ".0f", " (median)"),
+                "Delta": _median(mine["delta"], ".2g", " (median)"),
+                "position error (m)": _median(mine["position_error"], ".2g"),
+                "orientation error (rad)": _median(mine["orientation_error"], ".2g"),
+                "wall time (s)": _median(mine["wall_time"], ".3g"),
+            }
+        )
     return rows
 
 

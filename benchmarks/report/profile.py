@@ -33,8 +33,11 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         r = np.sort(ratios[method].to_numpy())
         ax.step(taus, np.searchsorted(r, taus, side="right") / len(r), where="post", label=method)
     finish_share_axes(
-        ax, "tau (time relative to the fastest method on the case)", "fraction of cases with ratio <= tau",
-        "Performance profile on wall time (failures at infinity)", base=2,
+        ax,
+        "tau (time relative to the fastest method on the case)",
+        "fraction of cases with ratio <= tau",
+        "Performance profile on wall time (failures at infinity)",
+        base=2,
     )
     text = (
         f"Over {len(ratios)} cases. A case's time for a method is the median over its repeats of the "

@@ -25,6 +25,7 @@ code { background: #f4f4f4; padding: 0 0.2em; }
 
 def markdown_table(table: pd.DataFrame) -> str:
     """A pipe table (cells' "|" escaped)."""
+
     def cell(value: object) -> str:
         return str(value).replace("|", "\\|").replace("\n", " ")
 
@@ -64,10 +65,15 @@ def write_report(folder: Path, title: str, sections: list[Section]) -> dict[str,
             path.write_bytes(png)
             written[f"figure:{section.name}"] = path
             md += [f"![{section.title}](figures/{path.name})", ""]
-            body.append(f'<img alt="{html.escape(section.title)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">')
+            body.append(
+                f'<img alt="{html.escape(section.title)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
+            )
     written["markdown"] = folder / "report.md"
     written["markdown"].write_text("\n".join(md) + "\n")
     written["html"] = folder / "report.html"
-    page = f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title><style>{STYLE}</style></head>\n<body>\n"
+    page = (
+        f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{STYLE}</style></head>\n<body>\n"
+    )
     written["html"].write_text(page + "\n".join(body) + "\n</body></html>\n")
     return written

@@ -33,26 +33,32 @@ def slack_table(runs: pd.DataFrame) -> pd.DataFrame:
     for method in method_order(runs):
         mine = runs[runs["method"] == method]
         slack_f = pd.Series(
-            [json.loads(z)[6 + slack_cable_of(case)] if isinstance(z, str) and z else np.nan
-             for z, case in zip(mine["z"], mine["case_id"])],
+            [
+                json.loads(z)[6 + slack_cable_of(case)] if isinstance(z, str) and z else np.nan
+                for z, case in zip(mine["z"], mine["case_id"], strict=True)
+            ],
             dtype=float,
         )
-        rows.append({
-            "method": method,
-            "runs": len(mine),
-            "success (pose found)": f"{mine['success'].astype(bool).mean():.0%}",
-            "converged (own rule)": f"{mine['converged'].astype(bool).mean():.0%}",
-            "position error (m)": median_iqr(mine["position_error"], "{:.2g}"),
-            "tension error (N)": median_iqr(mine["tension_error"], "{:.2g}"),
-            "slack f (N)": median_iqr(slack_f, "{:.2g}"),
-            "Delta": median_iqr(mine["delta"]),
-            "statuses": ", ".join(f"{k} {v}" for k, v in mine["status"].value_counts().items()),
-        })
+        rows.append(
+            {
+                "method": method,
+                "runs": len(mine),
+                "success (pose found)": f"{mine['success'].astype(bool).mean():.0%}",
+                "converged (own rule)": f"{mine['converged'].astype(bool).mean():.0%}",
+                "position error (m)": median_iqr(mine["position_error"], "{:.2g}"),
+                "tension error (N)": median_iqr(mine["tension_error"], "{:.2g}"),
+                "slack f (N)": median_iqr(slack_f, "{:.2g}"),
+                "Delta": median_iqr(mine["delta"]),
+                "statuses": ", ".join(f"{k} {v}" for k, v in mine["status"].value_counts().items()),
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:
     slack_runs = runs[[slack_cable_of(str(case)) is not None for case in runs["case_id"]]]
     if slack_runs.empty:
-        return Section("slack", "Slack-cable cases", "This suite has no slack-cable cases (see `cdpr-bench poses --slack`).")
+        return Section(
+            "slack", "Slack-cable cases", "This suite has no slack-cable cases (see `cdpr-bench poses --slack`)."
+        )
     return Section("slack", "Slack-cable cases", TEXT, table=slack_table(slack_runs))
