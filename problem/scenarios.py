@@ -1,0 +1,251 @@
+"""Scenarios: families of test cases that stress a DK method in different ways.
+
+Every scenario returns :class:`problem.poses.Case` objects whose truth is an exact equilibrium of
+their lengths, built on the random generator of :mod:`problem.poses`; every random choice comes
+from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.random.SeedSequence``).
+
+* ``random``: :func:`problem.poses.generate_poses` as it is.
+* ``edge``: near the boundary of the static workspace, where a cable is about to go slack: the
+  smallest tension is at most 5 % of the even share m g / n. Drawn from the whole position box
+  (not only the robot's ``[sampling]`` box) with no tension margin, keeping the poses that qualify.
+* ``ill-conditioned``: the condition number of the DK Jacobian (of the residual with respect to
+  z, at the truth, in SI units) in the top decile of a pool of ten times as many random poses.
+* ``ambiguous``: lengths with at least two stable, feasible, in-bounds equilibria (slack ones
+  included) by the all-equilibria oracle (:mod:`problem.equilibria`), clearly distinct and
+  clearly loaded (:func:`clearly_ambiguous`). Random poses of the whole
+  bounds box give the lengths, each length scaled by a factor in [0.8, 1.2] (so the lengths need
+  not come from any one pose); the truth is the equilibrium of lowest potential energy (its slack
+  cables, if any, with tension 0). Robots the oracle does not cover raise its
+  ``UnsupportedRobotError``.
+* ``slack``: :func:`problem.slack.generate_slack_cases` (one slack cable per case).
+* ``noisy``: a random case whose lengths get encoder noise, normal with sigma 0.1 mm or 1 mm
+  (alternating); the truth is the equilibrium of the noisy lengths reached from the noise-free pose
+  (the one nearest to it), and the case keeps the noise-free truth as ``nominal``, so the error of
+  an answer against it (the sensitivity of the pose to the noise) can be reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from . import model, scoring
+from .dk import validate_lengths
+from .equilibria import Equilibrium, EquilibriumSet, all_equilibria
+from .errors import CdprError, PoseGenerationError
+from .poses import Case, generate_poses
+from .robot import Robot
+from .slack import generate_slack_cases
+
+#: scenario names, in the order ``cdpr-bench poses --scenario`` lists them
+SCENARIOS = ("random", "edge", "ill-conditioned", "ambiguous", "slack", "noisy")
+#: an edge case's smallest tension is at most this fraction of m g / n
+EDGE_TENSION_FRACTION = 0.05
+#: ill-conditioned cases are the top (1 - this) of a pool POOL_FACTOR times their count
+ILL_CONDITIONED_QUANTILE = 0.9
+POOL_FACTOR = 10
+#: encoder noise of the noisy scenario, standard deviations in m (cases alternate between them)
+NOISE_SIGMAS = (1e-4, 1e-3)
+#: the ambiguous scenario scales each length of a random pose by a factor in this range
+AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
+#: candidates the ambiguous scenario tries per requested case before giving up
+AMBIGUOUS_CANDIDATES_PER_CASE = 400
+#: pools of the edge scenario are drawn this many times the missing count at a time; edge and
+#: noisy draw at most POOL_ROUNDS pools
+EDGE_BATCH_FACTOR = 4
+POOL_ROUNDS = 10
+#: a noisy truth must solve its lengths to this residual (m and N)
+NOISY_RESIDUAL = 1e-10
+
+
+@dataclass(frozen=True)
+class NoisyCase(Case):
+    """A case with noisy lengths: ``nominal`` is the noise-free truth z, ``sigma`` the noise (m)."""
+
+    nominal: np.ndarray | None = None
+    sigma: float = 0.0
+
+    @property
+    def extra_columns(self) -> dict[str, float]:
+        """Columns a case file carries beyond the standard ones: the noise-free pose and sigma."""
+        assert self.nominal is not None, "a noisy case has its noise-free truth"
+        names = ("x", "y", "z", "theta", "phi", "psi")
+        pose = {f"nominal_{k}": float(v) for k, v in zip(names, self.nominal[:6], strict=True)}
+        return {**pose, "noise_sigma": self.sigma}
+
+
+def subseed(seed: int, *keys: int) -> int:
+    """A seed for a sub-task of a scenario, derived from ``seed`` and ``keys`` only."""
+    return int(np.random.SeedSequence([seed, *keys]).generate_state(1)[0])
+
+
+def whole_box(robot: Robot) -> Robot:
+    """The robot with its random poses drawn from the whole position box (angles as before)."""
+    return dataclasses.replace(
+        robot, sampling_position_min=robot.bounds.lower[:3].copy(), sampling_position_max=robot.bounds.upper[:3].copy()
+    )
+
+
+def dk_condition(robot: Robot, z: np.ndarray) -> float:
+    """Condition number of the DK Jacobian d r / d z at ``z`` (SI units)."""
+    return float(np.linalg.cond(model.jacobian_at(robot, z)))
+
+
+def smallest_tension_share(robot: Robot, z: np.ndarray) -> float:
+    """The smallest tension of ``z`` as a fraction of the even share m g / n."""
+    return float(np.min(z[6:]) / (robot.weight / robot.n_cables))
+
+
+def potential_energy(robot: Robot, z: np.ndarray) -> float:
+    """m g times the height of the centre of gravity at the pose of ``z``."""
+    rotation = model.rotation_matrix(np.asarray(z[3:6], dtype=float)).reshape(3, 3)
+    return robot.weight * float(z[2] + rotation[2] @ robot.center_of_gravity)
+
+
+def _renamed(cases: list[Case], robot: Robot, tag: str, seed: int) -> list[Case]:
+    return [dataclasses.replace(c, case_id=f"{robot.name}-{tag}-s{seed}-{k:04d}") for k, c in enumerate(cases)]
+
+
+def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
+    """``count`` cases whose smallest tension is at most EDGE_TENSION_FRACTION of m g / n."""
+    wide, found = whole_box(robot), []
+    for round_ in range(POOL_ROUNDS):
+        if len(found) >= count:
+            break
+        pool = generate_poses(wide, EDGE_BATCH_FACTOR * (count - len(found)), subseed(seed, round_), tension_margin=0.0)
+        found += [c for c in pool if smallest_tension_share(robot, c.truth) <= EDGE_TENSION_FRACTION]
+    if len(found) < count:
+        raise PoseGenerationError(
+            f"found only {len(found)} of {count} edge cases of robot '{robot.name}' in {POOL_ROUNDS} pools"
+        )
+    return _renamed(found[:count], robot, "edge", seed)
+
+
+def ill_conditioned_cases(robot: Robot, count: int, seed: int, tension_margin: float = 0.01) -> list[Case]:
+    """The ``count`` worst-conditioned of POOL_FACTOR * ``count`` random cases (the top decile)."""
+    pool = generate_poses(robot, POOL_FACTOR * count, seed, tension_margin=tension_margin)
+    conditions = np.array([dk_condition(robot, c.truth) for c in pool])
+    worst = np.argsort(-conditions, kind="stable")[:count]
+    return _renamed([pool[i] for i in sorted(worst)], robot, "illcond", seed)
+
+
+def _candidate_lengths(robot: Robot, rng: np.random.Generator) -> np.ndarray | None:
+    """Lengths of a random pose of the bounds box, each scaled at random; None if unreachable."""
+    lo, hi = robot.bounds.lower[:6], robot.bounds.upper[:6]
+    scale = rng.uniform(*AMBIGUOUS_LENGTH_SCALE, robot.n_cables)
+    lengths = model.inverse_kinematics(robot, rng.uniform(lo, hi)) * scale
+    try:
+        return validate_lengths(robot, lengths)
+    except CdprError:
+        return None
+
+
+def clearly_ambiguous(robot: Robot, found: EquilibriumSet) -> list[Equilibrium]:
+    """The physical equilibria of ``found`` if they make the lengths clearly ambiguous, else []:
+    at least two of them, the lengths not degenerate, every taut cable carrying at least
+    EDGE_TENSION_FRACTION of m g / n (no slack cable counted as taut), and no two with the same
+    position and tensions (two rotations of one hanging pose with a neutral rotation between them,
+    e.g. a lamina hanging from one diagonal: a continuum of equilibria, not isolated ones)."""
+    physical = found.physical
+    floor = EDGE_TENSION_FRACTION * robot.weight / robot.n_cables
+    loaded = all(f >= floor for e in physical for f, taut in zip(e.tensions, e.taut, strict=True) if taut)
+    twins = any(
+        np.allclose(a.z[:3], b.z[:3], atol=1e-6) and np.allclose(a.tensions, b.tensions, atol=1e-6 * robot.weight)
+        for i, a in enumerate(physical)
+        for b in physical[i + 1 :]
+    )
+    return physical if len(physical) >= 2 and loaded and not twins and not found.degenerate else []
+
+
+def ambiguous_cases(
+    robot: Robot, count: int, seed: int, candidates_per_case: int = AMBIGUOUS_CANDIDATES_PER_CASE
+) -> list[Case]:
+    """``count`` cases with two or more physical equilibria (see the module docstring); the oracle
+    takes about a second per candidate, and a few percent of candidates qualify."""
+    rng = np.random.default_rng(seed)
+    cases: list[Case] = []
+    for _ in range(candidates_per_case * count):
+        if len(cases) == count:
+            break
+        lengths = _candidate_lengths(robot, rng)
+        if lengths is None:
+            continue
+        valid = clearly_ambiguous(robot, all_equilibria(robot, lengths))
+        if len(valid) < 2:
+            continue
+        truth = min(valid, key=lambda e: potential_energy(robot, e.z)).z
+        cases.append(Case(f"{robot.name}-ambiguous-s{seed}-{len(cases):04d}", lengths, truth, ambiguous=True))
+    if len(cases) < count:
+        raise PoseGenerationError(
+            f"found only {len(cases)} of {count} ambiguous cases of robot '{robot.name}' in "
+            f"{candidates_per_case * count} candidate lengths"
+        )
+    return cases
+
+
+def equilibrium_near(robot: Robot, lengths: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """The equilibrium of ``lengths`` that Levenberg-Marquardt reaches from ``start`` (the root
+    nearest a start close to it)."""
+    fit = least_squares(
+        lambda z: model.residual_at(robot, z, lengths),
+        start,
+        jac=lambda z: model.jacobian_at(robot, z),
+        method="lm",
+        xtol=1e-15,
+        ftol=1e-15,
+        gtol=1e-15,
+    )
+    return fit.x
+
+
+def _noisy(robot: Robot, case: Case, sigma: float, rng: np.random.Generator) -> NoisyCase | None:
+    """``case`` with noisy lengths and the equilibrium nearest its truth; None when that one is
+    not a stable, feasible, in-bounds equilibrium (the noise pushed the case over an edge)."""
+    lengths = case.lengths + rng.normal(0.0, sigma, robot.n_cables)
+    truth = equilibrium_near(robot, lengths, case.truth)
+    residual = float(np.max(np.abs(model.residual_at(robot, truth, lengths))))
+    if residual > NOISY_RESIDUAL or not robot.bounds.contains(truth) or not scoring.stability(robot, truth).stable:
+        return None
+    return NoisyCase(case.case_id, lengths, truth, nominal=case.truth, sigma=sigma)
+
+
+def noisy_cases(
+    robot: Robot, count: int, seed: int, sigmas: tuple[float, ...] = NOISE_SIGMAS, tension_margin: float = 0.01
+) -> list[NoisyCase]:
+    """``count`` random cases with encoder noise, case k with ``sigmas[k % len(sigmas)]``."""
+    rng = np.random.default_rng(subseed(seed, 1))
+    cases: list[NoisyCase] = []
+    for round_ in range(POOL_ROUNDS):
+        if len(cases) == count:
+            break
+        for base in generate_poses(robot, count - len(cases), subseed(seed, 0, round_), tension_margin=tension_margin):
+            sigma = sigmas[len(cases) % len(sigmas)]
+            noisy = _noisy(robot, base, sigma, rng)
+            if noisy is not None:
+                tag = f"noisy{round(sigma * 1e6)}um"
+                cases.append(dataclasses.replace(noisy, case_id=f"{robot.name}-{tag}-s{seed}-{len(cases):04d}"))
+    if len(cases) < count:
+        raise PoseGenerationError(f"found only {len(cases)} of {count} noisy cases of robot '{robot.name}'")
+    return cases
+
+
+def generate_scenario(robot: Robot, scenario: str, count: int, seed: int, tension_margin: float = 0.01) -> list[Case]:
+    """``count`` cases of ``scenario`` (one of :data:`SCENARIOS`) for ``robot`` from ``seed``."""
+    makers: dict[str, Callable[[], list]] = {
+        "random": lambda: generate_poses(robot, count, seed, tension_margin=tension_margin),
+        "edge": lambda: edge_cases(robot, count, seed),
+        "ill-conditioned": lambda: ill_conditioned_cases(robot, count, seed, tension_margin),
+        "ambiguous": lambda: ambiguous_cases(robot, count, seed),
+        "slack": lambda: generate_slack_cases(robot, count, seed),
+        "noisy": lambda: noisy_cases(robot, count, seed, tension_margin=tension_margin),
+    }
+    if scenario not in makers:
+        raise PoseGenerationError(f"unknown scenario '{scenario}'; scenarios: {', '.join(SCENARIOS)}")
+    for name, value in (("count", count), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise PoseGenerationError(f"{name} must be a non-negative integer, got {value!r}")
+    return makers[scenario]()

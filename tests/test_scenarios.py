@@ -1,0 +1,127 @@
+"""Scenarios and the bundled robots with non-coplanar attachments: every generated case is checked
+against the definition of its scenario, from the model, the oracle or the noise model."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from problem import model, scoring
+from problem.equilibria import all_equilibria
+from problem.errors import PoseGenerationError
+from problem.poses import generate_poses, paper_case
+from problem.robot import load_robot
+from problem.scenarios import (
+    EDGE_TENSION_FRACTION,
+    NOISE_SIGMAS,
+    NoisyCase,
+    clearly_ambiguous,
+    dk_condition,
+    generate_scenario,
+    smallest_tension_share,
+)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_robot("paper")
+
+
+def assert_physical_equilibrium(robot, case, tol=1e-9):
+    """The truth solves the case's lengths and is stable, feasible and inside the bounds."""
+    assert np.max(np.abs(model.residual_at(robot, case.truth, case.lengths))) < tol
+    assert robot.bounds.contains(case.truth)
+    assert scoring.stability(robot, case.truth).stable
+
+
+@pytest.mark.parametrize("name, cables", [("camera4", 4), ("lift5", 5)])
+def test_new_robots_have_non_coplanar_attachments_and_feasible_stable_poses(name, cables):
+    robot = load_robot(name)
+    assert robot.n_cables == cables
+    assert np.ptp(robot.attachments[:, 2]) >= 0.1  # two attachment levels, 0.15 to 0.2 m apart
+    for case in generate_poses(robot, 3, seed=0):
+        assert_physical_equilibrium(robot, case)
+        assert np.allclose(model.inverse_kinematics(robot, case.truth[:6]), case.lengths, atol=1e-12)
+
+
+def test_edge_cases_have_a_nearly_slack_cable_and_reproduce(paper):
+    cases = generate_scenario(paper, "edge", 2, seed=2)
+    for case in cases:
+        assert_physical_equilibrium(paper, case)
+        assert 0 <= np.min(case.truth[6:]) <= EDGE_TENSION_FRACTION * paper.weight / paper.n_cables
+    again = generate_scenario(paper, "edge", 2, seed=2)
+    assert [c.case_id for c in again] == [c.case_id for c in cases]
+    assert all(np.array_equal(a.lengths, b.lengths) for a, b in zip(again, cases, strict=True))
+
+
+def test_edge_cases_exist_for_a_robot_whose_sampling_box_has_none():
+    # gantry3's own sampling box gave no pose with a tension below 5 % of m g / n in 100 draws
+    robot = load_robot("gantry3")
+    for case in generate_scenario(robot, "edge", 2, seed=1):
+        assert_physical_equilibrium(robot, case)
+        assert smallest_tension_share(robot, case.truth) <= EDGE_TENSION_FRACTION
+
+
+def test_ill_conditioned_cases_lie_in_the_top_decile_of_independent_random_poses(paper):
+    cases = generate_scenario(paper, "ill-conditioned", 2, seed=5)
+    independent = generate_poses(paper, 20, seed=6)
+    decile = np.quantile([dk_condition(paper, c.truth) for c in independent], 0.9)
+    for case in cases:
+        assert_physical_equilibrium(paper, case)
+        # measured against a numerical Jacobian, not the one the scenario ranked by
+        step = 1e-6
+        jac = np.column_stack(
+            [(model.residual_at(paper, case.truth + step * e, case.lengths)
+              - model.residual_at(paper, case.truth - step * e, case.lengths)) / (2 * step)
+             for e in np.eye(paper.n_unknowns)]
+        )
+        assert np.linalg.cond(jac) >= 0.9 * decile
+
+
+@pytest.fixture(scope="module")
+def paper_equilibria(paper):
+    return all_equilibria(paper, paper_case(paper).lengths)
+
+
+def test_clearly_ambiguous_needs_two_isolated_loaded_equilibria(paper, paper_equilibria):
+    (unique,) = paper_equilibria.physical
+    assert clearly_ambiguous(paper, paper_equilibria) == []
+    # the same hanging pose under another rotation (same position and tensions): a continuum
+    twin = dataclasses.replace(unique, z=np.r_[unique.z[:3], unique.z[3:6] + [0.3, -0.2, 0.1], unique.z[6:]])
+    assert clearly_ambiguous(paper, dataclasses.replace(paper_equilibria, solutions=[unique, twin])) == []
+    moved = dataclasses.replace(unique, z=np.r_[unique.z[:3] + 0.1, unique.z[3:]])
+    assert clearly_ambiguous(paper, dataclasses.replace(paper_equilibria, solutions=[unique, moved])) == [unique, moved]
+    # a cable counted as taut with (almost) no tension is a slack cable, not a clear second answer
+    barely = dataclasses.replace(moved, z=np.r_[moved.z[:6], 1e-4, moved.z[7:]])
+    assert clearly_ambiguous(paper, dataclasses.replace(paper_equilibria, solutions=[unique, barely])) == []
+
+
+def test_noisy_cases_follow_the_noise_model(paper):
+    cases = generate_scenario(paper, "noisy", 12, seed=3)
+    assert all(isinstance(c, NoisyCase) for c in cases)
+    assert [c.sigma for c in cases] == [NOISE_SIGMAS[k % 2] for k in range(12)]
+    standardised = []
+    for case in cases:
+        assert_physical_equilibrium(paper, case, tol=1e-10)
+        noise = case.lengths - model.inverse_kinematics(paper, case.nominal[:6])
+        standardised += list(noise / case.sigma)
+        # the truth moved with the noise, by at most what a first-order sensitivity allows
+        moved = scoring.position_error(case.truth, case.nominal)
+        assert 0 < moved < 1e3 * case.sigma
+        assert case.extra_columns["noise_sigma"] == case.sigma
+    # 48 standard normal draws: their mean square is 1 within a wide margin
+    assert 0.5 < np.mean(np.square(standardised)) < 1.7
+
+
+def test_noisy_truth_is_the_equilibrium_nearest_the_noise_free_pose(paper):
+    case = generate_scenario(paper, "noisy", 2, seed=4)[1]
+    distances = [scoring.position_error(e.z, case.nominal) for e in all_equilibria(paper, case.lengths).solutions]
+    assert np.isclose(min(distances), scoring.position_error(case.truth, case.nominal), atol=1e-9)
+
+
+@pytest.mark.parametrize("scenario, count, seed", [("storm", 1, 0), ("edge", -1, 0), ("noisy", 1, -2)])
+def test_bad_scenario_arguments_are_refused(paper, scenario, count, seed):
+    with pytest.raises(PoseGenerationError):
+        generate_scenario(paper, scenario, count, seed)
