@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from problem.errors import CdprError
 
 #: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
-COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria")
+COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track")
 #: exit code of a command ended by Ctrl-C (128 + SIGINT, as shells report it)
 INTERRUPTED = 130
 

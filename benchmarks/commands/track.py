@@ -1,0 +1,61 @@
+"""``cdpr-bench track``: solve every step of a trajectory with one method, each warm-started from
+the previous answer; per-step wall time, errors against the true path and jumps to another branch.
+
+``--json`` prints one object with exactly the keys ``steps, median_step_s, p99_step_s,
+within_budget, max_position_error, max_orientation_error, jumps`` (benchmarks/trajectory.py says
+what each means); ``--out FILE`` writes the per-step records.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ._options import add_method_file_argument, register_method_files
+
+NAME = "track"
+HELP = "track a trajectory with one method, each step warm-started from the previous answer"
+DEFAULT_METHOD = "newton"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--trajectory", required=True, help="trajectory CSV written by 'cdpr-bench trajectory'")
+    parser.add_argument("--method", default=DEFAULT_METHOD, help=f"local method name (default {DEFAULT_METHOD})")
+    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
+    parser.add_argument(
+        "--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)"
+    )
+    parser.add_argument(
+        "--budget-us", type=float, default=1000.0, help="time budget of one step in microseconds (default 1000)"
+    )
+    parser.add_argument("--out", default=None, help="also write the per-step records to this CSV")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    add_method_file_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from benchmarks.trajectory import read_trajectory, summary, track, write_steps
+    from methods.registry import make_method, parse_params
+    from problem.robot import load_robot
+    from problem.tracking import TrajectoryError
+
+    if not args.budget_us > 0:
+        raise TrajectoryError(f"--budget-us must be positive, got {args.budget_us}")
+    register_method_files(args)
+    robot = load_robot(args.robot)
+    method = make_method(args.method, **parse_params(args.param))
+    records = track(robot, read_trajectory(args.trajectory, robot), method)
+    result = summary(records, args.budget_us * 1e-6)
+    if args.out:
+        write_steps(records, args.out)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(
+            f"{args.method}: {result['steps']} steps, median {result['median_step_s'] * 1e6:.1f} us, "
+            f"p99 {result['p99_step_s'] * 1e6:.1f} us, "
+            f"{100 * result['within_budget']:.1f} % within {args.budget_us:g} us; "
+            f"max errors {result['max_position_error']} m, {result['max_orientation_error']} rad; "
+            f"jumps {result['jumps']}"
+        )
+    return 0

@@ -1,0 +1,216 @@
+"""Trajectory files, and tracking a method along one (``cdpr-bench trajectory`` / ``track``).
+
+A trajectory file is a CSV with the columns ``step, t, l1..ln`` and, optionally, the true pose
+and tensions per step ``x, y, z, theta, phi, psi, f1..fn`` (SI units, radians), floats in
+Python's shortest round-trip form; steps are numbered 0, 1, ... and times increase.
+
+Tracking solves every step warm-started from the previous step's answer (step 0 from the true
+pose of step 0 when the file has it, else from the method's deterministic start), as a control
+loop would. Only the method's own work is timed: for ``newton`` one call of the compiled
+:meth:`methods.newton.NewtonSolver.descend`, for any other local method its
+:meth:`~methods.local.LocalMethod.solve_from` on the step's problem (built before the clock
+starts), timed by the step's own :class:`~methods.base.Progress`. A step *jumps* when the
+previous answer was on the true path (position and orientation errors within the success
+tolerances of :mod:`problem.scoring`) and this one solves the equations (Delta below the
+method's tolerance) but lies off it: it moved to another equilibrium branch. Without a true
+path in the file, errors and jumps are unknown (None).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from benchmarks.casefile import POSE_COLUMNS
+from methods.base import Budget, Method, MethodError, Progress
+from methods.local import LocalMethod, deterministic_start
+from methods.newton import Newton, NewtonSolver
+from problem import model, scoring
+from problem.dk import DKProblem, validate_lengths
+from problem.errors import CdprError
+from problem.robot import Robot
+from problem.tracking import Path, TrajectoryError
+
+#: a tracked step that takes longer than this is stopped (s); a control loop's budget is far below
+STEP_TIME_LIMIT = 1.0
+#: keys of ``cdpr-bench track --json`` (the public contract)
+SUMMARY_KEYS = ("steps", "median_step_s", "p99_step_s", "within_budget", "max_position_error",
+                "max_orientation_error", "jumps")
+#: columns of the per-step file ``cdpr-bench track --out``
+STEP_COLUMNS = ("step", "t", "wall_time", "position_error", "orientation_error", "delta", "jump")
+
+
+def trajectory_columns(n_cables: int, with_truth: bool = True) -> list[str]:
+    """The header of a trajectory file for ``n_cables`` cables."""
+    lengths = [f"l{i}" for i in range(1, n_cables + 1)]
+    truth = [*POSE_COLUMNS, *(f"f{i}" for i in range(1, n_cables + 1))] if with_truth else []
+    return ["step", "t", *lengths, *truth]
+
+
+def write_trajectory(path: Path, out: str | FilePath) -> FilePath:
+    """Write ``path`` (with its truth, if any) as a trajectory file."""
+    out = FilePath(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(trajectory_columns(path.lengths.shape[1], path.truth is not None))
+        for k, (t, lengths) in enumerate(zip(path.t, path.lengths, strict=True)):
+            truth = [] if path.truth is None else list(map(repr, map(float, path.truth[k])))
+            writer.writerow([k, repr(float(t)), *map(repr, map(float, lengths)), *truth])
+    return out
+
+
+def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
+    """Read and validate a trajectory file for ``robot``; a :class:`TrajectoryError` names the
+    file, row and column of the first problem."""
+    source = FilePath(source)
+    where = f"trajectory file '{source}'"
+    try:
+        with source.open(newline="") as handle:
+            rows = [row for row in csv.reader(handle) if row]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"{where} cannot be read: {exc}") from None
+    if len(rows) < 2:
+        raise TrajectoryError(f"{where} has no steps")
+    header, n = [h.strip() for h in rows[0]], robot.n_cables
+    found = sum(1 for h in header if h[:1] == "l" and h[1:].isdigit())
+    if found != n:
+        raise TrajectoryError(f"{where} has {found} length columns but robot '{robot.name}' has {n} cables")
+    with_truth = header == trajectory_columns(n)
+    if not with_truth and header != trajectory_columns(n, with_truth=False):
+        raise TrajectoryError(
+            f"{where}: header must be '{','.join(trajectory_columns(n, False))}', "
+            "optionally followed by the true pose and tensions"
+        )
+    values = np.empty((len(rows) - 1, len(header)))
+    for number, row in enumerate(rows[1:], start=1):
+        if len(row) != len(header):
+            raise TrajectoryError(f"{where} row {number}: {len(row)} fields, header has {len(header)}")
+        for col, text in enumerate(row):
+            try:
+                values[number - 1, col] = float(text)
+            except ValueError:
+                values[number - 1, col] = math.nan
+            if not math.isfinite(values[number - 1, col]):
+                raise TrajectoryError(f"{where} row {number}, column '{header[col]}': {text!r} is not a finite number")
+    if not np.array_equal(values[:, 0], np.arange(len(values))):
+        raise TrajectoryError(f"{where}: column 'step' must count 0, 1, 2, ...")
+    if np.any(np.diff(values[:, 1]) <= 0):
+        raise TrajectoryError(f"{where}: column 't' must increase from step to step")
+    lengths = values[:, 2 : 2 + n]
+    for number, row_lengths in enumerate(lengths, start=1):
+        try:
+            validate_lengths(robot, row_lengths)
+        except CdprError as exc:
+            raise TrajectoryError(f"{where} row {number}: {exc}") from None
+    return Path(values[:, 1], lengths, values[:, 2 + n :] if with_truth else None)
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One tracked step: the method's wall time, its errors against the truth, Delta, a jump."""
+
+    step: int
+    t: float
+    wall_time: float
+    position_error: float | None
+    orientation_error: float | None
+    delta: float
+    jump: bool | None
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
+    """The JSON object of ``cdpr-bench track`` (keys SUMMARY_KEYS): ``within_budget`` is the
+    fraction of steps whose wall time is at most ``budget_s``; errors and jumps are None when
+    the trajectory has no truth."""
+    times = [r.wall_time for r in records]
+    known = all(r.position_error is not None for r in records)
+    return {
+        "steps": len(records),
+        "median_step_s": _percentile(times, 50),
+        "p99_step_s": _percentile(times, 99),
+        "within_budget": float(np.mean(np.array(times) <= budget_s)) if times else math.nan,
+        "max_position_error": max(r.position_error for r in records) if known and records else None,
+        "max_orientation_error": max(r.orientation_error for r in records) if known and records else None,
+        "jumps": sum(bool(r.jump) for r in records) if known else None,
+    }
+
+
+Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
+
+
+def _stepper(method: Method, robot: Robot) -> Stepper:
+    """A function (lengths, previous answer) -> (answer, seconds of the method's own work)."""
+    if isinstance(method, Newton):
+        solver = NewtonSolver(robot, method.config["ftol"], method.config["iterations_per_start"])
+
+        def newton_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+            start = time.perf_counter()
+            found = solver.descend(previous, lengths)
+            return found.z, time.perf_counter() - start
+
+        return newton_step
+    if not isinstance(method, LocalMethod):
+        raise MethodError(
+            f"method '{method.name}' is not a local method: tracking warm-starts from the previous answer"
+        )
+    model.casadi_model(robot)
+    method.setup(robot)
+
+    cap = method.max_iterations(Budget())
+
+    def local_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+        problem = DKProblem(robot, lengths)
+        progress = Progress(problem, cap, STEP_TIME_LIMIT)  # its clock, minus its paused bookkeeping
+        outcome = method.solve_from(problem, previous, progress)
+        seconds = progress.elapsed()
+        z = outcome.z if outcome.z is not None else progress.best_z
+        return (np.full(robot.n_unknowns, np.nan) if z is None else np.asarray(z, dtype=float)), seconds
+
+    return local_step
+
+
+def track(robot: Robot, path: Path, method: Method) -> list[StepRecord]:
+    """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring)."""
+    step = _stepper(method, robot)
+    previous = path.truth[0] if path.truth is not None else deterministic_start(DKProblem(robot, path.lengths[0]))
+    records: list[StepRecord] = []
+    on_branch = True
+    for k, lengths in enumerate(path.lengths):
+        z, seconds = step(lengths, previous)
+        residual = model.residual_at(robot, z, lengths)
+        delta = float(residual @ residual)
+        position = orientation = jump = None
+        if path.truth is not None:
+            position = scoring.position_error(z, path.truth[k])
+            orientation = scoring.orientation_error(z, path.truth[k])
+            now_on = position <= scoring.POSITION_TOLERANCE and orientation <= scoring.ORIENTATION_TOLERANCE
+            jump = k > 0 and on_branch and not now_on and delta < method.tol
+            on_branch = now_on
+        records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump))
+        previous = z
+    return records
+
+
+def write_steps(records: list[StepRecord], out: str | FilePath) -> FilePath:
+    """The per-step records as a CSV with the columns STEP_COLUMNS (unknown values empty)."""
+    out = FilePath(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(STEP_COLUMNS)
+        for r in records:
+            jump = "" if r.jump is None else str(r.jump).lower()
+            errors = ("" if v is None else repr(v) for v in (r.position_error, r.orientation_error))
+            writer.writerow([r.step, repr(r.t), repr(r.wall_time), *errors, repr(r.delta), jump])
+    return out

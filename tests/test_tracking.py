@@ -1,0 +1,122 @@
+"""Trajectories (length profiles and their verified equilibrium path) and tracking a method along
+one: answers against the path and against NewtonSolver.track, jumps, the file format, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.cli import main
+from benchmarks.trajectory import SUMMARY_KEYS, read_trajectory, summary, track, write_trajectory
+from methods.base import MethodError
+from methods.newton import NewtonSolver
+from methods.registry import make_method
+from problem import model
+from problem.poses import generate_poses
+from problem.robot import load_robot
+from problem.tracking import TrajectoryError, case_to_case, equilibrium_path, quintic_profile
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_robot("paper")
+
+
+@pytest.fixture(scope="module")
+def move(paper):
+    """A 0.2 s move at 500 Hz (101 steps) between two random cases of the paper robot."""
+    first, second = generate_poses(paper, 2, seed=11)
+    return case_to_case(paper, first, second, rate=500, seconds=0.2), first, second
+
+
+def test_quintic_profile_starts_and_stops_at_rest():
+    start, end = np.array([1.0, 2.0]), np.array([1.5, 1.0])
+    t, lengths = quintic_profile(start, end, rate=1000, seconds=2)
+    assert len(t) == 2001 and t[-1] == pytest.approx(2.0)
+    assert np.array_equal(lengths[0], start) and np.allclose(lengths[-1], end, atol=1e-15)
+    velocity = np.diff(lengths, axis=0) * 1000
+    assert np.max(np.abs(velocity[[0, -1]])) < 1e-5  # finite-difference speed at both ends ~ 0
+    assert np.all(np.diff(lengths[:, 0]) >= 0) and np.all(np.diff(lengths[:, 1]) <= 0)  # monotone blend
+
+
+def test_equilibrium_path_solves_every_step_and_reaches_the_target(paper, move):
+    path, first, second = move
+    assert path.truth.shape == (101, paper.n_unknowns)
+    for lengths, truth in zip(path.lengths, path.truth, strict=True):
+        assert np.max(np.abs(model.residual_at(paper, truth, lengths))) < 1e-10
+    assert np.allclose(path.truth[0], first.truth, atol=1e-9) and np.allclose(path.truth[-1], second.truth, atol=1e-8)
+
+
+def test_a_path_that_ends_elsewhere_is_refused(paper, move):
+    path, first, second = move
+    elsewhere = second.truth + np.r_[0.01, np.zeros(paper.n_unknowns - 1)]
+    with pytest.raises(TrajectoryError, match="another branch"):
+        equilibrium_path(paper, path.t, path.lengths, first.truth, elsewhere)
+
+
+def test_trajectory_file_round_trip(paper, move, tmp_path):
+    path = move[0]
+    back = read_trajectory(write_trajectory(path, tmp_path / "t.csv"), paper)
+    assert np.array_equal(back.t, path.t) and np.array_equal(back.lengths, path.lengths)
+    assert np.array_equal(back.truth, path.truth)
+    lengths_only = dataclasses.replace(path, truth=None)
+    assert read_trajectory(write_trajectory(lengths_only, tmp_path / "l.csv"), paper).truth is None
+
+
+def test_newton_tracks_the_path_without_jumps_like_newton_solver_track(paper, move):
+    path = move[0]
+    records = track(paper, path, make_method("newton"))
+    result = summary(records, budget_s=1e-3)
+    assert tuple(result) == SUMMARY_KEYS and result["steps"] == 101
+    assert result["jumps"] == 0 and result["max_position_error"] < 1e-8 and result["max_orientation_error"] < 1e-8
+    # the one-call tracker of the compiled solver, from the same start, gives the same answers
+    reference = NewtonSolver(paper).track(path.lengths, path.truth[0])
+    assert not reference.left_branch.any()
+    assert np.allclose(reference.z, path.truth, atol=1e-8)
+
+
+def test_scipy_lsq_tracks_a_short_path_without_jumps(paper, move):
+    path = move[0]
+    short = dataclasses.replace(path, t=path.t[:21], lengths=path.lengths[:21], truth=path.truth[:21])
+    result = summary(track(paper, short, make_method("scipy-lsq")), budget_s=1.0)
+    assert result["jumps"] == 0 and result["max_position_error"] < 1e-6 and result["within_budget"] == 1.0
+
+
+def test_a_jump_to_another_branch_is_counted_once(paper, move):
+    path = move[0]
+    # from step 60 the file's truth is another pose: the answers (still on the real path) leave it
+    shifted = path.truth.copy()
+    shifted[60:, :3] += 0.05
+    records = track(paper, dataclasses.replace(path, truth=shifted), make_method("newton"))
+    assert [r.step for r in records if r.jump] == [60]
+    assert summary(records, 1e-3)["jumps"] == 1
+
+
+def test_tracking_needs_a_local_method(paper, move):
+    with pytest.raises(MethodError, match="not a local method"):
+        track(paper, move[0], make_method("paper-ga"))
+
+
+def test_bad_trajectory_files_are_refused_naming_the_problem(paper, move, tmp_path):
+    good = write_trajectory(move[0], tmp_path / "good.csv").read_text().splitlines()
+    broken = tmp_path / "nan.csv"
+    broken.write_text("\n".join([good[0], good[1], good[2].replace(good[2].split(",")[3], "nan", 1)]) + "\n")
+    with pytest.raises(TrajectoryError, match="row 2, column 'l2'"):
+        read_trajectory(broken, paper)
+    with pytest.raises(TrajectoryError, match="4 length columns but robot .gantry3. has 3 cables"):
+        read_trajectory(tmp_path / "good.csv", load_robot("gantry3"))
+
+
+def test_cli_trajectory_then_track(tmp_path, capsys):
+    out = tmp_path / "move.csv"
+    argv = ["trajectory", "--from-case", "paper-s2026-0000", "--to-case", "paper-s2026-0001",
+            "--rate", "100", "--seconds", "0.3", "--out", str(out)]
+    assert main(argv) == 0
+    assert main(["track", "--trajectory", str(out), "--method", "newton", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert tuple(result) == SUMMARY_KEYS and result["steps"] == 31 and result["jumps"] == 0
+    assert main(["track", "--trajectory", str(tmp_path / "missing.csv")]) == 2
+    assert main(["trajectory", "--from-case", "nope", "--to-case", "paper", "--out", str(out)]) == 2
