@@ -105,7 +105,20 @@ class MethodEntry:
         return {**self.budget.params, **self.variant}
 
     def seed(self, case_id: str, repeat: int) -> int:
-        """The seed of one run of this entry."""
+        """The seed of one run of this entry.
+
+        Parameters
+        ----------
+        case_id
+            The run's case.
+        repeat
+            The run's repeat index, 0-based.
+
+        Returns
+        -------
+        int
+            ``seeds[repeat]`` when the entry lists its seeds, else :func:`benchmarks.seeds.run_seed`.
+        """
         return self.seeds[repeat] if self.seeds is not None else run_seed(case_id, self.name, repeat)
 
     def describe(self) -> dict[str, Any]:
@@ -196,7 +209,20 @@ def check_entries(entries: Sequence[MethodEntry]) -> None:
 
 
 def count_runs(suite: Suite, entries: Sequence[MethodEntry]) -> int:
-    """How many runs the benchmark plans: cases x the repeats of every entry."""
+    """How many runs the benchmark plans, computed without building them.
+
+    Parameters
+    ----------
+    suite
+        The cases.
+    entries
+        The methods and their budgets.
+
+    Returns
+    -------
+    int
+        Cases x the sum of the entries' repeats.
+    """
     return len(suite.cases) * sum(entry.budget.repeats for entry in entries)
 
 
