@@ -143,7 +143,10 @@ def _cli(*args: str) -> list[str]:
 
 
 @needs_linux
-def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path):
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path, executor):
+    if executor == "dask":
+        pytest.importorskip("distributed")
     out = tmp_path / "out"
     # paper-ga's runs stop at the 2 s time limit (the file suite's budget sets no generation cap)
     argv = _cli(
@@ -157,6 +160,8 @@ def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path):
         "--time-limit",
         "2",
         "--no-progress",
+        "--executor",
+        executor,
         "--out",
         str(out),
     )

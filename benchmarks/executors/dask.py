@@ -15,8 +15,10 @@ configuration from the environment or ``~/.config/dask/``, or a YAML file given 
 from __future__ import annotations
 
 import logging
+import signal
 import threading
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -112,7 +114,7 @@ class DaskExecutor:
                     return Client(self.scheduler, timeout="10s"), None
             except (OSError, ValueError, TypeError) as exc:
                 raise CdprError(f"cannot reach the Dask scheduler at {self.scheduler}: {exc}") from None
-        with dask.config.set({"distributed.worker.daemon": False}):
+        with dask.config.set({"distributed.worker.daemon": False}), _children_leave_interrupts_to_us():
             cluster = LocalCluster(
                 n_workers=self.workers,
                 threads_per_worker=1,
@@ -143,6 +145,22 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+@contextmanager
+def _children_leave_interrupts_to_us() -> Iterator[None]:
+    """Start child processes that ignore SIGINT: Ctrl-C in a terminal reaches the whole process
+    group, and this process, not every Dask worker printing its traceback, decides what it does.
+    A child started with SIGINT ignored keeps it so (Python and asyncio install their handler only
+    where SIGINT has its default action); this process ignores it for as long as they start."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def read_security(path: str | Path) -> dict[str, Any]:
