@@ -230,14 +230,13 @@ class ExternalMethod(LocalMethod):
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         left = None if math.isinf(progress.deadline) else max(progress.deadline - time.perf_counter(), 0.0)
         request = self._request(problem, z0, progress.left, left)
-        stderr_start = self._program.stderr_offset()
         wait = math.inf if left is None else left + ANSWER_GRACE
         answer = parse_answer(self._program.ask(request, wait), problem.n_unknowns)
         with progress.paused():
             self._count(problem, progress, answer)
         message = answer["message"]
         if answer["status"] != CONVERGED:
-            stderr = self._program.stderr_since(stderr_start)
+            stderr = self._program.last_stderr()
             message += f"; stderr: {stderr}" if stderr else ""
         return Outcome(answer["z"], answer["status"], message)
 

@@ -11,8 +11,9 @@ raised as :class:`ProgramFailure` with the status the benchmark records:
 
 A program that crashed or was killed is started again by the next :meth:`ExternalProgram.ask`
 (or explicitly by :meth:`ExternalProgram.start`). Its stderr goes to a temporary file, never to
-a pipe nobody reads (a chatty program would fill the pipe and stall); the part written during
-a failed request is quoted in the failure's message. The program runs in its own session (so
+a pipe nobody reads (a chatty program would fill the pipe and stall), emptied at each request
+(so it holds what the last request made the program write, and does not grow over a long
+benchmark); that is quoted in a failure's message. The program runs in its own session (so
 Ctrl-C in a terminal reaches the benchmark, which decides) and, on Linux, is killed by the
 kernel when the process that started it dies. POSIX only (``select`` on pipes, process groups).
 """
@@ -20,6 +21,7 @@ kernel when the process that started it dies. POSIX only (``select`` on pipes, p
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import json
 import math
 import os
@@ -130,6 +132,9 @@ class ExternalProgram:
         """
         self.stop()
         self._stderr = tempfile.TemporaryFile(prefix="cdpr-bench-stderr-")
+        # the program appends, so it keeps writing at the start once the file is emptied
+        fd = self._stderr.fileno()
+        fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) | os.O_APPEND)
         try:
             self._process = subprocess.Popen(
                 self.command, cwd=self.cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
@@ -173,35 +178,30 @@ class ExternalProgram:
         if not self.running:
             self.start()
         assert self._process is not None
-        stderr_start = self.stderr_offset()
+        self._stderr.truncate(0)
         stray = self._buffer + self._pending()
         if stray:
             what = f"the program printed more than one line for the previous request: {stray[:200]!r}"
-            self._fail(ERROR, what, stderr_start)
+            self._fail(ERROR, what)
         try:
             self._process.stdin.write(json.dumps(request).encode() + b"\n")
         except OSError:  # BrokenPipeError: it exited since the last answer
-            self._fail(CRASHED, "the program exited before reading the request", stderr_start)
-        line = self._read_line(time.monotonic() + timeout, stderr_start)
+            self._fail(CRASHED, "the program exited before reading the request")
+        line = self._read_line(time.monotonic() + timeout)
         try:
             answer = json.loads(line)
         except ValueError:
-            self._fail(ERROR, f"the answer is not JSON: {line[:200]!r}", stderr_start, stop=False)
+            self._fail(ERROR, f"the answer is not JSON: {line[:200]!r}", stop=False)
         if not isinstance(answer, dict):
-            self._fail(ERROR, f"the answer is not a JSON object: {line[:200]!r}", stderr_start, stop=False)
+            self._fail(ERROR, f"the answer is not a JSON object: {line[:200]!r}", stop=False)
         return answer
 
-    def stderr_since(self, offset: int) -> str:
-        """The last STDERR_TAIL characters the program wrote to stderr after ``offset``."""
+    def last_stderr(self) -> str:
+        """The last STDERR_TAIL characters the program wrote to stderr since the last request."""
         if self._stderr is None:
             return ""
-        self._stderr.seek(offset)
-        text = self._stderr.read().decode(errors="replace").strip()
-        return text[-STDERR_TAIL:]
-
-    def stderr_offset(self) -> int:
-        """Where the program's stderr ends now (to quote only what a request makes it write)."""
-        return 0 if self._stderr is None else self._stderr.seek(0, os.SEEK_END)
+        self._stderr.seek(0)
+        return self._stderr.read().decode(errors="replace").strip()[-STDERR_TAIL:]
 
     def _pending(self) -> bytes:
         """Whatever the program has written to stdout and nobody has read yet (no waiting)."""
@@ -214,29 +214,29 @@ class ExternalProgram:
             pending += chunk
         return pending
 
-    def _read_line(self, deadline: float, stderr_start: int) -> str:
+    def _read_line(self, deadline: float) -> str:
         """The next line of stdout, waiting until ``deadline`` (``time.monotonic()``)."""
         assert self._process is not None
         fd = self._process.stdout.fileno()
         while b"\n" not in self._buffer:
             left = deadline - time.monotonic()
             if left <= 0:
-                self._fail(TIMEOUT, "no answer in time; the program was killed", stderr_start)
+                self._fail(TIMEOUT, "no answer in time; the program was killed")
             ready, _, _ = select.select([fd], [], [], min(left, 3600.0))
             if not ready:
                 continue
             chunk = os.read(fd, 1 << 16)
             if not chunk:
                 code = self._process.wait()
-                self._fail(CRASHED, f"the program exited with code {code} before answering", stderr_start)
+                self._fail(CRASHED, f"the program exited with code {code} before answering")
             self._buffer += chunk
         line, _, self._buffer = self._buffer.partition(b"\n")
         return line.decode(errors="replace")
 
-    def _fail(self, status: str, what: str, stderr_start: int, stop: bool = True) -> None:
-        """Raise ProgramFailure quoting the stderr written since ``stderr_start``; ``stop`` ends
-        the program first (the next request starts a fresh one)."""
-        stderr = self.stderr_since(stderr_start)
+    def _fail(self, status: str, what: str, stop: bool = True) -> None:
+        """Raise ProgramFailure quoting the stderr of the request; ``stop`` ends the program
+        first (the next request starts a fresh one)."""
+        stderr = self.last_stderr()
         if stop:
             self.stop(kill=status == TIMEOUT)
         raise ProgramFailure(status, f"{what}" + (f"; stderr: {stderr}" if stderr else ""))

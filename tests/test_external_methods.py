@@ -161,6 +161,13 @@ for line in sys.stdin:
         sys.exit(4)
     print(line, end="", flush=True)
 """
+#: echoes every request on stdout and on stderr
+ECHO_TWICE = """
+import sys
+for line in sys.stdin:
+    print(line.strip(), file=sys.stderr, flush=True)
+    print(line, end="", flush=True)
+"""
 #: reads a request, says "thinking" on stderr and never answers
 SILENT = """
 import sys, time
@@ -207,6 +214,14 @@ def test_the_protocol_client_refuses_what_is_not_one_answer_object(reply, what):
     with pytest.raises(ProgramFailure, match=what) as caught:
         program.ask({}, timeout=30)
     assert caught.value.status == ERROR
+    program.stop()
+
+
+def test_the_protocol_client_keeps_only_the_last_requests_stderr():
+    program = _program(ECHO_TWICE)
+    for number in range(3):
+        assert program.ask({"n": number}, timeout=30) == {"n": number}
+    assert program.last_stderr() == '{"n": 2}'  # a long benchmark does not pile up a chatty program's stderr
     program.stop()
 
 
