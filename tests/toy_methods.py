@@ -81,7 +81,7 @@ BROKEN_RUN_METHODS = [Midpoint, Raises, ReturnsNan, Hangs, Crashes]
 TIME_LIMIT = 0.3
 KILL_GRACE = 0.5
 #: columns that may differ between two executions of the same runs
-TIMING_COLUMNS = ["wall_time", "setup_time", "host"]
+TIMING_COLUMNS = ["wall_time", "setup_time", "solve_time", "host"]
 
 
 def comparable_rows(runs):
