@@ -17,10 +17,10 @@ from collections.abc import Sequence
 
 from problem.errors import CdprError
 
+from .commands._options import INTERRUPTED
+
 #: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
 COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track")
-#: exit code of a command ended by Ctrl-C (128 + SIGINT, as shells report it)
-INTERRUPTED = 130
 
 
 def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:

@@ -28,7 +28,14 @@ from typing import Any
 from methods.registry import method_class, parse_params
 
 from .executors.local import LocalExecutor
-from .runner import MethodEntry, check_budget_overrides, check_entries, default_out_folder, run_benchmark
+from .runner import (
+    BenchmarkInterrupted,
+    MethodEntry,
+    check_budget_overrides,
+    check_entries,
+    default_out_folder,
+    run_benchmark,
+)
 from .storage import load_runs, read_meta, write_atomic
 from .suites import MethodBudget, Suite
 
@@ -135,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         "--summarise-only", action="store_true", help="only rebuild summary.json from the rows in --out"
     )
     args = parser.parse_args(argv)
+    command = ["python3", "-m", "benchmarks.ga_reliability", *(sys.argv[1:] if argv is None else argv)]
     try:
         if args.summarise_only:
             if args.out is None:
@@ -153,12 +161,15 @@ def main(argv: list[str] | None = None) -> int:
             args.out or default_out_folder("ga-reliability"),
             executor=LocalExecutor(args.jobs),
             resume=args.resume,
-            command=["python3", "-m", "benchmarks.ga_reliability", *(argv or sys.argv[1:])],
+            command=command,
         )
         write_summary(folder)
     except CdprError as exc:
         print(f"ga_reliability: error: {exc}", file=sys.stderr)
         return 2
+    except BenchmarkInterrupted as stop:
+        print(f"ga_reliability: {stop.advice(command)}", file=sys.stderr)
+        return 130
     return 0
 
 

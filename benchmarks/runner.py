@@ -23,6 +23,7 @@ import ast
 import datetime as dt
 import math
 import multiprocessing
+import shlex
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -64,6 +65,29 @@ class BenchmarkInterrupted(KeyboardInterrupt):
     def __init__(self, folder: Path, stored: int, planned: int):
         super().__init__(f"interrupted with {stored} of {planned} runs stored in {folder}")
         self.folder, self.stored, self.planned = folder, stored, planned
+
+    def advice(self, argv: Sequence[str]) -> str:
+        """One line for the user: what is stored, and the command line that continues.
+
+        Parameters
+        ----------
+        argv
+            The interrupted command line; its ``--out`` and ``--resume`` are replaced.
+
+        Returns
+        -------
+        str
+            ``interrupted with S of P runs stored in DIR; continue with: ... --out DIR --resume``.
+        """
+        kept, skip = [], False
+        for arg in argv:
+            if skip:
+                skip = False
+            elif arg == "--out":
+                skip = True
+            elif arg != "--resume" and not arg.startswith("--out="):
+                kept.append(arg)
+        return f"{self}; continue with: {shlex.join([*kept, '--out', str(self.folder), '--resume'])}"
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+#: exit code of a command ended by Ctrl-C (128 + SIGINT, as shells report it)
+INTERRUPTED = 130
+
 
 def add_method_file_argument(parser: argparse.ArgumentParser) -> None:
     """``--method-file FILE.toml`` (repeatable): external methods to register before the command runs."""

@@ -5,14 +5,12 @@ under results/."""
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
-from pathlib import Path
 
 from benchmarks.executors import EXECUTORS, default_jobs
 from problem.errors import CdprError
 
-from ._options import add_method_file_argument, register_method_files
+from ._options import INTERRUPTED, add_method_file_argument, register_method_files
 
 NAME = "run"
 HELP = "run a benchmark suite with the chosen methods and write the results and their report"
@@ -79,19 +77,6 @@ def parse_methods(text: str | None) -> list[str] | None:
     return names
 
 
-def resume_command(argv: list[str], folder: str | Path) -> str:
-    """The command line that continues the benchmark ``argv`` started in ``folder``."""
-    kept, skip = [], False
-    for arg in argv:
-        if skip:
-            skip = False
-        elif arg == "--out":
-            skip = True
-        elif arg != "--resume" and not arg.startswith("--out="):
-            kept.append(arg)
-    return shlex.join([*kept, "--out", str(folder), "--resume"])
-
-
 def run(args: argparse.Namespace) -> int:
     from benchmarks.executors import make_executor
     from benchmarks.report import build_report
@@ -120,12 +105,8 @@ def run(args: argparse.Namespace) -> int:
             command=args.argv,
         )
     except BenchmarkInterrupted as stop:
-        print(
-            f"cdpr-bench run: interrupted with {stop.stored} of {stop.planned} runs stored in {stop.folder}; "
-            f"continue with: {resume_command(args.argv, stop.folder)}",
-            file=sys.stderr,
-        )
-        return 130
+        print(f"cdpr-bench run: {stop.advice(args.argv)}", file=sys.stderr)
+        return INTERRUPTED
     written = build_report(folder)
     print(f"results in {folder}; report: {written['html']}")
     return 0

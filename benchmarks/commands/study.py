@@ -8,8 +8,11 @@ the paper's claim (:mod:`benchmarks.study_tables`).
 from __future__ import annotations
 
 import argparse
+import sys
 
 from benchmarks.studies import STUDIES
+
+from ._options import INTERRUPTED
 
 NAME = "study"
 HELP = "rerun one of the paper's parameter studies of paper-ga with seeds; write a results folder and a markdown table"
@@ -39,22 +42,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from benchmarks.executors.local import LocalExecutor
     from benchmarks.report import build_report
+    from benchmarks.runner import BenchmarkInterrupted
     from benchmarks.studies import run_study
     from benchmarks.study_tables import write_study_tables
 
-    folder = run_study(
-        args.study,
-        args.out,
-        seeds=args.seeds,
-        random_cases=args.random_cases,
-        max_generations=args.max_generations,
-        time_limit=args.time_limit,
-        observe_at=args.observe_at,
-        resume=args.resume,
-        executor=LocalExecutor(args.jobs),
-        progress=not args.no_progress,
-        command=args.argv,
-    )
+    try:
+        folder = run_study(
+            args.study,
+            args.out,
+            seeds=args.seeds,
+            random_cases=args.random_cases,
+            max_generations=args.max_generations,
+            time_limit=args.time_limit,
+            observe_at=args.observe_at,
+            resume=args.resume,
+            executor=LocalExecutor(args.jobs),
+            progress=not args.no_progress,
+            command=args.argv,
+        )
+    except BenchmarkInterrupted as stop:
+        print(f"cdpr-bench study: {stop.advice(args.argv)}", file=sys.stderr)
+        return INTERRUPTED
     command = (
         f"cdpr-bench study {args.study} --seeds {args.seeds} --random-cases {args.random_cases} "
         f"--max-generations {args.max_generations} --time-limit {args.time_limit:g} --observe-at {args.observe_at}"
