@@ -125,3 +125,18 @@ def test_noisy_truth_is_the_equilibrium_nearest_the_noise_free_pose(paper):
 def test_bad_scenario_arguments_are_refused(paper, scenario, count, seed):
     with pytest.raises(PoseGenerationError):
         generate_scenario(paper, scenario, count, seed)
+
+
+def test_cli_poses_scenario_writes_a_readable_case_file_with_the_noise_free_pose(paper, tmp_path):
+    from benchmarks.casefile import read_cases
+    from benchmarks.cli import main
+
+    out = tmp_path / "noisy.csv"
+    assert main(["poses", "--count", "2", "--seed", "3", "--scenario", "noisy", "--out", str(out)]) == 0
+    header, *rows = out.read_text().splitlines()
+    assert header.endswith(",nominal_x,nominal_y,nominal_z,nominal_theta,nominal_phi,nominal_psi,noise_sigma")
+    expected = generate_scenario(paper, "noisy", 2, seed=3)
+    for row, case, read in zip(rows, expected, read_cases(out, paper), strict=True):
+        assert np.array_equal(read.lengths, case.lengths)  # the truth solves the noisy lengths it is written with
+        assert np.array_equal(np.array(row.split(",")[-7:-1], dtype=float), case.nominal[:6])
+    assert main(["poses", "--count", "1", "--seed", "0", "--scenario", "storm", "--out", str(out)]) == 2

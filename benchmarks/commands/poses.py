@@ -26,6 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="add a column 'ambiguous': more than one stable, feasible, in-bounds equilibrium (all-solutions oracle)",
     )
+    parser.add_argument(
+        "--scenario",
+        default="random",
+        help="random (default), edge, ill-conditioned, ambiguous, slack or noisy (see problem/scenarios.py)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +42,10 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     if args.slack:
         cases = generate_slack_cases(robot, args.count, args.seed)
+    elif args.scenario != "random":
+        from problem.scenarios import generate_scenario
+
+        cases = generate_scenario(robot, args.scenario, args.count, args.seed, tension_margin=args.tension_margin)
     else:
         cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
     if args.mark_ambiguous:
