@@ -70,13 +70,13 @@ class QuadraticSystem:
     def first_tension(self) -> int:
         return 12 if self.spatial else 9
 
-    @property
+    @cached_property
     def length_rows(self) -> np.ndarray:
         """Row of each cable's length equation (or slack row)."""
         start = 6 if self.spatial else 3
         return np.arange(start, start + self.n_cables)
 
-    @property
+    @cached_property
     def tension_columns(self) -> np.ndarray:
         return np.arange(self.first_tension, self.first_tension + self.n_cables)
 

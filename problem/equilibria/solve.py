@@ -26,7 +26,7 @@ from ..unknowns import UnknownsView
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
-from .tracker import PathEnds, batched_solve, track
+from .tracker import PathEnds, TrackSettings, batched_solve, track
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
@@ -36,6 +36,8 @@ REAL_TOLERANCE = 1e-8
 INFINITY_TOLERANCE = 1e-3
 #: condition number of a real root's Jacobian above which the lengths count as degenerate
 SINGULAR_CONDITION = 1e10
+#: tracker settings of a second attempt at a subset whose fast tracking looked suspect
+CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
 SLACK_TOLERANCE = 1e-9
 #: a tension this far below 0 (relative to m g) still counts as >= 0 (a zero tension computed)
@@ -268,8 +270,18 @@ def _track_all(starts: list[StartSystem], target: np.ndarray) -> list[PathEnds]:
             [np.broadcast_to(start.system.taut_mask, shape) for start, shape in zip(live, shapes, strict=True)]
         ),
     )
-    return [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
-            for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+    split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
+             for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+    return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, split, strict=True)]
+
+
+def _retracked_if_suspect(start: StartSystem, ends: PathEnds, target: np.ndarray) -> PathEnds:
+    """``ends``, or the subset tracked again with CAREFUL settings when a path failed or two
+    endpoints coincide (the signs of a path jump under the fast default settings)."""
+    finite = ends.success & (np.abs(ends.points[:, -1]) >= INFINITY_TOLERANCE)
+    if ends.success.all() and _count_duplicates(dehomogenise(ends.points[finite])) == 0:
+        return ends
+    return track(start.system, homogenise(start.solutions), start.parameters, target, CAREFUL)
 
 
 def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,

@@ -159,8 +159,10 @@ def has_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
     return fp in _shipped() or (cache_dir() / f"{fp}.npz").is_file()
 
 
+@lru_cache(maxsize=256)
 def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
-    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now."""
+    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now
+    (kept in memory per robot object, so a process reads and builds it once)."""
     fp = fingerprint(robot, cables)
     if fp in _shipped():
         return _arrays_to_start(robot, cables, _shipped()[fp])

@@ -35,11 +35,12 @@ from .polynomial import QuadraticSystem
 class TrackSettings:
     """Step-size and accuracy controls of :func:`track`."""
 
-    initial_step: float = 0.02
+    initial_step: float = 0.05
     max_step: float = 1.0
     min_step: float = 1e-9
-    #: largest accepted first Newton correction, relative to |y|
-    predictor_tolerance: float = 1e-4
+    #: largest accepted first Newton correction, relative to |y| (callers re-track with a
+    #: tighter one when endpoints coincide, the sign of a path jump)
+    predictor_tolerance: float = 3e-3
     #: a second correction below this (or below ``contraction`` x the first) counts as converged
     corrector_tolerance: float = 1e-9
     contraction: float = 0.05
