@@ -1,9 +1,14 @@
 """The conformance kit run over every registered method (methods/ and the entry points): adding
-a method file gets it tested here without writing a test. The checks live in tests/conformance.py."""
+a method file gets it tested here without writing a test. The checks live in tests/conformance.py.
+Also the contract itself: the run's clock and its meter."""
 
+import numpy as np
 import pytest
 
+from methods import base
+from methods.base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Method, Progress
 from methods.registry import available_methods
+from problem.dk import DKProblem
 from tests import conformance
 from tests.paper_reference import PAPER_LENGTHS
 
@@ -18,3 +23,61 @@ def test_method_conforms_on_the_paper_case(name, check, paper):
 
 def test_the_kit_sees_the_papers_methods():
     assert {"paper-ga", "pygad", "casadi-ipopt", "scipy-lsq"} <= set(METHODS)
+
+
+class _Clock:
+    """A stand-in for time.perf_counter that moves only when told to."""
+
+    def __init__(self):
+        self.now = 1000.0
+
+    def __call__(self):
+        return self.now
+
+
+class _Worker(Method):
+    """Works 5 s of the fake clock per iteration and spends 100 s of it on paused bookkeeping."""
+
+    name = "toy-worker"
+    default_max_iterations = 3
+    clock: _Clock
+
+    def run(self, problem, rng, progress):
+        while not progress.should_stop():
+            with progress.paused():
+                self.clock.now += 100.0
+            self.clock.now += 5.0
+            z = problem.bounds.lower + rng.random(problem.n_unknowns) * problem.bounds.width
+            progress.offer(z, float(problem.batch_delta(z[None])[0]))
+            progress.iteration_done()
+        return progress.outcome("worked")
+
+
+def test_the_clock_covers_the_methods_own_work_only(monkeypatch, paper):
+    clock = _Clock()
+    monkeypatch.setattr(base.time, "perf_counter", clock)
+    method = _Worker()
+    method.clock = clock
+    solution = method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    assert solution.iterations == 3 and solution.status == MAX_ITERATIONS
+    assert solution.wall_time == 15.0 and solution.overhead_time == 300.0
+
+
+def test_the_meter_stops_at_the_cap_then_the_deadline_and_spreads_reported_evaluations(monkeypatch, paper):
+    clock = _Clock()
+    monkeypatch.setattr(base.time, "perf_counter", clock)
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    progress = Progress(problem, max_iterations=2, time_limit=10.0)
+    assert not progress.should_stop() and progress.stop_reason is None and progress.left == 2
+    assert progress.should_stop(solved=True) and progress.stop_reason == CONVERGED
+    progress.offer(np.ones(10), 3.0)
+    progress.offer(np.zeros(10), 4.0)  # worse: not kept
+    progress.iteration_done()
+    clock.now += 10.0
+    assert progress.should_stop() and progress.stop_reason == TIME_LIMIT
+    progress.iteration_done()
+    assert progress.should_stop() and progress.stop_reason == MAX_ITERATIONS and progress.left == 0
+    np.testing.assert_array_equal(progress.best_z, np.ones(10))
+    assert progress.history == [3.0, 3.0] and progress.history_nfev == [0, 0]
+    progress.record_external(nfev=10, njev=4, since=0)
+    assert problem.nfev == 10 and problem.njev == 4 and progress.history_nfev == [5, 10]
