@@ -71,6 +71,17 @@ def test_a_bad_suite_file_is_refused_before_any_run(tmp_path, capsys, rows, expe
         (["run", "--executor", "dask", "--jobs", "2"], "with --executor dask use --workers"),
         (["run", "--scheduler", "tcp://127.0.0.1:1"], "need --executor dask"),
         (["run", "--jobs", "0"], "--jobs must be >= 1"),
+        (["run", "--dashboard"], "need --executor dask"),
+        (
+            ["run", "--executor", "dask", "--security", "tls.yaml"],
+            "--security configures the connection to a --scheduler",
+        ),
+        (["run", "--executor", "dask", "--dashboard", "--scheduler", "tcp://127.0.0.1:1"], "has its own"),
+        (
+            ["run", "--executor", "dask", "--scheduler", "tls://127.0.0.1:1", "--security", "missing.yaml"],
+            "cannot be read",
+        ),
+        (["run", "--methods", "scipy-lsq", "--time-limit", "nan"], "positive, finite number"),
     ],
 )
 def test_bad_arguments_are_one_line_errors(tmp_path, capsys, monkeypatch, argv, expected):
