@@ -5,7 +5,9 @@ on compiled residual and Jacobian kernels over the standard suite (figures.py pr
 from __future__ import annotations
 
 import statistics
+import time
 import timeit
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -26,6 +28,20 @@ BATCH_ROWS = 20_000
 TRACK_STEPS, TRACK_PAYOUT = 1_000, 0.05
 #: timed repeats per case in the side-by-side comparison (median of each), and loops per repeat
 SIDE_BY_SIDE_REPEATS, ONE_CALL_LOOPS = 5, 50
+#: repeats of the CPU-time measurement of the batch and the tracked sequence
+CPU_REPEATS = 5
+
+
+def cpu_median(call: Callable[[], object]) -> float:
+    """Median process CPU time of ``call()`` over CPU_REPEATS runs: what a long call costs one
+    core, without the time slices a loaded machine gives to other processes (which the wall
+    clock of a call lasting 0.1 s counts)."""
+    times = []
+    for _ in range(CPU_REPEATS):
+        began = time.process_time()
+        call()
+        times.append(time.process_time() - began)
+    return statistics.median(times)
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +73,8 @@ def test_batch(benchmark, solver, paper_problem, start):
     """solve_many over BATCH_ROWS copies of the paper case: one C call for the whole batch."""
     lengths = np.repeat(paper_problem.lengths[None], BATCH_ROWS, axis=0)
     assert solver.solve_many(lengths, start).root.all()
-    benchmark.extra_info.update(figure="newton-batch", rows=BATCH_ROWS)
+    cpu = cpu_median(lambda: solver.solve_many(lengths, start))
+    benchmark.extra_info.update(figure="newton-batch", rows=BATCH_ROWS, cpu_median=cpu)
     benchmark(solver.solve_many, lengths, start)
 
 
@@ -67,7 +84,9 @@ def test_tracking(benchmark, solver, paper, paper_problem, the_paper_truth):
     sequence = paper_problem.lengths + np.linspace(0.0, TRACK_PAYOUT, TRACK_STEPS)[:, None]
     track = solver.track(sequence, the_paper_truth)
     assert track.root.all() and not track.left_branch.any()
-    benchmark.extra_info.update(figure="newton-track", steps=TRACK_STEPS, calls=float(np.mean(track.calls)))
+    cpu = cpu_median(lambda: solver.track(sequence, the_paper_truth))
+    calls = float(np.mean(track.calls))
+    benchmark.extra_info.update(figure="newton-track", steps=TRACK_STEPS, calls=calls, cpu_median=cpu)
     benchmark(solver.track, sequence, the_paper_truth)
 
 

@@ -117,19 +117,22 @@ def _one_call_lines(table: dict) -> list[str]:
             f"  newton one-call vs lm: {side['ratio_median']:.0f}x faster, median over cases "
             f"({_verdict(side['ratio_median'] >= LM_RATIO_TARGET)} the {LM_RATIO_TARGET:g}x target)"
         )
-        lines.append(f"  the whole suite as one solve_many batch: {_us(side['median'] / side['cases'])} per case")
+        per_case = _us(side["median"] / side["cases"])
+        lines.append(f"  the whole suite as one solve_many batch: {per_case} per case (wall clock)")
     batch = table.get(("newton-batch", None, None))
     if batch:
-        rate = batch["rows"] / batch["median"]
+        rate, wall_rate = batch["rows"] / batch["cpu_median"], batch["rows"] / batch["median"]
         lines.append(
-            f"newton solve_many, {batch['rows']} paper cases: {rate:,.0f} solves/s on one core "
-            f"({_us(1 / rate)} each; {_verdict(rate >= BATCH_RATE_TARGET)} the {BATCH_RATE_TARGET:,} /s target)"
+            f"newton solve_many, {batch['rows']} paper cases: {rate:,.0f} solves/s of one core's CPU time "
+            f"({_us(1 / rate)} each; {_verdict(rate >= BATCH_RATE_TARGET)} the {BATCH_RATE_TARGET:,} /s target); "
+            f"by the wall clock {wall_rate:,.0f} /s"
         )
     track = table.get(("newton-track", None, None))
     if track:
         lines.append(
-            f"newton track, {track['steps']} steps: {_us(track['median'] / track['steps'])} per step "
-            f"({track['calls']:.1f} step evaluations each, warm-started from the previous answer)"
+            f"newton track, {track['steps']} steps: {_us(track['cpu_median'] / track['steps'])} CPU time per step "
+            f"({_us(track['median'] / track['steps'])} by the wall clock; {track['calls']:.1f} step evaluations "
+            "each, warm-started from the previous answer)"
         )
     return lines
 
