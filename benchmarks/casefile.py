@@ -14,6 +14,7 @@ its distance at most its length plus 1e-6 m), and the force and moment balance h
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from pathlib import Path
@@ -25,6 +26,8 @@ from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot
+
+from .atomic import write_atomic
 
 POSE_COLUMNS = ("x", "y", "z", "theta", "phi", "psi")
 #: optional last column written when cases carry the ambiguity flag (``poses --mark-ambiguous``):
@@ -69,30 +72,33 @@ def write_cases(cases: list[Case], path: str | Path) -> Path:
         Cases of one robot. A case type may offer ``extra_columns`` (name -> number, the same
         names for every case), written after the standard columns (and ``ambiguous``), in order.
     path
-        The CSV file; its folder is created if missing.
+        The CSV file; its folder is created if missing. It is replaced in one step, so a
+        failure leaves no partial file.
 
     Returns
     -------
     Path
         ``path``.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (full disk, read-only, not a folder, not a regular file).
     """
-    path = Path(path)
     n = len(cases[0].lengths) if cases else 0
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True)
     flagged = any(case.ambiguous is not None for case in cases)
     extra = list(getattr(cases[0], "extra_columns", {})) if cases else []
-    with path.open("w", newline="") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
-        for case in cases:
-            flag = [str(case.ambiguous).lower()] if flagged else []
-            values = getattr(case, "extra_columns", {})
-            writer.writerow([
-                case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag,
-                *(repr(float(values[name])) for name in extra),
-            ])
-    return path
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
+    for case in cases:
+        flag = [str(case.ambiguous).lower()] if flagged else []
+        values = getattr(case, "extra_columns", {})
+        writer.writerow([
+            case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag,
+            *(repr(float(values[name])) for name in extra),
+        ])
+    return write_atomic(path, buffer.getvalue(), make_folder=True)
 
 
 def _parse_float(text: str, where: str) -> float:

@@ -8,25 +8,23 @@ between the write and the kernel's own flush could lose a row). A row that fails
 ``--resume`` first cuts a line left half-written by a kill, and drops (with a warning) a last
 row that ends in a newline but is damaged, so its run is done again. ``runs.parquet`` is
 written from the CSV when a benchmark ends (and by :func:`load_runs` whenever it is older than
-the CSV); it and ``meta.json`` are replaced atomically (:func:`write_atomic`), never left
-half-written.
+the CSV); it and ``meta.json`` are replaced atomically (:func:`benchmarks.atomic.write_atomic`),
+never left half-written.
 
 Every failure to write the folder (full disk, read-only file system, a path below a regular
-file, no permission) raises :class:`OutputError`, a :class:`~problem.errors.CdprError`: the
-command line prints it as one line.
+file, no permission) raises :class:`~benchmarks.atomic.OutputError`, a
+:class:`~problem.errors.CdprError`: the command line prints it as one line.
 """
 
 from __future__ import annotations
 
 import csv
-import errno
 import io
 import json
 import logging
 import os
-import secrets
 from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +33,7 @@ import pandas as pd
 
 from problem.errors import CdprError
 
+from .atomic import OutputError, write_all, write_atomic, writing
 from .records import KEY_COLUMNS, RECORD_COLUMNS
 
 RUNS_CSV = "runs.csv"
@@ -52,20 +51,6 @@ class ResultsError(CdprError):
     """A results folder that exists where a new one was asked for, is missing, or is damaged."""
 
 
-class OutputError(ResultsError):
-    """A results file or folder cannot be written: full disk, read-only, not a folder, no permission."""
-
-
-@contextmanager
-def _writing(path: Path) -> Iterator[None]:
-    """Turn an operating-system error while writing ``path`` into an :class:`OutputError`."""
-    try:
-        yield
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise OutputError(f"cannot write '{path}': {reason}") from None
-
-
 def _format(value: Any) -> Any:
     """CSV text of one cell: empty for None, exact repr for floats, numpy scalars as Python's."""
     if value is None:
@@ -81,63 +66,11 @@ def _csv_line(cells: list[Any]) -> bytes:
     return buffer.getvalue().encode()
 
 
-def _write_all(fd: int, data: bytes) -> None:
-    """``os.write`` until every byte is written (a regular file may take fewer at a time)."""
-    view = memoryview(data)
-    while view:
-        written = os.write(fd, view)
-        if written == 0:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        view = view[written:]
-
-
-def write_atomic(path: str | Path, data: bytes | str) -> Path:
-    """Replace ``path`` by ``data`` in one step: readers see the old file or the new one, never a part.
-
-    The data goes to a temporary file in the same folder, which is renamed over ``path``
-    (``os.replace``); on any failure the temporary file is removed and ``path`` is unchanged.
-
-    Parameters
-    ----------
-    path
-        The file to write (its folder must exist).
-    data
-        Its new contents; text is written as UTF-8.
-
-    Returns
-    -------
-    Path
-        ``path``.
-
-    Raises
-    ------
-    OutputError
-        The file cannot be written (full disk, read-only, no permission, not a folder).
-    """
-    path = Path(path)
-    payload = data.encode() if isinstance(data, str) else data
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    with _writing(path):
-        # 0o666 under the umask: the same permissions as a file made by open(path, "w")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        try:
-            try:
-                _write_all(fd, payload)
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            os.replace(tmp, path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-    return path
-
-
 def _make_folder(folder: Path) -> None:
     """Create ``folder`` (and its parents), accepting only a folder that is new or empty."""
     if not str(folder):
         raise ResultsError("the output folder name is empty")
-    with _writing(folder):
+    with writing(folder):
         try:
             folder.parent.mkdir(parents=True, exist_ok=True)
         except (FileExistsError, NotADirectoryError):
@@ -230,7 +163,7 @@ class RunStore:
         """
         store = cls(folder)
         _make_folder(store.folder)
-        with _writing(store.csv_path):
+        with writing(store.csv_path):
             try:
                 fd = os.open(store.csv_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
             except FileExistsError:
@@ -238,7 +171,7 @@ class RunStore:
                     f"output folder '{store.folder}' was just taken by another benchmark; choose another --out"
                 ) from None
             try:
-                _write_all(fd, _csv_line(list(RECORD_COLUMNS)))
+                write_all(fd, _csv_line(list(RECORD_COLUMNS)))
             except OSError:
                 os.close(fd)
                 store.csv_path.unlink(missing_ok=True)
@@ -275,7 +208,7 @@ class RunStore:
         store = cls(folder)
         if not store.csv_path.is_file():
             raise ResultsError(f"cannot resume: '{store.csv_path}' does not exist")
-        with _writing(store.csv_path), open(store.csv_path, "r+b") as handle:
+        with writing(store.csv_path), open(store.csv_path, "r+b") as handle:
             data = handle.read()
             keep = data.rfind(b"\n") + 1 if data and not data.endswith(b"\n") else len(data)
             text = data[:keep].decode(errors="surrogateescape")
@@ -312,12 +245,12 @@ class RunStore:
             The line cannot be written; ``runs.csv`` is cut back to its rows before it.
         """
         line = _csv_line([_format(row.get(column)) for column in RECORD_COLUMNS])
-        with _writing(self.csv_path):
+        with writing(self.csv_path):
             fd = os.open(self.csv_path, os.O_WRONLY | os.O_APPEND)
             try:
                 size = os.fstat(fd).st_size
                 try:
-                    _write_all(fd, line)
+                    write_all(fd, line)
                 except OSError:
                     with suppress(OSError):  # not a regular file (/dev/full): nothing to cut back
                         os.ftruncate(fd, size)

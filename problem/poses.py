@@ -28,6 +28,8 @@ PAPER_LENGTHS = (2.3523, 3.4806, 2.9890, 1.6611)
 PAPER_POSE = (0.5, 1.0, 1.5, -0.3489, 0.9071, 0.1279)
 PAPER_TENSIONS = (1.3337, 0.3700, 0.5998, 2.0293)
 
+#: most cases one call generates (a larger count would run for days)
+MAX_CASES = 100_000
 #: a kept case must balance to this wrench norm and be this far from degenerate
 BALANCE_TOLERANCE = 1e-12
 MIN_STABILITY_EIGENVALUE = 1e-6
@@ -50,7 +52,11 @@ class Case:
 
 def _refine(residual, jacobian, start: np.ndarray, lower=-np.inf, upper=np.inf) -> np.ndarray:
     """Polish a root with a bounded trust-region solve at the tightest tolerances."""
-    fit = least_squares(residual, start, jac=jacobian, bounds=(lower, upper), method="trf" if np.isfinite(lower).any() else "lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    method = "trf" if np.isfinite(lower).any() else "lm"
+    fit = least_squares(
+        residual, start, jac=jacobian, bounds=(lower, upper), method=method,
+        xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200,
+    )
     return fit.x
 
 
@@ -114,6 +120,27 @@ def _acceptable(robot: Robot, z: np.ndarray, statics: TensionSolver, margin: flo
     return certificate.certified and np.allclose(certificate.tensions, z[6:], atol=1e-5 * max(1.0, span))
 
 
+def check_count_and_seed(count: int, seed: int) -> None:
+    """Refuse a case count outside [0, MAX_CASES] or a seed that is not a non-negative integer.
+
+    Parameters
+    ----------
+    count
+        Number of cases asked for.
+    seed
+        Seed of the random generator.
+
+    Raises
+    ------
+    PoseGenerationError
+        Naming the bad argument.
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 0 <= count <= MAX_CASES:
+        raise PoseGenerationError(f"count must be an integer from 0 to {MAX_CASES}, got {count!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise PoseGenerationError(f"seed must be a non-negative integer, got {seed!r}")
+
+
 def check_tension_margin(tension_margin: float) -> float:
     """The margin as a float, refusing anything outside [0, 0.5) (NaN included).
 
@@ -157,10 +184,7 @@ def generate_poses(
     sampled pose tries ``starts_per_pose`` starts for the solved unknowns (the first one the
     level, evenly loaded platform). The same arguments always give the same cases.
     """
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
-        raise PoseGenerationError(f"count must be a non-negative integer, got {count!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise PoseGenerationError(f"seed must be a non-negative integer, got {seed!r}")
+    check_count_and_seed(count, seed)
     check_tension_margin(tension_margin)
     rng = np.random.default_rng(seed)
     n = robot.n_cables

@@ -1,4 +1,11 @@
-"""Shared fixtures: the bundled robots and the paper case."""
+"""Shared fixtures (the bundled robots and the paper case) and the hypothesis profiles.
+
+Profiles (``HYPOTHESIS_PROFILE``): ``default`` runs the property tests' own example counts
+(about 3,000 in total, tests/test_property_*.py) inside the normal test command; ``long``
+runs 16 times as many (about 50,000; see tests/property_kit.py). Both are derandomized (the
+examples follow from the test, so a failure reproduces) and keep no example database in the
+working tree; ``--hypothesis-seed`` chooses other examples.
+"""
 
 import os
 
@@ -8,9 +15,28 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
 
-from problem.poses import paper_case
-from problem.robot import bundled_robot_names, load_robot
+from problem.poses import paper_case  # noqa: E402
+from problem.robot import bundled_robot_names, load_robot  # noqa: E402
+from tests.property_kit import OUTCOMES  # noqa: E402
+
+_PROFILE = dict(deadline=None, derandomize=True, database=None, print_blob=True,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.register_profile("default", max_examples=100, **_PROFILE)
+settings.register_profile("long", max_examples=1600, **_PROFILE)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+def pytest_terminal_summary(terminalreporter):
+    """How many examples of each property surface gave a result or a clean error."""
+    if not OUTCOMES:
+        return
+    terminalreporter.section("property outcomes")
+    for surface in sorted({s for s, _ in OUTCOMES}):
+        counts = {kind: n for (s, kind), n in OUTCOMES.items() if s == surface}
+        terminalreporter.write_line(f"{surface}: " + ", ".join(f"{n} {kind}" for kind, n in sorted(counts.items())))
+    terminalreporter.write_line(f"total: {sum(OUTCOMES.values())} examples")
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ import pytest
 from benchmarks.casefile import TRUTH_TOLERANCE, CaseFileError, read_cases, write_cases
 from problem import model, scoring
 from problem.errors import PoseGenerationError
-from problem.poses import Case, check_tension_margin, generate_poses
+from problem.poses import MAX_CASES, Case, check_tension_margin, generate_poses
 from problem.slack import generate_slack_cases
 
 
@@ -80,7 +80,7 @@ def test_wrong_cable_count_is_named(tmp_path, paper):
         read_cases(path, paper)
 
 
-@pytest.mark.parametrize("count, seed", [(-1, 0), (3, -2), (2.5, 0)])
+@pytest.mark.parametrize("count, seed", [(-1, 0), (3, -2), (2.5, 0), (10**40, 0), (MAX_CASES + 1, 0), (1, 2**200 * -1)])
 def test_bad_generator_arguments(paper, count, seed):
     with pytest.raises(PoseGenerationError):
         generate_poses(paper, count, seed)
