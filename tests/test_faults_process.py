@@ -298,3 +298,49 @@ def test_a_script_without_the_main_guard_is_refused_before_any_run(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert len(load_runs(out)) == 1
+
+
+LIFELINE_PARENT = textwrap.dedent(
+    """
+    import subprocess, sys, time
+    child = subprocess.Popen([sys.executable, "-c", sys.argv[1]])
+    print(child.pid, flush=True)
+    time.sleep(600)
+    """
+)
+LIFELINE_CHILD = textwrap.dedent(
+    """
+    import sys, time
+    from benchmarks import lifeline
+    if {watchdog_only}:
+        lifeline._parent_death_signal = lambda: False  # as where the kernel offers no parent-death signal
+    lifeline.die_with_parent()
+    print("bound", flush=True)
+    time.sleep(600)
+    """
+)
+
+
+@needs_linux
+@pytest.mark.parametrize("watchdog_only", [False, True], ids=["parent-death-signal", "watchdog"])
+def test_a_bound_helper_dies_with_its_sigkilled_parent(watchdog_only):
+    child_code = LIFELINE_CHILD.format(watchdog_only=watchdog_only)
+    parent = subprocess.Popen(
+        [sys.executable, "-c", LIFELINE_PARENT, child_code],
+        cwd=ROOT,
+        env=_environment(),
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        child = int(parent.stdout.readline())
+        assert parent.stdout.readline().strip() == "bound"  # the child shares its parent's stdout
+        parent.kill()
+        parent.wait(timeout=10)
+        assert _wait_until(lambda: not Path(f"/proc/{child}").exists() or _session_members(parent.pid) == [], GRACE)
+    finally:
+        try:
+            os.killpg(parent.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
