@@ -6,8 +6,9 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
 
 * ``random``: :func:`problem.poses.generate_poses` as it is.
 * ``edge``: near the boundary of the static workspace, where a cable is about to go slack: the
-  smallest tension is at most 5 % of the even share m g / n. Drawn from the whole position box
-  (not only the robot's ``[sampling]`` box) with no tension margin, keeping the poses that qualify.
+  smallest tension is at most 5 % of the even share m g / n. Pools of random poses with no
+  tension margin are drawn alternately from the robot's ``[sampling]`` box and from its whole
+  position box (where some robots have all their edge poses), keeping the poses that qualify.
 * ``ill-conditioned``: the condition number of the DK Jacobian (of the residual with respect to
   z, at the truth, in SI units) in the top decile of a pool of ten times as many random poses.
 * ``ambiguous``: lengths with at least two stable, feasible, in-bounds equilibria (slack ones
@@ -54,8 +55,8 @@ NOISE_SIGMAS = (1e-4, 1e-3)
 AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
 #: candidates the ambiguous scenario tries per requested case before giving up
 AMBIGUOUS_CANDIDATES_PER_CASE = 400
-#: pools of the edge scenario are drawn this many times the missing count at a time; edge and
-#: noisy draw at most POOL_ROUNDS pools
+#: pools of the edge scenario are this many times the count; edge and noisy draw at most
+#: POOL_ROUNDS pools
 EDGE_BATCH_FACTOR = 4
 POOL_ROUNDS = 10
 #: a noisy truth must solve its lengths to this residual (m and N)
@@ -112,11 +113,12 @@ def _renamed(cases: list[Case], robot: Robot, tag: str, seed: int) -> list[Case]
 
 def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
     """``count`` cases whose smallest tension is at most EDGE_TENSION_FRACTION of m g / n."""
-    wide, found = whole_box(robot), []
+    boxes, found = (robot, whole_box(robot)), []
     for round_ in range(POOL_ROUNDS):
         if len(found) >= count:
             break
-        pool = generate_poses(wide, EDGE_BATCH_FACTOR * (count - len(found)), subseed(seed, round_), tension_margin=0.0)
+        box = boxes[round_ % 2]
+        pool = generate_poses(box, EDGE_BATCH_FACTOR * count, subseed(seed, round_), tension_margin=0.0)
         found += [c for c in pool if smallest_tension_share(robot, c.truth) <= EDGE_TENSION_FRACTION]
     if len(found) < count:
         raise PoseGenerationError(
