@@ -38,11 +38,21 @@ MAX_CONDITION = 1e8
 
 @dataclass(frozen=True)
 class Case:
-    """One DK test case: given lengths and the ground truth z = [X, angles, tensions].
+    """One DK test case: given lengths and the ground truth.
 
-    ``ambiguous`` (None: not checked) is True when the lengths admit more than one stable,
-    feasible, in-bounds equilibrium, so a DK answer other than the truth may be valid
-    (:func:`problem.equilibria.is_ambiguous`; ``generate_poses(..., mark_ambiguous=True)``)."""
+    Parameters
+    ----------
+    case_id
+        Its name, unique within a suite.
+    lengths
+        The given cable lengths, shape (n,), m.
+    truth
+        The true unknowns z = [X, Y, Z, theta, phi, psi, f_1..f_n].
+    ambiguous
+        None: not checked; True when the lengths admit more than one stable, feasible,
+        in-bounds equilibrium, so a DK answer other than the truth may be valid
+        (:func:`problem.equilibria.is_ambiguous`; ``generate_poses(..., mark_ambiguous=True)``).
+    """
 
     case_id: str
     lengths: np.ndarray
@@ -61,8 +71,21 @@ def _refine(residual, jacobian, start: np.ndarray, lower=-np.inf, upper=np.inf) 
 
 
 def paper_case(robot: Robot | None = None) -> Case:
-    """The paper's case: its rounded lengths, and as truth the exact equilibrium for them
-    (solved from the paper's printed pose and tensions; paper-notes.md lists the result)."""
+    """The paper's case: its rounded lengths, and as truth the exact equilibrium for them.
+
+    The equilibrium is solved from the paper's printed pose and tensions (docs/model.md gives
+    the numbers and why the printed values are not used as they are).
+
+    Parameters
+    ----------
+    robot
+        The paper's robot (loaded when None).
+
+    Returns
+    -------
+    Case
+        ``case_id`` "paper", the printed lengths and the exact equilibrium.
+    """
     robot = robot or load_robot("paper")
     lengths = np.array(PAPER_LENGTHS)
     start = np.array(PAPER_POSE + PAPER_TENSIONS)
@@ -81,7 +104,22 @@ def _solved_indices(n_cables: int) -> tuple[list[int], list[int]]:
 
 
 def equilibrium_at(robot: Robot, z: np.ndarray, solved: list[int]) -> np.ndarray:
-    """Solve the 6 balance equations for the unknowns ``solved`` of z, the rest fixed."""
+    """Solve the 6 balance equations for some unknowns, the others held fixed.
+
+    Parameters
+    ----------
+    robot
+        The robot.
+    z
+        Start point, shape (6 + n,): the fixed unknowns' values and the solved ones' start.
+    solved
+        Indices into z of the 6 unknowns to solve for.
+
+    Returns
+    -------
+    numpy.ndarray
+        z with the ``solved`` entries replaced by the polished root of the balance.
+    """
     n = robot.n_cables
 
     def wrench(v: np.ndarray) -> np.ndarray:
@@ -175,14 +213,38 @@ def generate_poses(
     max_attempts: int | None = None,
     mark_ambiguous: bool = False,
 ) -> list[Case]:
-    """``count`` random feasible, stable, non-degenerate equilibria of ``robot`` from ``seed``.
+    """Random feasible, stable, non-degenerate equilibria (see the module docstring).
 
-    ``mark_ambiguous`` fills each case's ``ambiguous`` flag from all its equilibria (about a
-    second per case; robots the oracle supports only, see problem.equilibria).
+    The same arguments always give the same cases.
 
-    ``tension_margin`` is the fraction of the tension range kept clear of both limits. Each
-    sampled pose tries ``starts_per_pose`` starts for the solved unknowns (the first one the
-    level, evenly loaded platform). The same arguments always give the same cases.
+    Parameters
+    ----------
+    robot
+        The robot.
+    count
+        Number of cases, 0 to MAX_CASES.
+    seed
+        Seed of the random generator (a non-negative integer).
+    tension_margin
+        Fraction of the tension range kept clear of both limits, in [0, 0.5).
+    starts_per_pose
+        Starts tried for the solved unknowns of each sampled pose (the first one the level,
+        evenly loaded platform).
+    max_attempts
+        Sampled poses tried before giving up (default 200 per case).
+    mark_ambiguous
+        Fill each case's ``ambiguous`` flag from all its equilibria (about a second per case;
+        robots the oracle supports only, see problem.equilibria).
+
+    Returns
+    -------
+    list of Case
+        ``count`` cases, ids ``<robot>-s<seed>-<index>``.
+
+    Raises
+    ------
+    PoseGenerationError
+        A bad argument, or fewer than ``count`` poses found in ``max_attempts``.
     """
     check_count_and_seed(count, seed)
     check_tension_margin(tension_margin)
@@ -220,5 +282,18 @@ def generate_poses(
 
 
 def mark_ambiguity(robot: Robot, cases: list[Case]) -> list[Case]:
-    """The cases with their ``ambiguous`` flag set from all their equilibria (problem.equilibria)."""
+    """The cases with their ``ambiguous`` flag set from all their equilibria.
+
+    Parameters
+    ----------
+    robot
+        Their robot (one the all-solutions oracle of problem.equilibria supports).
+    cases
+        The cases.
+
+    Returns
+    -------
+    list of Case
+        Copies with ``ambiguous`` filled in.
+    """
     return [dataclasses.replace(case, ambiguous=is_ambiguous(robot, case.lengths)) for case in cases]

@@ -64,24 +64,63 @@ MAX_FILE_BYTES = 1 << 20
 
 @dataclass(frozen=True, eq=False)
 class Bounds:
-    """Box bounds of the unknown vector z = [X(3), angles(3), tensions(n)]."""
+    """Box bounds of the unknown vector z = [X(3), angles(3), tensions(n)].
+
+    Parameters
+    ----------
+    lower, upper
+        The box's corners, shape (6 + n,).
+    """
 
     lower: np.ndarray
     upper: np.ndarray
 
     def contains(self, z: np.ndarray, tol: float = 1e-9) -> bool:
-        """True when every component of ``z`` lies in the box (up to ``tol``)."""
+        """Whether ``z`` lies in the box.
+
+        Parameters
+        ----------
+        z
+            A point, shape (6 + n,).
+        tol
+            How far outside the box a component may lie.
+
+        Returns
+        -------
+        bool
+            True when every component is within [lower - tol, upper + tol].
+        """
         z = np.asarray(z, dtype=float)
         return bool(np.all(z >= self.lower - tol) and np.all(z <= self.upper + tol))
 
     @property
     def width(self) -> np.ndarray:
+        """``upper - lower``, the box's extent per unknown."""
         return self.upper - self.lower
 
 
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A suspended cable robot with ``n`` cables (3 <= n <= 6)."""
+    """A suspended cable robot with ``n`` cables (3 <= n <= 6); build it with :func:`load_robot`.
+
+    Parameters
+    ----------
+    name, description
+        Its name (as in results) and one line about it.
+    anchors
+        Cable anchors P_i in the world frame, shape (n, 3), m.
+    attachments
+        Attachment points B_i in the platform frame, shape (n, 3), m.
+    mass, gravity
+        Platform mass (kg) and gravity (m/s^2, along -Z).
+    center_of_gravity
+        Centre of gravity c in the platform frame, shape (3,), m.
+    bounds
+        Box of the unknowns z.
+    sampling_position_min, sampling_position_max, sampling_angles
+        Where random test poses are drawn (:mod:`problem.poses`): position box and the
+        interval of each Euler angle by name.
+    """
 
     name: str
     anchors: np.ndarray  # (n, 3) world frame
@@ -97,10 +136,12 @@ class Robot:
 
     @property
     def n_cables(self) -> int:
+        """Number of cables n."""
         return int(self.anchors.shape[0])
 
     @property
     def n_unknowns(self) -> int:
+        """Length 6 + n of the unknown vector z."""
         return 6 + self.n_cables
 
     @property
@@ -110,10 +151,12 @@ class Robot:
 
     @property
     def tension_min(self) -> float:
+        """Lowest admissible tension of every cable (N)."""
         return float(self.bounds.lower[6])
 
     @property
     def tension_max(self) -> float:
+        """Highest admissible tension of every cable (N)."""
         return float(self.bounds.upper[6])
 
 
@@ -151,7 +194,8 @@ def _checked(value: Any, what: str) -> float:
     else:
         number = float(value)
     if not math.isfinite(number) or abs(number) > MAX_MAGNITUDE:
-        raise RobotFileError(f"{what} must be a finite number of magnitude at most {MAX_MAGNITUDE:g}, got {_shown(value)}")
+        limit = f"{MAX_MAGNITUDE:g}"
+        raise RobotFileError(f"{what} must be a finite number of magnitude at most {limit}, got {_shown(value)}")
     return number
 
 
@@ -163,12 +207,15 @@ def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
         raise RobotFileError(f"{where}: field '{key}' must be a list of [x, y, z] rows")
     if not MIN_CABLES <= len(value) <= MAX_CABLES:
         raise RobotFileError(
-            f"{where}: field '{key}' has {len(value)} rows; a suspended robot here has {MIN_CABLES} to {MAX_CABLES} cables"
+            f"{where}: field '{key}' has {len(value)} rows; "
+            f"a suspended robot here has {MIN_CABLES} to {MAX_CABLES} cables"
         )
     for i, row in enumerate(value, start=1):
         if len(row) != 3:
             raise RobotFileError(f"{where}: field '{key}' row {i} must be 3 numbers, got {_shown(row)}")
-    arr = np.array([[_checked(v, f"{where}: field '{key}' row {i}: each entry") for v in row] for i, row in enumerate(value, start=1)])
+    arr = np.array([
+        [_checked(v, f"{where}: field '{key}' row {i}: each entry") for v in row] for i, row in enumerate(value, start=1)
+    ])
     _check_points(arr, key, where)
     return arr
 
@@ -190,7 +237,25 @@ def _check_points(points: np.ndarray, key: str, where: str) -> None:
 
 
 def robot_from_dict(data: dict, where: str = "robot") -> Robot:
-    """Build and validate a :class:`Robot` from parsed TOML data; errors name the bad field."""
+    """Build and validate a :class:`Robot` from parsed TOML data (schema: module docstring).
+
+    Parameters
+    ----------
+    data
+        The parsed document.
+    where
+        How error messages name the document (e.g. "robot file 'x.toml'").
+
+    Returns
+    -------
+    Robot
+        The robot, every rule of the schema checked.
+
+    Raises
+    ------
+    RobotFileError
+        Naming the first bad field.
+    """
     if not isinstance(data, dict):
         raise RobotFileError(f"{where}: expected a table of fields")
     name = data.get("name")
@@ -248,7 +313,8 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         lo = _field_number(sampling, f"{angle}_min", sw, default=amin[k] / 2)
         hi = _field_number(sampling, f"{angle}_max", sw, default=amax[k] / 2)
         if not amin[k] <= lo < hi <= amax[k]:
-            raise RobotFileError(f"{sw}: fields '{angle}_min'/'{angle}_max' must be an interval inside the angle bounds")
+            fields = f"'{angle}_min'/'{angle}_max'"
+            raise RobotFileError(f"{sw}: fields {fields} must be an interval inside the angle bounds")
         angles[angle] = (lo, hi)
 
     description = data.get("description", "")
@@ -270,8 +336,25 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
 
 
 def load_robot(source: str | Path | None = None) -> Robot:
-    """Load a robot: ``None`` gives the paper's robot, a bundled name ("paper", "gantry3", "hall6")
-    or a path to a TOML file."""
+    """Load a bundled robot or a robot file.
+
+    Parameters
+    ----------
+    source
+        ``None`` (the paper's robot), a bundled name (:func:`bundled_robot_names`) or the path
+        of a TOML file.
+
+    Returns
+    -------
+    Robot
+        The validated robot.
+
+    Raises
+    ------
+    RobotFileError
+        The file is missing, unreadable, not UTF-8, larger than MAX_FILE_BYTES, not TOML, or
+        breaks a rule of the schema; the message names the field.
+    """
     if source is None:
         source = "paper"
     source_str = str(source)
@@ -297,7 +380,8 @@ def _read_robot_file(source: str) -> str:
     except (OSError, ValueError):  # ValueError: a NUL byte in the path
         exists = False
     if not exists:
-        raise RobotFileError(f"robot file '{source}' does not exist (bundled robots: {', '.join(bundled_robot_names())})")
+        bundled = ", ".join(bundled_robot_names())
+        raise RobotFileError(f"robot file '{source}' does not exist (bundled robots: {bundled})")
     try:
         with path.open("rb") as handle:
             data = handle.read(MAX_FILE_BYTES + 1)
@@ -308,15 +392,16 @@ def _read_robot_file(source: str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise RobotFileError(f"robot file '{source}' is not UTF-8 text (byte {exc.start}); is it a robot file?") from None
+        raise RobotFileError(f"robot file '{source}' is not UTF-8 text (byte {exc.start}); is it a robot?") from None
 
 
 def bundled_robot_names() -> list[str]:
-    """Names of the robot files shipped in ``problem/robots``."""
+    """The bundled robots.
+
+    Returns
+    -------
+    list of str
+        Names of the robot files shipped in ``problem/robots``, sorted.
+    """
     folder = resources.files(__package__).joinpath("robots")
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def paper_robot() -> Robot:
-    """The robot of Job & Biju (the default)."""
-    return load_robot("paper")
