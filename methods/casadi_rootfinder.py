@@ -8,15 +8,17 @@ Neither knows the bounds. Starts are the shared start policy of :mod:`methods.lo
 restarts by default: from the centre of the box the root reached often lies outside it.
 
 The plugin's claim is its ``return_status`` ("success" / "KIN_SUCCESS" count as a claimed
-convergence). What was found on the paper's case from 200 starts uniform in the box:
+convergence; ``stats()["success"]`` is shown in the message). What was found, on the paper's case
+from 200 starts uniform in the box, with full Newton steps (max_iter 1000):
 
-* newton claimed "success" 187 times; 11 of those points are not roots at all (Delta up to
-  ~20, e.g. 21.5 after 15 iterations: the full Newton steps stalled and the step-size test
-  fired), although its ``stats()["success"]`` flag was False there. Of the 176 real roots, 119
-  lie outside the box (angles beyond the range, negative tensions): roots of the equations, not
-  answers;
-* kinsol claimed "KIN_SUCCESS" only at roots (30 times, 22 of them outside the box) and failed
-  ("KIN_MXNEWT_5X_EXCEEDED") from the other 170 starts.
+* newton's ``return_status`` is stale when it stops on its step-size test (abstolStep) at a
+  point that is not a root: it keeps the previous call's status. A rootfinder reused across
+  starts (as here: built once per robot) reported "success" at 13 non-roots (Delta ~1 to ~20,
+  e.g. 7.4 after 170 steps) with ``stats()["success"]`` False; a fresh one reports "" there;
+* of newton's 176 real roots, 119 lie outside the box (angles beyond the range, negative
+  tensions): roots of the equations, not answers;
+* kinsol reported "KIN_SUCCESS" only at roots (30 times, 22 of them outside the box) and
+  failed ("KIN_MXNEWT_5X_EXCEEDED" and others) from the other 170 starts.
 
 Every claim is checked by the one judge (:meth:`Method.solve`): a claimed success at a non-root
 or outside the box is recorded as failed.

@@ -1,0 +1,89 @@
+"""The mature libraries' methods (cma-es, scipy-de, nevergrad, scipy-root, casadi-rootfinder)
+beyond the conformance kit: their batching, caps, seeding and the judge over their claims."""
+
+import numpy as np
+import pytest
+
+from methods.base import FAILED, MAX_ITERATIONS, Budget, MethodError
+from methods.registry import available_methods, make_method
+from problem import model
+from problem.dk import DKProblem
+from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
+
+MATURE = ("cma-es", "scipy-de", "nevergrad", "scipy-root", "casadi-rootfinder")
+
+
+@pytest.fixture
+def problem(paper):
+    return DKProblem(paper, PAPER_LENGTHS)
+
+
+def test_the_registry_finds_the_mature_methods():
+    assert set(MATURE) <= set(available_methods())
+
+
+@pytest.mark.parametrize("algorithm", ["hybr", "lm"])
+def test_scipy_root_reaches_the_papers_exact_equilibrium(problem, algorithm):
+    solution = make_method("scipy-root", algorithm=algorithm).solve(problem, seed=0)
+    assert solution.converged
+    np.testing.assert_allclose(solution.z, EXACT_EQUILIBRIUM, atol=1e-6)
+
+
+def test_casadi_newton_claim_at_a_non_root_is_recorded_as_failed(problem):
+    """CasADi's newton plugin, reused across runs, keeps a stale "success" status when it stops on
+    its step test at a non-root: the judge must record such a run as failed."""
+    method = make_method("casadi-rootfinder", start="random", restarts=0)
+    for seed in range(300):
+        solution = method.solve(problem, seed=seed)
+        if "claimed convergence but Delta" in solution.message:
+            break
+    else:
+        pytest.fail("newton never claimed success at a non-root")
+    residual = model.residual_at(problem.robot, solution.z, PAPER_LENGTHS)
+    assert residual @ residual > 1e-2  # not a root, by the equations themselves
+    assert "success (stats success=False)" in solution.message
+    assert solution.status == FAILED and not solution.converged
+
+
+def test_scipy_de_evaluates_each_generation_in_one_batch_and_polish_only_improves(problem):
+    cap = Budget(max_iterations=5)
+    pure = make_method("scipy-de").solve(problem, seed=2, budget=cap)
+    members = 15 * problem.n_unknowns
+    assert pure.iterations == 5 and pure.nfev == members * 6  # the initial population and 5 generations
+    polished = make_method("scipy-de", polish=True).solve(DKProblem(problem.robot, PAPER_LENGTHS), seed=2, budget=cap)
+    assert polished.nfev > pure.nfev
+    assert polished.delta < pure.delta
+
+
+def test_cma_es_draws_from_the_runs_seed_only(problem):
+    runs = []
+    for global_seed in (1, 2):
+        np.random.seed(global_seed)
+        state = np.random.get_state()[1].copy()
+        runs.append(make_method("cma-es").solve(DKProblem(problem.robot, PAPER_LENGTHS), seed=5,
+                                                budget=Budget(max_iterations=30)))
+        np.testing.assert_array_equal(np.random.get_state()[1], state)  # numpy's global state untouched
+    np.testing.assert_array_equal(runs[0].z, runs[1].z)
+
+
+@pytest.mark.parametrize("name", ["cma-es", "scipy-de"])
+def test_evaluation_cap_stops_within_one_population(problem, name):
+    solution = make_method(name, max_evaluations=500).solve(problem, seed=0)
+    population = 10 if name == "cma-es" else 15 * problem.n_unknowns
+    assert solution.status == MAX_ITERATIONS and "evaluation cap 500" in solution.message
+    assert 500 <= solution.nfev < 500 + population
+
+
+def test_nevergrad_asks_in_batches_within_its_budget_and_restores_nevergrad(problem):
+    from nevergrad.optimization import metamodel, optimizerlib
+
+    original = metamodel.learn_on_k_best
+    solution = make_method("nevergrad", batch=20, max_evaluations=50).solve(problem, seed=0)
+    assert solution.iterations == 3 and solution.nfev == 50  # 20 + 20 + the 10 left
+    assert solution.status == MAX_ITERATIONS and "budget of 50 evaluations spent" in solution.message
+    assert metamodel.learn_on_k_best is original and optimizerlib.learn_on_k_best is original
+
+
+def test_nevergrad_unknown_optimizer_is_refused(problem):
+    with pytest.raises(MethodError, match="no optimiser 'NoSuchOptimizer'"):
+        make_method("nevergrad", optimizer="NoSuchOptimizer").solve(problem, seed=0)
