@@ -214,7 +214,8 @@ def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
         if len(row) != 3:
             raise RobotFileError(f"{where}: field '{key}' row {i} must be 3 numbers, got {_shown(row)}")
     arr = np.array([
-        [_checked(v, f"{where}: field '{key}' row {i}: each entry") for v in row] for i, row in enumerate(value, start=1)
+        [_checked(v, f"{where}: field '{key}' row {i}: each entry") for v in row]
+        for i, row in enumerate(value, start=1)
     ])
     _check_points(arr, key, where)
     return arr
