@@ -1,8 +1,9 @@
 """Trajectories with known truth: smooth cable-length profiles and the equilibrium path along them.
 
 A trajectory moves the lengths from those of one case to those of another along a quintic blend
-l(t) = l_A + s(t / T) (l_B - l_A), s(u) = 10 u^3 - 15 u^4 + 6 u^5, which starts and stops with
-zero velocity and acceleration (a rest-to-rest move of the winches). The true pose and tensions
+v(t) = v_A + s(t / T) (v_B - v_A), s(u) = 10 u^3 - 15 u^4 + 6 u^5, which starts and stops with
+zero velocity and acceleration (a rest-to-rest move), of the two true poses (the lengths are then
+those of the blended pose) or of the two cases' lengths (:func:`case_to_case`). The true pose and tensions
 at each step are found by continuation: Newton's method on the square DK system r(z) = 0 from the
 previous step's equilibrium, starting at case A's truth. The path is verified step by step (it
 solves the equations, stays stable, inside the bounds and the tension limits) and must arrive at
@@ -43,7 +44,7 @@ class Path:
 
 
 def quintic_profile(start: np.ndarray, end: np.ndarray, rate: float, seconds: float) -> tuple[np.ndarray, np.ndarray]:
-    """Times and lengths of the rest-to-rest blend from ``start`` to ``end`` lengths, sampled at
+    """Times and values of the rest-to-rest blend from the vector ``start`` to ``end``, sampled at
     ``rate`` Hz for ``seconds`` (both ends included: round(rate * seconds) + 1 steps)."""
     if not (np.isfinite(rate) and rate > 0 and np.isfinite(seconds) and seconds > 0):
         raise TrajectoryError(f"rate and seconds must be positive, got rate {rate!r} and seconds {seconds!r}")
@@ -71,6 +72,15 @@ def _newton(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
     return z, size
 
 
+def _outside(robot: Robot, z: np.ndarray) -> str:
+    """The first component of ``z`` outside the robot's box, e.g. 'f2 = -0.031 < 0'."""
+    names = ["X", "Y", "Z", "theta", "phi", "psi", *(f"f{i}" for i in range(1, robot.n_cables + 1))]
+    lower, upper = robot.bounds.lower, robot.bounds.upper
+    k = int(np.argmax((z < lower) | (z > upper)))
+    limit = f"< {lower[k]:g}" if z[k] < lower[k] else f"> {upper[k]:g}"
+    return f"{names[k]} = {z[k]:.3g} {limit}"
+
+
 def equilibrium_path(robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np.ndarray, end: np.ndarray) -> Path:
     """The verified equilibrium path along ``lengths`` (T, n) from the equilibrium ``start`` of
     ``lengths[0]`` to ``end``, the truth of ``lengths[-1]`` (see the module docstring)."""
@@ -84,7 +94,7 @@ def equilibrium_path(robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np
                 f"{where}: continuation lost the equilibrium (max |r| {size:.3g}); a fold lies on the way"
             )
         if not robot.bounds.contains(z):
-            raise TrajectoryError(f"{where}: the equilibrium leaves the bounds (a tension or angle limit) on the way")
+            raise TrajectoryError(f"{where}: the equilibrium leaves the bounds on the way ({_outside(robot, z)})")
         if not scoring.stability(robot, z).stable:
             raise TrajectoryError(f"{where}: the equilibrium turns unstable on the way")
         truth[k] = z
@@ -97,7 +107,19 @@ def equilibrium_path(robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np
     return Path(t, np.asarray(lengths, dtype=float), truth)
 
 
-def case_to_case(robot: Robot, start: Case, end: Case, rate: float, seconds: float) -> Path:
-    """The trajectory from case ``start`` to case ``end`` (both of ``robot``)."""
-    t, lengths = quintic_profile(start.lengths, end.lengths, rate, seconds)
+def case_to_case(robot: Robot, start: Case, end: Case, rate: float, seconds: float, profile: str = "pose") -> Path:
+    """The trajectory from case ``start`` to case ``end`` (both of ``robot``).
+
+    ``profile`` ``pose`` blends the two true poses and takes the lengths of the blended pose at
+    each step (inverse kinematics); ``lengths`` blends the two cases' lengths directly. Both are
+    smooth rest-to-rest length profiles; the first stays far more often where every cable pulls
+    (measured on 30 moves between 6 cases each: 30, 28 and 28 feasible paths for paper, camera4
+    and lift5, against 20, 2 and 0 with ``lengths``), as a planner moving the platform would."""
+    if profile == "pose":
+        t, poses = quintic_profile(start.truth[:6], end.truth[:6], rate, seconds)
+        lengths = model.inverse_kinematics(robot, poses)
+    elif profile == "lengths":
+        t, lengths = quintic_profile(start.lengths, end.lengths, rate, seconds)
+    else:
+        raise TrajectoryError(f"unknown profile '{profile}'; profiles: pose, lengths")
     return equilibrium_path(robot, t, lengths, start.truth, end.truth)

@@ -50,6 +50,14 @@ def test_equilibrium_path_solves_every_step_and_reaches_the_target(paper, move):
     assert np.allclose(path.truth[0], first.truth, atol=1e-9) and np.allclose(path.truth[-1], second.truth, atol=1e-8)
 
 
+@pytest.mark.parametrize("profile", ["pose", "lengths"])
+def test_both_profiles_run_from_one_case_to_the_other(paper, move, profile):
+    _, first, second = move
+    path = case_to_case(paper, first, second, rate=100, seconds=0.2, profile=profile)
+    assert np.allclose(path.lengths[[0, -1]], [first.lengths, second.lengths], atol=1e-12)
+    assert np.allclose(path.truth[-1], second.truth, atol=1e-8)
+
+
 def test_a_path_that_ends_elsewhere_is_refused(paper, move):
     path, first, second = move
     elsewhere = second.truth + np.r_[0.01, np.zeros(paper.n_unknowns - 1)]

@@ -16,6 +16,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
     parser.add_argument("--rate", type=float, default=1000.0, help="steps per second (default 1000)")
     parser.add_argument("--seconds", type=float, default=2.0, help="duration of the move (default 2)")
+    parser.add_argument(
+        "--profile", choices=("pose", "lengths"), default="pose",
+        help="blend the two true poses (default; lengths by inverse kinematics) or the two cases' lengths",
+    )
     parser.add_argument("--out", required=True, help="output CSV path")
 
 
@@ -30,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         if case_id not in cases:
             known = ", ".join(list(cases)[:5])
             raise TrajectoryError(f"case '{case_id}' is not in suite '{args.cases}' (its cases: {known}, ...)")
-    path = case_to_case(suite.robot, cases[args.from_case], cases[args.to_case], args.rate, args.seconds)
+    path = case_to_case(suite.robot, cases[args.from_case], cases[args.to_case], args.rate, args.seconds, args.profile)
     out = write_trajectory(path, args.out)
     move = f"from '{args.from_case}' to '{args.to_case}' (robot '{suite.robot.name}')"
     print(f"wrote {len(path.t)} steps {move} to {out}")
