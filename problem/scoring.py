@@ -73,25 +73,6 @@ def rotation_angles(rot: np.ndarray, references: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(skew, axis=-1) / 2, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
 
 
-def orientation_errors(z: np.ndarray, references: np.ndarray) -> np.ndarray:
-    """Orientation errors of one answer against several references.
-
-    Parameters
-    ----------
-    z : numpy.ndarray
-        The answer, shape (>= 6,).
-    references : numpy.ndarray
-        Poses, shape (N, >= 6) (or one, (>= 6,)).
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (N,): rotation angles of R_ref^T R in [0, pi] (rad), 0 for Euler aliases.
-    """
-    rot = model.rotation_matrix(np.asarray(z, dtype=float)[3:6])
-    return rotation_angles(rot, model.rotation_matrix(np.atleast_2d(np.asarray(references, dtype=float))[:, 3:6]))
-
-
 def orientation_error(z: np.ndarray, z_true: np.ndarray) -> float:
     """Orientation error of an answer.
 
@@ -105,7 +86,8 @@ def orientation_error(z: np.ndarray, z_true: np.ndarray) -> float:
     float
         Rotation angle of R_true^T R in [0, pi] (rad); 0 for Euler aliases of one rotation.
     """
-    return float(orientation_errors(z, np.asarray(z_true)[None])[0])
+    rot = model.rotation_matrix(np.asarray(z, dtype=float)[3:6])
+    return float(rotation_angles(rot, model.rotation_matrix(np.asarray(z_true, dtype=float)[None, 3:6]))[0])
 
 
 def tension_error(z: np.ndarray, z_true: np.ndarray) -> float:
