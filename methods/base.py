@@ -291,7 +291,8 @@ class Progress:
             self.history_nfev[since:] = spread.tolist()
 
     def paused(self) -> Progress:
-        """``with progress.paused():`` bookkeeping that is not the method's work (not timed)."""
+        """``with progress.paused():`` bookkeeping that is not the method's work (not timed;
+        pauses do not nest)."""
         return self
 
     def __enter__(self) -> Progress:
