@@ -1,13 +1,15 @@
 """The harness's ``equilibrium`` column and its report table (benchmarks.equilibrium_labels)."""
 
 import json
+import stat
 
 import numpy as np
 import pandas as pd
 
-from benchmarks.equilibrium_labels import NOT_AVAILABLE, with_equilibrium
+from benchmarks import equilibrium_labels as labels
+from benchmarks.equilibrium_labels import NOT_AVAILABLE, UNLABELLED, with_equilibrium
 from benchmarks.report.equilibria import equilibrium_table
-from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE
+from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, RootTable
 from problem.poses import Case
 from problem.robot import load_robot
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
@@ -24,7 +26,8 @@ def _row(z) -> dict:
 def test_rows_are_labelled_against_every_equilibrium(paper):
     assert with_equilibrium(_row(EXACT_EQUILIBRIUM), paper, PAPER_CASE)["equilibrium"] == GENERATING
     assert with_equilibrium(_row(FLIPPED), paper, PAPER_CASE)["equilibrium"] == INFEASIBLE_ROOT
-    assert with_equilibrium(_row(np.r_[1.5, 1.5, 1.0, np.zeros(3), np.ones(4)]), paper, PAPER_CASE)["equilibrium"] == NONE
+    far = np.r_[1.5, 1.5, 1.0, np.zeros(3), np.ones(4)]
+    assert with_equilibrium(_row(far), paper, PAPER_CASE)["equilibrium"] == NONE
     assert with_equilibrium({"case_id": "paper", "z": "[]"}, paper, PAPER_CASE)["equilibrium"] == NONE
 
 
@@ -36,7 +39,44 @@ def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch):
 
 
 def test_report_table_shares_per_method():
-    runs = pd.DataFrame({"method": ["a", "a", "a", "b"], "equilibrium": [GENERATING, GENERATING, NONE, INFEASIBLE_ROOT]})
+    labels_ = [GENERATING, GENERATING, NONE, INFEASIBLE_ROOT]
+    runs = pd.DataFrame({"method": ["a", "a", "a", "b"], "equilibrium": labels_})
     table = equilibrium_table(runs).set_index("method")
     assert table.loc["a", "runs"] == 3 and table.loc["a", GENERATING] == "67%" and table.loc["a", NONE] == "33%"
     assert table.loc["b", INFEASIBLE_ROOT] == "100%" and table.loc["b", GENERATING] == "0%"
+
+
+def _tables():
+    poses = np.array([EXACT_EQUILIBRIUM[:6], FLIPPED[:6]])
+    return [RootTable(poses, np.array([True, False])), None]
+
+
+def test_label_tables_round_trip_through_the_cache_and_refuse_a_corrupted_file(tmp_path, monkeypatch, paper):
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))
+    cases = [PAPER_CASE, Case("other", PAPER_LENGTHS + 0.01, EXACT_EQUILIBRIUM)]
+    computed = []
+    monkeypatch.setattr(labels, "_compute_in_parallel", lambda robot, lengths, jobs: computed.append(1) or _tables())
+    path = labels.prepare_labels(paper, cases)
+    assert path.parent == tmp_path / "labels" and stat.S_IMODE(path.parent.stat().st_mode) == 0o700
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600 and len(computed) == 1
+    labels._tables.clear()
+    assert labels.prepare_labels(paper, cases) == path and len(computed) == 1  # read back, not recomputed
+    assert with_equilibrium(_row(FLIPPED), paper, PAPER_CASE)["equilibrium"] == INFEASIBLE_ROOT
+    assert with_equilibrium(_row(FLIPPED), paper, cases[1])["equilibrium"] == UNLABELLED
+    path.write_bytes(path.read_bytes()[:-1] + b"x")  # the digest no longer matches
+    labels.prepare_labels(paper, cases)
+    assert len(computed) == 2
+    labels._tables.clear()
+
+
+def test_suite_digest_follows_the_lengths_and_the_robot(paper):
+    one = labels.suite_digest(paper, [tuple(PAPER_LENGTHS)])
+    assert one == labels.suite_digest(paper, [tuple(PAPER_LENGTHS)])
+    assert one != labels.suite_digest(paper, [tuple(PAPER_LENGTHS + 1e-9)])
+    assert one != labels.suite_digest(load_robot("gantry3"), [tuple(PAPER_LENGTHS[:3])])
+
+
+def test_unlabelled_is_read_back_as_text_by_plain_pandas(tmp_path):
+    out = tmp_path / "runs.csv"
+    pd.DataFrame({"equilibrium": [UNLABELLED, NONE]}).to_csv(out, index=False)
+    assert list(pd.read_csv(out)["equilibrium"]) == [UNLABELLED, NONE]

@@ -48,10 +48,17 @@ def cable_subsets(robot: Robot, max_slack: int = MAX_SLACK) -> list[tuple[int, .
     return [c for slack in range(min(max_slack, n - 2) + 1) for c in itertools.combinations(range(n), n - slack)]
 
 
+def cache_root() -> Path:
+    """The user's cdpr-bench cache: ``$CDPR_BENCH_CACHE``, else ``$XDG_CACHE_HOME/cdpr-bench``,
+    else ``~/.cache/cdpr-bench``."""
+    if os.environ.get("CDPR_BENCH_CACHE"):
+        return Path(os.environ["CDPR_BENCH_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cdpr-bench"
+
+
 def cache_dir() -> Path:
     """The cache folder for start systems of robots not shipped with the package."""
-    root = os.environ.get("CDPR_BENCH_CACHE") or Path.home() / ".cache" / "cdpr-bench"
-    return Path(root) / "equilibria"
+    return cache_root() / "equilibria"
 
 
 def expected_root_count(robot: Robot, cables: tuple[int, ...], rng: np.random.Generator) -> int | None:
