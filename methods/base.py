@@ -542,9 +542,10 @@ class Method:
         if not math.isfinite(judged.delta):
             return FAILED, f"the method returned a non-finite or malformed answer ({message})"
         if status == CONVERGED and not judged.solved:
-            why = "answer outside the bounds" if judged.judged_delta < judged.tolerance else (
-                f"Delta {judged.judged_delta:.3g} >= tolerance {judged.tolerance:g}"
-            )
+            if judged.judged_delta >= judged.tolerance:
+                why = f"Delta {judged.judged_delta:.3g} >= tolerance {judged.tolerance:g}"
+            else:
+                why = "answer outside the bounds" if not judged.in_bounds else "a negative tension"
             return FAILED, f"solver claimed convergence but {why}; {message}".rstrip("; ")
         if status == FAILED and judged.solved:
             return CONVERGED, message

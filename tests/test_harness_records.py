@@ -15,6 +15,7 @@ from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
 from methods.paper_ga import PaperGA
 from problem import scoring
 from problem.dk import DKProblem
+from problem.slack import generate_slack_cases
 from tests.toy_methods import Midpoint
 
 
@@ -75,3 +76,21 @@ def test_failed_and_finished_rows_record_the_same_resolved_params():
     assert finished == failed
     assert set(finished) == set(PaperGA.params) and finished["pc"] == 0.5
     assert finished["max_generations"] == 3  # the cap applied, not the default 20000
+
+
+class SlackClaims(Claims):
+    """Claims convergence, judged slack-aware (as energy-ipopt is)."""
+
+    name = "toy-slack-claims"
+    slack_aware = True
+
+
+def test_a_claimed_convergence_with_a_pushing_cable_fails_and_says_why(paper):
+    case = generate_slack_cases(paper, 1, seed=3)[0]
+    pushing = case.truth.copy()
+    pushing[6] = -1e-10  # the slack cable pushes, a hair inside the bounds' tolerance
+    method = SlackClaims()
+    method.answer = pushing
+    solution = method.solve(DKProblem(paper, case.lengths), seed=0)
+    assert solution.judged_delta < solution.tolerance and solution.in_bounds
+    assert solution.status == FAILED and "negative tension" in solution.message
