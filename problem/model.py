@@ -49,14 +49,18 @@ def _evaluate(kernel: Kernel, args: tuple[np.ndarray, ...]) -> list[np.ndarray]:
     """Outputs of ``kernel`` at ``args`` as fresh arrays in the Function's shapes (column
     vectors 1-D), after checking each argument's size."""
     function = kernel.function
-    for k, (buffer, value) in enumerate(zip(kernel.inputs, args)):
+    for k, (buffer, value) in enumerate(zip(kernel.inputs, args, strict=True)):
         value = np.asarray(value, dtype=float)
         if value.size != buffer.size:
-            raise ValueError(f"'{function.name()}' argument {k + 1} needs {buffer.size} values, got shape {value.shape}")
+            name, size = function.name(), buffer.size
+            raise ValueError(f"'{name}' argument {k + 1} needs {size} values, got shape {value.shape}")
         buffer[:] = value.ravel(order="F")
     kernel.call()
     shapes = (function.size_out(k) for k in range(function.n_out()))
-    return [out.copy() if cols == 1 else out.reshape((rows, cols), order="F").copy() for out, (rows, cols) in zip(kernel.outputs, shapes)]
+    return [
+        out.copy() if cols == 1 else out.reshape((rows, cols), order="F").copy()
+        for out, (rows, cols) in zip(kernel.outputs, shapes, strict=True)
+    ]
 
 
 def evaluate_at(robot: Robot, name: str, *args: np.ndarray) -> list[np.ndarray]:

@@ -30,7 +30,7 @@ def test_batch_delta_counts_rows_and_turns_non_finite_into_inf(paper, the_paper_
     population[1, 0] = np.nan
     delta = problem.batch_delta(population)
     assert delta[0] < 1e-24 and delta[1] == np.inf
-    assert problem.counts.batch_rows == 2 and problem.counts.batch_calls == 1
+    assert problem.counts.batch_rows == 2 and problem.counts.nfev == 2
 
 
 def test_without_a_compiler_it_is_the_numpy_path(paper, monkeypatch):
@@ -50,5 +50,5 @@ def test_threads_do_not_share_kernel_buffers(paper):
     with ThreadPoolExecutor(max_workers=4) as pool:
         for _ in range(5):
             got = list(pool.map(lambda p: model.compiled_deltas(paper, p, lengths), populations))
-            for g, e in zip(got, expected):
+            for g, e in zip(got, expected, strict=True):
                 np.testing.assert_allclose(g, e, rtol=1e-13)
