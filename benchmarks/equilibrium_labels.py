@@ -37,9 +37,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from problem.equilibria import all_equilibria, classify_answer
+from problem.equilibria.cache import cache_root
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
-from problem.equilibria.startdata import cable_subsets, cache_root, has_start_system
+from problem.equilibria.startdata import cable_subsets, has_start_system
 from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot

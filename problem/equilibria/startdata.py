@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import os
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 
 from .. import model
 from ..robot import Robot
+from .cache import cache_root
 from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, quadratic_system
@@ -46,14 +46,6 @@ def cable_subsets(robot: Robot, max_slack: int = MAX_SLACK) -> list[tuple[int, .
     """All taut-cable subsets: every cable first, then 1 .. max_slack slack cables (at least 2 taut)."""
     n = robot.n_cables
     return [c for slack in range(min(max_slack, n - 2) + 1) for c in itertools.combinations(range(n), n - slack)]
-
-
-def cache_root() -> Path:
-    """The user's cdpr-bench cache: ``$CDPR_BENCH_CACHE``, else ``$XDG_CACHE_HOME/cdpr-bench``,
-    else ``~/.cache/cdpr-bench``."""
-    if os.environ.get("CDPR_BENCH_CACHE"):
-        return Path(os.environ["CDPR_BENCH_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cdpr-bench"
 
 
 def cache_dir() -> Path:
