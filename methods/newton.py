@@ -136,7 +136,18 @@ class NewtonSolver:
     in one call of compiled C (:mod:`methods.newton_loop`). ``one_call=False``, or no C compiler
     (a :class:`problem.compiled.CompilerWarning` says so), gives the Python loop around the step
     kernel instead (:meth:`solve_reference`, :meth:`descend_reference`), which computes the same
-    numbers, ~4x slower. A solver keeps buffers: use one per thread.
+    numbers about 2x slower (docs/performance.md). A solver keeps buffers: use one per thread.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot whose step Function is compiled (once per process; the library is cached).
+    ftol : float
+        A start has reached a root once Delta is at most this.
+    iterations_per_start : int
+        Newton iterations before a start is abandoned.
+    one_call : bool
+        False keeps the Python loop even when a C compiler is available (the reference).
     """
 
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
@@ -221,10 +232,22 @@ class NewtonSolver:
         self._address = ctypes.c_void_p(self._block.ctypes.data)
 
     def solve_many(self, lengths: np.ndarray, starts: np.ndarray) -> Batch:
-        """:meth:`solve` for every row of ``lengths`` (N, n), in one call of compiled C.
+        """:meth:`solve` for every row of ``lengths``, in one call of compiled C.
 
-        ``starts`` are the poses to try in order: (k, >= 6) for the same starts on every row
-        (a single pose (>= 6,) is k = 1), or (N, k, >= 6) for starts of each row's own."""
+        Parameters
+        ----------
+        lengths : ndarray, shape (N, n)
+            One set of cable lengths per row (trusted, as in :meth:`solve`).
+        starts : ndarray
+            The poses to try in order: (k, >= 6) for the same starts on every row (a single
+            pose (>= 6,) is k = 1), or (N, k, >= 6) for each row's own starts.
+
+        Returns
+        -------
+        Batch
+            z (N, 6 + n), delta (N,), root (N,) and calls (N,), row by row what :meth:`solve`
+            returns for that row.
+        """
         lengths = self._rows(lengths, "N")
         poses = _start_poses(starts, len(lengths))
         if self.loop is None:
@@ -239,9 +262,24 @@ class NewtonSolver:
         return self._unpack(results)
 
     def track(self, lengths_sequence: np.ndarray, start: np.ndarray) -> Track:
-        """Solve the rows of ``lengths_sequence`` (T, n) in order, each from the previous answer
-        (the first from the pose ``start[:6]``), in one call of compiled C.
+        """Solve a sequence of lengths in order, each step from the previous answer, in one call
+        of compiled C (a single start per step: the warm start).
 
+        Parameters
+        ----------
+        lengths_sequence : ndarray, shape (T, n)
+            The lengths of each step.
+        start : ndarray
+            The pose (its first 6 entries) the first step starts from.
+
+        Returns
+        -------
+        Track
+            Per step z, delta, root and calls, as :meth:`solve_many` gives them, and
+            ``left_branch`` (T,).
+
+        Notes
+        -----
         A step *left the branch* (``left_branch``) when it reached no admissible root, or when
         its pose change misses the first-order prediction by more than BRANCH_FACTOR (0.5) times
         the predicted change plus BRANCH_FLOOR (1e-9; the pose's metres and radians in one
