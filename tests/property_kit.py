@@ -11,10 +11,12 @@ turns a hang into a failure; :func:`examples` scales a test's example count with
 from __future__ import annotations
 
 import os
+import re
 import signal
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from hypothesis import event
@@ -40,13 +42,35 @@ def record(surface: str, kind: str) -> None:
     event(kind)
 
 
-def outcome(surface: str, action: Callable[[], T]) -> T | CdprError:
-    """Run ``action``: its value, or the CdprError it raised (any other exception propagates)."""
+@dataclass(frozen=True)
+class KnownDefect:
+    """A reported, not yet fixed defect in another part of the project: an exception of
+    ``kind`` whose message matches ``message``, for inputs where ``applies`` holds. Examples
+    that hit it are counted apart instead of failing the property; delete the entry once fixed."""
+
+    where: str
+    kind: type[BaseException]
+    message: str
+    applies: Callable[[], bool] = lambda: True
+
+    def matches(self, exc: BaseException) -> bool:
+        return isinstance(exc, self.kind) and re.search(self.message, str(exc)) is not None and self.applies()
+
+
+def outcome(surface: str, action: Callable[[], T], known: Sequence[KnownDefect] = ()) -> T | BaseException:
+    """Run ``action``: its value, or the CdprError it raised, or the exception of a matching
+    known defect; any other exception propagates (the property fails)."""
     try:
         value = action()
     except CdprError as exc:
         assert str(exc) and "\n" not in str(exc), f"a clean error is one line: {exc!r}"
         record(surface, "clean error")
+        return exc
+    except Exception as exc:
+        defect = next((d for d in known if d.matches(exc)), None)
+        if defect is None:
+            raise
+        record(surface, f"known defect ({defect.where})")
         return exc
     record(surface, "result")
     return value

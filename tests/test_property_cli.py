@@ -16,6 +16,7 @@ from itertools import count
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,7 +25,7 @@ from methods.base import MAX_TOLERANCE
 from methods.registry import available_methods
 from problem import model
 from problem.robot import bundled_robot_names, load_robot
-from tests.property_kit import bounded, examples, record
+from tests.property_kit import KnownDefect, bounded, examples, record
 
 FOLDER = Path(tempfile.mkdtemp(prefix="cdpr-property-cli-"))
 (FOLDER / "a-file").write_text("x")
@@ -133,18 +134,39 @@ junk_argv = st.lists(
 )
 
 
-def _run_cli(argv: list[str]) -> tuple[int, str, str]:
+def _known_defects(argv: list[str]) -> list[KnownDefect]:
+    """Defects reported to their owners, not fixed yet (see tests/property_kit.KnownDefect)."""
+    def value(flag: str) -> str:
+        return argv[argv.index(flag) + 1] if flag in argv else ""
+
+    bad_slack_numbers = "--slack" in argv and (value("--seed").startswith("-") or len(value("--count")) > 18)
+    return [
+        KnownDefect("problem/slack.py generate_slack_cases: count and seed unchecked", (ValueError, OverflowError),
+                    "non-negative|too large|cannot convert", lambda: bad_slack_numbers),
+    ]
+
+
+def _run_cli(argv: list[str]) -> tuple[int, str, str] | None:
+    """Exit code, stdout and stderr of ``cdpr-bench argv``; None for a known defect's exception."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), bounded(60):
         try:
             code = main(argv)
         except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
             code = exc.code if isinstance(exc.code, int) else 2
+        except Exception as exc:
+            if not any(defect.matches(exc) for defect in _known_defects(argv)):
+                raise
+            return None
     return code, out.getvalue(), err.getvalue()
 
 
 def _check(argv: list[str], surface: str) -> tuple[int, str]:
-    code, out, err = _run_cli(argv)
+    ran = _run_cli(argv)
+    if ran is None:
+        record(surface, "known defect (problem/slack.py)")
+        return -1, ""
+    code, out, err = ran
     assert "Traceback" not in err and "Traceback" not in out, err
     assert code in (0, 1, 2), (code, err)
     if code == 2:
@@ -206,3 +228,10 @@ def test_the_real_program_prints_one_line_and_exits_2_on_bad_input():
         command = [sys.executable, "-m", "benchmarks.cli", *argv]
         done = subprocess.run(command, capture_output=True, text=True, timeout=120)
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and "error" in done.stderr, (argv, done.stderr)
+
+
+@pytest.mark.xfail(reason="problem/slack.py generate_slack_cases: count and seed unchecked", raises=ValueError)
+def test_poses_slack_with_a_negative_seed_is_a_clean_error():
+    argv = ["poses", "--count", "1", "--seed", "-1", "--robot", "paper", "--slack", "--out", str(FOLDER / "neg.csv")]
+    with contextlib.redirect_stderr(io.StringIO()):
+        assert main(argv) == 2

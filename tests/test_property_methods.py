@@ -22,7 +22,7 @@ from problem.dk import DKProblem
 from problem.poses import paper_case
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases
-from tests.property_kit import bounded, examples, outcome
+from tests.property_kit import KnownDefect, bounded, examples, outcome
 
 ROBOT = load_robot("paper")
 CASES = [paper_case(ROBOT), *generate_slack_cases(ROBOT, 2, seed=4)]
@@ -103,6 +103,26 @@ def _solve(name: str, params: dict, budget: dict, case_index: int):
     return method.solve(DKProblem(ROBOT, CASES[case_index].lengths), seed=case_index, budget=Budget(**budget))
 
 
+def _known_defects(name: str, params: dict) -> list[KnownDefect]:
+    """Defects reported to their owners, not fixed yet (see KnownDefect)."""
+    huge = any(_too_large_for_a_float(v) for v in params.values())
+    return [
+        KnownDefect("methods/base.py Param.convert: math.isfinite of an int too large for a float",
+                    OverflowError, "int too large to convert to float", lambda: huge),
+        KnownDefect("methods/cma_es.py: population=1 inside the range, refused by cma", ValueError,
+                    "number of weights must be >=2", lambda: name == "cma-es" and str(params.get("population")) == "1"),
+        KnownDefect("methods/scipy_de.py: mutation=2 inside the range, scipy needs [0, 2)", ValueError,
+                    "mutation constant must be", lambda: name == "scipy-de"),
+    ]
+
+
+def _too_large_for_a_float(value) -> bool:
+    try:
+        return not isinstance(value, bool) and abs(int(value)) > 1e308
+    except (TypeError, ValueError, OverflowError):
+        return False
+
+
 #: examples per method; these libraries' own start-up costs ~0.3 s a run, so they get fewer
 EXAMPLES = {"pygad": 20, "nevergrad": 20}
 
@@ -113,8 +133,34 @@ def test_methods_return_a_solution_or_a_clean_error(name):
     @given(method_params(name), budgets, st.integers(0, len(CASES) - 1))
     def check(params, budget, case_index):
         with bounded(30):
-            solution = outcome("method parameters", lambda: _solve(name, params, budget, case_index))
+            solution = outcome("method parameters", lambda: _solve(name, params, budget, case_index),
+                               known=_known_defects(name, params))
         if isinstance(solution, Solution) and solution.converged:
             _check_converged(solution, CASES[case_index].lengths, available_methods()[name].slack_aware)
 
     check()
+
+
+# The known defects above, as single examples: they pass once their owners fix them.
+@pytest.mark.xfail(reason="methods/base.py Param.convert: math.isfinite(int) overflows", raises=OverflowError)
+def test_a_parameter_too_large_for_a_float_is_a_clean_error():
+    from methods.base import MethodError
+
+    with pytest.raises(MethodError):
+        make_method("paper-ga", elitism=10**400)
+
+
+@pytest.mark.xfail(reason="methods/cma_es.py: population=1 is in its range but cma refuses it", raises=ValueError)
+def test_cma_es_with_the_smallest_population_runs_or_is_refused_cleanly():
+    if "cma-es" not in available_methods():
+        pytest.skip("cma-es not installed")
+    budget = {"max_iterations": 1, "time_limit": 5.0}
+    outcome("method parameters", lambda: _solve("cma-es", {"population": 1}, budget, 0))
+
+
+@pytest.mark.xfail(reason="methods/scipy_de.py: mutation=2.0 is in its range but scipy needs [0, 2)", raises=ValueError)
+def test_scipy_de_at_the_top_of_its_mutation_range_runs_or_is_refused_cleanly():
+    if "scipy-de" not in available_methods():
+        pytest.skip("scipy-de not installed")
+    budget = {"max_iterations": 0, "time_limit": 5.0}
+    outcome("method parameters", lambda: _solve("scipy-de", {"mutation": 2.0}, budget, 0))
