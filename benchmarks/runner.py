@@ -484,6 +484,7 @@ def run_suite(
     executor: Executor | None = None,
     progress: bool = True,
     command: list[str] | None = None,
+    label_equilibria: bool = True,
 ) -> Path:
     """Load the suite, check methods and budgets, then :func:`run_benchmark` into ``out``.
 
@@ -509,6 +510,8 @@ def run_suite(
         Show a progress bar on stderr.
     command
         The command line recorded in meta.json.
+    label_equilibria
+        Fill the ``equilibrium`` column (see :func:`run_benchmark`).
 
     Returns
     -------
@@ -529,4 +532,5 @@ def run_suite(
         resume=resume,
         progress=progress,
         command=command,
+        label_equilibria=label_equilibria,
     )

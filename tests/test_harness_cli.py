@@ -117,3 +117,13 @@ def test_run_writes_rows_meta_and_report(tmp_path, capsys):
     for name in ("runs.csv", "runs.parquet", "report.md", "report.html"):
         assert (out / name).is_file(), name
     assert str(out / "report.html") in capsys.readouterr().out
+
+
+def test_no_labels_leaves_the_equilibrium_column_unlabelled(tmp_path):
+    from benchmarks.equilibrium_labels import NOT_AVAILABLE
+
+    suite = _write(tmp_path / "two.csv", _quick_rows()[:3])
+    out = tmp_path / "out"
+    argv = ["run", "--suite", str(suite), "--methods", "scipy-lsq", "--no-labels", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    assert set(load_runs(out)["equilibrium"]) == {NOT_AVAILABLE}

@@ -64,6 +64,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "for a tls:// scheduler",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--labels",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="label each run with the equilibrium of its case it reached (default: on; --no-labels leaves the "
+        "equilibrium column unlabelled and starts no oracle process)",
+    )
     add_method_file_argument(parser)
 
 
@@ -103,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
             executor=executor,
             progress=not args.no_progress,
             command=args.argv,
+            label_equilibria=args.labels,
         )
     except BenchmarkInterrupted as stop:
         print(f"cdpr-bench run: {stop.advice(args.argv)}", file=sys.stderr)
