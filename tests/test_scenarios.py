@@ -140,3 +140,18 @@ def test_cli_poses_scenario_writes_a_readable_case_file_with_the_noise_free_pose
         assert np.array_equal(read.lengths, case.lengths)  # the truth solves the noisy lengths it is written with
         assert np.array_equal(np.array(row.split(",")[-7:-1], dtype=float), case.nominal[:6])
     assert main(["poses", "--count", "1", "--seed", "0", "--scenario", "storm", "--out", str(out)]) == 2
+
+
+def test_robot_pictures_draw_each_cable_at_its_length():
+    import pandas as pd
+
+    from benchmarks.report import robots
+
+    section = robots.build(pd.DataFrame({"robot": ["camera4", "lift5", "missing.toml"]}), {})
+    assert list(section.table["robot"]) == ["camera4", "lift5"] and "missing.toml" in section.text
+    for ax, name in zip(section.figure.axes[::2], ("camera4", "lift5"), strict=True):  # whole-robot panels
+        robot = load_robot(name)
+        cables = [np.array(line.get_data_3d()) for line in ax.lines[: robot.n_cables]]
+        drawn = [np.linalg.norm(c[:, 1] - c[:, 0]) for c in cables]
+        expected = model.inverse_kinematics(robot, generate_poses(robot, 1, seed=0)[0].truth[:6])
+        assert np.allclose(drawn, expected, atol=1e-9)

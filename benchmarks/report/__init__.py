@@ -25,6 +25,7 @@ from . import (
     memetic,
     paper,
     profile,
+    robots,
     scaling,
     slack,
     summary,
@@ -46,6 +47,7 @@ SECTIONS = (
     boxplots,
     cases,
     scaling,
+    robots,
     environment,
 )
 
