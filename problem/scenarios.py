@@ -53,8 +53,9 @@ POOL_FACTOR = 10
 NOISE_SIGMAS = (1e-4, 1e-3)
 #: the ambiguous scenario scales each length of a random pose by a factor in this range
 AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
-#: candidates the ambiguous scenario tries per requested case before giving up
-AMBIGUOUS_CANDIDATES_PER_CASE = 400
+#: candidates the ambiguous scenario tries per requested case before giving up (about a second
+#: of the oracle each)
+AMBIGUOUS_CANDIDATES_PER_CASE = 100
 #: pools of the edge scenario are this many times the count; edge and noisy draw at most
 #: POOL_ROUNDS pools
 EDGE_BATCH_FACTOR = 4
@@ -184,7 +185,8 @@ def ambiguous_cases(
     if len(cases) < count:
         raise PoseGenerationError(
             f"found only {len(cases)} of {count} ambiguous cases of robot '{robot.name}' in "
-            f"{candidates_per_case * count} candidate lengths"
+            f"{candidates_per_case * count} candidate lengths: for this robot, lengths with two isolated, "
+            "loaded, stable, feasible, in-bounds equilibria are rare or absent"
         )
     return cases
 
