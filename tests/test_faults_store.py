@@ -7,6 +7,8 @@ from __future__ import annotations
 import errno
 import logging
 import os
+import resource
+import signal
 import subprocess
 import sys
 import textwrap
@@ -17,6 +19,7 @@ import pandas as pd
 import pytest
 
 import benchmarks.storage as storage
+from benchmarks.casefile import write_cases
 from benchmarks.records import KEY_COLUMNS, failure_row
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.storage import OutputError, ResultsError, RunStore, load_runs, read_meta, write_meta
@@ -247,3 +250,34 @@ def test_a_file_size_limit_is_a_clean_error_in_a_real_process(tmp_path):
     rows = load_runs(out)
     assert 0 < len(rows) and set(rows["message"]) == {"x" * 100}
     assert (out / "runs.csv").stat().st_size <= 4096
+
+
+def _limit_file_size(limit: int):
+    def apply() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of the kernel's kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+def test_a_run_that_fills_the_disk_ends_in_one_line_and_resumes_after(tmp_path):
+    """`cdpr-bench run` with runs.csv capped at 3000 bytes: exit 2, one line, whole rows; once the
+    space is back, --resume completes exactly the planned runs."""
+    suite = load_suite("quick")
+    write_cases(suite.cases[:3], tmp_path / "three.csv")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "benchmarks.cli", "run", "--suite", str(tmp_path / "three.csv"),
+               "--methods", "newton,scipy-lsq", "--repeats", "1", "--no-progress", "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}", PYTHONWARNINGS="ignore")
+    full = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT, timeout=300,
+                          preexec_fn=_limit_file_size(3000))
+    assert full.returncode == 2, full.stderr
+    # one error line (a cache that cannot be written either may warn on its own line before it)
+    errors = [line for line in full.stderr.splitlines() if "error" in line]
+    assert "Traceback" not in full.stderr and len(errors) == 1 and "File too large" in errors[0], full.stderr
+    written = load_runs(out)
+    assert 0 < len(written) < 6 and set(written["status"]) <= {"converged", "max-iterations", "failed"}
+    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    keys = [tuple(k) for k in load_runs(out)[list(KEY_COLUMNS)].itertuples(index=False)]
+    assert len(keys) == len(set(keys)) == 6

@@ -150,17 +150,16 @@ def test_a_parameter_too_large_for_a_float_is_a_clean_error():
         make_method("paper-ga", elitism=10**400)
 
 
-@pytest.mark.xfail(reason="methods/cma_es.py: population=1 is in its range but cma refuses it", raises=ValueError)
-def test_cma_es_with_the_smallest_population_runs_or_is_refused_cleanly():
-    if "cma-es" not in available_methods():
-        pytest.skip("cma-es not installed")
-    budget = {"max_iterations": 1, "time_limit": 5.0}
-    outcome("method parameters", lambda: _solve("cma-es", {"population": 1}, budget, 0))
-
-
-@pytest.mark.xfail(reason="methods/scipy_de.py: mutation=2.0 is in its range but scipy needs [0, 2)", raises=ValueError)
-def test_scipy_de_at_the_top_of_its_mutation_range_runs_or_is_refused_cleanly():
-    if "scipy-de" not in available_methods():
-        pytest.skip("scipy-de not installed")
-    budget = {"max_iterations": 0, "time_limit": 5.0}
-    outcome("method parameters", lambda: _solve("scipy-de", {"mutation": 2.0}, budget, 0))
+@pytest.mark.parametrize(
+    "name, params",
+    [
+        pytest.param("cma-es", {"population": 1}, marks=pytest.mark.xfail(
+            reason="methods/cma_es.py: population=1 is in its range but cma refuses it", raises=ValueError)),
+        pytest.param("scipy-de", {"mutation": 2.0}, marks=pytest.mark.xfail(
+            reason="methods/scipy_de.py: mutation=2.0 is in its range but scipy needs [0, 2)", raises=ValueError)),
+    ],
+)
+def test_the_ends_of_a_parameter_range_run_or_are_refused_cleanly(name, params):
+    if name not in available_methods():
+        pytest.skip(f"{name} not installed")
+    outcome("method parameters", lambda: _solve(name, params, {"max_iterations": 1, "time_limit": 5.0}, 0))
