@@ -31,7 +31,9 @@ by CasADi and its ``max_iter`` option was seen not to bind, so for kinsol one it
 rootfinder call and only the final check counts as an evaluation. A call cannot be interrupted,
 so newton runs in calls of at most ``CHUNK`` steps (``max_iter``), each resuming from where the
 last ended (a full Newton iteration's state is z alone), with the iteration cap and the deadline
-checked between calls; a rootfinder per ``max_iter`` value is built once and kept.
+checked between calls; a rootfinder per ``max_iter`` value is built once and kept. A start gets
+at most ``iterations_per_start`` steps (full Newton converges in ~5-15 steps when it converges:
+from the centre of the box it wanders for hundreds), then the next start is tried.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ class CasadiRootfinder(LocalMethod):
     name = "casadi-rootfinder"
     summary = "CasADi rootfinder (newton, or kinsol) on the square system, built once per robot"
     iteration_meaning = "Newton steps (newton) or rootfinder calls (kinsol)"
-    default_max_iterations = 200
+    default_max_iterations = 1000
     params = {
         **LocalMethod.params,
         # the equations know no bounds: from the centre the nearest root often lies outside the box
@@ -66,6 +68,9 @@ class CasadiRootfinder(LocalMethod):
                           low=0, high=MAX_RESTARTS),
         "plugin": Param("newton", "CasADi rootfinder plugin", ("newton", "kinsol")),
         "abstol": Param(1e-12, "the plugin's tolerance on the residual (option abstol)", low=1e-300, high=1.0),
+        "iterations_per_start": Param(
+            50, "newton: most Newton steps from one start before the next", low=1, high=10**6
+        ),
     }
 
     def setup(self, robot: Robot) -> None:
@@ -87,11 +92,13 @@ class CasadiRootfinder(LocalMethod):
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         plugin = self.config["plugin"]
         z = np.asarray(z0, dtype=float)
+        steps_left = self.config["iterations_per_start"]
         while True:
             if progress.should_stop():
                 return progress.outcome(f"{plugin}: stopped at {progress.stop_reason}")
             # newton resumes from where the last chunk of steps ended (its state is z alone)
-            solver = self._solver(min(progress.left, CHUNK) if plugin == "newton" else DEFAULT_KINSOL_ITERATIONS)
+            limit = min(progress.left, steps_left, CHUNK) if plugin == "newton" else DEFAULT_KINSOL_ITERATIONS
+            solver = self._solver(limit)
             z = np.asarray(solver(z, problem.lengths), dtype=float).reshape(-1)
             stats = solver.stats()
             steps = int(stats["iter_count"]) if plugin == "newton" else 1
@@ -100,8 +107,9 @@ class CasadiRootfinder(LocalMethod):
             r = problem.residual(z)
             progress.offer(z, r @ r)
             progress.iteration_done(steps)
+            steps_left -= steps
             status = stats["return_status"]
-            if status != "max_iteration_reached" or plugin != "newton":
+            if plugin != "newton" or status != "max_iteration_reached" or steps_left <= 0:
                 break
         message = f"{plugin}: {status} (stats success={stats['success']})"
         return progress.outcome(message, status=CONVERGED if status in CLAIMS else FAILED, z=z)
