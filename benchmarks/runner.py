@@ -36,7 +36,7 @@ from methods.base import Budget, Method
 from methods.registry import available_methods, method_class
 
 from .environment import environment
-from .equilibrium_labels import NOT_AVAILABLE, with_equilibrium
+from .equilibrium_labels import NOT_AVAILABLE, prepare_labels, with_equilibrium
 from .executors import Executor
 from .executors.local import LocalExecutor
 from .records import MethodFactory, RunSpec
@@ -418,8 +418,9 @@ def run_benchmark(
     command
         The command line recorded in meta.json (default ``sys.argv``).
     label_equilibria
-        Fill the ``equilibrium`` column (which equilibrium of the case each answer reached,
-        about a second per case in a helper process; ``n/a`` when off).
+        Fill the ``equilibrium`` column: which equilibrium of the case each answer reached
+        (:mod:`benchmarks.equilibrium_labels`, computed for every case before the runs and
+        cached); ``unlabelled`` when off.
 
     Returns
     -------
@@ -438,6 +439,8 @@ def run_benchmark(
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
     plan = plan_runs(suite, entries)
+    if label_equilibria:  # every case's equilibria, in parallel helper processes (cached per suite)
+        prepare_labels(suite.robot, suite.cases)
     if resume:
         meta = _resumed_meta(folder, suite, entries, command)
         store = RunStore.open(folder)

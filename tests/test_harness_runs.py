@@ -99,7 +99,8 @@ def test_the_report_is_written_with_embedded_figures(broken_run):
     folder, _ = broken_run
     written = build_report(folder)
     figures = sorted(p.name for p in (folder / "figures").glob("*.png"))
-    assert figures == ["boxplots.png", "convergence.png", "ecdf_time_to_success.png", "performance_profile.png"]
+    assert figures == sorted(path.name for key, path in written.items() if key.startswith("figure:"))
+    assert {"boxplots.png", "convergence.png", "ecdf_time_to_success.png", "performance_profile.png"} <= set(figures)
     assert all((folder / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in figures)
     page = written["html"].read_text()
     assert page.count('src="data:image/png;base64,') == len(figures) and "figures/" not in page
