@@ -1,10 +1,11 @@
 """Shared fixtures (the bundled robots and the paper case) and the hypothesis profiles.
 
-Profiles (``HYPOTHESIS_PROFILE``): ``default`` runs the property tests' own example counts
-(about 3,000 in total, tests/test_property_*.py) inside the normal test command; ``long``
-runs 16 times as many (about 50,000; see tests/property_kit.py). Both are derandomized (the
-examples follow from the test, so a failure reproduces) and keep no example database in the
-working tree; ``--hypothesis-seed`` chooses other examples.
+Profiles: ``default`` runs the property tests' own example counts (about 3,800 in total,
+tests/test_property_*.py) inside the normal test command; ``long`` runs 16 times as many (about
+60,000; see tests/property_kit.py), selected with ``HYPOTHESIS_PROFILE=long python3 -m pytest
+tests/test_property_*.py`` or ``--hypothesis-profile long``. Both are derandomized (the examples
+follow from the test, so a failure reproduces) and keep no example database in the working tree;
+``--hypothesis-seed`` chooses other examples.
 """
 
 import os
@@ -19,12 +20,12 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 
 from problem.poses import paper_case  # noqa: E402
 from problem.robot import bundled_robot_names, load_robot  # noqa: E402
-from tests.property_kit import OUTCOMES  # noqa: E402
+from tests.property_kit import DEFAULT_MAX_EXAMPLES, OUTCOMES  # noqa: E402
 
 _PROFILE = dict(deadline=None, derandomize=True, database=None, print_blob=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.register_profile("default", max_examples=100, **_PROFILE)
-settings.register_profile("long", max_examples=1600, **_PROFILE)
+settings.register_profile("default", max_examples=DEFAULT_MAX_EXAMPLES, **_PROFILE)
+settings.register_profile("long", max_examples=16 * DEFAULT_MAX_EXAMPLES, **_PROFILE)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 

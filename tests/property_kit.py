@@ -5,12 +5,12 @@ subclass; never another exception, never a claimed convergence to a pose that do
 the equations, never a hang. :func:`outcome` classifies one example (and counts it, so the
 session summary can print how many results and clean errors each surface saw); :func:`bounded`
 turns a hang into a failure; :func:`examples` scales a test's example count with the profile
-(``HYPOTHESIS_PROFILE=long`` runs 16 times as many, profiles in tests/conftest.py).
+(``HYPOTHESIS_PROFILE=long`` or ``--hypothesis-profile long`` runs 16 times as many; profiles in
+tests/conftest.py).
 """
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 from collections import Counter
@@ -19,12 +19,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from hypothesis import event
+from hypothesis import event, settings
 
 from problem.errors import CdprError
 
-#: example-count multiplier of the long profile
-LONG_SCALE = 16
+#: max_examples of the default profile: a profile with k times as many scales every test by k
+DEFAULT_MAX_EXAMPLES = 100
 #: (surface, outcome) -> examples seen in this session
 OUTCOMES: Counter[tuple[str, str]] = Counter()
 
@@ -32,8 +32,8 @@ T = TypeVar("T")
 
 
 def examples(default: int) -> int:
-    """The example count of a test: ``default`` in the default profile, 16x in the long one."""
-    return default * (LONG_SCALE if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1)
+    """The example count of a test: ``default`` in the default profile, scaled with the loaded one."""
+    return max(1, default * settings.default.max_examples // DEFAULT_MAX_EXAMPLES)
 
 
 def record(surface: str, kind: str) -> None:
