@@ -439,8 +439,6 @@ def run_benchmark(
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
     plan = plan_runs(suite, entries)
-    if label_equilibria:  # every case's equilibria, in parallel helper processes (cached per suite)
-        prepare_labels(suite.robot, suite.cases)
     if resume:
         meta = _resumed_meta(folder, suite, entries, command)
         store = RunStore.open(folder)
@@ -456,6 +454,8 @@ def run_benchmark(
     stored = len(plan) - len(pending)
     rows = executor.run(pending)
     try:
+        if label_equilibria and pending:  # every case's equilibria, in parallel helper processes (cached per suite)
+            prepare_labels(suite.robot, suite.cases)
         with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
             for row in rows:
                 if label_equilibria:
