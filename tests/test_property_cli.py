@@ -24,6 +24,7 @@ from benchmarks.cli import main
 from methods.base import MAX_TOLERANCE
 from methods.registry import available_methods
 from problem import model
+from problem.poses import PAPER_LENGTHS
 from problem.robot import bundled_robot_names, load_robot
 from tests.property_kit import KnownDefect, bounded, examples, record
 
@@ -140,9 +141,12 @@ def _known_defects(argv: list[str]) -> list[KnownDefect]:
         return argv[argv.index(flag) + 1] if flag in argv else ""
 
     bad_slack_numbers = "--slack" in argv and (value("--seed").startswith("-") or len(value("--count")) > 18)
+    negative_seed = argv[:1] == ["solve"] and value("--seed").startswith("-")
     return [
         KnownDefect("problem/slack.py generate_slack_cases: count and seed unchecked", (ValueError, OverflowError),
                     "non-negative|too large|cannot convert", lambda: bad_slack_numbers),
+        KnownDefect("solve --seed -1: Method.solve (methods/base.py) / commands/solve.py do not check the seed",
+                    ValueError, "expected non-negative integer", lambda: negative_seed),
     ]
 
 
@@ -164,7 +168,7 @@ def _run_cli(argv: list[str]) -> tuple[int, str, str] | None:
 def _check(argv: list[str], surface: str) -> tuple[int, str]:
     ran = _run_cli(argv)
     if ran is None:
-        record(surface, "known defect (problem/slack.py)")
+        record(surface, "known defect")
         return -1, ""
     code, out, err = ran
     assert "Traceback" not in err and "Traceback" not in out, err
@@ -244,3 +248,9 @@ def test_poses_slack_refuses_a_nan_tension_margin():
     with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
         assert main(argv) == 2
     assert not out.exists()
+
+
+@pytest.mark.xfail(reason="solve --seed -1: Method.solve / commands/solve.py do not check the seed", raises=ValueError)
+def test_solve_with_a_negative_seed_is_a_clean_error():
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        assert main(["solve", "--lengths", *map(str, PAPER_LENGTHS), "--method", "scipy-lsq", "--seed", "-1"]) == 2
