@@ -61,7 +61,9 @@ def _out(kind: str) -> str:
     }[kind]
 
 
-outs = st.sampled_from(["new", "new", "new", "dev-full", "below-file", "existing", "empty"]).map(_out)
+OUT_KINDS = ["new", "new", "new", "dev-full", "below-file", "existing", "empty"]
+#: case-file outputs: only a new one gets the .csv suffix (an empty --out must stay empty, not ".csv" here)
+csv_outs = st.sampled_from(OUT_KINDS).map(lambda kind: _out(kind) + (".csv" if kind == "new" else ""))
 
 
 @st.composite
@@ -105,7 +107,7 @@ def poses_argv(draw) -> list[str]:
     argv = ["poses", "--count", draw(mostly(st.sampled_from(["0", "1"]), integers)),
             "--seed", draw(mostly(st.integers(0, 2**32).map(str), integers)),
             "--robot", draw(mostly(st.sampled_from(bundled_robot_names()), st.sampled_from(bad_robots))),
-            "--out", draw(outs) + ".csv"]
+            "--out", draw(csv_outs)]
     if draw(st.booleans()):
         argv += ["--tension-margin", draw(mostly(st.sampled_from(["0", "0.05", "0.2"]), numbers))]
     return argv + (["--slack"] if draw(st.integers(0, 3)) == 0 else [])
