@@ -72,6 +72,8 @@ def test_a_bad_suite_file_is_refused_before_any_run(tmp_path, capsys, rows, expe
         (["run", "--scheduler", "tcp://127.0.0.1:1"], "need --executor dask"),
         (["run", "--jobs", "0"], "--jobs must be >= 1"),
         (["run", "--dashboard"], "need --executor dask"),
+        (["run", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1"], "cannot reach the Dask scheduler"),
+        (["run", "--executor", "dask", "--scheduler", "nonsense"], "is not a scheduler address"),
         (
             ["run", "--executor", "dask", "--security", "tls.yaml"],
             "--security configures the connection to a --scheduler",

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import signal
+import socket
 import threading
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -90,11 +91,13 @@ class DaskExecutor:
             import distributed  # noqa: F401
         except ImportError:
             raise CdprError("the dask executor needs the optional extra: pip install 'cdpr-bench[dask]'") from None
+        self.config = read_security(security) if security is not None else {}
+        if scheduler is not None:
+            check_reachable(scheduler)
         self.scheduler = scheduler
         self.workers = workers or 2
         self.kill_grace = kill_grace
         self.dashboard = dashboard
-        self.config = read_security(security) if security is not None else {}
 
     def describe(self) -> dict[str, Any]:
         """What meta.json records of this executor: kind, limits, where the runs went."""
@@ -145,6 +148,30 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Refuse a scheduler address that does not parse or where nothing accepts a connection, so a
+    mistyped ``--scheduler`` is refused before the results folder is created (the Dask handshake
+    itself, TLS included, happens when the runs start).
+
+    Parameters
+    ----------
+    address
+        ``tcp://HOST:PORT`` or ``tls://HOST:PORT``.
+    timeout
+        Seconds to wait for the connection.
+    """
+    from distributed.comm import get_address_host_port
+
+    try:
+        host, port = get_address_host_port(address)
+    except ValueError as exc:
+        raise CdprError(f"--scheduler {address!r} is not a scheduler address: {exc}") from None
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        raise CdprError(f"cannot reach the Dask scheduler at {address}: {exc.strerror or exc}") from None
 
 
 @contextmanager
