@@ -16,7 +16,7 @@ support, or degenerate lengths. The helper processes end with the main process, 
 one (:func:`benchmarks.lifeline.die_with_parent`).
 
 Cache: ``$CDPR_BENCH_CACHE/labels`` or ``~/.cache/cdpr-bench/labels`` (folder mode 0700), one
-``<digest>.npz`` per suite (no pickles) and its SHA-256 in ``<digest>.sha256``; a file whose
+``<digest>.npz`` per suite (no pickles) and its SHA-256 in ``<digest>.npz.sha256``; a file whose
 digest does not match is ignored and recomputed.
 """
 
@@ -28,7 +28,6 @@ import json
 import multiprocessing
 import os
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
@@ -37,7 +36,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from problem.equilibria import all_equilibria, classify_answer
-from problem.equilibria.cache import cache_root
+from problem.equilibria.cache import cache_root, read_verified, write_verified
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.equilibria.startdata import cable_subsets, has_start_system
@@ -106,33 +105,21 @@ def labels_cache_dir() -> Path:
 
 
 def _write_tables(path: Path, tables: list[RootTable | None]) -> None:
-    """Store the tables as one npz (no pickles) and its SHA-256 beside it, atomically, readable
-    by the owner only."""
+    """Store the tables as one npz (no pickles) with its digest (:func:`write_verified`)."""
     arrays: dict[str, np.ndarray] = {"judged": np.array([t is not None for t in tables])}
     for i, table in enumerate(tables):
         if table is not None:
             arrays[f"poses_{i}"], arrays[f"physical_{i}"] = table.root_poses, table.root_physical
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
-    data = buffer.getvalue()
-    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-    os.chmod(path.parent, 0o700)
-    for target, content in ((path, data), (path.with_suffix(".sha256"), hashlib.sha256(data).hexdigest().encode())):
-        handle, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")  # created with mode 0600
-        with os.fdopen(handle, "wb") as out:
-            out.write(content)
-        os.replace(tmp, target)
+    write_verified(path, buffer.getvalue())
 
 
 def _read_tables(path: Path, count: int) -> list[RootTable | None] | None:
     """The cached tables, or None when the file is missing, does not match its digest or does
     not hold ``count`` cases."""
-    try:
-        data = path.read_bytes()
-        expected = path.with_suffix(".sha256").read_text().strip()
-    except OSError:
-        return None
-    if hashlib.sha256(data).hexdigest() != expected:
+    data = read_verified(path)
+    if data is None:
         return None
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as stored:

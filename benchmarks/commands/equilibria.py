@@ -18,7 +18,13 @@ import sys
 from problem.dk import validate_lengths
 from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
 from problem.equilibria.polynomial import check_supported
-from problem.equilibria.startdata import MAX_SLACK, cable_subsets, cache_dir, has_start_system
+from problem.equilibria.startdata import (
+    MAX_SLACK,
+    cable_subsets,
+    cache_dir,
+    ensure_start_systems,
+    has_start_system,
+)
 from problem.robot import Robot, load_robot
 
 NAME = "equilibria"
@@ -26,7 +32,9 @@ HELP = "list every equilibrium (all real roots, slack cases, stability) for give
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)")
+    parser.add_argument(
+        "--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)"
+    )
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
     parser.add_argument("--no-slack", action="store_true", help="only the all-taut system (skip 1 or 2 slack cables)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -107,19 +115,22 @@ def _table(result: EquilibriumSet) -> str:
     return "\n".join(lines)
 
 
-def _warn_if_uncached(robot: Robot, slack: bool) -> None:
-    """Say so before a monodromy run: robots without stored start roots take minutes or more."""
-    missing = [c for c in cable_subsets(robot, MAX_SLACK if slack else 0) if not has_start_system(robot, c)]
+def _compute_if_uncached(robot: Robot, slack: bool) -> None:
+    """Compute the start systems a robot lacks (minutes, once), with a progress bar, and say
+    where they are cached."""
+    subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
+    missing = [c for c in subsets if not has_start_system(robot, c)]
     if missing:
         print(f"cdpr-bench equilibria: robot '{robot.name}' has no stored start roots for {len(missing)} cable "
-              f"subset(s); computing them by monodromy (minutes or more), cached in {cache_dir()}", file=sys.stderr)
+              f"subset(s); computing them by monodromy once (minutes), cached in {cache_dir()}", file=sys.stderr)
+        ensure_start_systems(robot, missing)
 
 
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     check_supported(robot)
     lengths = validate_lengths(robot, args.lengths)
-    _warn_if_uncached(robot, not args.no_slack)
+    _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)
     print(json.dumps(record(result)) if args.json else _table(result))
     if result.degenerate:

@@ -1,9 +1,12 @@
 """The user's cdpr-bench cache folder, shared by the oracle's start systems, the benchmark's
-equilibrium labels and the isolated msolve environment."""
+equilibrium labels and the isolated msolve environment, and its integrity rule: every cached
+file has its SHA-256 beside it and is ignored (recomputed) when they disagree."""
 
 from __future__ import annotations
 
+import hashlib
 import os
+import tempfile
 from pathlib import Path
 
 
@@ -12,3 +15,31 @@ def cache_root() -> Path:
     if os.environ.get("CDPR_BENCH_CACHE"):
         return Path(os.environ["CDPR_BENCH_CACHE"])
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cdpr-bench"
+
+
+def write_verified(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` and its SHA-256 to ``path.sha256``, each atomically (a
+    temporary file renamed) and readable by the owner only, in a folder of mode 0700."""
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    os.chmod(path.parent, 0o700)
+    digest = hashlib.sha256(data).hexdigest().encode()
+    for target, content in ((path, data), (_digest_path(path), digest)):
+        handle, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")  # mode 0600
+        with os.fdopen(handle, "wb") as out:
+            out.write(content)
+        os.replace(tmp, target)
+
+
+def read_verified(path: Path) -> bytes | None:
+    """The content of ``path`` if it matches the digest written beside it, else None (missing,
+    truncated or altered: the caller recomputes it)."""
+    try:
+        data = path.read_bytes()
+        expected = _digest_path(path).read_text().strip()
+    except OSError:
+        return None
+    return data if hashlib.sha256(data).hexdigest() == expected else None
+
+
+def _digest_path(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")

@@ -1,21 +1,26 @@
-"""Regenerate the shipped start systems (problem/equilibria/data/<robot>.npz) by monodromy.
+"""Compute start systems by monodromy ahead of time.
 
-    python3 -m problem.equilibria.regenerate paper gantry3
+    python3 -m problem.equilibria.regenerate paper gantry3     # bundled: problem/equilibria/data/<robot>.npz
+    python3 -m problem.equilibria.regenerate my_robot.toml     # a robot file: into the user's cache
 
 Minutes per robot on one core; each subset is saved as soon as it is done and kept on a rerun
 (delete the file to start afresh). With msolve installed every root count is checked exactly.
+A robot file's start systems go where ``cdpr-bench equilibria --robot FILE.toml`` looks for
+them (:func:`problem.equilibria.startdata.ensure_start_systems`).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..robot import load_robot
-from .startdata import cable_subsets, compute_start_system, fingerprint, start_arrays
+from ..errors import CdprError
+from ..robot import bundled_robot_names, load_robot
+from .startdata import cable_subsets, cache_dir, compute_start_system, ensure_start_systems, fingerprint, start_arrays
 
 
 def regenerate(robot_name: str, folder: Path) -> Path:
@@ -40,12 +45,26 @@ def regenerate(robot_name: str, folder: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Regenerate the shipped start systems by monodromy.")
-    parser.add_argument("robots", nargs="+", help="bundled robot names, e.g. paper gantry3")
+    parser = argparse.ArgumentParser(description="Compute start systems by monodromy ahead of time.")
+    parser.add_argument("robots", nargs="+", help="bundled robot names (e.g. paper gantry3) or robot TOML files")
     args = parser.parse_args(argv)
     folder = Path(str(resources.files(__package__).joinpath("data")))
-    for name in args.robots:
+    try:
+        for name in args.robots:
+            _regenerate_one(name, folder)
+    except CdprError as exc:
+        print(f"regenerate: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _regenerate_one(name: str, folder: Path) -> None:
+    """A bundled robot into the package data, a robot file into the user's cache."""
+    if name in bundled_robot_names():
         print(f"wrote {regenerate(name, folder)}")
+        return
+    robot = load_robot(name)
+    done = ensure_start_systems(robot, cable_subsets(robot))
+    print(f"{robot.name}: {len(done)} start system(s) computed; all cached in {cache_dir()}")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 A start system depends only on the geometry of its taut cables (anchors, attachments) and the
 centre of gravity (the weight scales out of the equations), so it is filed under a fingerprint
 of those numbers. Lookup order: ``problem/equilibria/data/*.npz`` (shipped), then the cache
-directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``), and
+directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``; each
+file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.equilibria.cache`), and
 failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. When
 msolve is available its exact root count at a random generic instance tells monodromy when it
 is done (and is stored as ``verified_count``); without msolve the count is monodromy's alone.
@@ -14,19 +15,22 @@ Regenerate the shipped data with ``python3 -m problem.equilibria.regenerate pape
 from __future__ import annotations
 
 import hashlib
+import io
 import itertools
+import sys
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from .. import model
 from ..robot import Robot
-from .cache import cache_root
+from .cache import cache_root, read_verified, write_verified
 from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
-from .polynomial import QuadraticSystem, quadratic_system
+from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
 
 #: seed of every monodromy run, so that regenerated data are the same
@@ -36,9 +40,12 @@ MAX_SLACK = 2
 
 
 def fingerprint(robot: Robot, cables: tuple[int, ...]) -> str:
-    """A short hash of the numbers the start system of ``cables`` depends on."""
+    """A short hash of the numbers the start system of ``cables`` depends on (and of the spatial
+    layout of the unknowns, which the robot's other attachments decide)."""
     idx = list(cables)
-    numbers = np.concatenate([robot.anchors[idx].ravel(), robot.attachments[idx].ravel(), robot.center_of_gravity])
+    layout = [1.0] if is_spatial(robot) else []
+    numbers = np.concatenate([robot.anchors[idx].ravel(), robot.attachments[idx].ravel(),
+                              robot.center_of_gravity, layout])
     return hashlib.sha256(np.round(numbers, 12).tobytes()).hexdigest()[:20]
 
 
@@ -152,26 +159,49 @@ def _shipped() -> dict[str, dict[str, np.ndarray]]:
     return found
 
 
+def _cache_path(robot: Robot, cables: tuple[int, ...]) -> Path:
+    return cache_dir() / f"{fingerprint(robot, cables)}.npz"
+
+
+def _read_cached(robot: Robot, cables: tuple[int, ...]) -> dict[str, np.ndarray] | None:
+    """The cached arrays of a start system, or None when missing or failing their digest."""
+    data = read_verified(_cache_path(robot, cables))
+    if data is None:
+        return None
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as stored:
+            return dict(stored)
+    except (OSError, ValueError):
+        return None
+
+
 def has_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
-    """True when the start system is shipped or cached (so no monodromy run is needed)."""
-    fp = fingerprint(robot, cables)
-    return fp in _shipped() or (cache_dir() / f"{fp}.npz").is_file()
+    """True when the start system is shipped or cached intact (so no monodromy run is needed)."""
+    return fingerprint(robot, cables) in _shipped() or _read_cached(robot, cables) is not None
 
 
 @lru_cache(maxsize=256)
 def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
-    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now
-    (kept in memory per robot object, so a process reads and builds it once)."""
+    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now and
+    cached (kept in memory per robot object, so a process reads and builds it once)."""
     fp = fingerprint(robot, cables)
     if fp in _shipped():
         return _arrays_to_start(robot, cables, _shipped()[fp])
-    path = cache_dir() / f"{fp}.npz"
-    if path.is_file():
-        with np.load(path) as data:
-            return _arrays_to_start(robot, cables, dict(data))
-    start, expected = compute_start_system(robot, cables)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **start_arrays(start, expected))
-    tmp.replace(path)
-    return _arrays_to_start(robot, cables, start_arrays(start, expected))
+    arrays = _read_cached(robot, cables)
+    if arrays is None:
+        start, expected = compute_start_system(robot, cables)
+        arrays = start_arrays(start, expected)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        write_verified(_cache_path(robot, cables), buffer.getvalue())
+    return _arrays_to_start(robot, cables, arrays)
+
+
+def ensure_start_systems(robot: Robot, subsets: list[tuple[int, ...]], progress: bool = True) -> list[tuple[int, ...]]:
+    """Compute and cache the start systems of ``subsets`` that are neither shipped nor cached,
+    with a progress bar on stderr; returns the subsets it computed."""
+    missing = [cables for cables in subsets if not has_start_system(robot, cables)]
+    for cables in tqdm(missing, desc=f"start systems of {robot.name}", unit="subset", disable=not progress,
+                       file=sys.stderr):
+        start_system(robot, cables)
+    return missing

@@ -1,0 +1,82 @@
+"""A user's robot file through the oracle: start systems computed on first use, cached with their
+digest, reused, recomputed when the cache file is damaged. The start systems of the paper robot
+moved by a vector d are the paper's with X + d (same rotations, tensions and lengths), which
+gives an exact, independent stand-in for the minutes of monodromy."""
+
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.cli import main
+from problem.equilibria import all_equilibria, startdata
+from problem.equilibria.monodromy import StartSystem
+from problem.equilibria.polynomial import quadratic_system
+from tests.paper_reference import PAPER_LENGTHS
+
+SHIFT = np.array([1.0, -0.5, 2.0])
+
+ROBOT = f"""
+name = "moved-paper"
+mass = 0.3
+gravity = 9.8
+center_of_gravity = [0.0, 0.0, 0.0]
+anchors = {(np.array([[0.0, 3.0, 3.0], [3.0, 3.0, 3.0], [3.0, 0.0, 3.0], [0.0, 0.0, 3.0]]) + SHIFT).tolist()}
+attachments = [[-0.15, 0.15, 0.0], [0.15, 0.15, 0.0], [0.15, -0.15, 0.0], [-0.15, -0.15, 0.0]]
+[bounds]
+position_min = {SHIFT.tolist()}
+position_max = {(SHIFT + 3.0).tolist()}
+angle_min = [-1.0472, -1.0472, -1.0472]
+angle_max = [1.0472, 1.0472, 1.0472]
+tension_min = 0.0
+tension_max = 10.0
+[sampling]
+position_min = {(SHIFT + 0.4).tolist()}
+position_max = {(SHIFT + 2.4).tolist()}
+psi_min = -0.6
+psi_max = 0.6
+"""
+
+
+@pytest.fixture
+def moved(tmp_path, monkeypatch, paper):
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
+    computed = []
+
+    def translated(robot, cables):
+        computed.append(cables)
+        source = startdata.start_system(paper, cables)
+        solutions = source.solutions.copy()
+        solutions[:, :3] += SHIFT  # roots at h = 1: X moves with the anchors
+        return StartSystem(quadratic_system(robot, cables), source.parameters, solutions), source.verified_count
+
+    monkeypatch.setattr(startdata, "compute_start_system", translated)
+    path = tmp_path / "moved.toml"
+    path.write_text(ROBOT)
+    return path, computed
+
+
+def _equilibria(path, capsys):
+    command = ["equilibria", "--robot", str(path), "--lengths", *map(str, PAPER_LENGTHS), "--no-slack", "--json"]
+    assert main(command) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_user_robot_start_systems_are_computed_cached_and_reused(moved, capsys, paper, tmp_path):
+    path, computed = moved
+    first = _equilibria(path, capsys)
+    assert computed == [(0, 1, 2, 3)]
+    expected = all_equilibria(paper, PAPER_LENGTHS, slack=False)
+    assert first["complete"] and first["complex_count"] == expected.complex_count
+    ours = np.array([s["position"] + s["tensions"] for s in first["solutions"]])
+    truth = np.array([np.r_[s.position + SHIFT, s.tensions] for s in expected.solutions])
+    assert len(ours) == len(truth) and np.all(np.min(np.abs(ours[:, None] - truth[None]).max(axis=2), axis=1) < 1e-8)
+    (cached,) = (tmp_path / "cache" / "equilibria").glob("*.npz")
+    assert cached.with_name(cached.name + ".sha256").is_file()
+    assert oct(cached.parent.stat().st_mode & 0o777) == oct(0o700)
+    startdata.start_system.cache_clear()
+    assert _equilibria(path, capsys) == first and computed == [(0, 1, 2, 3)]  # read from the cache
+    cached.write_bytes(cached.read_bytes()[:-4])  # truncated: its digest no longer matches
+    startdata.start_system.cache_clear()
+    assert _equilibria(path, capsys)["complex_count"] == first["complex_count"] and len(computed) == 2
+    startdata.start_system.cache_clear()
