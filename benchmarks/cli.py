@@ -5,15 +5,19 @@ stderr and exit code 2, never a traceback; Ctrl-C ends it with one line and exit
 
 Start-up stays short: a command module imports at its top only what its options need, and the
 libraries of its work inside its ``run``; ``cdpr-bench COMMAND`` imports only that command's
-module (``--help`` and a mistyped command import them all, for the list of commands).
+module, and the list of commands (``--help``, a mistyped command) reads each module's NAME and
+HELP from its source without importing it.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
+import importlib.util
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from problem.errors import CdprError
 
@@ -29,8 +33,9 @@ def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
     Parameters
     ----------
     commands
-        Names of modules in :mod:`benchmarks.commands`, each defining NAME, HELP,
-        ``add_arguments(parser)`` and ``run(args)``.
+        The modules of :mod:`benchmarks.commands` (each defining NAME, HELP,
+        ``add_arguments(parser)`` and ``run(args)``) whose options are parsed; the other
+        COMMANDS are listed with their help only.
 
     Returns
     -------
@@ -42,12 +47,45 @@ def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
         description="Benchmark of direct-kinematics methods for under-constrained cable-suspended robots.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in commands:
-        module = importlib.import_module(f"benchmarks.commands.{name}")
-        command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(command)
-        command.set_defaults(handler=module.run)
+    for name in COMMANDS:
+        if name in commands:
+            module = importlib.import_module(f"benchmarks.commands.{name}")
+            command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+            module.add_arguments(command)
+            command.set_defaults(handler=module.run)
+        else:  # listed only: its options are never parsed in this process
+            title, text = command_summary(name)
+            sub.add_parser(title, help=text)
     return parser
+
+
+def command_summary(name: str) -> tuple[str, str]:
+    """NAME and HELP of the command module ``name``, read from its source when both are plain
+    strings there (importing a module may import the libraries of its work), else imported.
+
+    Parameters
+    ----------
+    name
+        A module of :mod:`benchmarks.commands`.
+
+    Returns
+    -------
+    tuple of str
+        The command's name and its one-line help.
+    """
+    spec = importlib.util.find_spec(f"benchmarks.commands.{name}")
+    tree = ast.parse(Path(spec.origin).read_text(encoding="utf-8")) if spec and spec.origin else ast.Module([], [])
+    constants = {
+        target.id: node.value.value
+        for node in tree.body
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str)
+        for target in node.targets
+        if isinstance(target, ast.Name)
+    }
+    if {"NAME", "HELP"} <= set(constants):
+        return constants["NAME"], constants["HELP"]
+    module = importlib.import_module(f"benchmarks.commands.{name}")
+    return module.NAME, module.HELP
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -64,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: 0 done, 1 a command's own failure verdict, 2 bad input, 130 interrupted.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    chosen = argv[:1] if argv and argv[0] in COMMANDS else COMMANDS
+    chosen = argv[:1] if argv and argv[0] in COMMANDS else ()
     args = build_parser(chosen).parse_args(argv)
     args.argv = ["cdpr-bench", *argv]  # recorded by commands that store results
     try:

@@ -50,3 +50,13 @@ def test_the_probe_sees_a_heavy_import():
 def test_the_solve_probe_really_solved():
     record = json.loads(_probe(["solve", "--lengths", *PAPER_LENGTHS, "--method", "newton", "--json"])["out"])
     assert record["method"] == "newton" and record["success"] is True
+
+
+def test_the_command_list_read_from_the_sources_matches_the_modules():
+    import importlib
+
+    from benchmarks.cli import COMMANDS, command_summary
+
+    for name in COMMANDS:
+        module = importlib.import_module(f"benchmarks.commands.{name}")
+        assert command_summary(name) == (module.NAME, module.HELP)
