@@ -20,7 +20,7 @@ import numpy as np
 
 from . import model
 from .errors import PoseGenerationError
-from .poses import Case, generate_poses
+from .poses import Case, check_count_and_seed, generate_poses
 from .robot import Bounds, Robot
 
 #: case ids of slack cases name their slack cable (1-based): "<robot>-slack<k>-s<seed>-<index>"
@@ -54,7 +54,30 @@ def generate_slack_cases(
 
     The truth z has the pose and the tensions of the taut cables, 0 for the slack one; its
     lengths are the taut cables' inverse kinematics and the slack cable's plus the extra length.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (at least 4 cables, so that 3 stay taut).
+    count : int
+        Number of cases, from 0 to ``problem.poses.MAX_CASES``.
+    seed : int
+        Non-negative seed of every random choice.
+    extra : tuple of float
+        Range (m) of the slack cable's extra length.
+
+    Returns
+    -------
+    list of Case
+        The cases, in order.
+
+    Raises
+    ------
+    PoseGenerationError
+        A count or seed :func:`problem.poses.check_count_and_seed` refuses, a robot with fewer
+        than 4 cables, or extra lengths that are not ``0 < low <= high``.
     """
+    check_count_and_seed(count, seed)
     if robot.n_cables - 1 < 3:
         raise PoseGenerationError(f"robot '{robot.name}' has {robot.n_cables} cables; one slack needs at least 4")
     if not 0 < extra[0] <= extra[1]:

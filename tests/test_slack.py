@@ -52,3 +52,19 @@ def test_committed_slack_suite_is_what_its_command_regenerates(tmp_path, paper):
     committed = suites_folder() / "slack.csv"
     assert out.read_bytes() == committed.read_bytes()
     assert len(read_cases(committed, paper)) == 12
+
+
+@pytest.mark.parametrize(
+    "count, seed, words", [(1, -1, "seed"), (10**40, 0, "count"), (-1, 0, "count"), (1, 1.5, "seed")],
+    ids=["seed-1", "count-1e40", "count-1", "seed-1.5"],
+)
+def test_a_bad_count_or_seed_is_refused_by_name(count, seed, words, paper):
+    with pytest.raises(PoseGenerationError, match=words):
+        generate_slack_cases(paper, count, seed=seed)
+
+
+def test_poses_slack_with_a_negative_seed_is_one_line_exit_2(capsys, tmp_path):
+    argv = ["poses", "--count", "1", "--seed", "-1", "--robot", "paper", "--slack", "--out", str(tmp_path / "x.csv")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "seed" in err
