@@ -32,6 +32,10 @@ ERROR = "error"
 STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED, ERROR)
 #: the largest stop tolerance on Delta a method accepts: the paper's stop rule Delta < 1e-4
 MAX_TOLERANCE = 1e-4
+#: the largest magnitude of an integer parameter (a C int64, what numpy and the libraries take)
+MAX_INT = 2**63 - 1
+#: the largest seed of a run (seeds are stored as int64 in the results)
+MAX_SEED = 2**63 - 1
 
 
 class MethodError(CdprError):
@@ -96,17 +100,55 @@ class Param:
                 raise ValueError
             else:
                 converted = kind(value)
-        except (TypeError, ValueError, OverflowError):
-            raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {value!r}") from None
+        except OverflowError:  # float() of an int beyond the float range
+            raise MethodError(f"parameter '{name}' must be finite, got {_shown(value)}") from None
+        except (TypeError, ValueError):
+            raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {_shown(value)}") from None
+        shown = _shown(value)
         if self.choices is not None and converted not in self.choices:
-            raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {value!r}")
-        if kind in (int, float) and not math.isfinite(converted):
-            raise MethodError(f"parameter '{name}' must be finite, got {value!r}")
+            raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {shown}")
+        if kind is float and not math.isfinite(converted):
+            raise MethodError(f"parameter '{name}' must be finite, got {shown}")
+        # an int is compared exactly: one too large for a float must not reach float arithmetic
+        if kind is int and abs(converted) > MAX_INT:
+            raise MethodError(f"parameter '{name}' must fit in 64 bits, got {shown}")
         if self.low is not None and converted < self.low or self.high is not None and converted > self.high:
             low = "-inf" if self.low is None else f"{self.low:g}"
             high = "inf" if self.high is None else f"{self.high:g}"
-            raise MethodError(f"parameter '{name}' must lie in [{low}, {high}], got {value!r}")
+            raise MethodError(f"parameter '{name}' must lie in [{low}, {high}], got {shown}")
         return converted
+
+
+def _shown(value: Any, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters, so that an error stays one short line."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond Python's limit of digits for a conversion to text
+        return f"an integer of {value.bit_length()} bits"
+    return text if len(text) <= width else f"{text[: width - 3]}... ({len(text)} characters)"
+
+
+def check_seed(seed: Any) -> int:
+    """The seed of a run as an int, refusing anything but an integer in [0, MAX_SEED].
+
+    Parameters
+    ----------
+    seed : Any
+        The given seed (a Python or numpy integer).
+
+    Returns
+    -------
+    int
+        The seed.
+
+    Raises
+    ------
+    MethodError
+        The seed is not an integer, is negative or does not fit in 63 bits.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise MethodError(f"seed must be an integer from 0 to 2**63 - 1, got {_shown(seed)}")
+    return int(seed)
 
 
 @dataclass
@@ -227,6 +269,10 @@ class Progress:
         self.history.append(self.best_delta)
         self.history_nfev.append(self.problem.nfev)
 
+    def out_of_time(self) -> bool:
+        """Whether the deadline has passed (for work inside an iteration that must end early)."""
+        return time.perf_counter() >= self.deadline
+
     def should_stop(self, solved: bool = False) -> bool:
         """Whether the run must stop now; ``stop_reason`` then says why.
 
@@ -245,7 +291,7 @@ class Progress:
             self.stop_reason = CONVERGED
         elif self.iterations >= self.max_iterations:
             self.stop_reason = MAX_ITERATIONS
-        elif time.perf_counter() >= self.deadline:
+        elif self.out_of_time():
             self.stop_reason = TIME_LIMIT
         else:
             self.stop_reason = None
@@ -489,7 +535,7 @@ class Method:
         problem : DKProblem
             The case to solve (its counters are reset).
         seed : int
-            Seed of the run's random generator.
+            Seed of the run's random generator, from 0 to ``MAX_SEED``.
         budget : Budget, optional
             Iteration cap and time limit (default: the method's cap, no time limit).
 
@@ -497,7 +543,13 @@ class Method:
         -------
         Solution
             The answer with its verified status, verdict, counts, history and times.
+
+        Raises
+        ------
+        MethodError
+            The seed is not an integer from 0 to ``MAX_SEED``.
         """
+        seed = check_seed(seed)
         budget = budget or Budget()
         setup_time = 0.0
         if self._prepared_for is not problem.robot:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from methods import base
-from methods.base import CONVERGED, MAX_ITERATIONS, TIME_LIMIT, Method, Progress
+from methods.base import CONVERGED, MAX_ITERATIONS, MAX_SEED, TIME_LIMIT, Method, MethodError, Param, Progress
 from methods.registry import available_methods
 from problem.dk import DKProblem
 from tests import conformance
@@ -81,3 +81,31 @@ def test_the_meter_stops_at_the_cap_then_the_deadline_and_spreads_reported_evalu
     assert progress.history == [3.0, 3.0] and progress.history_nfev == [0, 0]
     progress.record_external(nfev=10, njev=4, since=0)
     assert problem.nfev == 10 and problem.njev == 4 and progress.history_nfev == [5, 10]
+
+
+@pytest.mark.parametrize(
+    "value", [10**400, -(10**400), "1" + "9" * 400, 10**5000, 2**63], ids=["1e400", "-1e400", "text", "1e5000", "2**63"]
+)
+def test_an_integer_parameter_beyond_64_bits_is_a_method_error(value):
+    with pytest.raises(MethodError, match="'n' must fit in 64 bits") as caught:
+        Param(0, "a count").convert("n", value)
+    assert len(str(caught.value)) < 120  # the value is shown cut, one short line
+    assert Param(0, "a count").convert("n", 2**63 - 1) == 2**63 - 1
+
+
+@pytest.mark.parametrize("value", [10**400, "1e999", float("nan")], ids=["int-1e400", "text-1e999", "nan"])
+def test_a_float_parameter_beyond_the_float_range_is_a_method_error(value):
+    with pytest.raises(MethodError, match="'x' must be finite"):
+        Param(0.5, "a fraction", low=0.0, high=1.0).convert("x", value)
+
+
+@pytest.mark.parametrize("seed", [-1, MAX_SEED + 1, 1.0, True, "3"])
+def test_a_seed_that_is_not_a_non_negative_63_bit_integer_is_a_method_error(seed, paper):
+    with pytest.raises(MethodError, match="seed must be an integer from 0 to 2\\*\\*63 - 1"):
+        _Worker().solve(DKProblem(paper, PAPER_LENGTHS), seed=seed)
+
+
+def test_the_largest_seed_runs(paper):
+    method = _Worker()
+    method.clock = _Clock()
+    assert method.solve(DKProblem(paper, PAPER_LENGTHS), seed=MAX_SEED).iterations == 3
