@@ -10,7 +10,8 @@ search (its starts land in the right basin), the polish the local convergence, s
 can be the exact equilibrium, Delta < ``tol`` = 1e-20, instead of the paper's 1e-4.
 
 Everything else is :class:`methods.paper_ga.PaperGA` unchanged (same parameters and defaults);
-the polish hooks into its :meth:`~methods.paper_ga.PaperGA.after_evaluation`.
+the polish hooks into its :meth:`~methods.paper_ga.PaperGA.after_evaluation`. The time limit is
+honoured inside the polish too: no LM step starts after the run's deadline.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import MAX_TOLERANCE, Param
+from .base import MAX_TOLERANCE, Outcome, Param, Progress
 from .paper_ga import MAX_POPULATION, PaperGA
 
 #: the memetic stop rule: the exact equilibrium to rounding error
@@ -32,16 +33,39 @@ DAMPING, SHRINK, GROW = 1e-3, 1 / 3, 4.0
 STALL = 0.99
 
 
-def levenberg_marquardt(problem: DKProblem, rows: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """``steps`` projected LM steps on each row of ``rows`` (k, 6 + n) at once, through the
-    problem's counted batch residual and Jacobian. A step is kept only if it lowers that row's
-    Delta; the damping adapts per row (Marquardt's diagonal scaling). Returns rows and Delta."""
+def levenberg_marquardt(
+    problem: DKProblem, rows: np.ndarray, steps: int, progress: Progress | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Projected Levenberg-Marquardt steps on many chromosomes at once.
+
+    A step is kept only if it lowers that row's Delta; the damping adapts per row (Marquardt's
+    diagonal scaling). Residuals and Jacobians go through the problem's counted batch calls.
+
+    Parameters
+    ----------
+    problem : DKProblem
+        The equations, bounds and counters.
+    rows : numpy.ndarray
+        The chromosomes, shape (k, 6 + n) (clipped to the bounds first).
+    steps : int
+        LM steps per row.
+    progress : Progress, optional
+        The run's meter: no further step is taken once its deadline has passed (a large polish
+        would otherwise overrun the time limit by many seconds).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The polished rows and their Delta.
+    """
     lower, upper = problem.bounds.lower, problem.bounds.upper
     z = np.clip(np.array(rows, dtype=float), lower, upper)
     r = problem.batch_residual(z)
     delta = np.einsum("ij,ij->i", r, r)
     damping = np.full(len(z), DAMPING)
     for _ in range(steps):
+        if progress is not None and progress.out_of_time():
+            break
         jac = problem.batch_jacobian(z)
         normal = np.einsum("kij,kil->kjl", jac, jac)
         gradient = np.einsum("kij,ki->kj", jac, r)
@@ -68,15 +92,21 @@ class MemeticGA(PaperGA):
         "tol": Param(EXACT_TOLERANCE, "stop when the best Delta is below this", low=0.0, high=MAX_TOLERANCE),
     }
 
+    def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        self._progress: Progress = progress  # the polish, inside a generation, honours the run's deadline
+        return super().run(problem, rng, progress)
+
     def after_evaluation(
         self, problem: DKProblem, population: np.ndarray, delta: np.ndarray, generation: int, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray]:
-        if generation % self.config["polish_every"]:
+        progress = self._progress
+        if generation % self.config["polish_every"] or progress.out_of_time():
             return population, delta
         best = np.argsort(delta)[: self.config["polish_count"]]
         population, delta = population.copy(), delta.copy()
-        polished, polished_delta = levenberg_marquardt(problem, population[best], self.config["polish_steps"])
-        if polished_delta[0] >= self.tol and polished_delta[0] > STALL * delta[best[0]]:
+        polished, polished_delta = levenberg_marquardt(problem, population[best], self.config["polish_steps"], progress)
+        stalled = polished_delta[0] >= self.tol and polished_delta[0] > STALL * delta[best[0]]
+        if stalled and not progress.out_of_time():
             fresh = problem.bounds.lower + rng.random(population.shape) * problem.bounds.width
             return fresh, problem.batch_delta(fresh)
         population[best], delta[best] = polished, polished_delta

@@ -40,8 +40,10 @@ from .local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
 PAPER_TOLERANCE = MAX_TOLERANCE
-#: the largest population and generation cap a run accepts
-MAX_POPULATION = 100_000
+#: the largest population (and elite) a run accepts: a generation of 10,000 chromosomes takes
+#: ~0.02 s of array code here, so a time limit is still honoured within a generation
+MAX_POPULATION = 10_000
+#: the largest generation cap a run accepts
 MAX_GENERATIONS = 10_000_000
 #: the paper's GA settings, shared with the pygad method
 PAPER_SETTINGS = {

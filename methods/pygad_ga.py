@@ -24,7 +24,13 @@ Different, because PyGAD's operators are its own:
 
 PyGAD's logging is silenced (a logger with no output) and its warnings suppressed; its
 upload/plot/save features are never called. The iteration cap and the time limit are honoured
-between generations (``on_generation`` returns "stop" when the run's meter says so).
+between generations (``on_generation`` ends the run when the run's meter says so), and the time
+limit also once the parents are selected (``on_parents``: that generation is then abandoned).
+
+PyGAD's roulette selection is a Python loop over the population for every parent, so a
+generation costs time quadratic in the population: ~1 s at 2000 chromosomes on a loaded 2-core
+machine, minutes at 100,000. ``population`` is therefore capped at ``MAX_PYGAD_POPULATION``
+(2000), where a time limit is still honoured within about one generation.
 """
 
 from __future__ import annotations
@@ -38,10 +44,12 @@ from problem.dk import DKProblem
 
 from .base import Method, Outcome, Param, Progress
 from .local import random_starts
-from .paper_ga import MAX_POPULATION, PAPER_SETTINGS, PAPER_TOLERANCE
+from .paper_ga import PAPER_SETTINGS, PAPER_TOLERANCE
 
 #: stand-in for an infinite fitness, which PyGAD cannot rank
 _FINITE_INF = 1e300
+#: the largest population PyGAD's quadratic roulette selection runs in about a second
+MAX_PYGAD_POPULATION = 2000
 
 
 def _silent_logger() -> logging.Logger:
@@ -61,7 +69,8 @@ class PyGadGA(Method):
     cap_param = "max_generations"
     params = {
         **PAPER_SETTINGS,  # as sol_per_pop, crossover_probability, mutation_probability, num_generations
-        "elitism": Param(0, "PyGAD keep_elitism (paper: silent)", low=0, high=MAX_POPULATION),
+        "population": Param(200, "chromosomes per generation", low=2, high=MAX_PYGAD_POPULATION),
+        "elitism": Param(0, "PyGAD keep_elitism (paper: silent)", low=0, high=MAX_PYGAD_POPULATION),
         "tol": Param(PAPER_TOLERANCE, "stop when the best Delta <= tol", low=0.0, high=PAPER_TOLERANCE),
     }
 
@@ -77,12 +86,18 @@ class PyGadGA(Method):
             with np.errstate(divide="ignore"):
                 return np.minimum(1.0 / delta, _FINITE_INF)
 
-        def on_generation(_ga: pygad.GA) -> str | None:
+        def on_parents(_ga: pygad.GA, _parents: np.ndarray) -> None:
+            if progress.out_of_time():
+                raise progress.Stop
+
+        def on_generation(_ga: pygad.GA) -> None:
             progress.iteration_done()
-            return "stop" if progress.should_stop(solved=progress.best_delta <= self.tol) else None
+            # raised rather than returning "stop": PyGAD would select parents once more after its loop
+            if progress.should_stop(solved=progress.best_delta <= self.tol):
+                raise progress.Stop
 
         if progress.max_iterations > 0:
-            pygad.GA(
+            ga = pygad.GA(
                 num_generations=progress.max_iterations,
                 num_parents_mating=cfg["population"],
                 fitness_func=fitness,
@@ -98,13 +113,18 @@ class PyGadGA(Method):
                 mutation_type="random",
                 mutation_probability=cfg["pm"],
                 mutation_by_replacement=True,
+                on_parents=on_parents,
                 on_generation=on_generation,
                 random_seed=int(rng.integers(2**31 - 1)),
                 suppress_warnings=True,
                 logger=_silent_logger(),
                 save_best_solutions=False,
                 save_solutions=False,
-            ).run()
+            )
+            try:
+                ga.run()
+            except progress.Stop:
+                pass
         else:
             fitness(None, initial, None)
         progress.should_stop(solved=progress.best_delta <= self.tol)

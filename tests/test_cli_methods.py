@@ -121,6 +121,13 @@ def test_methods_lists_every_method_with_defaults(capsys):
         (["--param", "algorithm=lm", "--param", "ftol=1e-17"], ["parameter 'ftol'", "2.22045e-16"]),
         (["--method", "newton", "--param", "iterations_per_start=100000000"], ["parameter 'iterations_per_start'"]),
         (["--method", "paper-ga", "--param", "population=1000000000"], ["parameter 'population'"]),
+        (["--method", "paper-ga", "--param", "population=10001"], ["parameter 'population'", "10000"]),
+        (["--method", "memetic-ga", "--param", "polish_count=100000"], ["parameter 'polish_count'", "10000"]),
+        (["--method", "pygad", "--param", "population=100000"], ["parameter 'population'", "2000"]),
+        (["--method", "paper-ga", "--param", f"elitism={10**400}"], ["parameter 'elitism'", "64 bits"]),
+        (["--method", "paper-ga", "--param", f"pc={10**400}"], ["parameter 'pc'", "finite"]),
+        (["--seed", "-1"], ["seed", "-1"]),
+        (["--seed", str(2**63)], ["seed", str(2**63)]),
         (["--time-limit", "0"], ["time_limit"]),
     ],
 )

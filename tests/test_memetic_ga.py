@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from methods.base import CONVERGED, Budget
+from methods import base
+from methods.base import CONVERGED, TIME_LIMIT, Budget, Progress
 from methods.memetic_ga import levenberg_marquardt
 from methods.registry import make_method
 from problem import scoring
@@ -61,3 +62,34 @@ def test_polish_counts_its_evaluations(paper):
 def test_polish_parameters_must_be_positive(name):
     with pytest.raises(ValueError, match=name):
         make_method("memetic-ga", **{name: 0})
+
+
+def _jacobians_advance_the_clock(monkeypatch, problem, seconds):
+    """A fake clock that moves ``seconds`` at every batch Jacobian of ``problem`` (the polish's work)."""
+    clock = [0.0]
+    monkeypatch.setattr(base.time, "perf_counter", lambda: clock[0])
+    jacobian = problem.batch_jacobian
+
+    def slow_jacobian(population):
+        clock[0] += seconds
+        return jacobian(population)
+
+    monkeypatch.setattr(problem, "batch_jacobian", slow_jacobian)
+
+
+def test_the_polish_takes_no_step_after_the_deadline(monkeypatch, paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    _jacobians_advance_the_clock(monkeypatch, problem, 2.0)
+    progress = Progress(problem, max_iterations=10, time_limit=5.0)
+    far = paper.bounds.lower + np.random.default_rng(3).random((3, 10)) * paper.bounds.width
+    levenberg_marquardt(problem, far, 100, progress)
+    assert problem.njev == 3 * 3  # steps begun at 0, 2 and 4 s; at 6 s the 5 s deadline has passed
+
+
+def test_a_long_polish_ends_at_the_time_limit(monkeypatch, paper):
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    _jacobians_advance_the_clock(monkeypatch, problem, 1.0)
+    method = make_method("memetic-ga", population=50, polish_count=50, polish_steps=1000, tol=0.0)
+    solution = method.solve(problem, seed=0, budget=Budget(max_iterations=5, time_limit=20.0))
+    assert solution.status == TIME_LIMIT and solution.iterations == 0
+    assert problem.njev == 20 * 50  # the polish of generation 0 stopped at the deadline, not after 1000 steps

@@ -4,9 +4,11 @@ robot (problem.poses), and the GA operators' defining properties (roulette frequ
 genes crossover exchanges); the shared start policy of the local methods."""
 
 import numpy as np
+import pygad
 import pytest
 
-from methods.base import MAX_ITERATIONS, Budget
+from methods import base
+from methods.base import MAX_ITERATIONS, TIME_LIMIT, Budget, MethodError
 from methods.local import deterministic_start, random_starts, start_points
 from methods.paper_ga import PAPER_TOLERANCE, PaperGA, crossover_mask
 from methods.registry import make_method
@@ -236,3 +238,40 @@ def test_every_local_method_solves_from_seeded_random_starts(name, paper, the_pa
     np.testing.assert_array_equal(first.z, again.z)
     assert first.converged, first.message
     assert scoring.position_error(first.z, the_paper_case.truth) < 1e-6
+
+
+def test_pygad_stops_at_the_deadline_once_its_parents_are_selected(monkeypatch, paper):
+    clock = [0.0]
+    monkeypatch.setattr(base.time, "perf_counter", lambda: clock[0])
+    select = pygad.GA.roulette_wheel_selection
+    selections = []
+
+    def slow_selection(ga, fitness, num_parents):  # PyGAD's roulette: quadratic in the population
+        clock[0] += 2.0
+        selections.append(num_parents)
+        return select(ga, fitness, num_parents)
+
+    monkeypatch.setattr(pygad.GA, "roulette_wheel_selection", slow_selection)
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    solution = make_method("pygad", tol=0.0).solve(problem, seed=0, budget=Budget(max_iterations=50, time_limit=3.0))
+    # generation 1 selected at 2 s and finished; generation 2 selected at 4 s, past the 3 s limit, is
+    # abandoned there, and PyGAD selects no parents again after its loop
+    assert solution.status == TIME_LIMIT and solution.iterations == 1 and len(selections) == 2
+    assert problem.nfev == 2 * 200
+
+
+@pytest.mark.parametrize(
+    "name, params, largest",
+    [
+        ("paper-ga", {"population": 10_001}, 10_000),
+        ("paper-ga", {"elitism": 10_001}, 10_000),
+        ("memetic-ga", {"polish_count": 10_001}, 10_000),
+        ("pygad", {"population": 2001}, 2000),
+        ("pygad", {"elitism": 2001}, 2000),
+    ],
+)
+def test_ga_sizes_are_capped_where_a_time_limit_is_still_honoured(name, params, largest):
+    (key,) = params
+    with pytest.raises(MethodError, match=f"'{key}' must lie in \\[.*, {largest}\\]"):
+        make_method(name, **params)
+    assert make_method(name, **{key: largest}).config[key] == largest
