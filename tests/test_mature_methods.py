@@ -1,9 +1,14 @@
 """The mature libraries' methods (cma-es, scipy-de, nevergrad, scipy-root, casadi-rootfinder)
 beyond the conformance kit: their batching, caps, seeding and the judge over their claims."""
 
+import json
+
 import numpy as np
+import pandas as pd
 import pytest
 
+from benchmarks.equal_budget import method_budget
+from benchmarks.report import evaluations
 from methods.base import FAILED, MAX_ITERATIONS, Budget, MethodError
 from methods.registry import available_methods, make_method
 from problem import model
@@ -87,3 +92,30 @@ def test_nevergrad_asks_in_batches_within_its_budget_and_restores_nevergrad(prob
 def test_nevergrad_unknown_optimizer_is_refused(problem):
     with pytest.raises(MethodError, match="no optimiser 'NoSuchOptimizer'"):
         make_method("nevergrad", optimizer="NoSuchOptimizer").solve(problem, seed=0)
+
+
+@pytest.mark.parametrize("name", ["paper-ga", "memetic-ga", "cma-es", "scipy-de"])
+def test_equal_budget_caps_spend_about_the_budget(problem, name):
+    budget = method_budget(name, 2000, repeats=1, time_limit=60.0)
+    params = {**budget.params, "tol": 0.0}
+    solution = make_method(name, **params).solve(problem, seed=1, budget=Budget(max_iterations=budget.max_iterations))
+    if name == "paper-ga":
+        assert solution.nfev == 2000
+    else:  # within one generation (or memetic-ga's polish) of the budget
+        assert 1800 <= solution.nfev < 2000 + 15 * problem.n_unknowns
+
+
+def test_equal_budget_section_reports_only_equal_budget_folders():
+    history = json.dumps([[0, 100, 1.0], [5, 1000, 1e-5]])
+    runs = pd.DataFrame({
+        "case_id": ["a", "b", "a", "b"], "method": ["x", "x", "y", "y"], "history": [history] * 4,
+        "success": [True, False, False, False], "converged": [True, True, False, False],
+        "delta": [1e-5, 2e-5, 0.1, 0.2], "nfev": [1000, 1200, 5000, 5000], "wall_time": [0.1, 0.2, 0.3, 0.4],
+    })
+    assert evaluations.build(runs, {"suite": {"name": "quick"}}) is None
+    meta = {"suite": {"name": "quick-equal-budget"}, "methods": {"y": {"params": {"max_evaluations": 5000}}}}
+    section = evaluations.build(runs, meta)
+    assert "5,000 residual evaluations" in section.text
+    table = section.table.set_index("method")
+    assert table.loc["x", "success %"] == "50" and table.loc["x", "converged %"] == "100"
+    assert table.loc["y", "success %"] == "0"
