@@ -36,6 +36,8 @@ MAX_TOLERANCE = 1e-4
 MAX_INT = 2**63 - 1
 #: the largest seed of a run (seeds are stored as int64 in the results)
 MAX_SEED = 2**63 - 1
+#: the largest iteration cap a method parameter accepts
+MAX_ITERATION_CAP = 10_000_000
 
 
 class MethodError(CdprError):
@@ -117,6 +119,26 @@ class Param:
             high = "inf" if self.high is None else f"{self.high:g}"
             raise MethodError(f"parameter '{name}' must lie in [{low}, {high}], got {shown}")
         return converted
+
+
+def iteration_cap(default: int, unit: str = "iteration", high: int = MAX_ITERATION_CAP) -> Param:
+    """The parameter a method names as its ``cap_param``: its own iteration cap, replaced by the
+    budget's when that sets one, so that the row's ``params`` show the cap the run applied.
+
+    Parameters
+    ----------
+    default : int
+        The cap when the budget sets none.
+    unit : str
+        What one iteration is, for the help line ("generation", ...).
+    high : int
+        The largest cap accepted.
+
+    Returns
+    -------
+    Param
+    """
+    return Param(default, f"{unit} cap when the budget sets none (shows the cap applied)", low=0, high=high)
 
 
 def _shown(value: Any, width: int = 40) -> str:
@@ -414,8 +436,9 @@ class Method:
     ``default_max_iterations`` and implement :meth:`run` (and optionally :meth:`setup`).
     ``tolerance`` is the Delta below which an answer counts as solved (a ``tol`` parameter
     overrides it); ``slack_aware`` judges by the complementarity residual instead of Delta;
-    ``cap_param`` names a parameter that holds the default iteration cap (it then shows the cap
-    applied).
+    ``cap_param`` names a parameter (made by :func:`iteration_cap`) that holds the default
+    iteration cap instead of ``default_max_iterations``: the budget's cap replaces its value, so
+    the Solution's and the row's ``params`` show the cap applied.
 
     Parameters
     ----------

@@ -32,7 +32,7 @@ from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress
+from .base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress, iteration_cap
 from .local import LocalMethod
 
 _STATUS = {
@@ -91,9 +91,10 @@ class CasadiIpopt(LocalMethod):
     name = "casadi-ipopt"
     summary = "IPOPT via CasADi: NLP built once per robot, lengths as parameters, least-squares or equality form"
     iteration_meaning = "IPOPT iterations"
-    default_max_iterations = 500
+    cap_param = "max_iterations"
     params = {
         **LocalMethod.params,
+        "max_iterations": iteration_cap(500),
         "formulation": Param(
             "least-squares",
             "minimise Delta with bounds, or r = 0 as equality constraints",

@@ -23,7 +23,18 @@ from problem.dk import DKProblem
 from problem.energy import EnergyNLP, EnergyResult, hanging_start
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, MAX_TOLERANCE, TIME_LIMIT, Method, Outcome, Param, Progress
+from .base import (
+    CONVERGED,
+    FAILED,
+    MAX_ITERATIONS,
+    MAX_TOLERANCE,
+    TIME_LIMIT,
+    Method,
+    Outcome,
+    Param,
+    Progress,
+    iteration_cap,
+)
 from .local import START_PARAMS, start_points
 
 _IPOPT_STATUS = {
@@ -43,11 +54,12 @@ class EnergyIpopt(Method):
         "minimum potential energy s.t. |L_i| <= l_i (slack cables allowed), CasADi/IPOPT, tensions from multipliers"
     )
     iteration_meaning = "IPOPT iterations, summed over the starts"
-    default_max_iterations = 500  # a solve needs ~10-40
+    cap_param = "max_iterations"
     tolerance = 1e-12
     slack_aware = True
     params = {
         **START_PARAMS,
+        "max_iterations": iteration_cap(500),  # a solve needs ~10-40
         "ipopt_tol": Param(1e-12, "IPOPT's convergence tolerance (> 0)", low=1e-300, high=1.0),
         "tol": Param(
             1e-12,

@@ -35,7 +35,7 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import MAX_TOLERANCE, Method, Outcome, Param, Progress
+from .base import MAX_TOLERANCE, Method, Outcome, Param, Progress, iteration_cap
 from .local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
@@ -50,9 +50,7 @@ PAPER_SETTINGS = {
     "population": Param(200, "chromosomes per generation", low=2, high=MAX_POPULATION),
     "pc": Param(0.7, "crossover probability", low=0.0, high=1.0),
     "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
-    "max_generations": Param(
-        20000, "generation cap when the budget sets none (shows the cap applied)", low=0, high=MAX_GENERATIONS
-    ),
+    "max_generations": iteration_cap(20000, "generation", high=MAX_GENERATIONS),
 }
 #: how often "distinct" pairing redraws a mate that is the same chromosome
 _REDRAWS = 3

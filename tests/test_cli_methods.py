@@ -76,6 +76,14 @@ def test_params_show_the_cap_applied_and_converged_is_success_without_a_truth(ca
     assert record["iterations"] == 5 and record["converged"] is False and record["success"] is record["converged"]
 
 
+@pytest.mark.parametrize("name, default_cap", [("scipy-lsq", 200), ("casadi-ipopt", 500), ("energy-ipopt", 500)])
+def test_local_methods_show_their_own_cap_or_the_budgets(capsys, name, default_cap):
+    assert solve_json(capsys, "--method", name)["params"]["max_iterations"] == default_cap
+    capped = solve_json(capsys, "--method", name, "--max-iterations", "2")
+    assert capped["params"]["max_iterations"] == 2 and capped["iterations"] == 2
+    assert solve_json(capsys, "--method", name, "--param", "max_iterations=2")["iterations"] == 2
+
+
 def test_energy_ipopt_with_no_iterations_answers_its_start(capsys):
     record = solve_json(capsys, "--method", "energy-ipopt", "--max-iterations", "0")
     assert record["status"] == "max-iterations" and record["iterations"] == 0 and record["converged"] is False
