@@ -10,13 +10,15 @@ halved until Delta decreases. A start ends at a root (Delta <= ftol), at a stall
 its iteration cap; a root whose tensions leave their bounds is another root of the equations,
 not an answer. Starts and restarts are the shared policy of :mod:`methods.local`.
 
-Everything the loop needs at a trial point (projection, f*, Delta, the next Newton step) is one
-CasADi Function built from :func:`problem.model.casadi_model` (:func:`step_function`). Its
-generated C code and a C loop doing the rest of the algorithm are compiled into one library
-(:mod:`methods.newton_loop`), so a whole solve, a batch (:meth:`NewtonSolver.solve_many`) or a
-tracked sequence (:meth:`NewtonSolver.track`) is one ctypes call. The Python loop calling the
-same Function once per trial point (:meth:`NewtonSolver.descend_reference`) stays as the
-reference the tests compare with, and as the fallback without a C compiler.
+Everything the loop needs at a trial point (projection, f*, Delta, the next Newton step by
+CasADi's QR solve) is one CasADi Function built from :func:`problem.model.casadi_model`
+(:func:`step_function`). The Python loop calling it once per trial point
+(:meth:`NewtonSolver.descend_reference`) is the reference the tests compare with, and the
+fallback without a C compiler. The fast path compiles the same pieces, with the QR solve cut in
+two (:func:`qr_functions`), and a C loop that takes the Newton step by LU where the Jacobian is
+well-conditioned, into one library (:mod:`methods.newton_loop`), so a whole solve, a batch
+(:meth:`NewtonSolver.solve_many`) or a tracked sequence (:meth:`NewtonSolver.track`) is one
+ctypes call.
 
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the
@@ -43,7 +45,7 @@ from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_TOLERANCE, Outcome, Param, Progress
 from .local import LocalMethod
-from .newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Loop, load_loop, result_width
+from .newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
@@ -65,11 +67,10 @@ def _least_squares_tensions(wrench: ca.SX, rhs: ca.SX) -> ca.SX:
     return tensions
 
 
-def step_function(robot: Robot) -> ca.Function:
-    """``newton_step(q, d, t, lengths) -> (z, delta, d_next, admissible)`` at the projected trial
-    pose clip(q + t d): z with its eliminated tensions (clipped into their bounds, which
-    ``admissible`` says they were, up to TENSION_SLACK), Delta with the unclipped tensions and
-    the Newton step in q from there."""
+def _trial_point(robot: Robot) -> tuple[list[ca.SX], ca.SX, ca.SX, ca.SX, ca.SX]:
+    """The symbols (q, d, t, lengths) of a trial and, at the projected trial pose clip(q + t d),
+    z with the eliminated (unclipped) tensions, the residual r there, and whether the tensions
+    are admissible (within their bounds up to TENSION_SLACK)."""
     cm = model.casadi_model(robot)
     n = robot.n_cables
     q, d, t = ca.SX.sym("q", 6), ca.SX.sym("d", 6), ca.SX.sym("t")
@@ -81,23 +82,84 @@ def step_function(robot: Robot) -> ca.Function:
     gravity = cm.residual(slack, lengths)[n:]  # w_g: the balance residual without tensions
     tensions = _least_squares_tensions(wrench, -gravity)
     z = ca.vertcat(trial, tensions)
-    r = cm.residual(z, lengths)
-    step = ca.solve(cm.jacobian(z), -r)
     low, high = robot.tension_min, robot.tension_max
     admissible = ca.mmin(ca.vertcat(tensions - (low - TENSION_SLACK), (high + TENSION_SLACK) - tensions)) >= 0
-    answer = ca.vertcat(trial, ca.fmin(ca.fmax(tensions, low), high))
+    return [q, d, t, lengths], z, cm.residual(z, lengths), admissible, ca.fmin(ca.fmax(tensions, low), high)
+
+
+def step_function(robot: Robot) -> ca.Function:
+    """``newton_step(q, d, t, lengths) -> (z, delta, d_next, admissible)`` at the projected trial
+    pose clip(q + t d): z with its eliminated tensions (clipped into their bounds, which
+    ``admissible`` says they were, up to TENSION_SLACK), Delta with the unclipped tensions and
+    the Newton step in q from there, by CasADi's symbolic QR solve (robust where the Jacobian is
+    singular)."""
+    inputs, z, r, admissible, clipped = _trial_point(robot)
+    step = ca.solve(model.casadi_model(robot).jacobian(z), -r)
+    answer = ca.vertcat(z[:6], clipped)
     name = c_name("newton_step", robot.name)
-    return ca.Function(
-        name, [q, d, t, lengths], [answer, ca.dot(r, r), step[:6], admissible], {"cse": True}
-    )
+    return ca.Function(name, inputs, [answer, ca.dot(r, r), step[:6], admissible], {"cse": True})
+
+
+def point_function(robot: Robot) -> ca.Function:
+    """``newton_point(q, d, t, lengths) -> (z, delta, admissible, z_raw, r)``: the trial point of
+    :func:`step_function` without its Newton step, plus z with the unclipped tensions and the
+    residual there, from which the C loop takes the step (:mod:`methods.newton_loop`)."""
+    inputs, z, r, admissible, clipped = _trial_point(robot)
+    name = c_name("newton_point", robot.name)
+    outputs = [ca.vertcat(z[:6], clipped), ca.dot(r, r), admissible, z, r]
+    return ca.Function(name, inputs, outputs, {"cse": True})
+
+
+def jacobian_function(robot: Robot) -> ca.Function:
+    """``newton_jacobian(z) -> J``: the model's analytic Jacobian, dense (column-major)."""
+    cm = model.casadi_model(robot)
+    return ca.Function(c_name("newton_jacobian", robot.name), [cm.z], [ca.densify(cm.jacobian(cm.z))], {"cse": True})
+
+
+def qr_functions(robot: Robot) -> tuple[ca.Function, ca.Function]:
+    """The Newton step of :func:`step_function`, ``ca.solve(J, -r)[:6]``, cut in two:
+    ``newton_factor(J) -> factors`` (J dense, column-major) and ``newton_apply(factors, b) -> x[:6]``
+    with J x = b.
+
+    CasADi solves a symbolic system by permuting it to block triangular form, factorising it by
+    QR and solving the triangular system. These two Functions take the same steps on a matrix
+    holding J's constant entries as constants and a symbol for every other entry, so they do the
+    same floating-point operations on the same numbers: the same bits as the step inside
+    :func:`step_function` (the tests check it). The factors of one Jacobian then serve every
+    right-hand side, which is what the C loop's cache exploits."""
+    cm = model.casadi_model(robot)
+    size = robot.n_unknowns
+    pattern = cm.jacobian(cm.z)
+    entries = ca.SX.sym("jacobian", size, size)
+    rows, cols = pattern.sparsity().get_triplet()
+    nonzeros = [e if e.is_constant() else entries[i, j] for e, i, j in zip(pattern.nonzeros(), rows, cols, strict=True)]
+    matrix = ca.SX(pattern.sparsity(), ca.vertcat(*nonzeros))
+    _, row_order, col_order, *_ = matrix.sparsity().btf()
+    q, r = ca.qr(matrix[row_order, col_order])
+    factors = ca.SX.sym("factors", q.nnz() + r.nnz())
+    q_known, r_known = ca.SX(q.sparsity(), factors[: q.nnz()]), ca.SX(r.sparsity(), factors[q.nnz() :])
+    rhs = ca.SX.sym("rhs", size)
+    permuted = ca.solve(r_known, ca.mtimes(q_known.T, rhs[row_order]))
+    solution = ca.SX(size, 1)
+    solution[col_order] = permuted  # undo the column permutation
+    factor = ca.Function(c_name("newton_factor", robot.name), [entries], [ca.vertcat(*q.nonzeros(), *r.nonzeros())],
+                         {"cse": True})
+    apply = ca.Function(c_name("newton_apply", robot.name), [factors, rhs], [solution[:6]], {"cse": True})
+    return factor, apply
+
+
+def loop_functions(robot: Robot) -> Functions:
+    """The Functions the one-call loop of ``robot`` is generated from."""
+    return Functions(point_function(robot), jacobian_function(robot), *qr_functions(robot))
 
 
 @dataclass
 class Descent:
     """The outcome of Newton from one start (or of :meth:`NewtonSolver.solve` over several):
     z (tensions clipped into their bounds), Delta there as the kernel computed it with the
-    unclipped tensions, Newton iterations, kernel calls (each evaluates the residual and the
-    Jacobian once), whether it ended at an admissible root, and how many starts it took."""
+    unclipped tensions, Newton iterations, kernel calls (trial points evaluated), whether it ended
+    at an admissible root, how many starts it took, and how many Newton steps the one-call loop
+    took by the QR solve because the Jacobian was singular or ill-conditioned (0 for the Python loop)."""
 
     z: np.ndarray
     delta: float
@@ -105,6 +167,7 @@ class Descent:
     calls: int
     root: bool
     starts: int = 1
+    robust_steps: int = 0
 
 
 class Batch(NamedTuple):
@@ -135,8 +198,9 @@ class NewtonSolver:
     :meth:`solve`, :meth:`descend`, :meth:`solve_many` and :meth:`track` run the whole solve
     in one call of compiled C (:mod:`methods.newton_loop`). ``one_call=False``, or no C compiler
     (a :class:`problem.compiled.CompilerWarning` says so), gives the Python loop around the step
-    kernel instead (:meth:`solve_reference`, :meth:`descend_reference`), which computes the same
-    numbers about 2x slower (docs/performance.md). A solver keeps buffers: use one per thread.
+    kernel instead (:meth:`solve_reference`, :meth:`descend_reference`), which takes every Newton
+    step by QR and is about 2.5x slower (docs/performance.md); roots are the same, to rounding
+    (:mod:`methods.newton_loop`). A solver keeps buffers: use one per thread.
 
     Parameters
     ----------
@@ -152,13 +216,9 @@ class NewtonSolver:
 
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
         self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
-        self.loop: Loop | None = load_loop(robot, lambda: step_function(robot), MIN_STEP) if one_call else None
-        n, width, self._size = robot.n_cables, result_width(robot), robot.n_unknowns
-        # the block of cdpr_solve: [ftol, cap, number of starts], lengths, result, starts
-        self._block = np.zeros(3 + n + width + 6)
-        self._lengths, self._result = self._block[3 : 3 + n], self._block[3 + n : 3 + n + width]
-        self._starts = self._block[3 + n + width :].reshape(1, 6)
-        self._address = ctypes.c_void_p(self._block.ctypes.data)
+        self.loop: Loop | None = load_loop(robot, lambda: loop_functions(robot), MIN_STEP) if one_call else None
+        self._size, self._cache = robot.n_unknowns, 0 if self.loop is None else self.loop.cache_size
+        self._bind_block(np.zeros(self._head() + 6))
         self._solve_c = None if self.loop is None else self.loop.solve
 
     @functools.cached_property
@@ -203,10 +263,11 @@ class NewtonSolver:
 
     def _one_call(self, lengths: np.ndarray, starts: np.ndarray, cap: int) -> Descent:
         """One cdpr_solve call: the lengths and starts (one pose, or rows of poses) written into
-        the block, the result read back (kept to the few numpy operations a microsecond allows)."""
+        the block, the result read back. A microsecond allows only a few numpy operations, so
+        the header [ftol, cap, count] is written only when it changes."""
         if starts.ndim == 1:
             count = 1
-            self._starts[0] = starts[:6]
+            self._first_start[:] = starts[:6]
         else:
             count = len(starts)
             if count == 0:
@@ -214,22 +275,34 @@ class NewtonSolver:
             if count > len(self._starts):
                 self._grow(count)
             self._starts[:count] = starts[:, :6]
-        block = self._block
-        block[0], block[1], block[2] = self.ftol, cap, count
+        header = (self.ftol, cap, count)
+        if header != self._header:
+            self._block[:3], self._header = header, header
         self._lengths[:] = lengths
         self._solve_c(self._address)
         size = self._size
-        delta, iterations, calls, root, tried = self._result[size:].tolist()
-        return Descent(self._result[:size].copy(), delta, int(iterations), int(calls), root > 0, int(tried))
+        delta, iterations, calls, root, tried, robust = self._result[size:].tolist()
+        z = self._result[:size].copy()
+        return Descent(z, delta, int(iterations), int(calls), root > 0, int(tried), int(robust))
+
+    def _head(self) -> int:
+        """Doubles of cdpr_solve's block before the starts."""
+        return 3 + self.robot.n_cables + result_width(self.robot) + self._cache
 
     def _grow(self, count: int) -> None:
-        """Room for ``count`` starts in the block."""
-        head = 3 + self.robot.n_cables + result_width(self.robot)
-        self._block = np.concatenate([self._block[:head], np.zeros(6 * count)])
-        n = self.robot.n_cables
-        self._lengths, self._result = self._block[3 : 3 + n], self._block[3 + n : head]
-        self._starts = self._block[head:].reshape(count, 6)
-        self._address = ctypes.c_void_p(self._block.ctypes.data)
+        """Room for ``count`` starts in the block (its QR cache kept)."""
+        head = self._head()
+        self._bind_block(np.concatenate([self._block[:head], np.zeros(6 * count)]))
+
+    def _bind_block(self, block: np.ndarray) -> None:
+        """Views of cdpr_solve's block: [ftol, cap, number of starts], lengths, result, the QR
+        cache of the C loop (this solver's own, so threads do not share it), starts."""
+        n, width = self.robot.n_cables, result_width(self.robot)
+        self._block, self._header = block, tuple(block[:3])
+        self._lengths, self._result = block[3 : 3 + n], block[3 + n : 3 + n + width]
+        self._starts = block[self._head() :].reshape(-1, 6)
+        self._first_start = self._starts[0]
+        self._address = ctypes.c_void_p(block.ctypes.data)
 
     def solve_many(self, lengths: np.ndarray, starts: np.ndarray) -> Batch:
         """:meth:`solve` for every row of ``lengths``, in one call of compiled C.

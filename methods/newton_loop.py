@@ -1,25 +1,35 @@
 """The whole Newton solve of :mod:`methods.newton` as one compiled C call: single solves, batches, tracking.
 
-CasADi generates C for the step Function of :func:`methods.newton.step_function` (projection,
-eliminated tensions, Delta, admissibility and the next Newton step at a trial pose); the
-hand-written C loop below is compiled with it into one library and runs what
-:meth:`methods.newton.NewtonSolver.descend_reference` runs in Python, step for step: the
-halving line search, the stall and iteration-cap tests, the list of starts, and loops over a
-batch of lengths or a tracked sequence. A solve costs one ctypes call, and so does a batch of a
-million solves. Both paths call the same generated code with the same inputs in the same order,
-so they give the same numbers (the tests compare them); the only difference is that the loop
-keeps the state of a stalled start instead of evaluating it again, so ``calls`` can be one less.
+CasADi generates C for the Functions of :func:`methods.newton.loop_functions`: the trial point
+(projection, eliminated tensions, Delta, admissibility, residual), the analytic Jacobian, and
+CasADi's symbolic QR solve of the Newton system in two halves (factors; step from the factors).
+The hand-written C loop below is compiled with them into one library and runs what
+:meth:`methods.newton.NewtonSolver.descend_reference` runs in Python: the halving line search,
+the stall and iteration-cap tests, the list of starts, and loops over a batch of lengths or a
+tracked sequence. A solve costs one ctypes call, and so does a batch of a million solves.
+
+The Newton step is where the two differ. The reference takes every step by CasADi's QR solve;
+the loop takes it by Gaussian elimination with partial pivoting (a third of the work), and by
+the same QR solve, bit for bit, wherever a pivot falls below PIVOT_TOLERANCE times the largest
+entry of J. That is the case at the centre start of every paper-robot solve, whose Jacobian is
+exactly singular, so that first step, decided by rounding, is the reference's. The QR factors
+of the last refused Jacobian are cached, so a batch from one start factorises it once. Later
+steps differ from the reference's in the last digits only: a descent that reaches a root reaches
+the same root (to rounding), one that ends without a root may end elsewhere
+(docs/fast-newton.md gives the counts). The loop also takes a step only at points it goes on
+from, and does not evaluate a stalled start again, so ``calls`` can be one less.
 
 The library is built through :func:`problem.compiled.compile_program` (the signed, verified
 cache); without a C compiler :func:`load_loop` returns None and the caller keeps the Python
-loop. The C keeps all its state on the stack, so one library serves every thread.
+loop. The C keeps all its state on the stack or in the caller's buffers, so one library serves
+every thread.
 """
 
 from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -31,9 +41,24 @@ from problem.robot import Robot
 #: the predicted one by more than BRANCH_FACTOR x |predicted change| + BRANCH_FLOOR (see track)
 BRANCH_FACTOR = 0.5
 BRANCH_FLOOR = 1e-9
+#: the LU solve of a Newton step refuses a pivot below this times the largest entry of the
+#: Jacobian, and the step is taken by CasADi's QR solve instead
+PIVOT_TOLERANCE = 1e-10
 
-#: per-solve results in the output block after z: delta, iterations, calls, root, starts tried
-RESULT_FIELDS = 5
+
+class Functions(NamedTuple):
+    """The CasADi Functions the loop is generated from (:mod:`methods.newton`): the trial point,
+    the analytic Jacobian there, and CasADi's QR solve of the Newton system in two halves (the
+    factors of J; the step from the factors and -r)."""
+
+    point: ca.Function
+    jacobian: ca.Function
+    factor: ca.Function
+    apply: ca.Function
+
+
+#: per-solve results in the output block after z: delta, iterations, calls, root, starts tried, QR steps
+RESULT_FIELDS = 6
 
 LOOP_SOURCE = r"""
 /* ---- hand-written loop around the generated step function above ---- */
@@ -42,40 +67,130 @@ LOOP_SOURCE = r"""
 
 #define NC {n_cables}
 #define NZ (6 + NC)
-#define STEP {step}
-#define STEP_WORK {work}
+#define POINT {point}
+#define POINT_WORK {point_work}
+#define JACOBIAN {jacobian}
+#define JACOBIAN_WORK {jacobian_work}
+#define FACTOR {factor}
+#define FACTOR_WORK {factor_work}
+#define FACTORS {factors}
+#define APPLY {apply}
+#define APPLY_WORK {apply_work}
+#define PIVOT_TOLERANCE {pivot_tolerance}
 
 static const double MIN_STEP = {min_step};
 static const double BRANCH_FACTOR = {branch_factor}, BRANCH_FLOOR = {branch_floor};
 
-/* the step function's outputs at one trial pose: z (tensions clipped), Delta, next step, admissible */
+/* a trial point by the point function: z (tensions clipped), Delta, admissible, z with the
+   unclipped tensions and the residual there; then, once it is accepted, the next Newton step */
 typedef struct {{
-    double z[NZ], delta, step[6], admissible;
+    double z[NZ], delta, admissible, raw[NZ], r[NZ], step[6];
 }} point;
 
 typedef struct {{
     point end;
     double first_step[6]; /* the Newton step at the start */
-    long long iterations, calls;
+    long long iterations, calls, robust_steps;
 }} descent;
 
-/* the state at the projected trial pose clip(q + t d), by the generated step function */
+/* the state at the projected trial pose clip(q + t d), by the generated point function */
 static void evaluate(point *p, const double *q, const double *d, double t, const double *lengths) {{
-    double w[STEP_WORK + 1];
+    double w[POINT_WORK + 1];
     const double *arg[4] = {{q, d, &t, lengths}};
-    double *res[4] = {{p->z, &p->delta, p->step, &p->admissible}};
-    STEP(arg, res, 0, w, 0);
+    double *res[5] = {{p->z, &p->delta, &p->admissible, p->raw, p->r}};
+    POINT(arg, res, 0, w, 0);
 }}
 
-/* damped, projected Newton from the pose start[0..5]: NewtonSolver.descend_reference, step for step */
-static void descend(descent *out, const double *start, const double *lengths, double ftol, long long cap) {{
+/* the first 6 entries of the solution x of J x = -r by Gaussian elimination with partial
+   pivoting, or 0 (nothing written) when a pivot is below PIVOT_TOLERANCE times the largest entry
+   of J: J is singular or too ill-conditioned for this solve to be trusted. The columns are taken
+   tensions first: the length rows have zeros there, so the tension columns are eliminated
+   within the 6 balance rows, and only the last 6 unknowns (the step in q) are substituted back. */
+static int lu_step(double *step, const double *jacobian, const double *r) {{
+    double a[NZ][NZ], b[NZ], x[6], largest = 0.0;
+    for (int i = 0; i < NZ; ++i) {{
+        for (int c = 0; c < NZ; ++c) {{
+            a[i][c] = jacobian[((c + 6) % NZ) * NZ + i]; /* column-major J, columns f then q */
+            if (fabs(a[i][c]) > largest) largest = fabs(a[i][c]);
+        }}
+        b[i] = -r[i];
+    }}
+    for (int k = 0; k < NZ; ++k) {{
+        int pivot = k;
+        for (int i = k + 1; i < NZ; ++i)
+            if (fabs(a[i][k]) > fabs(a[pivot][k])) pivot = i;
+        if (!(fabs(a[pivot][k]) > PIVOT_TOLERANCE * largest)) return 0; /* also refuses NaN */
+        if (pivot != k) {{
+            for (int j = k; j < NZ; ++j) {{ double s = a[k][j]; a[k][j] = a[pivot][j]; a[pivot][j] = s; }}
+            double s = b[k]; b[k] = b[pivot]; b[pivot] = s;
+        }}
+        for (int i = k + 1; i < NZ; ++i) {{
+            if (a[i][k] == 0.0) continue; /* the length rows in the tension columns */
+            double m = a[i][k] / a[k][k];
+            for (int j = k + 1; j < NZ; ++j) a[i][j] -= m * a[k][j];
+            b[i] -= m * b[k];
+        }}
+    }}
+    for (int i = NZ - 1; i >= NC; --i) {{
+        double s = b[i];
+        for (int j = i + 1; j < NZ; ++j) s -= a[i][j] * x[j - NC];
+        x[i - NC] = s / a[i][i];
+    }}
+    memcpy(step, x, sizeof x);
+    return 1;
+}}
+
+/* The QR factors of the last Jacobian the LU solve refused, and the point (z with the unclipped
+   tensions, on which J alone depends) they belong to: [valid, key (NZ), factors (FACTORS)]. Every
+   paper-robot solve from the centre of the box meets the same singular Jacobian there, so its
+   factorisation, four fifths of CasADi's solve, is done once per cache, not once per solve. */
+#define CACHE (1 + NZ + FACTORS)
+
+/* the Newton step at the accepted point p: the LU solve of the analytic Jacobian or, where that
+   refuses, CasADi's QR solve of the same system (the factors from the cache when p is its point:
+   the LU solve refused that J before, so neither J nor the LU is computed again) */
+static void newton_step(point *p, double *cache, long long *robust_steps) {{
+    double jacobian[NZ * NZ], minus_r[NZ], *key = cache + 1, *factors = cache + 1 + NZ;
+    if (!(cache[0] == 1.0 && memcmp(key, p->raw, sizeof p->raw) == 0)) {{ /* not the cached (refused) J */
+        {{
+            double w[JACOBIAN_WORK + 1];
+            const double *arg[1] = {{p->raw}};
+            double *res[1] = {{jacobian}};
+            JACOBIAN(arg, res, 0, w, 0);
+        }}
+        if (lu_step(p->step, jacobian, p->r)) return;
+        double w[FACTOR_WORK + 1];
+        const double *arg[1] = {{jacobian}};
+        double *res[1] = {{factors}};
+        FACTOR(arg, res, 0, w, 0);
+        memcpy(key, p->raw, sizeof p->raw);
+        cache[0] = 1.0;
+    }}
+    *robust_steps += 1;
+    for (int i = 0; i < NZ; ++i) minus_r[i] = -p->r[i];
+    double w[APPLY_WORK + 1];
+    const double *arg[2] = {{factors, minus_r}};
+    double *res[1] = {{p->step}};
+    APPLY(arg, res, 0, w, 0);
+}}
+
+/* damped, projected Newton from the pose start[0..5]: NewtonSolver.descend_reference, step for
+   step, except that the step is only taken at points the loop goes on from (and at the start when
+   first_step is wanted, for tracking) */
+static void descend(descent *out, const double *start, const double *lengths, double ftol, long long cap,
+                    int first_step, double *cache) {{
     static const double zero[6] = {{0.0}};
     point *cur = &out->end, trial;
-    evaluate(cur, start, zero, 0.0, lengths);
-    memcpy(out->first_step, cur->step, sizeof cur->step);
     out->calls = 1;
     out->iterations = 0;
-    while (cur->delta > ftol && out->iterations < cap) {{
+    out->robust_steps = 0;
+    evaluate(cur, start, zero, 0.0, lengths);
+    int going = cur->delta > ftol && cap > 0;
+    if (going || first_step) {{
+        newton_step(cur, cache, &out->robust_steps);
+        memcpy(out->first_step, cur->step, sizeof cur->step);
+    }}
+    while (going) {{
         double t = 1.0;
         for (;;) {{
             evaluate(&trial, cur->z, cur->step, t, lengths);
@@ -86,55 +201,63 @@ static void descend(descent *out, const double *start, const double *lengths, do
         out->iterations += 1;
         if (!(trial.delta < cur->delta)) break; /* no descent even for a tiny step: stalled, keep cur */
         *cur = trial;
+        going = cur->delta > ftol && out->iterations < cap;
+        if (going) newton_step(cur, cache, &out->robust_steps);
     }}
 }}
 
 static int is_root(const point *p, double ftol) {{ return p->delta <= ftol && p->admissible > 0; }}
 
-/* z, then delta, iterations, calls, root, starts tried */
-static void write_result(double *out, const point *p, long long iterations, long long calls, double ftol,
-                         long long starts) {{
+/* z, then delta, iterations, calls, root, starts tried, steps by the QR solve */
+static void write_result(double *out, const point *p, const descent *sum, double ftol, long long starts) {{
     memcpy(out, p->z, sizeof p->z);
     out[NZ] = p->delta;
-    out[NZ + 1] = (double)iterations;
-    out[NZ + 2] = (double)calls;
+    out[NZ + 1] = (double)sum->iterations;
+    out[NZ + 2] = (double)sum->calls;
     out[NZ + 3] = is_root(p, ftol);
     out[NZ + 4] = (double)starts;
+    out[NZ + 5] = (double)sum->robust_steps;
 }}
 
 /* the starts (rows of stride doubles, pose first) in order until one reaches an admissible root;
    that one, or the best failed descent, with iterations and calls summed over the starts tried */
 static void solve(double *out, const double *lengths, const double *starts, long long count,
-                  long long stride, double ftol, long long cap) {{
-    descent found, best;
-    long long iterations = 0, calls = 0, tried = 0;
+                  long long stride, double ftol, long long cap, double *cache) {{
+    descent found, best, sum = {{.iterations = 0}};
+    long long tried = 0;
     for (long long s = 0; s < count; ++s) {{
-        descend(&found, starts + s * stride, lengths, ftol, cap);
-        iterations += found.iterations;
-        calls += found.calls;
+        descend(&found, starts + s * stride, lengths, ftol, cap, 0, cache);
+        sum.iterations += found.iterations;
+        sum.calls += found.calls;
+        sum.robust_steps += found.robust_steps;
         tried = s + 1;
         int root = is_root(&found.end, ftol);
         if (s == 0 || root || found.end.delta < best.end.delta) best = found;
         if (root) break;
     }}
-    write_result(out, &best.end, iterations, calls, ftol, tried);
+    write_result(out, &best.end, &sum, ftol, tried);
 }}
 
 /* one solve; block = [ftol, iteration cap, number of starts], the lengths (NC), the result
-   (NZ + {fields}), then the starts (6 doubles each) */
+   (NZ + {fields}), the caller's QR cache (CACHE; zeros the first time), then the starts (6 doubles each) */
 int cdpr_solve(double *block) {{
-    double *lengths = block + 3, *out = lengths + NC, *starts = out + NZ + {fields};
-    solve(out, lengths, starts, (long long)block[2], 6, block[0], (long long)block[1]);
+    double *lengths = block + 3, *out = lengths + NC, *cache = out + NZ + {fields}, *starts = cache + CACHE;
+    solve(out, lengths, starts, (long long)block[2], 6, block[0], (long long)block[1], cache);
     return 0;
 }}
+
+/* the doubles of cdpr_solve's QR cache */
+long long cdpr_cache_size(void) {{ return CACHE; }}
 
 /* count solves: row k has lengths + k * NC and n_starts starts from starts + k * row_stride
    (row_stride 0: the same starts for every row), start_stride doubles apart */
 int cdpr_solve_many(long long count, const double *lengths, const double *starts, long long n_starts,
                     long long row_stride, long long start_stride, double ftol, long long cap, double *results) {{
+    double cache[CACHE];
+    cache[0] = 0.0;
     for (long long k = 0; k < count; ++k)
         solve(results + k * (NZ + {fields}), lengths + k * NC, starts + k * row_stride, n_starts, start_stride,
-              ftol, cap);
+              ftol, cap, cache);
     return 0;
 }}
 
@@ -146,10 +269,11 @@ int cdpr_solve_many(long long count, const double *lengths, const double *starts
 int cdpr_track(long long steps, const double *lengths, const double *start, double ftol, long long cap,
                double *results, unsigned char *left) {{
     descent found;
-    double previous[6];
+    double previous[6], cache[CACHE];
+    cache[0] = 0.0;
     for (long long k = 0; k < steps; ++k) {{
-        descend(&found, k == 0 ? start : previous, lengths + k * NC, ftol, cap);
-        write_result(results + k * (NZ + {fields}), &found.end, found.iterations, found.calls, ftol, 1);
+        descend(&found, k == 0 ? start : previous, lengths + k * NC, ftol, cap, 1, cache);
+        write_result(results + k * (NZ + {fields}), &found.end, &found, ftol, 1);
         int off_branch = !is_root(&found.end, ftol);
         if (k > 0 && !off_branch) {{
             double gap = 0.0, size = 0.0;
@@ -168,37 +292,43 @@ int cdpr_track(long long steps, const double *lengths, const double *start, doub
 """
 
 
-def program_source(step: ca.Function, n_cables: int, min_step: float) -> str:
-    """The C source of the one-call solver: CasADi's code of the ``step`` Function
-    (:func:`methods.newton.step_function`) and the loop above, MIN_STEP written exactly."""
+def program_source(functions: Functions, n_cables: int, min_step: float) -> str:
+    """The C source of the one-call solver: CasADi's code of the point, Jacobian and QR
+    Functions (:mod:`methods.newton`) and the loop above, the constants written exactly."""
+    macros = {
+        field: (function.name(), function.sz_w()) for field, function in zip(Functions._fields, functions, strict=True)
+    }
     loop = LOOP_SOURCE.format(
         n_cables=n_cables,
-        step=step.name(),
-        work=step.sz_w(),
+        **{field: name for field, (name, _) in macros.items()},
+        **{f"{field}_work": work for field, (_, work) in macros.items()},
+        factors=functions.factor.nnz_out(0),
+        pivot_tolerance=repr(PIVOT_TOLERANCE),
         min_step=repr(float(min_step)),
         branch_factor=repr(BRANCH_FACTOR),
         branch_floor=repr(BRANCH_FLOOR),
         fields=RESULT_FIELDS,
     )
-    return generate_source(step) + loop
+    return generate_source(*functions) + loop
 
 
 @dataclass(frozen=True)
 class Loop:
-    """The loaded one-call library of one robot: its three entry points, typed for ctypes."""
+    """The loaded one-call library of one robot: its entry points, typed for ctypes."""
 
     library: ctypes.CDLL
 
     def __post_init__(self) -> None:
-        pointer, count, real = ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double
+        pointer, count, real, status = ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_int
         signatures = {
-            "cdpr_solve": [pointer],
-            "cdpr_solve_many": [count, pointer, pointer, count, count, count, real, count, pointer],
-            "cdpr_track": [count, pointer, pointer, real, count, pointer, pointer],
+            "cdpr_solve": ([pointer], status),
+            "cdpr_solve_many": ([count, pointer, pointer, count, count, count, real, count, pointer], status),
+            "cdpr_track": ([count, pointer, pointer, real, count, pointer, pointer], status),
+            "cdpr_cache_size": ([], count),
         }
-        for name, argtypes in signatures.items():
+        for name, (argtypes, restype) in signatures.items():
             entry = getattr(self.library, name)
-            entry.argtypes, entry.restype = argtypes, ctypes.c_int
+            entry.argtypes, entry.restype = argtypes, restype
 
     @property
     def solve(self):
@@ -212,19 +342,23 @@ class Loop:
     def track(self):
         return self.library.cdpr_track
 
+    @property
+    def cache_size(self) -> int:
+        """Doubles of the QR cache in cdpr_solve's block."""
+        return int(self.library.cdpr_cache_size())
+
 
 #: (robot, MIN_STEP) -> its loaded loop (None: no compiler), once per process (the library is thread-safe)
 _loops: dict[tuple[Robot, float], Loop | None] = {}
 
 
-def load_loop(robot: Robot, step: Callable[[], ca.Function], min_step: float) -> Loop | None:
-    """The one-call library of ``robot`` around the step Function ``step()``, compiled or loaded
+def load_loop(robot: Robot, build: Callable[[], Functions], min_step: float) -> Loop | None:
+    """The one-call library of ``robot`` around the Functions ``build()``, compiled or loaded
     from the verified cache; None, with a :class:`problem.compiled.CompilerWarning`, without a
     C compiler."""
     key = (robot, min_step)
     if key not in _loops:
-        function = step()
-        source = program_source(function, robot.n_cables, min_step)
+        source = program_source(build(), robot.n_cables, min_step)
         purpose = f"newton on '{robot.name}' keeps its Python loop around the step kernel (slower)"
         library = compile_program(c_name("newton_loop", robot.name), source, purpose)
         _loops[key] = None if library is None else Loop(library)

@@ -56,7 +56,11 @@ KEY_ENV = "CDPR_BENCH_KEY"
 KEY_BYTES = 32
 #: environment variable naming the C compiler (default: ``cc``, then ``gcc``)
 COMPILER_ENV = "CC"
-COMPILE_FLAGS = ("-O3", "-shared", "-fPIC")  # no -march=native: a shared cache may serve other CPUs
+#: -fno-semantic-interposition lets a library's own calls into its generated functions be inlined
+#: (-fPIC alone sends them through the symbol table: 10 % of a solve). No -march=native: it brings
+#: nothing measurable to this scalar code, a shared cache may serve other CPUs, and it would let
+#: the compiler fuse multiply-adds, which rounds differently from the answers the tests pin.
+COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition")
 
 
 class CompilerWarning(UserWarning):
