@@ -15,6 +15,8 @@ from pathlib import Path
 from ..storage import load_runs, read_meta
 from . import (
     boxplots,
+    by_robot,
+    by_scenario,
     cases,
     convergence,
     ecdf,
@@ -22,25 +24,35 @@ from . import (
     equilibria,
     evaluations,
     external_times,
+    iterations,
+    jobs,
     memetic,
     paper,
     profile,
     robots,
     scaling,
+    setup_times,
     slack,
+    statuses,
     summary,
+    targets,
 )
 from .base import missing_answers
 from .render import write_report
 
 SECTIONS = (
     summary,
+    jobs,
+    statuses,
+    by_robot,
+    by_scenario,
     paper,
     memetic,
     slack,
     equilibria,
     profile,
     ecdf,
+    targets,
     external_times,
     convergence,
     evaluations,
@@ -48,6 +60,8 @@ SECTIONS = (
     cases,
     scaling,
     robots,
+    iterations,
+    setup_times,
     environment,
 )
 

@@ -12,6 +12,7 @@ from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
 
 from ..records import TIMEOUT
 from .base import Section, describe_failures, median_iqr, method_order
+from .iterations import zero_iteration_note
 
 #: statuses of runs ended by the clock rather than by their iteration cap or stop rule
 CUT_BY_TIME = (TIME_LIMIT, TIMEOUT)
@@ -19,6 +20,7 @@ CUT_BY_TIME = (TIME_LIMIT, TIMEOUT)
 FIGURES = (
     ("position error (m)", "position_error"),
     ("Delta", "delta"),
+    ("tension error (N)", "tension_error"),
     ("iterations", "iterations"),
     ("nfev", "nfev"),
     ("wall time (s)", "wall_time"),
@@ -38,7 +40,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
             "converged rate": f"{mine['converged'].astype(bool).mean():.0%}",
             "cut by time limit": int(mine["status"].isin(CUT_BY_TIME).sum()),
         }
-        row |= {label: median_iqr(mine[column]) for label, column in FIGURES}
+        # a folder written before a column existed (tension_error) lacks it
+        row |= {label: median_iqr(mine[column]) for label, column in FIGURES if column in runs.columns}
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -50,6 +53,8 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         "recomputed Delta; a run can converge and still miss the pose. `cut by time limit`: runs that "
         "stopped at their time limit or were killed past it; they depend on the machine's speed, not only "
         "on the seed (the iteration caps decide the other rows). Figures are median "
-        f"[25th, 75th percentile] over all runs of the method. {describe_failures(runs)}"
+        f"[25th, 75th percentile] over all runs of the method. `tension error`: the largest cable-tension error "
+        "against the truth. Iterations are in each method's own unit (see 'What one iteration is'). "
+        f"{zero_iteration_note(runs)} {describe_failures(runs)}"
     )
     return Section("summary", "Summary per method", text, table=summary_table(runs))
