@@ -51,7 +51,8 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
     ax.axhline(1e-4, color="grey", linestyle=":", linewidth=1)
     ax.grid(True, which="both", alpha=0.3)
     if plotted:
-        ax.legend()
+        # outside the axes: inside, it covered the low-Delta curves (memetic-ga's)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.set_title("Convergence: best Delta vs nfev (median, IQR band)")
     text = (
         "Median over runs of the best Delta reached after a given number of residual evaluations, "

@@ -49,6 +49,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         f"{MEMETIC} is {PLAIN} unchanged plus, every 10 generations, 8 projected Levenberg-Marquardt steps on its "
         "4 best chromosomes (written back), its population redrawn when the polish ends at a local minimum of "
         "Delta, and the stop rule Delta < 1e-20 instead of 1e-4. A case where paper-ga 'stalls' is one where none "
-        "of its runs found the pose within the budget."
+        "of its runs found the pose within the budget. Generation 0 is polished before the GA moves, so a run whose "
+        "first polish already finds the pose reports 0 generations."
     )
     return Section("memetic", "paper-ga vs memetic-ga", text, table=comparison_table(runs))

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from .base import Section, finish_share_axes, method_order, new_figure, time_to_success
+from .styles import method_styles
 
 
 def performance_ratios(runs: pd.DataFrame) -> pd.DataFrame:
@@ -29,9 +30,10 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
     top = max(2.0, float(finite.max()) * 1.5) if finite.size else 2.0
     taus = np.geomspace(1.0, top, 400)
     fig, ax = new_figure()
+    styles = method_styles(list(ratios.columns))
     for method in ratios.columns:
         r = np.sort(ratios[method].to_numpy())
-        ax.step(taus, np.searchsorted(r, taus, side="right") / len(r), where="post", label=method)
+        ax.step(taus, np.searchsorted(r, taus, side="right") / len(r), where="post", label=method, **styles[method])
     finish_share_axes(
         ax,
         "tau (time relative to the fastest method on the case)",
@@ -42,6 +44,10 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
     text = (
         f"Over {len(ratios)} cases. A case's time for a method is the median over its repeats of the "
         "wall time to success, a failed run counting as infinite. The curve's value at tau = 1 is "
-        "the share of cases where the method was fastest; its plateau is the share it solves."
+        "the share of cases where the method was fastest; its plateau is the share it solves. Each method has its "
+        "own colour, dash pattern and marker, so curves that coincide stay apart."
     )
+    never = [m for m in ratios.columns if not np.isfinite(ratios[m].to_numpy()).any()]
+    if never:
+        text += f" Never solved a case (their curves lie on 0): {', '.join(never)}."
     return Section("performance_profile", "Performance profile (time)", text, figure=fig)
