@@ -110,17 +110,23 @@ def _known_defects(name: str, params: dict) -> list[KnownDefect]:
         KnownDefect("methods/base.py Param.convert: math.isfinite of an int too large for a float",
                     OverflowError, "int too large to convert to float", lambda: huge),
         KnownDefect("methods/cma_es.py: population=1 inside the range, refused by cma", ValueError,
-                    "number of weights must be >=2", lambda: name == "cma-es" and str(params.get("population")) == "1"),
+                    "number of weights must be >=2", lambda: name == "cma-es" and _as_int(params.get("population")) == 1),
         KnownDefect("methods/scipy_de.py: mutation=2 inside the range, scipy needs [0, 2)", ValueError,
                     "mutation constant must be", lambda: name == "scipy-de"),
     ]
 
 
-def _too_large_for_a_float(value) -> bool:
+def _as_int(value) -> int | None:
+    """``value`` read as the int a Param would make of it, or None."""
     try:
-        return not isinstance(value, bool) and abs(int(value)) > 1e308
+        return None if isinstance(value, bool) else int(value)
     except (TypeError, ValueError, OverflowError):
-        return False
+        return None
+
+
+def _too_large_for_a_float(value) -> bool:
+    number = _as_int(value)
+    return number is not None and abs(number) > 1e308
 
 
 #: examples per method; these libraries' own start-up costs ~0.3 s a run, so they get fewer
