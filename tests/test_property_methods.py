@@ -110,7 +110,8 @@ def _known_defects(name: str, params: dict) -> list[KnownDefect]:
         KnownDefect("methods/base.py Param.convert: math.isfinite of an int too large for a float",
                     OverflowError, "int too large to convert to float", lambda: huge),
         KnownDefect("methods/cma_es.py: population=1 inside the range, refused by cma", ValueError,
-                    "number of weights must be >=2", lambda: name == "cma-es" and _as_int(params.get("population")) == 1),
+                    "number of weights must be >=2",
+                    lambda: name == "cma-es" and _as_int(params.get("population")) == 1),
         KnownDefect("methods/scipy_de.py: mutation=2 inside the range, scipy needs [0, 2)", ValueError,
                     "mutation constant must be", lambda: name == "scipy-de"),
     ]
