@@ -18,7 +18,7 @@ from benchmarks.report.targets import costs_to_targets, evaluations_to_targets, 
 def _run(method, case, success, wall_time, status="converged", history="[]", nfev=10):
     return dict(
         method=method, case_id=case, success=success, converged=success, status=status,
-        wall_time=wall_time, history=history, nfev=nfev, position_error=0.0, tension_error=0.0,
+        wall_time=wall_time, history=history, nfev=nfev, position_error=0.0, tension_error=0.0, params="{}",
     )  # fmt: skip
 
 
@@ -87,6 +87,20 @@ def test_which_method_picks_the_highest_rate_then_the_fastest_per_job():
     assert table.loc["random", "success [95% CI]"].startswith("100% [72%, 100%]")  # Wilson 10/10
     assert table.loc["edge", "use"] == "slow" and table.loc["edge", "ahead"] == "by success rate"
     assert table.loc["all cases", "use"] == "slow"  # 20/20 beats quick's 10/20 and often-fails' 9/10
+
+
+def test_a_folder_of_one_job_names_it_instead_of_all_cases():
+    runs = _job_runs()
+    table = jobs_table(with_groups(runs[runs["case_id"].str.contains("edge")], {"suite": {"robot": "paper"}}))
+    assert table[["robot", "scenario", "use"]].values.tolist() == [["paper", "edge", "slow"]]
+
+
+def test_a_random_start_is_a_method_of_its_own_in_the_job_table():
+    runs = _job_runs()
+    runs.loc[runs["method"] == "often-fails", "params"] = json.dumps({"start": "random", "restarts": 0})
+    runs.loc[runs["method"] == "quick", "params"] = json.dumps({"start": "centre"})
+    labels = set(with_groups(runs, {})["method"])
+    assert labels == {"often-fails (start=random)", "quick", "slow"}
 
 
 def test_status_counts_count_each_status_per_method_and_show_every_status():

@@ -11,6 +11,7 @@ write (a user's case file) get scenario ``-``.
 
 from __future__ import annotations
 
+import json
 import re
 
 import pandas as pd
@@ -45,8 +46,16 @@ def parse_case_id(case_id: str) -> tuple[str | None, str]:
     return head[:cut], name
 
 
+def start_label(method: str, params: str) -> str:
+    """The method's name, with ``(start=random)`` when its run started from a seeded random point
+    rather than the default centre of the bounds (the start policy of the local methods)."""
+    start = json.loads(params).get("start") if params else None
+    return f"{method} (start={start})" if start not in (None, "centre") else method
+
+
 def with_groups(runs: pd.DataFrame, meta: dict) -> pd.DataFrame:
-    """``runs`` with ``robot`` and ``scenario`` columns (kept when present, else derived).
+    """``runs`` with ``robot`` and ``scenario`` columns (kept when present, else derived), and each
+    method named with its start policy when that is not the default (:func:`start_label`).
 
     Parameters
     ----------
@@ -58,7 +67,7 @@ def with_groups(runs: pd.DataFrame, meta: dict) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        A copy with both columns filled.
+        A copy with both columns filled and ``method`` relabelled.
     """
     suite_robot = meta.get("suite", {}).get("robot")
     parsed = [parse_case_id(str(c)) for c in runs["case_id"]]
@@ -67,6 +76,7 @@ def with_groups(runs: pd.DataFrame, meta: dict) -> pd.DataFrame:
         out["robot"] = [str(suite_robot or robot or UNKNOWN) for robot, _ in parsed]
     if "scenario" not in out.columns:
         out["scenario"] = [scenario for _, scenario in parsed]
+    out["method"] = [start_label(str(m), str(p)) for m, p in zip(out["method"], out["params"], strict=True)]
     return out
 
 

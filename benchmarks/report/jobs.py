@@ -54,7 +54,7 @@ def _separated(best: pd.Series, second: pd.Series) -> str:
 
 
 def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per job (all cases first, then robot x scenario): the recommended method with its
+    """One row per job (all cases first when there are several, then robot x scenario): the recommended method with its
     success rate and median time to success and the runner-up's.
 
     Parameters
@@ -67,9 +67,9 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
     pandas.DataFrame
         The table, empty when there are no runs.
     """
-    jobs: list[tuple[str, str, pd.DataFrame]] = [(ALL, ALL, runs)]
-    if runs[["robot", "scenario"]].drop_duplicates().shape[0] > 1:
-        jobs += [(str(r), str(s), g) for (r, s), g in runs.groupby(["robot", "scenario"], sort=False)]
+    groups = [(str(r), str(s), g) for (r, s), g in runs.groupby(["robot", "scenario"], sort=False)]
+    # one job only: it is the whole folder, named by its robot and scenario
+    jobs = groups if len(groups) == 1 else [(ALL, ALL, runs), *groups]
     rows: list[dict[str, Any]] = []
     for robot, scenario, mine in jobs:
         standing = method_standing(mine)
@@ -104,7 +104,8 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         "For each job (a robot's cases of one scenario), the method with the highest success rate; between equal "
         "rates the one with the lowest median wall time over its successful runs. Brackets: 95 % intervals, Wilson "
         "score on rates, percentile bootstrap (2000 resamples, seeded) on medians. `ahead`: whether the winner's rate "
-        "interval clears the runner-up's, or it wins on time alone. Robot "
+        "interval clears the runner-up's, or it wins on time alone. A method run with `start=random` (seeded starts in "
+        "the box) is ranked as a method of its own. Robot "
         f"{group_source(runs, 'robot')}; scenario {group_source(runs, 'scenario')}."
     )
     return Section("jobs", "Which method for which job", text, table=jobs_table(grouped))
