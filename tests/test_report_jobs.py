@@ -74,6 +74,8 @@ def _job_runs():
             _run("often-fails", case, k > 0, 0.001),  # fastest, but 9/10
             _run("slow", case, True, 1.0 + k),
             _run("quick", case, True, 0.1 + 0.01 * k),
+            _run("as-slow", f"paper-ill-conditioned-s1-{k:04d}", True, 1.0 + k),
+            _run("slow", f"paper-ill-conditioned-s1-{k:04d}", True, 1.5 + k),
         ]
         rows += [_run("quick", f"paper-edge-s1-{k:04d}", False, 0.1, "failed")]
         rows += [_run("slow", f"paper-edge-s1-{k:04d}", True, 2.0)]
@@ -86,7 +88,10 @@ def test_which_method_picks_the_highest_rate_then_the_fastest_per_job():
     assert table.loc["random", "ahead"] == "equal rates: by time"
     assert table.loc["random", "success [95% CI]"].startswith("100% [72%, 100%]")  # Wilson 10/10
     assert table.loc["edge", "use"] == "slow" and table.loc["edge", "ahead"] == "by success rate"
-    assert table.loc["all cases", "use"] == "slow"  # 20/20 beats quick's 10/20 and often-fails' 9/10
+    ill = table.loc["ill-conditioned"]  # 1..10 s against 1.5..10.5 s: faster, but not beyond the noise
+    assert ill["use"] == "as-slow" and ill["ahead"] == "no (equal rates, times' intervals overlap)"
+    # slow (30/30, median 2 s) and as-slow (10/10, median 5.5 s) beat quick's 10/20 and often-fails' 9/10
+    assert table.loc["all cases", "use"] == "slow"
 
 
 def test_a_folder_of_one_job_names_it_instead_of_all_cases():
@@ -100,7 +105,7 @@ def test_a_random_start_is_a_method_of_its_own_in_the_job_table():
     runs.loc[runs["method"] == "often-fails", "params"] = json.dumps({"start": "random", "restarts": 0})
     runs.loc[runs["method"] == "quick", "params"] = json.dumps({"start": "centre"})
     labels = set(with_groups(runs, {})["method"])
-    assert labels == {"often-fails (start=random)", "quick", "slow"}
+    assert labels == {"often-fails (start=random)", "quick", "slow", "as-slow"}
 
 
 def test_status_counts_count_each_status_per_method_and_show_every_status():

@@ -15,7 +15,7 @@ import pandas as pd
 
 from .base import Section, method_order
 from .groups import group_source, with_groups
-from .intervals import median_with_interval, rate_with_interval, wilson_interval
+from .intervals import bootstrap_median_interval, median_with_interval, rate_with_interval, wilson_interval
 
 ALL = "all cases"
 
@@ -45,12 +45,16 @@ def method_standing(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def _separated(best: pd.Series, second: pd.Series) -> str:
-    """Whether the winner is ahead of the runner-up beyond the rates' 95 % intervals."""
+    """Whether the winner is ahead of the runner-up beyond the 95 % intervals: of the rates, or, at
+    equal rates, of the median times."""
     if best["rate"] > second["rate"]:
         high = wilson_interval(second["successes"], second["runs"])[1]
         low = wilson_interval(best["successes"], best["runs"])[0]
         return "by success rate" if low > high else "no (rates' intervals overlap)"
-    return "equal rates: by time"
+    if not np.isfinite(second["median_time"]):
+        return "equal rates: no success"
+    apart = bootstrap_median_interval(best["times"])[1] < bootstrap_median_interval(second["times"])[0]
+    return "equal rates: by time" if apart else "no (equal rates, times' intervals overlap)"
 
 
 def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -104,7 +108,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         "For each job (a robot's cases of one scenario), the method with the highest success rate; between equal "
         "rates the one with the lowest median wall time over its successful runs. Brackets: 95 % intervals, Wilson "
         "score on rates, percentile bootstrap (2000 resamples, seeded) on medians. `ahead`: whether the winner's rate "
-        "interval clears the runner-up's, or it wins on time alone. A method run with `start=random` (seeded starts in "
+        "interval clears the runner-up's or, at equal rates, its median time's interval does. A method run with `start=random` (seeded starts in "
         "the box) is ranked as a method of its own. Robot "
         f"{group_source(runs, 'robot')}; scenario {group_source(runs, 'scenario')}."
     )
