@@ -108,8 +108,8 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         "For each job (a robot's cases of one scenario), the method with the highest success rate; between equal "
         "rates the one with the lowest median wall time over its successful runs. Brackets: 95 % intervals, Wilson "
         "score on rates, percentile bootstrap (2000 resamples, seeded) on medians. `ahead`: whether the winner's rate "
-        "interval clears the runner-up's or, at equal rates, its median time's interval does. A method run with `start=random` (seeded starts in "
-        "the box) is ranked as a method of its own. Robot "
+        "interval clears the runner-up's or, at equal rates, its median time's interval does. A method run with "
+        "`start=random` (seeded starts in the box) is ranked as a method of its own. Robot "
         f"{group_source(runs, 'robot')}; scenario {group_source(runs, 'scenario')}."
     )
     return Section("jobs", "Which method for which job", text, table=jobs_table(grouped))
