@@ -94,6 +94,12 @@ def test_which_method_picks_the_highest_rate_then_the_fastest_per_job():
     assert table.loc["all cases", "use"] == "slow"
 
 
+def test_a_few_runs_do_not_separate_two_methods_by_time():
+    runs = pd.DataFrame([_run("a", "paper", True, 1.0), _run("b", "paper", True, 2.0)])
+    table = jobs_table(with_groups(runs, {}))
+    assert table[["use", "ahead"]].values.tolist() == [["a", "too few runs to tell"]]
+
+
 def test_a_folder_of_one_job_names_it_instead_of_all_cases():
     runs = _job_runs()
     table = jobs_table(with_groups(runs[runs["case_id"].str.contains("edge")], {"suite": {"robot": "paper"}}))

@@ -18,6 +18,8 @@ from .groups import group_source, with_groups
 from .intervals import bootstrap_median_interval, median_with_interval, rate_with_interval, wilson_interval
 
 ALL = "all cases"
+#: fewer successful runs than this give a bootstrap interval too coarse to separate two methods
+MIN_RUNS_TO_SEPARATE = 5
 
 
 def method_standing(runs: pd.DataFrame) -> pd.DataFrame:
@@ -53,6 +55,8 @@ def _separated(best: pd.Series, second: pd.Series) -> str:
         return "by success rate" if low > high else "no (rates' intervals overlap)"
     if not np.isfinite(second["median_time"]):
         return "equal rates: no success"
+    if min(best["times"].size, second["times"].size) < MIN_RUNS_TO_SEPARATE:
+        return "too few runs to tell"
     apart = bootstrap_median_interval(best["times"])[1] < bootstrap_median_interval(second["times"])[0]
     return "equal rates: by time" if apart else "no (equal rates, times' intervals overlap)"
 
