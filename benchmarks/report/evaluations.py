@@ -5,7 +5,8 @@ results folder written by ``python3 -m benchmarks.equal_budget`` (its suite name
 The table gives per method the share of runs that reached the true pose (success), the share
 that met its own stop rule (converged), the final Delta and the evaluations spent. The figure is
 the best Delta so far against evaluations, median and 25-75 % band over the method's runs, on a
-common grid up to the budget; a run that stopped early keeps its final value.
+common grid up to the budget; a run that stopped early keeps its final value, a run has no value
+(infinite Delta) before its first recorded point.
 """
 
 from __future__ import annotations
@@ -57,12 +58,13 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         histories = [h for h in map(history_points, runs.loc[runs["method"] == method, "history"]) if h.size]
         if not histories:
             continue
-        values = best_delta_on_grid(histories, grid)
-        started = np.isfinite(values).any(axis=0)
-        with np.errstate(all="ignore"):
-            q1, med, q3 = np.nanpercentile(values[:, started], [25, 50, 75], axis=0)
-        line = ax.plot(grid[started], med, label=f"{method} ({len(histories)} runs)")[0]
-        ax.fill_between(grid[started], q1, q3, color=line.get_color(), alpha=0.15)
+        # a run has no answer before its first history point: infinite best Delta, so every
+        # curve is over all the method's runs and never rises
+        values = np.nan_to_num(best_delta_on_grid(histories, grid), nan=np.inf)
+        q1, med, q3 = (np.where(np.isfinite(q), q, np.nan) for q in np.percentile(
+            values, [25, 50, 75], axis=0, method="nearest"))
+        line = ax.plot(grid, med, label=f"{method} ({len(histories)} runs)")[0]
+        ax.fill_between(grid, q1, q3, color=line.get_color(), alpha=0.15)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("residual evaluations")
@@ -78,6 +80,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         "own cap (python3 -m benchmarks.equal_budget). 'success' is the true pose within 1e-3 m and 1e-3 rad, "
         "'converged' the method's own stop rule (best Delta < 1e-4; memetic-ga's 1e-20) verified by the judge. "
         "The figure shows the best Delta so far against evaluations, median and 25-75 % band over the runs; a run "
-        "that stopped early keeps its final value. The dotted line is the paper's stop rule."
+        "that stopped early keeps its final value; before its first recorded point a run counts as having no answer. "
+        "The dotted line is the paper's stop rule."
     )
     return Section("equal-budget", "Equal evaluation budget", text, table=summary_table(runs), figure=fig)
