@@ -67,6 +67,7 @@ def _subset(cert: Certificate) -> dict[str, object]:
         "max_condition_number": cert.max_condition,
         "degenerate_system": cert.degenerate_system,
         "start_roots_verified": cert.start_roots_verified,
+        "trace_test_passed": cert.trace_test_passed,
     }
 
 

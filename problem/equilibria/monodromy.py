@@ -4,11 +4,15 @@ A random complex point on the parameter-free equations (orthonormality and wrenc
 gives one root x0 of F(.; p0), with p0 read off the length equations. Tracking the known roots
 around random triangles p0 -> p1 -> p2 -> p0 permutes them and reveals new ones; a fresh random
 seed point is added on every loop, so several components would be found too. The search stops
-at the ``expected`` root count when one is known (from msolve, see
+when the linear trace test (:func:`trace_residual`) certifies the set complete, at the
+``expected`` root count when one is known (from msolve, see
 :func:`problem.equilibria.startdata.expected_root_count`), else when ``stall_loops`` loops in a
 row add nothing (which can stop a few roots short: the last ones are found slowly; with a
 known count, four times as many idle loops end the search and the shortfall shows in the data).
-This is offline work: the result is stored
+The trace test needs the solutions at infinity of the system not to meet every slice: it
+passes for complete sets of e.g. hall6's and gantry3's slack subsets, but not for the paper
+robot's systems (complete by msolve's count, trace deviation ~1e-2), so its verdict is stored
+beside msolve's count, never instead of it. This is offline work: the result is stored
 (:mod:`problem.equilibria.startdata`) and every later solve is one parameter homotopy.
 """
 
@@ -20,10 +24,14 @@ import numpy as np
 from scipy.linalg import expm
 
 from .polynomial import QuadraticSystem, UnsupportedRobotError
-from .tracker import track
+from .tracker import TrackSettings, track
 
 #: affine points closer than this (relative) are the same root
 SAME_ROOT = 1e-6
+#: tracker settings of the trace test, whose sums need every path exact
+CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
+#: a trace deviation below this (relative to the sum of the roots' sizes) passes the trace test
+TRACE_TOLERANCE = 1e-8
 
 
 #: condition number of the Jacobian at a generic seed above which the system has no isolated roots
@@ -38,13 +46,20 @@ class StartSystem:
     ``degenerate`` marks a system whose roots are never isolated (its Jacobian is singular at a
     generic root, e.g. two cables whose attachment line passes through the centre of gravity,
     so the platform may spin about that line); it then has no solutions. ``verified_count`` is
-    msolve's independent root count (-1 when it was not available)."""
+    msolve's independent root count (-1 when it was not available); ``trace`` the deviation of
+    the linear trace test (:func:`trace_residual`; below TRACE_TOLERANCE: complete; NaN: not
+    run)."""
 
     system: QuadraticSystem
     parameters: np.ndarray
     solutions: np.ndarray
     degenerate: bool = False
     verified_count: int = -1
+    trace: float = float("nan")
+
+    @property
+    def trace_passed(self) -> bool:
+        return bool(self.trace < TRACE_TOLERANCE)
 
 
 def homogenise(points: np.ndarray) -> np.ndarray:
@@ -114,6 +129,34 @@ def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.ra
     return _finite_roots(points, success)
 
 
+def trace_residual(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> float:
+    """The linear trace test of a set of roots at p0: 0 (to rounding) when they are complete.
+
+    With u_i = |L_i(x)|^2 as extra coordinates, the roots at p are the points of a fixed variety
+    on the affine slice u = p; on the parallel slices u = p0 + t v (v a random direction) they
+    sweep a curve, and the sum of the points of a complete fibre of a curve cut by parallel
+    hyperplanes is an affine function of t. A partial set's sum is not (generically), so the
+    relative deviation of the sums at t = 0, t1, t2 from a straight line certifies completeness
+    without trusting any count (a root set that is the union of whole fibres of some components
+    also passes: monodromy's fresh seed points each loop meet every component).
+    """
+    if len(roots) == 0:
+        return 0.0
+    taut = system.taut_mask
+    direction = np.where(taut, rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size), 0.0)
+    direction *= 0.3 * np.abs(p0[taut]).mean() / np.linalg.norm(direction)
+    weights = rng.normal(size=system.n_unknowns) + 1j * rng.normal(size=system.n_unknowns)
+    sums = [np.sum(roots @ weights)]
+    for t in (rng.normal() + 1j * rng.normal(), rng.normal() + 1j * rng.normal()):
+        ends = track(system, homogenise(roots), p0, p0 + t * direction, CAREFUL)
+        if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < 1e-8):
+            return float("inf")
+        sums.append((np.sum(dehomogenise(ends.points) @ weights), t))
+    (s1, t1), (s2, t2) = sums[1], sums[2]
+    scale = float(np.sum(np.abs(roots @ weights)))
+    return float(abs((s1 - sums[0]) - (t1 / t2) * (s2 - sums[0])) / scale)
+
+
 def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
                        stall_loops: int = 15, max_loops: int = 400) -> StartSystem:
     """All roots of ``system`` at a random generic parameter (see the module docstring)."""
@@ -123,6 +166,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         return StartSystem(system, p0, np.zeros((0, system.n_unknowns), complex), degenerate=True)
     roots = x0[None]
     stalled = 0
+    trace = float("nan")
     for _ in range(max_loops):
         before = len(roots)
         x_new, p_new = seed_point(system, rng)
@@ -130,6 +174,10 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
-        if len(roots) == expected or stalled >= (stall_loops if expected is None else 4 * stall_loops):
+        if stalled == 1:  # the set stopped growing: is it complete?
+            trace = trace_residual(system, roots, p0, rng)
+        if len(roots) == expected or trace < TRACE_TOLERANCE:
             break
-    return StartSystem(system, p0, roots)
+        if stalled >= (stall_loops if expected is None else 4 * stall_loops):
+            break
+    return StartSystem(system, p0, roots, trace=trace_residual(system, roots, p0, rng))

@@ -91,6 +91,13 @@ class Certificate:
     #: msolve's count of the start system's roots (-1: unknown); paths_tracked below it means
     #: monodromy missed start roots, so roots may be missing here too
     start_roots_verified: int = -1
+    #: the start roots passed the linear trace test (complete without trusting a count)
+    trace_test_passed: bool = False
+
+    @property
+    def start_complete(self) -> bool:
+        """The start roots are all the system's: msolve's count matches or the trace test passed."""
+        return self.degenerate_system or self.trace_test_passed or self.start_roots_verified == self.paths_tracked
 
 
 @dataclass(frozen=True)
@@ -142,11 +149,10 @@ class EquilibriumSet:
 
     @property
     def complete(self) -> bool:
-        """Every path of every subset ended well, no endpoint was reached twice and no start
-        system fell short of msolve's root count."""
+        """Every path of every subset ended well, no endpoint was reached twice and every start
+        system is certified complete (msolve's root count or the trace test)."""
         return not self.degenerate and all(
-            c.paths_failed == 0 and c.duplicate_endpoints == 0 and c.start_roots_verified in (-1, c.paths_tracked)
-            for c in self.certificates
+            c.paths_failed == 0 and c.duplicate_endpoints == 0 and c.start_complete for c in self.certificates
         )
 
 
@@ -312,6 +318,7 @@ def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
         max_condition=float(np.max(cond, initial=0.0)),
         failed_singular=int(np.sum(stuck_cond > SINGULAR_CONDITION)),
         start_roots_verified=start.verified_count,
+        trace_test_passed=start.trace_passed,
     )
     return [root for root in found if root is not None], certificate
 

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from .. import model
 from ..robot import Robot
 from .cache import cache_root, read_verified, write_verified
-from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy
+from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy, trace_residual
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
@@ -98,16 +98,19 @@ def fill_from_real_roots(robot: Robot, start: StartSystem, expected: int, rng: n
         if missing:
             back = track(system, homogenise(np.array(missing, dtype=complex)), target, start.parameters)
             roots = merge_roots(roots, dehomogenise(back.points[back.success]))
-    return StartSystem(system, start.parameters, roots, start.degenerate)
+    return StartSystem(system, start.parameters, roots, start.degenerate,
+                       trace=trace_residual(system, roots, start.parameters, rng))
 
 
-def compute_start_system(robot: Robot, cables: tuple[int, ...]) -> tuple[StartSystem, int | None]:
-    """Monodromy for ``cables`` (stopped at msolve's count when known, then completed from
-    msolve's real roots if it stalled short) and that count."""
+def compute_start_system(robot: Robot, cables: tuple[int, ...],
+                         use_msolve: bool = True) -> tuple[StartSystem, int | None]:
+    """Monodromy for ``cables`` (stopped by the trace test, or at msolve's count when known, then
+    completed from msolve's real roots if it stalled short) and that count; ``use_msolve=False``
+    skips msolve (minutes per count for 5 or 6 cables), leaving the trace test alone."""
     rng = np.random.default_rng(MONODROMY_SEED)
-    expected = expected_root_count(robot, cables, rng)
+    expected = expected_root_count(robot, cables, rng) if use_msolve else None
     start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
-    if expected is not None and len(start.solutions) < expected:
+    if expected is not None and len(start.solutions) < expected and not start.trace_passed:
         start = fill_from_real_roots(robot, start, expected, rng)
     return start, expected
 
@@ -131,6 +134,7 @@ def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np
         solutions,
         degenerate=bool(arrays["degenerate"]),
         verified_count=int(arrays["verified_count"]),
+        trace=float(arrays["trace"]) if "trace" in arrays else float("nan"),
     )
 
 
@@ -142,6 +146,7 @@ def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarr
         "solutions": start.solutions[:, _stored_columns(system)],
         "degenerate": np.array(start.degenerate),
         "verified_count": np.array(-1 if expected is None else expected),
+        "trace": np.array(start.trace),
     }
 
 
