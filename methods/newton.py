@@ -280,10 +280,8 @@ class NewtonSolver:
             self._block[:3], self._header = header, header
         self._lengths[:] = lengths
         self._solve_c(self._address)
-        size = self._size
-        delta, iterations, calls, root, tried, robust = self._result[size:].tolist()
-        z = self._result[:size].copy()
-        return Descent(z, delta, int(iterations), int(calls), root > 0, int(tried), int(robust))
+        delta, iterations, calls, root, tried, robust = self._counts.tolist()
+        return Descent(self._z.copy(), delta, int(iterations), int(calls), root > 0, int(tried), int(robust))
 
     def _head(self) -> int:
         """Doubles of cdpr_solve's block before the starts."""
@@ -299,7 +297,8 @@ class NewtonSolver:
         cache of the C loop (this solver's own, so threads do not share it), starts."""
         n, width = self.robot.n_cables, result_width(self.robot)
         self._block, self._header = block, tuple(block[:3])
-        self._lengths, self._result = block[3 : 3 + n], block[3 + n : 3 + n + width]
+        self._lengths, result = block[3 : 3 + n], block[3 + n : 3 + n + width]
+        self._z, self._counts = result[: self._size], result[self._size :]
         self._starts = block[self._head() :].reshape(-1, 6)
         self._first_start = self._starts[0]
         self._address = ctypes.c_void_p(block.ctypes.data)

@@ -108,13 +108,14 @@ static void evaluate(point *p, const double *q, const double *d, double t, const
    within the 6 balance rows, and only the last 6 unknowns (the step in q) are substituted back. */
 static int lu_step(double *step, const double *jacobian, const double *r) {{
     double a[NZ][NZ], b[NZ], x[6], largest = 0.0;
-    for (int i = 0; i < NZ; ++i) {{
-        for (int c = 0; c < NZ; ++c) {{
-            a[i][c] = jacobian[((c + 6) % NZ) * NZ + i]; /* column-major J, columns f then q */
-            if (fabs(a[i][c]) > largest) largest = fabs(a[i][c]);
+    for (int c = 0; c < NZ; ++c) {{ /* column-major J, taken columns f then q */
+        const double *column = jacobian + (c < NC ? 6 + c : c - NC) * NZ;
+        for (int i = 0; i < NZ; ++i) {{
+            a[i][c] = column[i];
+            if (fabs(column[i]) > largest) largest = fabs(column[i]);
         }}
-        b[i] = -r[i];
     }}
+    for (int i = 0; i < NZ; ++i) b[i] = -r[i];
     for (int k = 0; k < NZ; ++k) {{
         int pivot = k;
         for (int i = k + 1; i < NZ; ++i)
@@ -180,7 +181,7 @@ static void newton_step(point *p, double *cache, long long *robust_steps) {{
 static void descend(descent *out, const double *start, const double *lengths, double ftol, long long cap,
                     int first_step, double *cache) {{
     static const double zero[6] = {{0.0}};
-    point *cur = &out->end, trial;
+    point spare, *cur = &out->end, *trial = &spare; /* swapped on acceptance, not copied */
     out->calls = 1;
     out->iterations = 0;
     out->robust_steps = 0;
@@ -193,17 +194,20 @@ static void descend(descent *out, const double *start, const double *lengths, do
     while (going) {{
         double t = 1.0;
         for (;;) {{
-            evaluate(&trial, cur->z, cur->step, t, lengths);
+            evaluate(trial, cur->z, cur->step, t, lengths);
             out->calls += 1;
-            if (trial.delta < cur->delta || t < MIN_STEP) break;
+            if (trial->delta < cur->delta || t < MIN_STEP) break;
             t *= 0.5;
         }}
         out->iterations += 1;
-        if (!(trial.delta < cur->delta)) break; /* no descent even for a tiny step: stalled, keep cur */
-        *cur = trial;
+        if (!(trial->delta < cur->delta)) break; /* no descent even for a tiny step: stalled, keep cur */
+        point *accepted = trial;
+        trial = cur;
+        cur = accepted;
         going = cur->delta > ftol && out->iterations < cap;
         if (going) newton_step(cur, cache, &out->robust_steps);
     }}
+    if (cur != &out->end) out->end = *cur;
 }}
 
 static int is_root(const point *p, double ftol) {{ return p->delta <= ftol && p->admissible > 0; }}

@@ -1,9 +1,11 @@
 """newton's one-call C solve (methods.newton_loop): one solve, a batch, a tracking step, the Python
-loop it replaced, and the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")``
-on compiled residual and Jacobian kernels over the standard suite (figures.py prints the ratios)."""
+loop it replaced, the floor of any ctypes call (an empty C function of the same signature), and
+the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")`` on compiled
+residual and Jacobian kernels over the standard suite (figures.py prints the ratios)."""
 
 from __future__ import annotations
 
+import ctypes
 import statistics
 import time
 import timeit
@@ -18,7 +20,7 @@ from benchmarks.suites import suites_folder
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import model
-from problem.compiled import thread_kernel
+from problem.compiled import compile_program, thread_kernel
 from problem.dk import DKProblem
 from problem.robot import Robot
 
@@ -28,8 +30,11 @@ BATCH_ROWS = 20_000
 TRACK_STEPS, TRACK_PAYOUT = 1_000, 0.05
 #: timed repeats per case in the side-by-side comparison (median of each), and loops per repeat
 SIDE_BY_SIDE_REPEATS, ONE_CALL_LOOPS = 5, 50
-#: repeats of the CPU-time measurement of the batch and the tracked sequence
-CPU_REPEATS = 5
+#: repeats of the CPU-time measurement of the batch and the tracked sequence, and loops per
+#: repeat of the single solve's
+CPU_REPEATS, CPU_LOOPS = 5, 20_000
+#: the empty C function whose ctypes call is the floor of cdpr_solve's (same signature)
+FLOOR_SOURCE = "int cdpr_floor(double *block) { (void)block; return 0; }"
 
 
 def cpu_median(call: Callable[[], object]) -> float:
@@ -55,11 +60,30 @@ def start(paper) -> np.ndarray:
 
 
 def test_one_call_solve(benchmark, solver, paper_problem, start):
-    """One solve of the paper case from the deterministic start, one C call (NewtonSolver.solve)."""
+    """One solve of the paper case from the deterministic start, one C call (NewtonSolver.solve);
+    beside the wall-clock benchmark, its median CPU time per solve (CPU_LOOPS solves a repeat)."""
     found = solver.solve(paper_problem.lengths, start)
     assert found.root and solver.loop is not None
-    benchmark.extra_info.update(figure="newton-one-call", calls=found.calls, iterations=found.iterations)
+    cpu = cpu_median(lambda: [solver.solve(paper_problem.lengths, start) for _ in range(CPU_LOOPS)]) / CPU_LOOPS
+    benchmark.extra_info.update(
+        figure="newton-one-call", calls=found.calls, iterations=found.iterations, cpu_median=cpu,
+        qr_steps=found.robust_steps,
+    )
     benchmark(solver.solve, paper_problem.lengths, start)
+
+
+def test_ctypes_floor(benchmark, solver):
+    """An empty C function called like cdpr_solve (one pointer, argtypes set once): what any
+    ctypes call costs, the part of a solve no C can remove."""
+    library = compile_program("ctypes_floor", FLOOR_SOURCE, "no floor benchmark")
+    if library is None:
+        pytest.skip("no C compiler")
+    entry = library.cdpr_floor
+    entry.argtypes, entry.restype = [ctypes.c_void_p], ctypes.c_int
+    address = ctypes.c_void_p(np.zeros(1).ctypes.data)
+    cpu = cpu_median(lambda: [entry(address) for _ in range(CPU_LOOPS)]) / CPU_LOOPS
+    benchmark.extra_info.update(figure="ctypes-floor", cpu_median=cpu)
+    benchmark(entry, address)
 
 
 def test_python_loop_solve(benchmark, solver, paper_problem, start):
@@ -114,16 +138,20 @@ def _lm(robot: Robot):
 def test_side_by_side_with_scipy_lm(benchmark, solver, paper, start):
     """Every case of the standard suite from the deterministic start, solved by the one-call
     newton and by least_squares(method="lm") alternately in this one run: per case the median
-    of SIDE_BY_SIDE_REPEATS timings of each, then the median over cases of both and of their ratio."""
+    of SIDE_BY_SIDE_REPEATS timings of each, then the median over cases of both and of their ratio.
+    Both are timed in process CPU time, so the slices other processes take on a loaded machine
+    (which hit a 300 us lm solve far more often than a 7 us newton solve) count for neither."""
     cases = read_cases(suites_folder() / "standard.csv", paper)
     lm = _lm(paper)
     rows = []
     for case in cases:
         newton_times, lm_times = [], []
         for _ in range(SIDE_BY_SIDE_REPEATS):
-            one_call = timeit.timeit(lambda c=case: solver.solve(c.lengths, start), number=ONE_CALL_LOOPS)
+            one_call = timeit.timeit(
+                lambda c=case: solver.solve(c.lengths, start), number=ONE_CALL_LOOPS, timer=time.process_time
+            )
             newton_times.append(one_call / ONE_CALL_LOOPS)
-            lm_times.append(timeit.timeit(lambda c=case: lm(c.lengths, start), number=1))
+            lm_times.append(timeit.timeit(lambda c=case: lm(c.lengths, start), number=1, timer=time.process_time))
         rows.append((statistics.median(newton_times), statistics.median(lm_times)))
     newton_medians, lm_medians = zip(*rows, strict=True)
     ratio = statistics.median(b / a for a, b in rows)

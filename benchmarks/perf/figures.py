@@ -100,7 +100,14 @@ def _one_call_lines(table: dict) -> list[str]:
         verdict = _verdict(one["median"] <= ONE_CALL_TARGET)
         lines.append(
             f"newton one-call solve of the paper case: {_us(one['median'])} median, IQR {_us(one['iqr'])}, "
-            f"{one['calls']} step evaluations ({verdict} the {_us(ONE_CALL_TARGET)} target)"
+            f"{one['calls']} trial points, {one.get('qr_steps', '?')} QR step(s) "
+            f"({verdict} the {_us(ONE_CALL_TARGET)} target); CPU time {_us(one.get('cpu_median', float('nan')))}"
+        )
+    floor = table.get(("ctypes-floor", None, None))
+    if floor:
+        lines.append(
+            f"  the floor, an empty C function called the same way through ctypes: {_us(floor['median'])} "
+            f"(CPU time {_us(floor['cpu_median'])})"
         )
         if loop:
             slower = loop["median"] / one["median"]
@@ -108,7 +115,7 @@ def _one_call_lines(table: dict) -> list[str]:
     side = table.get(("newton-vs-lm", None, None))
     if side:
         lines.append(
-            f"standard suite ({side['cases']} cases, side by side): newton one-call "
+            f"standard suite ({side['cases']} cases, side by side, CPU time): newton one-call "
             f"{_us(side['newton_median'])} median per case "
             f"({_verdict(side['newton_median'] <= SUITE_TARGET)} the {_us(SUITE_TARGET)} target), "
             f"least_squares(method='lm') {_us(side['lm_median'])}"
