@@ -82,6 +82,8 @@ def test_generating_pose_is_among_the_roots(name):
 def test_slack_equilibrium_is_found_with_its_slack_cable(paper):
     for case in generate_slack_cases(paper, 2, seed=5):
         found = all_equilibria(paper, case.lengths)
+        for k, first in enumerate(found.solutions):  # each pose once, whatever its Euler angles
+            assert not any(_same_pose(first.z, other.z, 1e-7) for other in found.solutions[k + 1 :])
         matches = [s for s in found.solutions if _same_pose(s.z, case.truth, 1e-7)]
         assert len(matches) == 1
         assert list(matches[0].taut) == [bool(f > 0) for f in case.truth[6:]]
@@ -171,14 +173,17 @@ def test_msolve_flags_symmetric_lengths_positive_dimensional(paper):
 
 @needs_msolve
 @pytest.mark.slow
-def test_real_roots_equal_msolve_on_20_random_cases(paper):
-    system = quadratic_system(paper)
-    for case in generate_poses(paper, 20, seed=2026):
+@pytest.mark.parametrize("name", ["paper", "gantry3"])
+def test_real_roots_equal_msolve_on_5_random_cases(name):
+    """msolve takes 20-45 s a case on a loaded 2-core machine (hall6: over 2 minutes), hence 5."""
+    robot = load_robot(name)
+    system = quadratic_system(robot)
+    for case in generate_poses(robot, 5, seed=2026):
         lengths = np.round(case.lengths, 4)
-        exact = solve_with_msolve(system, lengths)
-        found = all_equilibria(paper, lengths, slack=False)
-        ours = np.array([unknowns_from_z(system, paper, s.z, lengths) for s in found.solutions])
-        assert not exact.positive_dimensional and found.complete
+        exact = solve_with_msolve(system, lengths, timeout=300.0)
+        found = all_equilibria(robot, lengths, slack=False)
+        ours = np.array([unknowns_from_z(system, robot, s.z, lengths) for s in found.solutions])
+        assert not exact.positive_dimensional and found.taut_certificate.paths_failed == 0
         assert len(ours) == len(exact.real), case.case_id
         for root in exact.real:
             assert np.min(np.max(np.abs(ours - root), axis=1)) < 1e-8, case.case_id

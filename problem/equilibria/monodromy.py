@@ -158,13 +158,17 @@ def trace_residual(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, r
 
 
 def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
-                       stall_loops: int = 15, max_loops: int = 400) -> StartSystem:
-    """All roots of ``system`` at a random generic parameter (see the module docstring)."""
-    x0, p0 = seed_point(system, rng)
-    _, jac = system.evaluate(homogenise(x0[None]), p0[None])
-    if np.linalg.cond(jac[0, :, :-1]) > SINGULAR_SEED:
-        return StartSystem(system, p0, np.zeros((0, system.n_unknowns), complex), degenerate=True)
-    roots = x0[None]
+                       stall_loops: int = 15, max_loops: int = 400, known: StartSystem | None = None) -> StartSystem:
+    """All roots of ``system`` at a random generic parameter (see the module docstring); with
+    ``known``, monodromy goes on from those roots at their parameter."""
+    if known is None:
+        x0, p0 = seed_point(system, rng)
+        _, jac = system.evaluate(homogenise(x0[None]), p0[None])
+        if np.linalg.cond(jac[0, :, :-1]) > SINGULAR_SEED:
+            return StartSystem(system, p0, np.zeros((0, system.n_unknowns), complex), degenerate=True)
+        roots = x0[None]
+    else:
+        p0, roots = known.parameters, known.solutions
     stalled = 0
     trace = float("nan")
     for _ in range(max_loops):

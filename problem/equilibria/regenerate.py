@@ -20,12 +20,23 @@ import numpy as np
 
 from ..errors import CdprError
 from ..robot import bundled_robot_names, load_robot
-from .startdata import cable_subsets, cache_dir, compute_start_system, ensure_start_systems, fingerprint, start_arrays
+from .monodromy import StartSystem, solve_by_monodromy
+from .startdata import (
+    MONODROMY_SEED,
+    arrays_to_start,
+    cable_subsets,
+    cache_dir,
+    compute_start_system,
+    ensure_start_systems,
+    fingerprint,
+    start_arrays,
+)
 
 
-def regenerate(robot_name: str, folder: Path, use_msolve: bool = True) -> Path:
+def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_incomplete: bool = False) -> Path:
     """Recompute by monodromy every start system of a bundled robot into ``<name>.npz``, saved
-    after each subset; subsets already in that file are kept (delete it to start afresh)."""
+    after each subset; subsets already in that file are kept (delete it to start afresh), or
+    with ``continue_incomplete`` monodromy goes on from those not certified complete."""
     robot = load_robot(robot_name)
     path = folder / f"{robot_name}.npz"
     arrays: dict[str, np.ndarray] = {}
@@ -35,34 +46,51 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True) -> Path:
     for cables in cable_subsets(robot):
         fp = fingerprint(robot, cables)
         if f"{fp}/solutions" in arrays:
+            stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
+                                                     if k.startswith(f"{fp}/")})
+            if continue_incomplete and not (stored.degenerate or stored.trace_passed
+                                            or stored.verified_count == len(stored.solutions)):
+                start = solve_by_monodromy(stored.system, np.random.default_rng(MONODROMY_SEED + 1),
+                                           expected=None if stored.verified_count < 0 else stored.verified_count,
+                                           stall_loops=40, known=stored)
+                _store(arrays, fp, start, None if stored.verified_count < 0 else stored.verified_count, path,
+                       f"{robot_name}: cables {[c + 1 for c in cables]} taut, continued")
             continue
         start, expected = compute_start_system(robot, cables, use_msolve)
-        state = "degenerate" if start.degenerate else (f"{len(start.solutions)} roots (msolve: {expected}, "
-                                                       f"trace test deviation {start.trace:.1e})")
-        print(f"{robot_name}: cables {[c + 1 for c in cables]} taut: {state}", flush=True)
-        arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
-        np.savez_compressed(path, **arrays)
+        _store(arrays, fp, start, expected, path, f"{robot_name}: cables {[c + 1 for c in cables]} taut")
     return path
+
+
+def _store(arrays: dict[str, np.ndarray], fp: str, start: StartSystem, expected: int | None, path: Path,
+           what: str) -> None:
+    """Add one start system to the robot's data file (rewritten at once) and say what it holds."""
+    state = "degenerate" if start.degenerate else (f"{len(start.solutions)} roots (msolve: {expected}, "
+                                                   f"trace test deviation {start.trace:.1e})")
+    print(f"{what}: {state}", flush=True)
+    arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
+    np.savez_compressed(path, **arrays)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Compute start systems by monodromy ahead of time.")
     parser.add_argument("robots", nargs="+", help="bundled robot names (e.g. paper gantry3) or robot TOML files")
     parser.add_argument("--no-msolve", action="store_true", help="no msolve root counts (the trace test alone)")
+    parser.add_argument("--continue", dest="resume", action="store_true",
+                        help="go on with monodromy from stored start systems that are not certified complete")
     args = parser.parse_args(argv)
     folder = Path(str(resources.files(__package__).joinpath("data")))
     try:
         for name in args.robots:
-            _regenerate_one(name, folder, not args.no_msolve)
+            _regenerate_one(name, folder, not args.no_msolve, args.resume)
     except CdprError as exc:
         print(f"regenerate: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
-def _regenerate_one(name: str, folder: Path, use_msolve: bool) -> None:
+def _regenerate_one(name: str, folder: Path, use_msolve: bool, resume: bool) -> None:
     """A bundled robot into the package data, a robot file into the user's cache."""
     if name in bundled_robot_names():
-        print(f"wrote {regenerate(name, folder, use_msolve)}")
+        print(f"wrote {regenerate(name, folder, use_msolve, resume)}")
         return
     robot = load_robot(name)
     done = ensure_start_systems(robot, cable_subsets(robot))

@@ -121,7 +121,7 @@ def _stored_columns(system: QuadraticSystem) -> np.ndarray:
     return np.r_[0 : system.first_tension, system.tension_columns[system.taut_mask]]
 
 
-def _arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.ndarray]) -> StartSystem:
+def arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.ndarray]) -> StartSystem:
     system = quadratic_system(robot, cables)
     stored = arrays["solutions"]
     solutions = np.zeros((len(stored), system.n_unknowns), dtype=complex)
@@ -191,7 +191,7 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     cached (kept in memory per robot object, so a process reads and builds it once)."""
     fp = fingerprint(robot, cables)
     if fp in _shipped():
-        return _arrays_to_start(robot, cables, _shipped()[fp])
+        return arrays_to_start(robot, cables, _shipped()[fp])
     arrays = _read_cached(robot, cables)
     if arrays is None:
         start, expected = compute_start_system(robot, cables)
@@ -199,7 +199,7 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
         write_verified(_cache_path(robot, cables), buffer.getvalue())
-    return _arrays_to_start(robot, cables, arrays)
+    return arrays_to_start(robot, cables, arrays)
 
 
 def ensure_start_systems(robot: Robot, subsets: list[tuple[int, ...]], progress: bool = True) -> list[tuple[int, ...]]:
