@@ -26,7 +26,7 @@ from methods.registry import available_methods
 from problem import model
 from problem.poses import PAPER_LENGTHS
 from problem.robot import bundled_robot_names, load_robot
-from tests.property_kit import KnownDefect, bounded, examples, record
+from tests.property_kit import bounded, examples, record
 
 FOLDER = Path(tempfile.mkdtemp(prefix="cdpr-property-cli-"))
 (FOLDER / "a-file").write_text("x")
@@ -137,42 +137,19 @@ junk_argv = st.lists(
 )
 
 
-def _known_defects(argv: list[str]) -> list[KnownDefect]:
-    """Defects reported to their owners, not fixed yet (see tests/property_kit.KnownDefect)."""
-    def value(flag: str) -> str:
-        return argv[argv.index(flag) + 1] if flag in argv else ""
-
-    bad_slack_numbers = "--slack" in argv and (value("--seed").startswith("-") or len(value("--count")) > 18)
-    negative_seed = argv[:1] == ["solve"] and value("--seed").startswith("-")
-    return [
-        KnownDefect("problem/slack.py generate_slack_cases: count and seed unchecked", (ValueError, OverflowError),
-                    "non-negative|too large|cannot convert", lambda: bad_slack_numbers),
-        KnownDefect("solve --seed -1: Method.solve (methods/base.py) / commands/solve.py do not check the seed",
-                    ValueError, "expected non-negative integer", lambda: negative_seed),
-    ]
-
-
-def _run_cli(argv: list[str]) -> tuple[int, str, str] | None:
-    """Exit code, stdout and stderr of ``cdpr-bench argv``; None for a known defect's exception."""
+def _run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """Exit code, stdout and stderr of ``cdpr-bench argv`` run in this process."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), bounded(60):
         try:
             code = main(argv)
         except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
             code = exc.code if isinstance(exc.code, int) else 2
-        except Exception as exc:
-            if not any(defect.matches(exc) for defect in _known_defects(argv)):
-                raise
-            return None
     return code, out.getvalue(), err.getvalue()
 
 
 def _check(argv: list[str], surface: str) -> tuple[int, str]:
-    ran = _run_cli(argv)
-    if ran is None:
-        record(surface, "known defect")
-        return -1, ""
-    code, out, err = ran
+    code, out, err = _run_cli(argv)
     assert "Traceback" not in err and "Traceback" not in out, err
     assert code in (0, 1, 2), (code, err)
     if code == 2:
@@ -236,7 +213,6 @@ def test_the_real_program_prints_one_line_and_exits_2_on_bad_input():
         assert done.returncode == 2 and done.stderr.count("\n") == 1 and "error" in done.stderr, (argv, done.stderr)
 
 
-@pytest.mark.xfail(reason="problem/slack.py generate_slack_cases: count and seed unchecked", raises=ValueError)
 def test_poses_slack_with_a_negative_seed_is_a_clean_error():
     argv = ["poses", "--count", "1", "--seed", "-1", "--robot", "paper", "--slack", "--out", str(FOLDER / "neg.csv")]
     with contextlib.redirect_stderr(io.StringIO()):
@@ -252,7 +228,6 @@ def test_poses_slack_refuses_a_nan_tension_margin():
     assert not out.exists()
 
 
-@pytest.mark.xfail(reason="solve --seed -1: Method.solve / commands/solve.py do not check the seed", raises=ValueError)
 def test_solve_with_a_negative_seed_is_a_clean_error():
     with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
         assert main(["solve", "--lengths", *map(str, PAPER_LENGTHS), "--method", "scipy-lsq", "--seed", "-1"]) == 2

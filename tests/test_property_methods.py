@@ -105,10 +105,7 @@ def _solve(name: str, params: dict, budget: dict, case_index: int):
 
 def _known_defects(name: str, params: dict) -> list[KnownDefect]:
     """Defects reported to their owners, not fixed yet (see KnownDefect)."""
-    huge = any(_too_large_for_a_float(v) for v in params.values())
     return [
-        KnownDefect("methods/base.py Param.convert: math.isfinite of an int too large for a float",
-                    OverflowError, "int too large to convert to float", lambda: huge),
         KnownDefect("methods/cma_es.py: population=1 inside the range, refused by cma", ValueError,
                     "number of weights must be >=2",
                     lambda: name == "cma-es" and _as_int(params.get("population")) == 1),
@@ -124,10 +121,6 @@ def _as_int(value) -> int | None:
     except (TypeError, ValueError, OverflowError):
         return None
 
-
-def _too_large_for_a_float(value) -> bool:
-    number = _as_int(value)
-    return number is not None and abs(number) > 1e308
 
 
 #: examples per method; these libraries' own start-up costs ~0.3 s a run, so they get fewer
@@ -148,8 +141,6 @@ def test_methods_return_a_solution_or_a_clean_error(name):
     check()
 
 
-# The known defects above, as single examples: they pass once their owners fix them.
-@pytest.mark.xfail(reason="methods/base.py Param.convert: math.isfinite(int) overflows", raises=OverflowError)
 def test_a_parameter_too_large_for_a_float_is_a_clean_error():
     from methods.base import MethodError
 
@@ -157,6 +148,7 @@ def test_a_parameter_too_large_for_a_float_is_a_clean_error():
         make_method("paper-ga", elitism=10**400)
 
 
+# The known defects above, as single examples: they pass once their owners fix them.
 @pytest.mark.parametrize(
     "name, params",
     [
