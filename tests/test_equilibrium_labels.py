@@ -1,7 +1,13 @@
 """The harness's ``equilibrium`` column and its report table (benchmarks.equilibrium_labels)."""
 
 import json
+import os
+import signal
 import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -80,3 +86,23 @@ def test_unlabelled_is_read_back_as_text_by_plain_pandas(tmp_path):
     out = tmp_path / "runs.csv"
     pd.DataFrame({"equilibrium": [UNLABELLED, NONE]}).to_csv(out, index=False)
     assert list(pd.read_csv(out)["equilibrium"]) == [UNLABELLED, NONE]
+
+
+def test_label_helper_process_dies_with_a_sigkilled_main_process(tmp_path):
+    script = "from benchmarks.equilibrium_labels import _on_demand_process\nimport os, time\n" \
+             "print(_on_demand_process().submit(os.getpid).result(), flush=True)\ntime.sleep(60)\n"
+    main_process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
+                                    cwd=Path(__file__).resolve().parents[1])
+    try:
+        helper = int(main_process.stdout.readline())
+        os.kill(main_process.pid, signal.SIGKILL)
+        main_process.wait(timeout=10)
+        for _ in range(100):  # the kernel's parent-death signal or the watchdog thread (0.5 s)
+            if not Path(f"/proc/{helper}").exists() or "zombie" in Path(f"/proc/{helper}/status").read_text():
+                break
+            time.sleep(0.1)
+        else:
+            os.kill(helper, signal.SIGKILL)
+            raise AssertionError("the label helper process outlived its SIGKILLed parent")
+    finally:
+        main_process.kill()
