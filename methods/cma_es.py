@@ -16,8 +16,9 @@ criteria fire first (the search has converged to a local minimum of Delta, or st
 ``restart="ipop"`` starts again from a new uniform point with twice the population (IPOP-CMA-ES,
 Auger & Hansen 2005), ``restart="none"`` ends the run there as failed.
 
-``population`` 0 is CMA's default 4 + floor(3 ln N) (10 for the paper's 10 unknowns); the
-paper's GA used 200.
+``population`` defaults to 10, CMA's own default 4 + floor(3 ln N) for the paper's N = 10
+unknowns (and for N = 9; for the 5- and 6-cable robots CMA would pick 11); the paper's GA used
+200. CMA needs at least 2.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def cma_options(problem: DKProblem, population: int, rng: np.random.Generator) -
     problem : DKProblem
         The problem whose bounds define the box and the step sizes.
     population : int
-        Population size (0: CMA's default).
+        Population size (at least 2).
     rng : numpy.random.Generator
         The run's generator (a child generator is seeded from it).
 
@@ -56,7 +57,7 @@ def cma_options(problem: DKProblem, population: int, rng: np.random.Generator) -
         Options for :class:`cma.CMAEvolutionStrategy`.
     """
     normal = np.random.default_rng(int(rng.integers(2**63)))
-    options: dict[str, Any] = {
+    return {
         "bounds": [problem.bounds.lower.tolist(), problem.bounds.upper.tolist()],
         "CMA_stds": problem.bounds.width.tolist(),
         "randn": lambda *shape: normal.standard_normal(shape),
@@ -66,10 +67,8 @@ def cma_options(problem: DKProblem, population: int, rng: np.random.Generator) -
         "verb_disp": 0,
         "maxiter": np.inf,
         "maxfevals": np.inf,
+        "popsize": population,
     }
-    if population:
-        options["popsize"] = population
-    return options
 
 
 class CmaES(Method):
@@ -78,8 +77,8 @@ class CmaES(Method):
     iteration_meaning = "generations"
     default_max_iterations = 20000
     params = {
-        "population": Param(0, "population per generation (0: CMA's default 4 + 3 ln N; the paper's GA: 200)",
-                            low=0, high=MAX_POPULATION),
+        "population": Param(10, "population per generation (CMA's default for 10 unknowns; the paper's GA: 200)",
+                            low=2, high=MAX_POPULATION),
         "sigma0": Param(0.3, "initial step size as a fraction of each variable's range", low=1e-6, high=10.0),
         "restart": Param("ipop", "after CMA's own stop: restart with twice the population, or end", ("ipop", "none")),
         "max_evaluations": Param(0, "stop after this many residual evaluations (0: no evaluation cap)", low=0),

@@ -39,7 +39,7 @@ class ScipyDE(Method):
     params = {
         "strategy": Param("best1bin", "scipy's DE strategy", STRATEGIES),
         "popsize": Param(15, "population multiplier: popsize x (6 + n) members", low=1, high=10_000),
-        "mutation": Param(0.5, "differential weight F (scipy's dithering is not used)", low=0.0, high=2.0),
+        "mutation": Param(0.5, "differential weight F (scipy needs F < 2; no dithering)", low=0.0, high=1.99),
         "recombination": Param(0.7, "crossover probability CR", low=0.0, high=1.0),
         "polish": Param(False, "refine the best member with L-BFGS-B at the end (scipy's hybrid)"),
         "max_evaluations": Param(0, "stop after this many residual evaluations (0: no evaluation cap)", low=0),
