@@ -38,10 +38,11 @@ def test_rows_are_labelled_against_every_equilibrium(paper):
 
 
 def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch):
-    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # empty cache: hall6 ships only its all-taut roots
-    hall6 = load_robot("hall6")
-    case = Case("h", np.full(6, 2.5), np.zeros(12))
-    assert with_equilibrium({"case_id": "h", "z": json.dumps([0.0] * 12)}, hall6, case)["equilibrium"] == NOT_AVAILABLE
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # empty cache: camera4 ships no start roots
+    camera4 = load_robot("camera4")
+    case = Case("c", np.full(4, 4.0), np.zeros(10))
+    row = {"case_id": "c", "z": json.dumps([0.0] * 10)}
+    assert with_equilibrium(row, camera4, case)["equilibrium"] == NOT_AVAILABLE
 
 
 def test_report_table_shares_per_method():
