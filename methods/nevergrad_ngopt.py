@@ -12,10 +12,11 @@ evaluates them with one ``problem.batch_delta`` call and tells the losses back. 
 one such batch. The optimiser's budget is ``max_evaluations`` (default 20 000 evaluations):
 NGOpt chooses its algorithm by the budget and ``batch``, and the choice decides its speed. For
 the paper's 10 unknowns it picks a CMA-based metamodel at 20 000 evaluations in batches of 50
-(and up to 200 000 in batches of 200), ~2 ms of its own work per evaluation on the loaded
-development machine; at 100 000 in batches of 50 it picks a portfolio of rescaled NGOpt14
-instances, every one of which is told every loss: ~14-70 ms per evaluation, and at the paper's
-2.4 million evaluations a run would take hours. The run stops when the best Delta is below ``tol``
+(and up to 200 000 in batches of 200), ~1 ms of its own CPU time per evaluation
+(benchmarks/perf/bench_library_loops.py); at 100 000 in batches of 50, and at the paper's 2.4
+million in any batch size, it picks a portfolio of rescaled NGOpt14 instances, every one of
+which is told every loss: 14-70 ms of wall time per evaluation at load 6-8, so a run of the
+paper's budget would take hours (extrapolated). The run stops when the best Delta is below ``tol``
 (the paper's stop rule), at the iteration cap, the deadline or when the budget is spent.
 
 A compatibility guard (see :func:`_metamodel_guard`): nevergrad 1.0.12's quadratic metamodel,
