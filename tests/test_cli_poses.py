@@ -44,12 +44,15 @@ def test_poses_for_another_robot(tmp_path):
     [
         (["--count", "-3", "--seed", "1"], "count must be an integer from 0 to"),
         (["--count", "2", "--seed", "1", "--robot", "missing.toml"], "robot file 'missing.toml' does not exist"),
+        (["--count", "1", "--seed", "0", "--tension-margin", "nan"], "tension_margin must be in [0, 0.5)"),
+        (["--count", "1", "--seed", "0", "--slack", "--tension-margin", "nan"], "tension_margin must be in [0, 0.5)"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     assert main(["poses", *args, "--out", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "x.csv").exists()
 
 
 def test_console_script_help_lists_the_commands():

@@ -35,10 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from benchmarks.casefile import write_cases
-    from problem.poses import generate_poses, mark_ambiguity
+    from problem.poses import check_tension_margin, generate_poses, mark_ambiguity
     from problem.robot import load_robot
     from problem.slack import generate_slack_cases
 
+    check_tension_margin(args.tension_margin)  # refused even where unused (--slack), never ignored silently
     robot = load_robot(args.robot)
     if args.slack:
         cases = generate_slack_cases(robot, args.count, args.seed)
