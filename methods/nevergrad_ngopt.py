@@ -14,7 +14,7 @@ NGOpt chooses its algorithm by the budget and ``batch``, and the choice decides 
 the paper's 10 unknowns it picks a CMA-based metamodel at 20 000 evaluations in batches of 50
 (and up to 200 000 in batches of 200), ~1 ms of its own CPU time per evaluation
 (benchmarks/perf/bench_library_loops.py); at 100 000 in batches of 50, and at the paper's 2.4
-million in any batch size, it picks a portfolio of rescaled NGOpt14 instances, every one of
+million in batches of 1, 10 or 200, it picks a portfolio of rescaled NGOpt14 instances, every one of
 which is told every loss: 14-70 ms of wall time per evaluation at load 6-8, so a run of the
 paper's budget would take hours (extrapolated). The run stops when the best Delta is below ``tol``
 (the paper's stop rule), at the iteration cap, the deadline or when the budget is spent.
