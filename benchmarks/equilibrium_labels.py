@@ -56,13 +56,18 @@ CACHE_FORMAT = "roots-v1"
 _tables: dict[tuple[Robot, tuple[float, ...]], RootTable | None] = {}
 
 
-def case_roots(robot: Robot, lengths: tuple[float, ...]) -> RootTable | None:
-    """The case's root table, or None when the oracle cannot judge it (runs in a helper process)."""
+def _judgeable(robot: Robot) -> bool:
+    """The oracle supports the robot and has all its start systems (a check without numerics)."""
     try:
         check_supported(robot)
     except UnsupportedRobotError:
-        return None
-    if not all(has_start_system(robot, cables) for cables in cable_subsets(robot)):
+        return False
+    return all(has_start_system(robot, cables) for cables in cable_subsets(robot))
+
+
+def case_roots(robot: Robot, lengths: tuple[float, ...]) -> RootTable | None:
+    """The case's root table, or None when the oracle cannot judge it (runs in a helper process)."""
+    if not _judgeable(robot):
         return None
     try:
         found = all_equilibria(robot, lengths)
@@ -155,6 +160,8 @@ def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None,
     lengths = [tuple(float(v) for v in case.lengths) for case in cases]
     path = labels_cache_dir() / f"{suite_digest(robot, lengths)}.npz"
     tables = _read_tables(path, len(lengths)) if cache else None
+    if tables is None and not _judgeable(robot):
+        tables, cache = [None] * len(lengths), False
     if tables is None:
         tables = _compute_in_parallel(robot, lengths, jobs)
         if cache:
@@ -184,7 +191,7 @@ def equilibrium_label(robot: Robot, lengths: tuple[float, ...], answer: np.ndarr
     """The label of ``answer`` for the case (robot, lengths, truth), or ``unlabelled``."""
     key = (robot, tuple(float(v) for v in lengths))
     if key not in _tables:
-        _tables[key] = _on_demand_process().submit(case_roots, *key).result()
+        _tables[key] = _on_demand_process().submit(case_roots, *key).result() if _judgeable(robot) else None
     table = _tables[key]
     if table is None:
         return UNLABELLED
