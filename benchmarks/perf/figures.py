@@ -3,8 +3,8 @@
 * paper-ga vs PyGAD: the cost of one generation at population 200, (t(11) - t(1)) / 10 from the
   capped runs of test_ga_run, and its ratio (target: paper-ga >= 50x faster);
 * newton: the median solve of the paper case (Method.solve and the fast path), its ratio to
-  scipy-lsq, and the Python-loop cost of the same step evaluations (evaluations per solve x the
-  median of one kernel call through ctypes), which the one-call solve avoids;
+  scipy-lsq, and what the Python loop's step-kernel calls alone cost (calls per solve x the
+  median of one QR step kernel call through ctypes), which the one-call solve avoids;
 * newton's one-call C solve (bench_newton.py): the paper case (target <= 5 us), the standard
   suite (median <= 10 us) side by side with ``least_squares(method="lm")`` on compiled kernels
   (median ratio >= 150x), a batch (>= 200,000 paper-case solves per second) and a tracking step;
@@ -84,8 +84,9 @@ def figure_lines(results: dict) -> list[str]:
     if fast and kernel:
         one_by_one = fast["calls"] * kernel["median"]
         lines.append(
-            f"the same {fast['calls']} step evaluations as separate ctypes calls: {fast['calls']} x "
-            f"{_us(kernel['median'])} = {_us(one_by_one)}, {one_by_one / fast['median']:.2f}x the one-call solve"
+            f"the Python loop's way, {fast['calls']} ctypes calls of the step kernel (a QR step each): "
+            f"{fast['calls']} x {_us(kernel['median'])} = {_us(one_by_one)}, "
+            f"{one_by_one / fast['median']:.2f}x the one-call solve"
         )
     lines += _one_call_lines(table)
     lines += _harness_lines(table)
