@@ -169,9 +169,13 @@ def test_the_singular_first_step_is_the_reference_step_bit_for_bit(paper):
 
 def test_the_split_qr_solve_is_casadis_solve_bit_for_bit(any_robot):
     """qr_functions (factors once, then any right-hand side) give exactly the step of step_function,
-    at the centre of the box and at random poses."""
-    step, point = Kernel(step_function(any_robot)), Kernel(point_function(any_robot))
-    jacobian, (factor, apply) = Kernel(jacobian_function(any_robot)), map(Kernel, qr_functions(any_robot))
+    at the centre of the box and at random poses: the same operations, evaluated one by one on
+    CasADi's virtual machine (the compiled loop's bits are checked against the reference above)."""
+    step, point, jacobian, factor, apply = (
+        Kernel(function, compile=False)
+        for function in (step_function(any_robot), point_function(any_robot), jacobian_function(any_robot),
+                         *qr_functions(any_robot))
+    )
     lower, upper = any_robot.bounds.lower[:6], any_robot.bounds.upper[:6]
     rng = np.random.default_rng(17)
     lengths = model.inverse_kinematics(any_robot, (lower + upper) / 2) + 0.05
