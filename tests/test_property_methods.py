@@ -162,3 +162,12 @@ def test_the_ends_of_a_parameter_range_run_or_are_refused_cleanly(name, params):
     if name not in available_methods():
         pytest.skip(f"{name} not installed")
     outcome("method parameters", lambda: _solve(name, params, {"max_iterations": 1, "time_limit": 5.0}, 0))
+
+
+@pytest.mark.xfail(reason="methods/scipy_de.py: popsize=1000 runs 2 s past a 0.2 s time limit", strict=False)
+def test_a_large_population_keeps_to_the_time_limit():
+    if "scipy-de" not in available_methods():
+        pytest.skip("scipy-de not installed")
+    with bounded(10):
+        solution = _solve("scipy-de", {"popsize": 1000}, {"max_iterations": 1, "time_limit": 0.2}, 0)
+    assert solution.wall_time < 1.0
