@@ -6,7 +6,8 @@ every subset with one or two slack cables, tracked to the target lengths). The a
 stable, feasible equilibrium inside the problem's bounds; where there are several, the one of
 lowest potential energy (the pose a platform settles in from rest), the others' count in the
 message. An iteration is one homotopy path tracked: a cap below the paths of the all-taut system
-stops before tracking, a cap below all paths drops the slack subsets. The answer may have slack
+stops before tracking, a cap below all paths drops the slack subsets; the deadline is checked
+before every step of the tracker. The answer may have slack
 cables, so it is judged slack-aware (complementarity residual) as ``energy-ipopt`` is.
 """
 
@@ -20,7 +21,7 @@ from problem.equilibria.startdata import cable_subsets, has_start_system, start_
 from problem.robot import Robot
 from problem.scenarios import potential_energy
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, Method, MethodError, Outcome, Param, Progress
+from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Method, MethodError, Outcome, Param, Progress
 
 
 class Homotopy(Method):
@@ -51,9 +52,14 @@ class Homotopy(Method):
         if slack is None:
             return progress.outcome(f"an iteration cap of {progress.max_iterations} paths is below the "
                                     "all-taut system's start roots; nothing tracked", status=MAX_ITERATIONS)
-        found = all_equilibria(robot, problem.lengths, slack=slack)
+        found = all_equilibria(robot, problem.lengths, slack=slack, stop=progress.should_stop)
         progress.iteration_done(sum(c.paths_tracked for c in found.certificates))
         candidates = [s for s in found.solutions if s.stable and s.feasible and problem.bounds.contains(s.z)]
+        if found.interrupted:
+            lowest = min(candidates, key=lambda s: potential_energy(robot, s.z)) if candidates else None
+            return progress.outcome(f"time limit reached while tracking ({len(candidates)} stable equilibria in "
+                                    "bounds among the paths finished)", status=TIME_LIMIT,
+                                    z=None if lowest is None else lowest.z)
         if not candidates:
             return progress.outcome(f"no stable, feasible equilibrium in bounds among the {len(found.solutions)} "
                                     "equilibria found", status=FAILED)

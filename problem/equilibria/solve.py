@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
+from typing import Callable
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -111,6 +112,8 @@ class EquilibriumSet:
     degenerate: bool = False
     message: str = ""
     max_residual: float = 0.0
+    #: the tracking was stopped early (``stop``): paths left unfinished count as failed
+    interrupted: bool = False
 
     @cached_property
     def root_poses(self) -> np.ndarray:
@@ -259,7 +262,7 @@ def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: 
     return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
 
 
-def _track_all(starts: list[StartSystem], target: np.ndarray) -> list[PathEnds]:
+def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool]) -> list[PathEnds]:
     """Track the start roots of every subset to ``target`` in one batch; the ends per subset."""
     offsets = np.cumsum([0] + [len(start.solutions) for start in starts])
     live = [start for start in starts if len(start.solutions)]
@@ -275,9 +278,12 @@ def _track_all(starts: list[StartSystem], target: np.ndarray) -> list[PathEnds]:
         taut=np.concatenate(
             [np.broadcast_to(start.system.taut_mask, shape) for start, shape in zip(live, shapes, strict=True)]
         ),
+        stop=stop,
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+    if stop():
+        return split
     return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, split, strict=True)]
 
 
@@ -347,25 +353,33 @@ def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilib
     )
 
 
-def all_equilibria(robot: Robot, lengths, *, slack: bool = True) -> EquilibriumSet:
+def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
+                   stop: Callable[[], bool] | None = None) -> EquilibriumSet:
     """Every equilibrium of ``robot`` for ``lengths``: all real roots with every cable taut, and
-    (``slack=True``) the feasible equilibria with 1 or 2 slack cables. Raises
+    (``slack=True``) the feasible equilibria with 1 or 2 slack cables; ``stop()`` true ends the
+    tracking early (a caller's deadline; the set is then ``interrupted``). Raises
     :class:`problem.errors.LengthsError` for bad lengths and
     :class:`problem.equilibria.polynomial.UnsupportedRobotError` for robots it cannot solve.
     BLAS runs single-threaded: the batched products are too small for its threads, which only
     contend (up to 40x slower measured on a busy 2-core machine)."""
     with threadpool_limits(limits=1, user_api="blas"):
-        return _all_equilibria(robot, lengths, slack)
+        return _all_equilibria(robot, lengths, slack, stop)
 
 
-def _all_equilibria(robot: Robot, lengths, slack: bool) -> EquilibriumSet:
+def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool] | None) -> EquilibriumSet:
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
     solutions: list[Equilibrium] = []
     certificates: list[Certificate] = []
     starts = [start_system(robot, cables) for cables in subsets]
-    for start, ends in zip(starts, _track_all(starts, lengths**2), strict=True):
+    stopped = [False]
+
+    def stop_and_note() -> bool:
+        stopped[0] = stopped[0] or bool(stop is not None and stop())
+        return stopped[0]
+
+    for start, ends in zip(starts, _track_all(starts, lengths**2, stop_and_note), strict=True):
         found, certificate = _solve_subset(robot, start, ends, lengths)
         for root in found:
             if not any(_same_root(root, known) for known in solutions):
@@ -379,6 +393,7 @@ def _all_equilibria(robot: Robot, lengths, slack: bool) -> EquilibriumSet:
         degenerate=bool(message),
         message=message,
         max_residual=max((s.residual for s in solutions), default=0.0),
+        interrupted=stopped[0],
     )
 
 

@@ -24,6 +24,7 @@ the step size follows the first correction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -122,17 +123,19 @@ def track(
     p1: np.ndarray,
     settings: TrackSettings = TrackSettings(),
     taut: np.ndarray | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> PathEnds:
     """Follow every start root y (B, m + 1) of F(.; p0) to a root of F(.; p1); the endpoints
     come back with unit norm. ``p0``, ``p1`` are (n,) or per path (B, n); ``taut`` (B, n) gives
-    each path its subset of taut cables (default: the system's). BLAS runs single-threaded
+    each path its subset of taut cables (default: the system's); ``stop()`` true before a step
+    ends the tracking there (the unfinished paths count as failed). BLAS runs single-threaded
     here: its threads only contend on products this small."""
     with threadpool_limits(limits=1, user_api="blas"):
-        return _track(system, starts, p0, p1, settings, taut)
+        return _track(system, starts, p0, p1, settings, taut, stop)
 
 
 def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-           settings: TrackSettings, taut: np.ndarray | None) -> PathEnds:
+           settings: TrackSettings, taut: np.ndarray | None, stop: Callable[[], bool] | None) -> PathEnds:
     y = normalised(np.asarray(starts, complex))
     count, width = y.shape
     n = system.n_cables
@@ -152,7 +155,7 @@ def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.n
     failed = np.zeros(count, dtype=bool)
     for _ in range(settings.max_iterations):
         idx = np.flatnonzero(active)
-        if idx.size == 0:
+        if idx.size == 0 or (stop is not None and stop()):
             break
         h = np.minimum(step[idx], 1.0 - s[idx])
         s_new = s[idx] + h
