@@ -172,19 +172,21 @@ def test_msolve_flags_symmetric_lengths_positive_dimensional(paper):
     assert solve_with_msolve(quadratic_system(paper), lengths).positive_dimensional
 
 
-#: gantry3's msolve cases take ~80 s each on a loaded 2-core machine: 5 only on request
+#: gantry3's msolve cases take ~80 s each on a loaded 2-core machine: only on request
 FULL_CROSS_CHECK = os.environ.get("CDPR_BENCH_FULL_CROSS_CHECK") == "1"
 
 
 @needs_msolve
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "count"), [("paper", 5), ("gantry3", 5 if FULL_CROSS_CHECK else 1)])
-def test_real_roots_equal_msolve_on_random_cases(name, count):
+@pytest.mark.parametrize(
+    "name", ["paper", pytest.param("gantry3", marks=pytest.mark.skipif(not FULL_CROSS_CHECK, reason="~7 min"))]
+)
+def test_real_roots_equal_msolve_on_5_random_cases(name):
     """Every real root msolve finds, and no other, on seeded random cases (msolve: 28 s a paper
-    case, 80 s a gantry3 one at load 10; CDPR_BENCH_FULL_CROSS_CHECK=1 runs 5 gantry3 cases)."""
+    case, 80 s a gantry3 one at load 10; CDPR_BENCH_FULL_CROSS_CHECK=1 adds gantry3)."""
     robot = load_robot(name)
     system = quadratic_system(robot)
-    for case in generate_poses(robot, count, seed=2026):
+    for case in generate_poses(robot, 5, seed=2026):
         lengths = np.round(case.lengths, 4)
         exact = solve_with_msolve(system, lengths, timeout=300.0)
         found = all_equilibria(robot, lengths, slack=False)
