@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from hypothesis import event, settings
+from hypothesis.control import currently_in_test_context
 
 from problem.errors import CdprError
 
@@ -39,7 +40,8 @@ def examples(default: int) -> int:
 def record(surface: str, kind: str) -> None:
     """Count one example of ``surface`` as ``kind`` ("result" or "clean error")."""
     OUTCOMES[surface, kind] += 1
-    event(kind)
+    if currently_in_test_context():  # hypothesis' own statistics, for `--hypothesis-show-statistics`
+        event(kind)
 
 
 @dataclass(frozen=True)

@@ -235,7 +235,6 @@ def test_poses_slack_with_a_negative_seed_is_a_clean_error():
         assert main(argv) == 2
 
 
-@pytest.mark.xfail(reason="benchmarks/commands/poses.py: --slack does not check --tension-margin", strict=False)
 def test_poses_slack_refuses_a_nan_tension_margin():
     out = FOLDER / "slack-nan.csv"
     argv = ["poses", "--count", "1", "--seed", "0", "--slack", "--tension-margin", "nan", "--out", str(out)]

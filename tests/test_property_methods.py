@@ -22,7 +22,7 @@ from problem.dk import DKProblem
 from problem.poses import paper_case
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases
-from tests.property_kit import KnownDefect, bounded, examples, outcome
+from tests.property_kit import bounded, examples, outcome
 
 ROBOT = load_robot("paper")
 CASES = [paper_case(ROBOT), *generate_slack_cases(ROBOT, 2, seed=4)]
@@ -103,26 +103,6 @@ def _solve(name: str, params: dict, budget: dict, case_index: int):
     return method.solve(DKProblem(ROBOT, CASES[case_index].lengths), seed=case_index, budget=Budget(**budget))
 
 
-def _known_defects(name: str, params: dict) -> list[KnownDefect]:
-    """Defects reported to their owners, not fixed yet (see KnownDefect)."""
-    return [
-        KnownDefect("methods/cma_es.py: population=1 inside the range, refused by cma", ValueError,
-                    "number of weights must be >=2",
-                    lambda: name == "cma-es" and _as_int(params.get("population")) == 1),
-        KnownDefect("methods/scipy_de.py: mutation=2 inside the range, scipy needs [0, 2)", ValueError,
-                    "mutation constant must be", lambda: name == "scipy-de"),
-    ]
-
-
-def _as_int(value) -> int | None:
-    """``value`` read as the int a Param would make of it, or None."""
-    try:
-        return None if isinstance(value, bool) else int(value)
-    except (TypeError, ValueError, OverflowError):
-        return None
-
-
-
 #: examples per method; these libraries' own start-up costs ~0.3 s a run, so they get fewer
 EXAMPLES = {"pygad": 20, "nevergrad": 20}
 
@@ -133,8 +113,7 @@ def test_methods_return_a_solution_or_a_clean_error(name):
     @given(method_params(name), budgets, st.integers(0, len(CASES) - 1))
     def check(params, budget, case_index):
         with bounded(30):
-            solution = outcome("method parameters", lambda: _solve(name, params, budget, case_index),
-                               known=_known_defects(name, params))
+            solution = outcome("method parameters", lambda: _solve(name, params, budget, case_index))
         if isinstance(solution, Solution) and solution.converged:
             _check_converged(solution, CASES[case_index].lengths, available_methods()[name].slack_aware)
 
@@ -148,16 +127,8 @@ def test_a_parameter_too_large_for_a_float_is_a_clean_error():
         make_method("paper-ga", elitism=10**400)
 
 
-# The known defects above, as single examples: they pass once their owners fix them.
-@pytest.mark.parametrize(
-    "name, params",
-    [
-        pytest.param("cma-es", {"population": 1}, marks=pytest.mark.xfail(
-            reason="methods/cma_es.py: population=1 is in its range but cma refuses it", raises=ValueError)),
-        pytest.param("scipy-de", {"mutation": 2.0}, marks=pytest.mark.xfail(
-            reason="methods/scipy_de.py: mutation=2.0 is in its range but scipy needs [0, 2)", raises=ValueError)),
-    ],
-)
+# Single examples the properties once failed on (cma-es refused population 1, scipy-de mutation 2.0)
+@pytest.mark.parametrize("name, params", [("cma-es", {"population": 1}), ("scipy-de", {"mutation": 2.0})])
 def test_the_ends_of_a_parameter_range_run_or_are_refused_cleanly(name, params):
     if name not in available_methods():
         pytest.skip(f"{name} not installed")
