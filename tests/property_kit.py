@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 import signal
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -59,20 +59,13 @@ class KnownDefect:
         return isinstance(exc, self.kind) and re.search(self.message, str(exc)) is not None and self.applies()
 
 
-def outcome(surface: str, action: Callable[[], T], known: Sequence[KnownDefect] = ()) -> T | BaseException:
-    """Run ``action``: its value, or the CdprError it raised, or the exception of a matching
-    known defect; any other exception propagates (the property fails)."""
+def outcome(surface: str, action: Callable[[], T]) -> T | CdprError:
+    """Run ``action``: its value, or the CdprError it raised (any other exception propagates)."""
     try:
         value = action()
     except CdprError as exc:
         assert str(exc) and "\n" not in str(exc), f"a clean error is one line: {exc!r}"
         record(surface, "clean error")
-        return exc
-    except Exception as exc:
-        defect = next((d for d in known if d.matches(exc)), None)
-        if defect is None:
-            raise
-        record(surface, f"known defect ({defect.where})")
         return exc
     record(surface, "result")
     return value
