@@ -106,7 +106,11 @@ def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, Meth
         raise SuiteError(f"budget file '{path}' has no table [{section}]")
     defaults = {k: v for k, v in table.items() if not isinstance(v, dict) or k == "params"}
     default = _budget(defaults, f"{path} [{section}]", MethodBudget())
-    methods = {k: _budget(v, f"{path} [{section}.{k}]", default) for k, v in table.items() if isinstance(v, dict) and k != "params"}
+    methods = {
+        k: _budget(v, f"{path} [{section}.{k}]", default)
+        for k, v in table.items()
+        if isinstance(v, dict) and k != "params"
+    }
     return methods, default
 
 

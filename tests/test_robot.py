@@ -1,5 +1,6 @@
 """Robot files: the bundled robots load, and malformed files fail with errors naming the field."""
 
+import math
 import tomllib
 from importlib import resources
 
@@ -76,13 +77,13 @@ def test_invalid_toml_and_missing_file(tmp_path):
     "mutate, field",
     [
         (lambda d: d.update(anchors=[[1.0, 1.0, 3.0]] * 4), "'anchors' rows 1 and 2 are the same point"),
-        (lambda d: d["attachments"].__setitem__(3, list(d["attachments"][1])), "'attachments' rows 2 and 4 are the same point"),
-        (lambda d: d.update(anchors=[[0, 0, 3], [1, 1, 3], [2, 2, 3], [3, 3, 3]]), "'anchors' has all its points on one line"),
-        (lambda d: d.update(attachments=[[-0.15, 0, 0], [-0.05, 0, 0], [0.05, 0, 0], [0.15, 0, 0]]), "'attachments' has all its points on one line"),
+        (lambda d: d["attachments"].__setitem__(3, list(d["attachments"][1])), "'attachments' rows 2 and 4 are"),
+        (lambda d: d.update(anchors=[[k, k, 3] for k in range(4)]), "'anchors' has all its points on one line"),
+        (lambda d: d.update(attachments=[[x, 0, 0] for x in (-0.15, 0, 0.1, 0.15)]), "'attachments' has all its"),
         (lambda d: d.update(mass=10**400), "'mass' must be a finite number of magnitude at most 1e\\+06"),
         (lambda d: d.update(gravity=1e300), "'gravity' must be a finite number of magnitude at most"),
         (lambda d: d.update(mass=1e-300), "'mass' must be at least 1e-06"),
-        (lambda d: d.update(center_of_gravity=[0, 0, float("nan")]), "'center_of_gravity': each entry must be a finite number"),
+        (lambda d: d.update(center_of_gravity=[0, 0, math.nan]), "'center_of_gravity': each entry must be a finite"),
         (lambda d: d["anchors"][0].__setitem__(0, 2**1100), "'anchors' row 1: each entry must be a finite number"),
         (lambda d: d["bounds"].update(tension_max=float("inf")), "'tension_max' must be a finite number"),
     ],
