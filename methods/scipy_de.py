@@ -38,7 +38,9 @@ class ScipyDE(Method):
     default_max_iterations = 20000
     params = {
         "strategy": Param("best1bin", "scipy's DE strategy", STRATEGIES),
-        "popsize": Param(15, "population multiplier: popsize x (6 + n) members", low=1, high=10_000),
+        # scipy draws each member's mates by shuffling all members: a generation costs O(members^2)
+        # (popsize 1000, 10 000 members: 2 s), and the time limit is checked between generations
+        "popsize": Param(15, "population multiplier: popsize x (6 + n) members", low=1, high=100),
         "mutation": Param(0.5, "differential weight F (scipy needs F < 2; no dithering)", low=0.0, high=1.99),
         "recombination": Param(0.7, "crossover probability CR", low=0.0, high=1.0),
         "polish": Param(False, "refine the best member with L-BFGS-B at the end (scipy's hybrid)"),
