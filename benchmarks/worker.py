@@ -56,7 +56,9 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - any failure of a method is a result to record
         where = traceback.extract_tb(exc.__traceback__)[-1]
         message = f"{type(exc).__name__}: {exc} (at {where.filename}:{where.lineno})"
-        return failure_row(spec, ERROR, message, time.perf_counter() - start)
+        # an external program's failure says whether it crashed, hung or answered garbage
+        status = getattr(exc, "status", ERROR)
+        return failure_row(spec, status, message, time.perf_counter() - start)
 
 
 STARTED = "started"

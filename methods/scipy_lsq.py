@@ -13,7 +13,6 @@ stopped at its next Jacobian request, and the answer is the best point seen so f
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from problem.dk import DKProblem
 
@@ -49,6 +48,8 @@ class ScipyLeastSquares(LocalMethod):
                 raise progress.Stop
             progress.iteration_done()
             return problem.jacobian(z)
+
+        from scipy.optimize import least_squares  # scipy.optimize costs ~0.6 s: only when a solve runs
 
         cfg = self.config
         bounds = (problem.bounds.lower, problem.bounds.upper) if cfg["algorithm"] == "trf" else (-np.inf, np.inf)

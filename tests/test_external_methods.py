@@ -333,5 +333,6 @@ def test_the_benchmark_records_a_crashed_program_and_goes_on(flaky, registered, 
     rows = load_runs(tmp_path / "out").set_index(["method", "case_id"]).sort_index()
     # both runs crashed: the second in a program started again after the first crash
     assert rows.loc["flaky", "message"].str.contains("exited with code 3 before answering; stderr: flaky: giving").all()
+    assert list(rows.loc["flaky", "status"]) == [CRASHED, CRASHED]
     python = rows.loc["python-lm"]
     assert python["success"].all() and (python["solve_time"] <= python["wall_time"]).all()
