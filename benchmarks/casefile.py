@@ -9,14 +9,26 @@ truth must solve the equations at its own lengths to ``TRUTH_TOLERANCE``: each c
 at the true pose matches its length within 1e-6 m (a cable with zero true tension may be slack:
 its distance at most its length plus 1e-6 m), and the force and moment balance holds within
 1e-6 m g (N, N m). Files written by ``cdpr-bench poses`` meet this to rounding error.
+
+A file names the robot of its cases in an optional ``robot`` column: a bundled robot's name or
+the path of a robot TOML file (relative to the case file's folder, or absolute), with its content
+hash in ``robot_hash`` (:func:`robot_digest`); a file whose robot changed since is refused. Rows
+may name different robots (a mixed-robot suite): the header then has the length and tension
+columns of the robot with the most cables, and a row leaves the cells its robot lacks empty. An
+optional ``scenario`` column names the generator of each case (``cdpr-bench poses --scenario``).
+A file without a ``robot`` column holds cases of the robot the reader is given.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import json
 import math
+import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +37,7 @@ from problem import model
 from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.poses import Case
-from problem.robot import Robot
+from problem.robot import Robot, bundled_robot_names, load_robot
 
 from .atomic import write_atomic
 
@@ -33,6 +45,10 @@ POSE_COLUMNS = ("x", "y", "z", "theta", "phi", "psi")
 #: optional last column written when cases carry the ambiguity flag (``poses --mark-ambiguous``):
 #: true / false, more than one stable feasible in-bounds equilibrium (problem.equilibria)
 AMBIGUOUS_COLUMN = "ambiguous"
+#: optional columns naming each case's robot (bundled name or TOML path), its content hash, its scenario
+ROBOT_COLUMN = "robot"
+ROBOT_HASH_COLUMN = "robot_hash"
+SCENARIO_COLUMN = "scenario"
 #: how far a row's truth may be from solving the equations at its lengths (m; times m g for the
 #: balance, in N and N m)
 TRUTH_TOLERANCE = 1e-6
@@ -40,6 +56,79 @@ TRUTH_TOLERANCE = 1e-6
 
 class CaseFileError(CdprError):
     """A case/suite CSV file is malformed (missing column, bad value, wrong cable count)."""
+
+
+@dataclass(frozen=True)
+class SuiteCase:
+    """A case as a suite file holds it: the case, its robot and the scenario that generated it.
+
+    Parameters
+    ----------
+    case
+        Lengths and truth.
+    robot
+        The robot the case is for.
+    scenario
+        The ``scenario`` column's value, "" when the file has none.
+    """
+
+    case: Case
+    robot: Robot
+    scenario: str = ""
+
+
+def robot_digest(robot: Robot) -> str:
+    """SHA-256 of a robot's content: every number of the model, its bounds and sampling, and its name.
+
+    Two robot files with the same content hash define the same robot (the description is not
+    part of it); a changed mass, anchor or bound changes the hash.
+
+    Parameters
+    ----------
+    robot
+        A loaded robot.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    content = dict(
+        name=robot.name,
+        anchors=robot.anchors.tolist(),
+        attachments=robot.attachments.tolist(),
+        mass=float(robot.mass),
+        gravity=float(robot.gravity),
+        center_of_gravity=robot.center_of_gravity.tolist(),
+        bounds=[robot.bounds.lower.tolist(), robot.bounds.upper.tolist()],
+        sampling=[robot.sampling_position_min.tolist(), robot.sampling_position_max.tolist()],
+        angles={k: list(v) for k, v in sorted(robot.sampling_angles.items())},
+    )
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+def robot_reference(source: str | Path | None, path: str | Path) -> str:
+    """What a case file at ``path`` writes in its ``robot`` column for the robot loaded from ``source``.
+
+    Parameters
+    ----------
+    source
+        A bundled robot's name, a robot TOML path, or None (the paper robot).
+    path
+        The case file.
+
+    Returns
+    -------
+    str
+        The bundled name, or the TOML path relative to the case file's folder (absolute if on another drive).
+    """
+    text = "paper" if source is None else str(source)
+    if text in bundled_robot_names():
+        return text
+    try:
+        return Path(os.path.relpath(Path(text).resolve(), Path(path).resolve().parent)).as_posix()
+    except ValueError:  # another drive (Windows)
+        return str(Path(text).resolve())
 
 
 def case_columns(n_cables: int) -> list[str]:
@@ -63,7 +152,13 @@ def case_columns(n_cables: int) -> list[str]:
     )
 
 
-def write_cases(cases: list[Case], path: str | Path) -> Path:
+def write_cases(
+    cases: list[Case],
+    path: str | Path,
+    robot: Robot | None = None,
+    robot_source: str | Path | None = None,
+    scenario: str | list[str] | None = None,
+) -> Path:
     """Write ``cases`` (all of one robot) to ``path`` in the case CSV format.
 
     Parameters
@@ -74,6 +169,14 @@ def write_cases(cases: list[Case], path: str | Path) -> Path:
     path
         The CSV file; its folder is created if missing. It is replaced in one step, so a
         failure leaves no partial file.
+    robot
+        Their robot: given, the file names it in columns ``robot`` and ``robot_hash`` (after the
+        standard columns; then ``scenario``, ``ambiguous`` and the extra columns).
+    robot_source
+        Where ``robot`` was loaded from (bundled name or TOML path; None: the paper robot), see
+        :func:`robot_reference`.
+    scenario
+        Given, a last column ``scenario``: this value in every row, or each case's from a list.
 
     Returns
     -------
@@ -88,15 +191,19 @@ def write_cases(cases: list[Case], path: str | Path) -> Path:
     n = len(cases[0].lengths) if cases else 0
     flagged = any(case.ambiguous is not None for case in cases)
     extra = list(getattr(cases[0], "extra_columns", {})) if cases else []
+    named = [robot_reference(robot_source, path), robot_digest(robot)] if robot is not None else []
+    scenarios = [scenario] * len(cases) if isinstance(scenario, str) else scenario
+    tag_names = ([ROBOT_COLUMN, ROBOT_HASH_COLUMN] if named else []) + ([SCENARIO_COLUMN] if scenario is not None else [])
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow((case_columns(n) if cases else ["case_id"]) + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
-    for case in cases:
+    standard = case_columns(n) if cases else ["case_id"]
+    writer.writerow(standard + tag_names + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
+    for k, case in enumerate(cases):
         flag = [str(case.ambiguous).lower()] if flagged else []
         values = getattr(case, "extra_columns", {})
         writer.writerow([
-            case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)), *flag,
-            *(repr(float(values[name])) for name in extra),
+            case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)),
+            *named, *([scenarios[k]] if scenarios else []), *flag, *(repr(float(values[name])) for name in extra),
         ])
     return write_atomic(path, buffer.getvalue(), make_folder=True)
 
@@ -186,11 +293,65 @@ def read_cases(path: str | Path, robot: Robot) -> list[Case]:
     path
         The case file.
     robot
-        The robot its cases are for (its cable count fixes the columns).
+        The robot its cases are for (its cable count fixes the columns); a file whose ``robot``
+        column names another robot is refused.
 
     Returns
     -------
     list of Case
+        Its cases in file order, at least one.
+
+    Raises
+    ------
+    CaseFileError
+        Naming the row (1 = first data row) or line and the column of the first problem.
+    """
+    return [entry.case for entry in read_suite_cases(path, robot)]
+
+
+def _row_robot(path: Path, source: str, known: dict[str, Robot], where: str) -> Robot:
+    """The robot a ``robot`` cell names (a bundled name, or a TOML path relative to the case file)."""
+    if source not in known:
+        if not source:
+            raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': empty")
+        target = source if source in bundled_robot_names() else str(path.parent / source)
+        try:
+            known[source] = load_robot(target)
+        except CdprError as exc:
+            raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': {exc}") from None
+    return known[source]
+
+
+def _check_robot(row_robot: Robot, cell_hash: str | None, given: Robot | None, where: str) -> None:
+    """Refuse a row whose robot changed since the file was written, or differs from the one the reader is given."""
+    digest = robot_digest(row_robot)
+    if cell_hash and cell_hash != digest:
+        raise CaseFileError(
+            f"{where}: robot '{row_robot.name}' is not the robot the cases were written for "
+            f"(content hash {digest[:12]}, the file records {cell_hash[:12]})"
+        )
+    if given is not None and robot_digest(given) != digest:
+        raise CaseFileError(
+            f"{where}: the case is for robot '{row_robot.name}' (content hash {digest[:12]}), "
+            f"not robot '{given.name}' (content hash {robot_digest(given)[:12]})"
+        )
+
+
+def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[SuiteCase]:
+    """Read and validate a case CSV, each case with its robot (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    path
+        The case file.
+    robot
+        The robot given by the user (``--robot``), or None. A file without a ``robot`` column
+        holds cases of this robot (None: the paper robot); in a file with one, every row's
+        robot must have this robot's content hash.
+
+    Returns
+    -------
+    list of SuiteCase
         Its cases in file order, at least one.
 
     Raises
@@ -207,39 +368,69 @@ def read_cases(path: str | Path, robot: Robot) -> list[Case]:
     if repeated:
         raise CaseFileError(f"case file '{path}' has column(s) {', '.join(map(repr, repeated))} more than once")
     n_lengths = sum(1 for h in header if re.fullmatch(r"l\d+", h))
-    if n_lengths and n_lengths != robot.n_cables:
+    named = ROBOT_COLUMN in header
+    fixed = robot if robot is not None or named else load_robot(None)
+    if not named and n_lengths and n_lengths != fixed.n_cables:
         raise CaseFileError(
-            f"case file '{path}' has {n_lengths} length columns but robot '{robot.name}' has {robot.n_cables} cables"
+            f"case file '{path}' has {n_lengths} length columns but robot '{fixed.name}' has {fixed.n_cables} cables"
         )
-    required = case_columns(robot.n_cables)
-    missing = [c for c in required if c not in header]
-    if missing:
-        raise CaseFileError(f"case file '{path}' lacks column(s) {', '.join(missing)}")
-    index = {name: header.index(name) for name in required}
+    column = {name: i for i, name in enumerate(header)}
+    known: dict[str, Robot] = {}
+    names: dict[str, str] = {}
     cases, seen = [], set()
     for number, row in enumerate(rows[1:], start=1):
         if not any(cell.strip() for cell in row):
             continue
-        if len(row) != len(header):
-            raise CaseFileError(f"case file '{path}' row {number}: {len(row)} fields, header has {len(header)}")
-        case_id = row[index["case_id"]].strip()
-        if not case_id:
-            raise CaseFileError(f"case file '{path}' row {number}, column 'case_id': empty")
-        if case_id in seen:
-            raise CaseFileError(f"case file '{path}' row {number}, column 'case_id': duplicate id {case_id!r}")
-        seen.add(case_id)
         where = f"case file '{path}' row {number}"
-        values = {c: _parse_float(row[index[c]], f"{where}, column '{c}'") for c in required[1:]}
-        lengths = np.array([values[f"l{i}"] for i in range(1, robot.n_cables + 1)])
-        try:
-            validate_lengths(robot, lengths)
-        except CdprError as exc:
-            raise CaseFileError(f"case file '{path}' row {number}: {exc}") from None
-        truth = np.array([values[c] for c in required[1 + robot.n_cables :]])
-        problem = truth_problem(robot, lengths, truth)
-        if problem:
-            raise CaseFileError(f"case file '{path}' row {number} (case {case_id!r}): {problem}")
-        cases.append(Case(case_id, lengths, truth))
+        if len(row) != len(header):
+            raise CaseFileError(f"{where}: {len(row)} fields, header has {len(header)}")
+        cell = {name: row[i].strip() for name, i in column.items()}
+        if named:
+            case_robot = _row_robot(path, cell[ROBOT_COLUMN], known, where)
+            _check_robot(case_robot, cell.get(ROBOT_HASH_COLUMN), robot, where)
+            digest = robot_digest(case_robot)
+            if names.setdefault(case_robot.name, digest) != digest:
+                raise CaseFileError(f"{where}: two different robots are named '{case_robot.name}'")
+        else:
+            case_robot = fixed
+        cases.append(SuiteCase(_read_case(path, header, cell, case_robot, number, seen), case_robot,
+                               cell.get(SCENARIO_COLUMN, "")))
     if not cases:
         raise CaseFileError(f"case file '{path}' has no cases")
     return cases
+
+
+def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot, number: int, seen: set) -> Case:
+    """One row's case, validated for its robot; cells of cables the robot lacks must be empty."""
+    where = f"case file '{path}' row {number}"
+    required = case_columns(robot.n_cables)
+    n_lengths = sum(1 for h in header if re.fullmatch(r"l\d+", h))
+    if n_lengths < robot.n_cables:
+        raise CaseFileError(
+            f"case file '{path}' has {n_lengths} length columns but robot '{robot.name}' has {robot.n_cables} cables"
+        )
+    missing = [c for c in required if c not in cell]
+    if missing:
+        raise CaseFileError(f"case file '{path}' lacks column(s) {', '.join(missing)} for robot '{robot.name}'")
+    spare = [h for h in header if re.fullmatch(r"[lf]\d+", h) and h not in required and cell[h]]
+    if spare:
+        raise CaseFileError(
+            f"{where}, column '{spare[0]}': robot '{robot.name}' has {robot.n_cables} cables, the cell must be empty"
+        )
+    case_id = cell["case_id"]
+    if not case_id:
+        raise CaseFileError(f"{where}, column 'case_id': empty")
+    if case_id in seen:
+        raise CaseFileError(f"{where}, column 'case_id': duplicate id {case_id!r}")
+    seen.add(case_id)
+    values = {c: _parse_float(cell[c], f"{where}, column '{c}'") for c in required[1:]}
+    lengths = np.array([values[f"l{i}"] for i in range(1, robot.n_cables + 1)])
+    try:
+        validate_lengths(robot, lengths)
+    except CdprError as exc:
+        raise CaseFileError(f"{where}: {exc}") from None
+    truth = np.array([values[c] for c in required[1 + robot.n_cables :]])
+    problem = truth_problem(robot, lengths, truth)
+    if problem:
+        raise CaseFileError(f"{where} (case {case_id!r}): {problem}")
+    return Case(case_id, lengths, truth)

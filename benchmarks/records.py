@@ -7,6 +7,8 @@ A row holds everything the report needs and nothing it must recompute: the metho
 the Solution's verdict, not evaluated again), the cost counters and a compact convergence
 history. ``params`` is the method's full resolved configuration, the same whether the run
 finished or failed.
+``robot`` and ``scenario`` name the case's robot and the generator of its case (as the suite file
+says; empty when it does not).
 ``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``.
 """
 
@@ -38,7 +40,7 @@ RECORD_COLUMNS = (
     "delta", "length_residual", "wrench_residual",
     "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
     "iterations", "nfev", "njev", "wall_time", "setup_time",
-    "z", "history", "host", "solve_time",
+    "z", "history", "host", "solve_time", "robot", "scenario",
 )
 KEY_COLUMNS = ("case_id", "method", "repeat")
 
@@ -47,7 +49,8 @@ MethodFactory = Callable[..., Method]
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run: a case, a method (factory + parameters), a repeat index, its seed and budget."""
+    """One run: a case, a method (factory + parameters), a repeat index, its seed and budget, and
+    the scenario of the case ("" when its suite does not say)."""
 
     case_id: str
     lengths: tuple[float, ...]
@@ -59,6 +62,7 @@ class RunSpec:
     repeat: int
     seed: int
     budget: Budget
+    scenario: str = ""
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -106,6 +110,8 @@ def _base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
         max_iterations=spec.budget.max_iterations,
         time_limit=spec.budget.time_limit,
         host=socket.gethostname(),
+        robot=spec.robot.name,
+        scenario=spec.scenario,
     )
 
 

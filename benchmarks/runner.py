@@ -274,13 +274,14 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
             case_id=case.case_id,
             lengths=tuple(float(v) for v in case.lengths),
             truth=tuple(float(v) for v in case.truth),
-            robot=suite.robot,
+            robot=suite.robot_of(case.case_id),
             method=entry.label,
             factory=entry.factory,
             params=entry.params,
             repeat=repeat,
             seed=entry.seed(case.case_id, repeat),
             budget=Budget(max_iterations=entry.budget.max_iterations, time_limit=entry.budget.time_limit),
+            scenario=suite.scenarios.get(case.case_id, ""),
         )
         for case in suite.cases
         for entry in entries
@@ -311,7 +312,10 @@ def default_out_folder(kind: str = "run") -> Path:
 def _fresh_meta(suite: Suite, entries: Sequence[MethodEntry], command: list[str], executor: Executor) -> dict[str, Any]:
     return dict(
         command=command,
-        suite=dict(name=suite.name, hash=suite.digest, cases=len(suite.cases), robot=suite.robot.name),
+        suite=dict(
+            name=suite.name, hash=suite.digest, cases=len(suite.cases), robot=suite.robot.name,
+            robots=suite.robot_hashes(),
+        ),
         methods={e.label: e.describe() for e in entries},
         executor=executor.describe(),
         environment=environment(),
@@ -328,6 +332,7 @@ def _resumed_meta(folder: Path, suite: Suite, entries: Sequence[MethodEntry], co
         raise ResultsError(
             f"cannot resume '{folder}': it holds suite '{meta['suite']['name']}' with other cases than '{suite.name}'"
         )
+    _check_resumed_robots(folder, meta["suite"], suite)
     for entry in entries:
         recorded = meta["methods"].get(entry.label)
         if recorded is not None and recorded != entry.describe():
@@ -338,6 +343,28 @@ def _resumed_meta(folder: Path, suite: Suite, entries: Sequence[MethodEntry], co
     meta["resumed"].append(dict(command=command, at=_now()))
     meta["finished"] = None
     return meta
+
+
+def _check_resumed_robots(folder: Path, recorded: dict[str, Any], suite: Suite) -> None:
+    """Refuse to resume a folder whose runs used other robots than ``suite``'s (by content hash).
+
+    A folder written before meta.json recorded the hashes (and runs.csv the ``robot`` column) is
+    refused too: its robot's content cannot be compared, and its rows lack the new columns.
+    """
+    hashes = suite.robot_hashes()
+    if "robots" not in recorded:
+        raise ResultsError(
+            f"cannot resume '{folder}': it was written by an older version that did not record its robot's "
+            "content hash (nor the robot and scenario of each run); run into a new --out folder"
+        )
+    if recorded["robots"] != hashes:
+        def shown(named: dict[str, str]) -> str:
+            return ", ".join(f"'{name}' ({digest[:12]})" for name, digest in named.items())
+
+        raise ResultsError(
+            f"cannot resume '{folder}': its runs used robot(s) {shown(recorded['robots'])}, "
+            f"not {shown(hashes)} (name and content hash)"
+        )
 
 
 def _inside_main_guard(line: int, tree: ast.Module) -> bool:
@@ -455,11 +482,13 @@ def run_benchmark(
     rows = executor.run(pending)
     try:
         if label_equilibria and pending:  # every case's equilibria, in parallel helper processes (cached per suite)
-            prepare_labels(suite.robot, suite.cases)
+            for name, robot in suite.robots().items():
+                prepare_labels(robot, [case for case in suite.cases if suite.robot_of(case.case_id).name == name])
         with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
             for row in rows:
                 if label_equilibria:
-                    store.append(with_equilibrium(row, suite.robot, cases[row["case_id"]]))
+                    case_id = row["case_id"]
+                    store.append(with_equilibrium(row, suite.robot_of(case_id), cases[case_id]))
                 else:
                     store.append(row | {"equilibrium": NOT_AVAILABLE})
                 stored += 1
@@ -500,7 +529,8 @@ def run_suite(
     out
         The results folder (default: a new folder results/run-YYYYmmdd-HHMMSS).
     robot
-        Robot of a case CSV (name or TOML file; default ``paper``).
+        Robot of a case CSV without a ``robot`` column (name or TOML file; default ``paper``);
+        a suite whose cases name another robot is refused, naming both.
     repeats, time_limit
         Override the suite's budgets for every method.
     jobs

@@ -5,7 +5,11 @@ The named suites are versioned files in ``benchmarks/suites/``: ``quick.csv`` (t
 quick's), in the case-file format of :mod:`benchmarks.casefile`; any other CSV put in that folder
 is a named suite too. Per-method budgets live in ``benchmarks/suites/budgets.toml`` (a table per
 suite; suites without one, and any file written by ``cdpr-bench poses`` given as
-``--suite FILE.csv``, get the ``[file]`` budgets). Regenerate quick and standard with::
+``--suite FILE.csv``, get the ``[file]`` budgets: per-run caps sized like the quick suite's, so a
+GA's generation cap, not its 20000-generation default or the time limit, decides a row). A suite
+names the robot of each case (the ``robot`` column of :mod:`benchmarks.casefile`; the named
+suites do), and may mix robots; a ``--robot`` that differs from a case's robot is refused naming
+both. Regenerate quick and standard with::
 
     python3 -m benchmarks.suites
 """
@@ -24,7 +28,7 @@ from problem.errors import CdprError
 from problem.poses import Case, generate_poses, paper_case
 from problem.robot import Robot, load_robot
 
-from .casefile import read_cases, write_cases
+from .casefile import SuiteCase, read_suite_cases, robot_digest, write_cases
 
 #: generated suite -> number of random poses after the paper case
 GENERATED_SUITES = {"quick": 10, "standard": 100}
@@ -51,7 +55,11 @@ class MethodBudget:
 
 @dataclass(frozen=True)
 class Suite:
-    """Cases of one robot with a content hash, and the per-method budgets to run them with."""
+    """Cases with a content hash, and the per-method budgets to run them with.
+
+    ``robot`` is the robot of the first case; ``case_robots`` and ``scenarios`` give each case's
+    own (by case id), for suites that name them; a case not listed there is of ``robot``.
+    """
 
     name: str
     robot: Robot
@@ -59,9 +67,26 @@ class Suite:
     digest: str
     budgets: dict[str, MethodBudget]
     default_budget: MethodBudget
+    case_robots: dict[str, Robot] = field(default_factory=dict)
+    scenarios: dict[str, str] = field(default_factory=dict)
 
     def budget_for(self, method: str) -> MethodBudget:
         return self.budgets.get(method, self.default_budget)
+
+    def robot_of(self, case_id: str) -> Robot:
+        """The robot of case ``case_id``."""
+        return self.case_robots.get(case_id, self.robot)
+
+    def robots(self) -> dict[str, Robot]:
+        """Every robot of the suite by name, in the order of their first case."""
+        found: dict[str, Robot] = {}
+        for case in self.cases:
+            found.setdefault(self.robot_of(case.case_id).name, self.robot_of(case.case_id))
+        return found
+
+    def robot_hashes(self) -> dict[str, str]:
+        """Each robot's content hash by name (:func:`benchmarks.casefile.robot_digest`), as meta.json records it."""
+        return {name: robot_digest(robot) for name, robot in self.robots().items()}
 
 
 def suites_folder() -> Path:
@@ -115,9 +140,28 @@ def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, Meth
 
 
 def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) -> Suite:
-    """A named suite ("quick", "standard") or a case file (path ending in .csv), fully validated
-    before anything runs: bad columns, NaN or a wrong cable count raise with row and column."""
-    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    """A named suite or a case file, fully validated before anything runs.
+
+    Parameters
+    ----------
+    suite
+        A named suite ("quick", "standard", ...) or a case file (path ending in .csv).
+    robot
+        The robot the user asked for (``--robot``: a Robot, bundled name or TOML path), or None.
+        It is the robot of a file without a ``robot`` column (None: the paper robot); a suite
+        whose cases name another robot is refused, naming both.
+
+    Returns
+    -------
+    Suite
+        Its cases, their robots and scenarios, and the budgets of its section of budgets.toml.
+
+    Raises
+    ------
+    CaseFileError, SuiteError
+        Bad columns, NaN, a wrong cable count or a robot mismatch, with row and column.
+    """
+    robot = robot if isinstance(robot, Robot) or robot is None else load_robot(robot)
     text = str(suite)
     if text in named_suites():
         path, name, section = suites_folder() / f"{text}.csv", text, text
@@ -127,7 +171,8 @@ def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) ->
             raise SuiteError(f"suite file '{path}' does not exist")
     else:
         raise SuiteError(f"unknown suite '{text}': use {', '.join(named_suites())} or a .csv case file")
-    cases = read_cases(path, robot)
+    entries: list[SuiteCase] = read_suite_cases(path, robot)
+    cases = [entry.case for entry in entries]
     if not cases:
         raise SuiteError(f"suite '{text}' has no cases")
     ids = [case.case_id for case in cases]
@@ -136,7 +181,9 @@ def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) ->
         raise SuiteError(f"suite '{text}' repeats case_id {', '.join(repeated)}")
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     budgets, default = load_budgets(section)
-    return Suite(name, robot, cases, digest, budgets, default)
+    case_robots = {entry.case.case_id: entry.robot for entry in entries}
+    scenarios = {entry.case.case_id: entry.scenario for entry in entries if entry.scenario}
+    return Suite(name, entries[0].robot, cases, digest, budgets, default, case_robots, scenarios)
 
 
 def regenerate_named_suites(folder: Path | None = None) -> list[Path]:
@@ -146,7 +193,8 @@ def regenerate_named_suites(folder: Path | None = None) -> list[Path]:
     written = []
     for name, count in GENERATED_SUITES.items():
         path = folder / f"{name}.csv"
-        write_cases([paper_case(robot), *generate_poses(robot, count, seed=SUITE_SEED)], path)
+        cases = [paper_case(robot), *generate_poses(robot, count, seed=SUITE_SEED)]
+        write_cases(cases, path, robot, "paper", scenario=["paper"] + ["random"] * count)
         written.append(path)
     return written
 

@@ -51,6 +51,8 @@ def run(args: argparse.Namespace) -> int:
         cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
     if args.mark_ambiguous:
         cases = mark_ambiguity(robot, cases)
-    path = write_cases(cases, args.out)
+    # the file names its robot (and its content hash) and scenario, so a run of it needs no --robot
+    scenario = "slack" if args.slack else args.scenario
+    path = write_cases(cases, args.out, robot, args.robot, scenario=scenario)
     print(f"wrote {len(cases)} poses of robot '{robot.name}' to {path}")
     return 0
