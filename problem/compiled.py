@@ -11,7 +11,7 @@ machine on purpose: through CasADi's FunctionBuffer that costs ~1 us a call for 
 
 Loading a shared library runs its code (constructors), so the cache trusts nothing by its name:
 
-* the cache folder (``$CDPR_BENCH_CACHE``, default ``~/.cache/cdpr-bench/kernels``) is used only
+* the cache folder (``kernels/`` in the user's cdpr-bench cache, :func:`problem.cache.cache_root`) is used only
   if it is the user's own and not writable by group or others; folders it creates are 0700.
   Otherwise a private temporary folder serves this process and a :class:`CacheWarning` says why;
 * every library is compiled in a private temporary folder, signed with an HMAC-SHA256 of its
@@ -49,8 +49,9 @@ from typing import Callable, Hashable
 import casadi as ca
 import numpy as np
 
+from .cache import CACHE_ENV, cache_root
+
 #: environment variable naming the cache directory of compiled kernels
-CACHE_ENV = "CDPR_BENCH_CACHE"
 #: environment variable naming the file of the per-user key that signs compiled kernels
 KEY_ENV = "CDPR_BENCH_KEY"
 KEY_BYTES = 32
@@ -72,10 +73,9 @@ class CacheWarning(UserWarning):
 
 
 def cache_dir() -> Path:
-    """Where compiled kernels should live: ``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench/kernels``
+    """Where compiled kernels should live: ``kernels/`` in :func:`problem.cache.cache_root`
     (used only if private, see :func:`private_folder`)."""
-    root = os.environ.get(CACHE_ENV)
-    return Path(root) if root else Path.home() / ".cache" / "cdpr-bench" / "kernels"
+    return cache_root() / "kernels"
 
 
 def key_path() -> Path:

@@ -55,7 +55,7 @@ def _plant(target, tmp_path):
 def test_a_planted_library_never_runs_and_the_solve_still_works(private_cache, paper):
     marker = private_cache / "marker"
     NewtonSolver(paper)  # the genuine one-call solver, compiled and signed into the cache
-    (library,) = (private_cache / "cache").glob("newton_loop_paper-*.so")
+    (library,) = compiled.cache_dir().glob("newton_loop_paper-*.so")
     genuine_signature = library.with_name(library.name + ".sig").read_text()
     _plant(private_cache / "control.so", private_cache)
     ctypes.CDLL(str(private_cache / "control.so"))  # the control: loading the planted library runs its constructor
@@ -75,7 +75,7 @@ def test_a_planted_library_never_runs_and_the_solve_still_works(private_cache, p
 
 def test_a_library_without_a_signature_or_with_a_forged_one_is_not_loaded(private_cache):
     kernel = Kernel(_doubler())
-    (library,) = (private_cache / "cache").glob("cache_test_double-*.so")
+    (library,) = compiled.cache_dir().glob("cache_test_double-*.so")
     sig = library.with_name(library.name + ".sig")
     def sign_with_a_wrong_key():
         sig.write_text(compiled.signature(library.name, library.read_bytes(), b"k" * compiled.KEY_BYTES))
@@ -94,7 +94,7 @@ def test_a_library_without_a_signature_or_with_a_forged_one_is_not_loaded(privat
 
 def test_a_verified_library_is_loaded_without_rebuilding(private_cache, recwarn):
     Kernel(_doubler())
-    (library,) = (private_cache / "cache").glob("cache_test_double-*.so")
+    (library,) = compiled.cache_dir().glob("cache_test_double-*.so")
     stamp = library.stat().st_mtime_ns
     assert Kernel(_doubler()).compiled
     assert library.stat().st_mtime_ns == stamp
@@ -103,15 +103,15 @@ def test_a_verified_library_is_loaded_without_rebuilding(private_cache, recwarn)
 
 def test_created_folders_and_the_key_are_private(private_cache):
     Kernel(_doubler())
-    for folder in (private_cache / "cache", private_cache / "config"):
+    for folder in (private_cache / "cache", compiled.cache_dir(), private_cache / "config"):
         assert stat.S_IMODE(folder.stat().st_mode) == 0o700
     assert stat.S_IMODE((private_cache / "config" / "kernel.key").stat().st_mode) == 0o600
 
 
 @pytest.mark.parametrize("how", ["group-writable", "other-writable", "foreign-owner"])
 def test_a_cache_folder_open_to_others_is_not_used(private_cache, monkeypatch, how):
-    shared = private_cache / "cache"
-    shared.mkdir(mode=0o700)
+    shared = compiled.cache_dir()
+    shared.mkdir(mode=0o700, parents=True)
     if how == "foreign-owner":
         real = os.geteuid()
         monkeypatch.setattr(compiled.os, "geteuid", lambda: real + 1)

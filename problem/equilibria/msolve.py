@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CdprError
-from .cache import cache_root
+from ..cache import cache_root
 from .polynomial import QuadraticSystem
 
 COEFFICIENT_DIGITS = 10

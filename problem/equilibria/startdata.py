@@ -4,7 +4,7 @@ A start system depends only on the geometry of its taut cables (anchors, attachm
 centre of gravity (the weight scales out of the equations), so it is filed under a fingerprint
 of those numbers. Lookup order: ``problem/equilibria/data/*.npz`` (shipped), then the cache
 directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``; each
-file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.equilibria.cache`), and
+file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.cache`), and
 failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. When
 msolve is available its exact root count at a random generic instance tells monodromy when it
 is done (and is stored as ``verified_count``); without msolve the count is monodromy's alone.
@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from .. import model
 from ..robot import Robot
-from .cache import cache_root, read_verified, write_verified
+from ..cache import cache_root, read_verified, write_verified
 from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy, trace_residual
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system

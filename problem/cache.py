@@ -1,6 +1,7 @@
-"""The user's cdpr-bench cache folder, shared by the oracle's start systems, the benchmark's
-equilibrium labels and the isolated msolve environment, and its integrity rule: every cached
-file has its SHA-256 beside it and is ignored (recomputed) when they disagree."""
+"""The user's cdpr-bench cache folder, one rule for everything cached: compiled kernels
+(``kernels/``, signed, see :mod:`problem.compiled`), the oracle's start systems, the benchmark's
+equilibrium labels and the isolated msolve environment; and the integrity rule of cached data
+files: every one has its SHA-256 beside it and is ignored (recomputed) when they disagree."""
 
 from __future__ import annotations
 
@@ -10,10 +11,14 @@ import tempfile
 from pathlib import Path
 
 
+#: environment variable naming the cache folder
+CACHE_ENV = "CDPR_BENCH_CACHE"
+
+
 def cache_root() -> Path:
     """``$CDPR_BENCH_CACHE``, else ``$XDG_CACHE_HOME/cdpr-bench``, else ``~/.cache/cdpr-bench``."""
-    if os.environ.get("CDPR_BENCH_CACHE"):
-        return Path(os.environ["CDPR_BENCH_CACHE"])
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cdpr-bench"
 
 
