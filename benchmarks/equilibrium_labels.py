@@ -35,8 +35,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from problem.equilibria import all_equilibria, classify_answer
 from problem.cache import cache_root, read_verified, write_verified
+from problem.equilibria import all_equilibria, classify_answer
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.equilibria.startdata import cable_subsets, has_start_system

@@ -10,7 +10,6 @@ import os
 import tempfile
 from pathlib import Path
 
-
 #: environment variable naming the cache folder
 CACHE_ENV = "CDPR_BENCH_CACHE"
 

@@ -49,7 +49,7 @@ from typing import Callable, Hashable
 import casadi as ca
 import numpy as np
 
-from .cache import CACHE_ENV, cache_root
+from .cache import cache_root
 
 #: environment variable naming the cache directory of compiled kernels
 #: environment variable naming the file of the per-user key that signs compiled kernels

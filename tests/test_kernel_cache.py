@@ -13,6 +13,7 @@ from methods import newton_loop
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import compiled
+from problem.cache import CACHE_ENV
 from problem.compiled import CacheWarning, Kernel
 from problem.dk import DKProblem
 from tests.paper_reference import PAPER_LENGTHS
@@ -31,7 +32,7 @@ __attribute__((constructor)) static void planted(void) {
 @pytest.fixture
 def private_cache(tmp_path, monkeypatch):
     """A fresh cache and key of the test's own, and no kernel kept from earlier tests."""
-    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
     monkeypatch.setenv(compiled.KEY_ENV, str(tmp_path / "config" / "kernel.key"))
     monkeypatch.setenv("CDPR_TEST_MARKER", str(tmp_path / "marker"))
     monkeypatch.setattr(compiled, "_per_thread", type("Fresh", (), {})())

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CdprError
 from ..cache import cache_root
+from ..errors import CdprError
 from .polynomial import QuadraticSystem
 
 COEFFICIENT_DIGITS = 10

@@ -26,8 +26,8 @@ import numpy as np
 from tqdm import tqdm
 
 from .. import model
-from ..robot import Robot
 from ..cache import cache_root, read_verified, write_verified
+from ..robot import Robot
 from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy, trace_residual
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
