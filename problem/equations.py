@@ -2,7 +2,8 @@
 
 Every function takes an ops namespace (:class:`problem.ops.NumpyOps` or
 :class:`problem.ops.CasadiOps`) and works on components (see :mod:`problem.ops`), so numpy
-batches and CasADi graphs come from this one source. Conventions (paper-notes.md errata):
+batches and CasADi graphs come from this one source. Conventions (docs/model.md, with the
+corrections to the printed paper):
 
 * R = Rx(theta) Ry(phi) Rz(psi); b_i = R B_i; cable vector L_i = P_i - X - b_i; l_i = |L_i|.
 * Force balance   F = sum_i f_i L_i / l_i + G,  G = [0, 0, -m g].

@@ -1,4 +1,5 @@
-"""Reference numbers from ../shared/paper-notes.md (checked against the paper): the test oracle."""
+"""Reference numbers of the paper's case, checked against the paper and recomputed independently
+(docs/model.md says where the printed paper differs): the test oracle."""
 
 import numpy as np
 
