@@ -58,11 +58,10 @@ def test_analytic_jacobian_matches_central_differences(robot_name):
     jac = model.jacobians(robot, points)
     step = 1e-6
     eye = np.eye(robot.n_unknowns)
-    for z, analytic in zip(points, jac):
-        numeric = np.stack(
-            [(model.residuals(robot, z + step * e, lengths) - model.residuals(robot, z - step * e, lengths)) / (2 * step) for e in eye],
-            axis=1,
-        )
+    for z, analytic in zip(points, jac, strict=True):
+        forward = [model.residuals(robot, z + step * e, lengths) for e in eye]
+        backward = [model.residuals(robot, z - step * e, lengths) for e in eye]
+        numeric = (np.stack(forward, axis=1) - np.stack(backward, axis=1)) / (2 * step)
         scale = np.maximum(1.0, np.abs(numeric))
         assert np.max(np.abs(analytic - numeric) / scale) < 1e-6
 

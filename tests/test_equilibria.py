@@ -1,5 +1,6 @@
 """The all-solutions oracle (problem.equilibria) against independent truth: the paper's checked
-reference numbers (tests/paper_reference.py), problem.model.residuals at every root, generating poses, and msolve's exact solutions."""
+reference numbers (tests/paper_reference.py), problem.model.residuals at every root, generating
+poses, and msolve's exact solutions."""
 
 import dataclasses
 import json
