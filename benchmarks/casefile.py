@@ -193,7 +193,8 @@ def write_cases(
     extra = list(getattr(cases[0], "extra_columns", {})) if cases else []
     named = [robot_reference(robot_source, path), robot_digest(robot)] if robot is not None else []
     scenarios = [scenario] * len(cases) if isinstance(scenario, str) else scenario
-    tag_names = ([ROBOT_COLUMN, ROBOT_HASH_COLUMN] if named else []) + ([SCENARIO_COLUMN] if scenario is not None else [])
+    tag_names = [ROBOT_COLUMN, ROBOT_HASH_COLUMN] if named else []
+    tag_names += [SCENARIO_COLUMN] if scenarios is not None else []
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     standard = case_columns(n) if cases else ["case_id"]
@@ -203,7 +204,8 @@ def write_cases(
         values = getattr(case, "extra_columns", {})
         writer.writerow([
             case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)),
-            *named, *([scenarios[k]] if scenarios else []), *flag, *(repr(float(values[name])) for name in extra),
+            *named, *([scenarios[k]] if scenarios is not None else []), *flag,
+            *(repr(float(values[name])) for name in extra),
         ])
     return write_atomic(path, buffer.getvalue(), make_folder=True)
 

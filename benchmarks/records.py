@@ -8,7 +8,7 @@ the Solution's verdict, not evaluated again), the cost counters and a compact co
 history. ``params`` is the method's full resolved configuration, the same whether the run
 finished or failed.
 ``robot`` and ``scenario`` name the case's robot and the generator of its case (as the suite file
-says; empty when it does not).
+says; ``-`` when it does not, the report's label of an unrecorded scenario).
 ``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``.
 """
 
@@ -33,6 +33,8 @@ HISTORY_POINTS = 48
 ERROR = "error"
 TIMEOUT = "timeout"
 CRASHED = "crashed"
+#: the ``scenario`` of a run whose case file does not name the scenario of its cases
+UNKNOWN_SCENARIO = "-"
 
 RECORD_COLUMNS = (
     "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
@@ -50,7 +52,7 @@ MethodFactory = Callable[..., Method]
 @dataclass(frozen=True)
 class RunSpec:
     """One run: a case, a method (factory + parameters), a repeat index, its seed and budget, and
-    the scenario of the case ("" when its suite does not say)."""
+    the scenario of the case (UNKNOWN_SCENARIO when its suite does not say)."""
 
     case_id: str
     lengths: tuple[float, ...]
@@ -62,7 +64,7 @@ class RunSpec:
     repeat: int
     seed: int
     budget: Budget
-    scenario: str = ""
+    scenario: str = UNKNOWN_SCENARIO
 
     @property
     def key(self) -> tuple[str, str, int]:

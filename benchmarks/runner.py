@@ -39,7 +39,7 @@ from .environment import environment
 from .equilibrium_labels import NOT_AVAILABLE, prepare_labels, with_equilibrium
 from .executors import Executor
 from .executors.local import LocalExecutor
-from .records import MethodFactory, RunSpec
+from .records import UNKNOWN_SCENARIO, MethodFactory, RunSpec
 from .seeds import run_seed
 from .storage import ResultsError, RunStore, read_meta, write_meta
 from .suites import MethodBudget, Suite, load_suite
@@ -281,7 +281,7 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
             repeat=repeat,
             seed=entry.seed(case.case_id, repeat),
             budget=Budget(max_iterations=entry.budget.max_iterations, time_limit=entry.budget.time_limit),
-            scenario=suite.scenarios.get(case.case_id, ""),
+            scenario=suite.scenarios.get(case.case_id, UNKNOWN_SCENARIO),
         )
         for case in suite.cases
         for entry in entries

@@ -74,11 +74,28 @@ class Suite:
         return self.budgets.get(method, self.default_budget)
 
     def robot_of(self, case_id: str) -> Robot:
-        """The robot of case ``case_id``."""
+        """The robot of one case.
+
+        Parameters
+        ----------
+        case_id
+            A case of the suite.
+
+        Returns
+        -------
+        Robot
+            Its robot (``robot`` for a case ``case_robots`` does not list).
+        """
         return self.case_robots.get(case_id, self.robot)
 
     def robots(self) -> dict[str, Robot]:
-        """Every robot of the suite by name, in the order of their first case."""
+        """Every robot of the suite.
+
+        Returns
+        -------
+        dict
+            Name -> robot, in the order of their first case (names are unique within a suite file).
+        """
         found: dict[str, Robot] = {}
         for case in self.cases:
             found.setdefault(self.robot_of(case.case_id).name, self.robot_of(case.case_id))

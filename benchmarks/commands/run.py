@@ -40,7 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--resume", action="store_true", help="continue the runs of an existing --out folder, skipping completed ones"
     )
     parser.add_argument(
-        "--robot", default=None, help="robot TOML file or bundled name for a --suite FILE.csv (default: paper)"
+        "--robot",
+        default=None,
+        help="robot TOML file or bundled name for a --suite FILE.csv without a robot column (default: paper); "
+        "a suite whose cases name another robot is refused",
     )
     parser.add_argument(
         "--executor", default="local", choices=EXECUTORS, help="local processes (default) or a Dask cluster"
