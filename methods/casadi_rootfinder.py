@@ -46,7 +46,7 @@ from problem.dk import DKProblem
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, Outcome, Param, Progress
-from .local import MAX_RESTARTS, LocalMethod
+from .local import ROOT_FINDER_RESTARTS, LocalMethod
 
 #: the plugins' return statuses that claim a root
 CLAIMS = ("success", "KIN_SUCCESS")
@@ -63,9 +63,7 @@ class CasadiRootfinder(LocalMethod):
     default_max_iterations = 1000
     params = {
         **LocalMethod.params,
-        # the equations know no bounds: from the centre the nearest root often lies outside the box
-        "restarts": Param(20, "extra seeded starts uniform in the bounds, tried after the first (until one is solved)",
-                          low=0, high=MAX_RESTARTS),
+        "restarts": ROOT_FINDER_RESTARTS,
         "plugin": Param("newton", "CasADi rootfinder plugin", ("newton", "kinsol")),
         "abstol": Param(1e-12, "the plugin's tolerance on the residual (option abstol)", low=1e-300, high=1.0),
         "iterations_per_start": Param(

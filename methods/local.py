@@ -23,6 +23,8 @@ and ranking the answers is bookkeeping, outside the run's clock.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -41,6 +43,12 @@ START_PARAMS = {
     ),
     "restarts": Param(0, "extra seeded starts uniform in the bounds, tried after the first", low=0, high=MAX_RESTARTS),
 }
+#: ``restarts`` of a root finder: the equations know no bounds, and from the centre the nearest
+#: root often lies outside the box
+ROOT_FINDER_RESTARTS = Param(
+    20, "extra seeded starts uniform in the bounds, tried after the first (until one is solved)",
+    low=0, high=MAX_RESTARTS,
+)
 
 
 def deterministic_start(problem: DKProblem) -> np.ndarray:
@@ -91,6 +99,47 @@ def start_points(
     """
     drawn = random_starts(problem, rng, config["restarts"] + (config["start"] == "random"))
     return drawn if config["start"] == "random" else np.vstack([centre, drawn])
+
+
+def metered_callbacks(
+    problem: DKProblem, progress: Progress, stop_in_residual: bool = False
+) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], np.ndarray]]:
+    """The residual and Jacobian callbacks a library's solver calls, metered by ``progress``.
+
+    The residual offers every point it evaluates to the meter; the Jacobian counts one
+    iteration per call and, before that, ends the solve (raises ``progress.Stop``) once
+    :meth:`~methods.base.Progress.should_stop` says so.
+
+    Parameters
+    ----------
+    problem : DKProblem
+        The equations and counters.
+    progress : Progress
+        The run's meter.
+    stop_in_residual : bool
+        Also end the solve in the residual once the deadline has passed: for a solver that may
+        evaluate many residuals between two Jacobians (MINPACK's hybr, by Broyden updates).
+
+    Returns
+    -------
+    tuple of callable
+        ``residual(z)`` and ``jacobian(z)``.
+    """
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        if stop_in_residual and time.perf_counter() >= progress.deadline and progress.should_stop():
+            raise progress.Stop
+        r = problem.residual(z)
+        progress.offer(z, r @ r)
+        return r
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        if progress.should_stop():
+            raise progress.Stop
+        progress.iteration_done()
+        return problem.jacobian(z)
+
+    return residual, jacobian
 
 
 def _rank(judged: Verdict) -> tuple[bool, float]:

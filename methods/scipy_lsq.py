@@ -17,7 +17,7 @@ import numpy as np
 from problem.dk import DKProblem
 
 from .base import CONVERGED, FAILED, Outcome, Param, Progress, iteration_cap
-from .local import LocalMethod
+from .local import LocalMethod, metered_callbacks
 
 #: scipy's smallest tolerance ('lm' refuses smaller ones, 'trf' ignores them)
 EPS = float(np.finfo(float).eps)
@@ -38,17 +38,7 @@ class ScipyLeastSquares(LocalMethod):
     }
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
-        def residual(z: np.ndarray) -> np.ndarray:
-            r = problem.residual(z)
-            progress.offer(z, r @ r)
-            return r
-
-        def jacobian(z: np.ndarray) -> np.ndarray:
-            if progress.should_stop():
-                raise progress.Stop
-            progress.iteration_done()
-            return problem.jacobian(z)
-
+        residual, jacobian = metered_callbacks(problem, progress)
         from scipy.optimize import least_squares  # scipy.optimize costs ~0.6 s: only when a solve runs
 
         cfg = self.config

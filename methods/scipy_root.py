@@ -15,15 +15,13 @@ request, at the deadline at its next evaluation; the answer is then the best poi
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.optimize import root
 
 from problem.dk import DKProblem
 
 from .base import CONVERGED, FAILED, Outcome, Param, Progress
-from .local import MAX_RESTARTS, LocalMethod
+from .local import ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
 
 #: scipy's smallest tolerance ('lm' refuses smaller ones)
 EPS = float(np.finfo(float).eps)
@@ -36,27 +34,13 @@ class ScipyRoot(LocalMethod):
     default_max_iterations = 200
     params = {
         **LocalMethod.params,
-        # the equations know no bounds: from the centre the nearest root often lies outside the box
-        "restarts": Param(20, "extra seeded starts uniform in the bounds, tried after the first (until one is solved)",
-                          low=0, high=MAX_RESTARTS),
+        "restarts": ROOT_FINDER_RESTARTS,
         "algorithm": Param("hybr", "MINPACK method: Powell hybrid 'hybr' or Levenberg-Marquardt 'lm'", ("hybr", "lm")),
         "xtol": Param(1e-15, "relative tolerance on the step (both algorithms)", low=EPS, high=1.0),
     }
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
-        def residual(z: np.ndarray) -> np.ndarray:
-            if time.perf_counter() >= progress.deadline and progress.should_stop():
-                raise progress.Stop
-            r = problem.residual(z)
-            progress.offer(z, r @ r)
-            return r
-
-        def jacobian(z: np.ndarray) -> np.ndarray:
-            if progress.should_stop():
-                raise progress.Stop
-            progress.iteration_done()
-            return problem.jacobian(z)
-
+        residual, jacobian = metered_callbacks(problem, progress, stop_in_residual=True)
         algorithm = self.config["algorithm"]
         options = {"xtol": self.config["xtol"]}
         if algorithm == "lm":
