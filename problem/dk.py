@@ -197,9 +197,13 @@ class DKProblem:
         self.counts.jacobian_calls += 1
         return model.jacobian_at(self.robot, z)
 
-    def _count_rows(self, population: np.ndarray) -> np.ndarray:
+    def _count_rows(self, population: np.ndarray, jacobians: bool = False) -> np.ndarray:
+        """``population`` as a 2-D array, its rows counted as residual (or Jacobian) evaluations."""
         population = np.atleast_2d(population)
-        self.counts.batch_rows += population.shape[0]
+        if jacobians:
+            self.counts.jacobian_rows += population.shape[0]
+        else:
+            self.counts.batch_rows += population.shape[0]
         return population
 
     def batch_residual(self, population: np.ndarray) -> np.ndarray:
@@ -230,9 +234,7 @@ class DKProblem:
         numpy.ndarray
             Shape (N, n + 6, 6 + n); counted as N Jacobian evaluations.
         """
-        population = np.atleast_2d(population)
-        self.counts.jacobian_rows += population.shape[0]
-        return model.jacobians(self.robot, population)
+        return model.jacobians(self.robot, self._count_rows(population, jacobians=True))
 
     def batch_delta(self, population: np.ndarray) -> np.ndarray:
         """Delta = r . r for every row of a population, by the compiled batched Delta
