@@ -4,6 +4,8 @@ Delta so far), held at its last value after the run stopped."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -22,6 +24,17 @@ def best_delta_on_grid(histories: list[np.ndarray], grid: np.ndarray) -> np.ndar
         valid = index >= 0
         out[row, valid] = points[index[valid], 2]
     return out
+
+
+def finish_delta_axes(ax: Any, xlabel: str) -> None:
+    """Log-log axes of the best Delta against evaluations, with the paper's stop rule Delta = 1e-4
+    as a dotted line."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("best Delta so far")
+    ax.axhline(1e-4, color="grey", linestyle=":", linewidth=1)
+    ax.grid(True, which="both", alpha=0.3)
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:
@@ -44,12 +57,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
         line = ax.plot(grid[enough], med, label=f"{method} ({len(histories)} runs)")[0]
         ax.fill_between(grid[enough], q1, q3, color=line.get_color(), alpha=0.2)
         plotted.append(method)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("function evaluations (nfev)")
-    ax.set_ylabel("best Delta so far")
-    ax.axhline(1e-4, color="grey", linestyle=":", linewidth=1)
-    ax.grid(True, which="both", alpha=0.3)
+    finish_delta_axes(ax, "function evaluations (nfev)")
     if plotted:
         # outside the axes: inside, it covered the low-Delta curves (memetic-ga's)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)

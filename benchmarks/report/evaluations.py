@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .base import Section, history_points, median_iqr, method_order, new_figure
-from .convergence import best_delta_on_grid
+from .convergence import best_delta_on_grid, finish_delta_axes
 
 SUITE_SUFFIX = "-equal-budget"
 GRID_POINTS = 200
@@ -65,12 +65,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
             values, [25, 50, 75], axis=0, method="nearest"))
         line = ax.plot(grid, med, label=f"{method} ({len(histories)} runs)")[0]
         ax.fill_between(grid, q1, q3, color=line.get_color(), alpha=0.15)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("residual evaluations")
-    ax.set_ylabel("best Delta so far")
-    ax.axhline(1e-4, color="grey", linestyle=":", linewidth=1)
-    ax.grid(True, which="both", alpha=0.3)
+    finish_delta_axes(ax, "residual evaluations")
     ax.legend(fontsize=8)
     ax.set_title(f"Equal budget of {budget:,} evaluations: best Delta (median, IQR band)")
     cases = runs["case_id"].nunique()
