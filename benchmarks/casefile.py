@@ -311,22 +311,22 @@ def read_cases(path: str | Path, robot: Robot) -> list[Case]:
     return [entry.case for entry in read_suite_cases(path, robot)]
 
 
-def _row_robot(path: Path, source: str, known: dict[str, Robot], where: str) -> Robot:
-    """The robot a ``robot`` cell names (a bundled name, or a TOML path relative to the case file)."""
+def _row_robot(path: Path, source: str, known: dict[str, tuple[Robot, str]], where: str) -> tuple[Robot, str]:
+    """The robot a ``robot`` cell names (a bundled name, or a TOML path relative to the case file), and its hash."""
     if source not in known:
         if not source:
             raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': empty")
         target = source if source in bundled_robot_names() else str(path.parent / source)
         try:
-            known[source] = load_robot(target)
+            robot = load_robot(target)
         except CdprError as exc:
             raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': {exc}") from None
+        known[source] = robot, robot_digest(robot)
     return known[source]
 
 
-def _check_robot(row_robot: Robot, cell_hash: str | None, given: Robot | None, where: str) -> None:
+def _check_robot(row_robot: Robot, digest: str, cell_hash: str | None, given: Robot | None, where: str) -> None:
     """Refuse a row whose robot changed since the file was written, or differs from the one the reader is given."""
-    digest = robot_digest(row_robot)
     if cell_hash and cell_hash != digest:
         raise CaseFileError(
             f"{where}: robot '{row_robot.name}' is not the robot the cases were written for "
@@ -377,7 +377,7 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
             f"case file '{path}' has {n_lengths} length columns but robot '{fixed.name}' has {fixed.n_cables} cables"
         )
     column = {name: i for i, name in enumerate(header)}
-    known: dict[str, Robot] = {}
+    known: dict[str, tuple[Robot, str]] = {}
     names: dict[str, str] = {}
     cases, seen = [], set()
     for number, row in enumerate(rows[1:], start=1):
@@ -388,9 +388,8 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
             raise CaseFileError(f"{where}: {len(row)} fields, header has {len(header)}")
         cell = {name: row[i].strip() for name, i in column.items()}
         if named:
-            case_robot = _row_robot(path, cell[ROBOT_COLUMN], known, where)
-            _check_robot(case_robot, cell.get(ROBOT_HASH_COLUMN), robot, where)
-            digest = robot_digest(case_robot)
+            case_robot, digest = _row_robot(path, cell[ROBOT_COLUMN], known, where)
+            _check_robot(case_robot, digest, cell.get(ROBOT_HASH_COLUMN), robot, where)
             if names.setdefault(case_robot.name, digest) != digest:
                 raise CaseFileError(f"{where}: two different robots are named '{case_robot.name}'")
         else:
