@@ -34,8 +34,14 @@ def run(args: argparse.Namespace) -> int:
         if case_id not in cases:
             known = ", ".join(list(cases)[:5])
             raise TrajectoryError(f"case '{case_id}' is not in suite '{args.cases}' (its cases: {known}, ...)")
-    path = case_to_case(suite.robot, cases[args.from_case], cases[args.to_case], args.rate, args.seconds, args.profile)
+    robot, other = suite.robot_of(args.from_case), suite.robot_of(args.to_case)
+    if robot.name != other.name:  # names are unique within a suite file
+        raise TrajectoryError(
+            f"case '{args.from_case}' is for robot '{robot.name}' and '{args.to_case}' for '{other.name}': "
+            "a move stays on one robot"
+        )
+    path = case_to_case(robot, cases[args.from_case], cases[args.to_case], args.rate, args.seconds, args.profile)
     out = write_trajectory(path, args.out)
-    move = f"from '{args.from_case}' to '{args.to_case}' (robot '{suite.robot.name}')"
+    move = f"from '{args.from_case}' to '{args.to_case}' (robot '{robot.name}')"
     print(f"wrote {len(path.t)} steps {move} to {out}")
     return 0
