@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from problem.dk import DKProblem
+from problem.energy import potential_energy
 from problem.equilibria import Equilibrium, all_equilibria
 from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
 from problem.robot import Robot
-from problem.scenarios import potential_energy
 
 from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Method, MethodError, Outcome, Param, Progress
 

@@ -21,7 +21,6 @@ the first one.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from problem.dk import DKProblem
 
@@ -66,6 +65,8 @@ class ScipyDE(Method):
             capped = problem.nfev >= evaluation_cap
             if capped or progress.should_stop(solved=progress.best_delta < self.tol):
                 raise StopIteration
+
+        from scipy.optimize import differential_evolution  # ~0.6 s to import: only when a run starts
 
         differential_evolution(
             deltas,

@@ -16,7 +16,6 @@ request, at the deadline at its next evaluation; the answer is then the best poi
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import root
 
 from problem.dk import DKProblem
 
@@ -40,6 +39,8 @@ class ScipyRoot(LocalMethod):
     }
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
+        from scipy.optimize import root  # ~0.6 s to import: only when a solve starts
+
         residual, jacobian = metered_callbacks(problem, progress, stop_in_residual=True)
         algorithm = self.config["algorithm"]
         options = {"xtol": self.config["xtol"]}

@@ -29,6 +29,12 @@ SLACK_GAP = 1e-7
 MAX_CACHED_SOLVERS = 8
 
 
+def potential_energy(robot: Robot, z: np.ndarray) -> float:
+    """m g times the height of the centre of gravity at the pose of ``z``."""
+    rotation = model.rotation_matrix(np.asarray(z[3:6], dtype=float)).reshape(3, 3)
+    return robot.weight * float(z[2] + rotation[2] @ robot.center_of_gravity)
+
+
 def complementarity_residual(
     robot: Robot, z: np.ndarray, lengths: np.ndarray, residual: np.ndarray | None = None
 ) -> np.ndarray:

@@ -36,6 +36,7 @@ from scipy.optimize import least_squares
 
 from . import model, scoring
 from .dk import validate_lengths
+from .energy import potential_energy
 from .equilibria import Equilibrium, EquilibriumSet, all_equilibria
 from .errors import CdprError, PoseGenerationError
 from .poses import Case, generate_poses
@@ -100,12 +101,6 @@ def dk_condition(robot: Robot, z: np.ndarray) -> float:
 def smallest_tension_share(robot: Robot, z: np.ndarray) -> float:
     """The smallest tension of ``z`` as a fraction of the even share m g / n."""
     return float(np.min(z[6:]) / (robot.weight / robot.n_cables))
-
-
-def potential_energy(robot: Robot, z: np.ndarray) -> float:
-    """m g times the height of the centre of gravity at the pose of ``z``."""
-    rotation = model.rotation_matrix(np.asarray(z[3:6], dtype=float)).reshape(3, 3)
-    return robot.weight * float(z[2] + rotation[2] @ robot.center_of_gravity)
 
 
 def _renamed(cases: list[Case], robot: Robot, tag: str, seed: int) -> list[Case]:

@@ -6,9 +6,9 @@ import numpy as np
 from methods.base import Budget
 from methods.registry import make_method
 from problem.dk import DKProblem
+from problem.energy import potential_energy
 from problem.equilibria import all_equilibria
 from problem.equilibria.startdata import cable_subsets, start_system
-from problem.scenarios import potential_energy
 from problem.scoring import orientation_error
 from problem.slack import generate_slack_cases
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
