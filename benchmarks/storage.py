@@ -40,7 +40,10 @@ RUNS_CSV = "runs.csv"
 RUNS_PARQUET = "runs.parquet"
 META_JSON = "meta.json"
 #: columns of runs.csv that hold text: read back as strings, an empty cell as ""
-TEXT_COLUMNS = ("case_id", "method", "params", "status", "message", "stability", "equilibrium", "z", "history", "host")
+TEXT_COLUMNS = (
+    "case_id", "method", "params", "status", "message", "stability", "equilibrium", "z", "history", "host",
+    "robot", "scenario",
+)
 #: columns holding whole numbers in every row (a row whose key cannot be read is damaged)
 _INTEGER_KEYS = ("repeat", "seed")
 

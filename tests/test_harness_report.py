@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from benchmarks.atomic import OutputError
 from benchmarks.records import compact_history
 from benchmarks.report import build_report
 from benchmarks.report.base import median_iqr
@@ -114,3 +115,16 @@ def test_a_folder_without_answers_gets_a_report_saying_why(broken_run, tmp_path,
     page = written["markdown"].read_text()
     expected = f"none of the {len(failed)} runs left an answer" if failed else "no run is recorded in this folder yet"
     assert page.count(expected) == sum(1 for key in written if key.startswith("figure:")) > 0
+
+
+def test_a_report_that_cannot_be_written_is_one_output_error_and_leaves_the_old_report(broken_run, tmp_path):
+    folder, _ = broken_run
+    out = tmp_path / "out"
+    shutil.copytree(folder, out)
+    before = build_report(out)["markdown"].read_text()
+    shutil.rmtree(out / "figures")
+    (out / "figures").write_text("a file where the figures folder belongs")
+    with pytest.raises(OutputError, match="figures"):
+        build_report(out)
+    assert (out / "report.md").read_text() == before
+    assert not list(out.glob(".*.tmp"))

@@ -1,5 +1,6 @@
 """Writing the sections out: DIR/report.md (figures linked), a self-contained DIR/report.html
-(figures embedded as base64 PNG) and DIR/figures/<name>.png."""
+(figures embedded as base64 PNG) and DIR/figures/<name>.png, each file replaced atomically (a
+reader never sees half a report) and any write error one :class:`~benchmarks.atomic.OutputError`."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
+from ..atomic import write_atomic, writing
 from .base import Section
 
 STYLE = """
@@ -50,7 +52,8 @@ def _inline_code(text: str) -> str:
 def write_report(folder: Path, title: str, sections: list[Section]) -> dict[str, Path]:
     """Write report.md, report.html and the figures; returns their paths by kind."""
     figures = folder / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
+    with writing(figures):
+        figures.mkdir(parents=True, exist_ok=True)
     md, body = [f"# {title}", ""], [f"<h1>{html.escape(title)}</h1>"]
     written: dict[str, Path] = {}
     for section in sections:
@@ -62,18 +65,18 @@ def write_report(folder: Path, title: str, sections: list[Section]) -> dict[str,
         if section.figure is not None:
             png = _png(section)
             path = figures / f"{section.name}.png"
-            path.write_bytes(png)
+            write_atomic(path, png)
             written[f"figure:{section.name}"] = path
             md += [f"![{section.title}](figures/{path.name})", ""]
             body.append(
                 f'<img alt="{html.escape(section.title)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
             )
     written["markdown"] = folder / "report.md"
-    written["markdown"].write_text("\n".join(md) + "\n")
+    write_atomic(written["markdown"], "\n".join(md) + "\n")
     written["html"] = folder / "report.html"
     page = (
         f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
         f"<style>{STYLE}</style></head>\n<body>\n"
     )
-    written["html"].write_text(page + "\n".join(body) + "\n</body></html>\n")
+    write_atomic(written["html"], page + "\n".join(body) + "\n</body></html>\n")
     return written
