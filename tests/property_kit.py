@@ -11,12 +11,10 @@ tests/conftest.py).
 
 from __future__ import annotations
 
-import re
 import signal
 from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from hypothesis import event, settings
@@ -42,21 +40,6 @@ def record(surface: str, kind: str) -> None:
     OUTCOMES[surface, kind] += 1
     if currently_in_test_context():  # hypothesis' own statistics, for `--hypothesis-show-statistics`
         event(kind)
-
-
-@dataclass(frozen=True)
-class KnownDefect:
-    """A reported, not yet fixed defect in another part of the project: an exception of
-    ``kind`` whose message matches ``message``, for inputs where ``applies`` holds. Examples
-    that hit it are counted apart instead of failing the property; delete the entry once fixed."""
-
-    where: str
-    kind: type[BaseException]
-    message: str
-    applies: Callable[[], bool] = lambda: True
-
-    def matches(self, exc: BaseException) -> bool:
-        return isinstance(exc, self.kind) and re.search(self.message, str(exc)) is not None and self.applies()
 
 
 def outcome(surface: str, action: Callable[[], T]) -> T | CdprError:

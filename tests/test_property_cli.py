@@ -25,7 +25,7 @@ from methods.registry import available_methods
 from problem import model
 from problem.poses import PAPER_LENGTHS
 from problem.robot import bundled_robot_names, load_robot
-from tests.property_kit import Hang, KnownDefect, bounded, examples, record
+from tests.property_kit import bounded, examples, record
 
 FOLDER = Path(tempfile.mkdtemp(prefix="cdpr-property-cli-"))
 #: seconds a command may take here: solves run with --time-limit 5 (and small caps), plus start-up
@@ -138,13 +138,6 @@ junk_argv = st.lists(
 )
 
 
-def _known_defects(argv: list[str]) -> list[KnownDefect]:
-    """Defects reported to their owners, not fixed yet (see tests/property_kit.KnownDefect)."""
-    sizes = [int(p[8:]) for p in argv if p.startswith("popsize=") and p[8:].isdigit()]
-    big_de = "scipy-de" in argv and any(size >= 1000 for size in sizes)
-    return [KnownDefect("methods/scipy_de.py: a large popsize overruns the time limit", Hang, "", lambda: big_de)]
-
-
 def _run_cli(argv: list[str]) -> tuple[int, str, str]:
     """Exit code, stdout and stderr of ``cdpr-bench argv`` run in this process."""
     out, err = io.StringIO(), io.StringIO()
@@ -157,14 +150,7 @@ def _run_cli(argv: list[str]) -> tuple[int, str, str]:
 
 
 def _check(argv: list[str], surface: str) -> tuple[int, str]:
-    try:
-        code, out, err = _run_cli(argv)
-    except Hang as exc:
-        defect = next((d for d in _known_defects(argv) if d.matches(exc)), None)
-        if defect is None:
-            raise
-        record(surface, f"known defect ({defect.where})")
-        return -1, ""
+    code, out, err = _run_cli(argv)
     assert "Traceback" not in err and "Traceback" not in out, err
     assert code in (0, 1, 2), (code, err)
     if code == 2:

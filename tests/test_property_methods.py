@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from methods.base import MAX_TOLERANCE, Budget, Param, Solution
+from methods.base import MAX_TOLERANCE, Budget, MethodError, Param, Solution
 from methods.registry import available_methods, make_method
 from problem import model
 from problem.dk import DKProblem
@@ -135,10 +135,11 @@ def test_the_ends_of_a_parameter_range_run_or_are_refused_cleanly(name, params):
     outcome("method parameters", lambda: _solve(name, params, {"max_iterations": 1, "time_limit": 5.0}, 0))
 
 
-@pytest.mark.xfail(reason="methods/scipy_de.py: popsize=1000 runs 2 s past a 0.2 s time limit", strict=False)
-def test_a_large_population_keeps_to_the_time_limit():
+def test_a_population_beyond_the_range_is_refused_and_the_largest_keeps_to_the_time_limit():
     if "scipy-de" not in available_methods():
         pytest.skip("scipy-de not installed")
+    with pytest.raises(MethodError, match="popsize"):
+        make_method("scipy-de", popsize=1000)  # once ran 2 s past a 0.2 s limit; 10 000 did not return
     with bounded(10):
-        solution = _solve("scipy-de", {"popsize": 1000}, {"max_iterations": 1, "time_limit": 0.2}, 0)
-    assert solution.wall_time < 1.0
+        solution = _solve("scipy-de", {"popsize": 100}, {"max_iterations": 1000, "time_limit": 0.2}, 0)
+    assert solution.status in ("time-limit", "converged") and solution.wall_time < 2.0
