@@ -13,15 +13,21 @@ cables, so it is judged slack-aware (complementarity residual) as ``energy-ipopt
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from problem.dk import DKProblem
 from problem.energy import potential_energy
-from problem.equilibria import Equilibrium, all_equilibria
-from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Method, MethodError, Outcome, Param, Progress
+
+if TYPE_CHECKING:
+    from problem.equilibria import Equilibrium
+
+# problem.equilibria (scipy.linalg, ~0.15 s) is imported where a solve needs it, so that listing
+# the methods stays quick
 
 
 class Homotopy(Method):
@@ -35,6 +41,8 @@ class Homotopy(Method):
     def setup(self, robot: Robot) -> None:
         """Load every start system (and refuse a robot without stored ones: computing them takes
         minutes, see ``python3 -m problem.equilibria.regenerate``)."""
+        from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
+
         missing = [c for c in cable_subsets(robot) if not has_start_system(robot, c)]
         if missing:
             raise MethodError(
@@ -45,6 +53,8 @@ class Homotopy(Method):
             start_system(robot, cables)
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        from problem.equilibria import all_equilibria
+
         robot = problem.robot
         centre = problem.bounds.lower + problem.bounds.width / 2
         progress.offer(centre, float(problem.batch_delta(centre[None])[0]))  # the answer until one is found
@@ -70,6 +80,8 @@ class Homotopy(Method):
 
     def _affordable_subsets(self, robot: Robot, left: int) -> bool | None:
         """Whether the slack subsets fit in ``left`` paths (None: not even the all-taut system)."""
+        from problem.equilibria.startdata import cable_subsets, start_system
+
         subsets = cable_subsets(robot) if self.config["slack"] else cable_subsets(robot, 0)
         paths = [len(start_system(robot, cables).solutions) for cables in subsets]
         if paths[0] > left:
