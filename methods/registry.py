@@ -23,7 +23,7 @@ from .local import START_PARAMS
 from .method_files import METHODS_PATH_VARIABLE, files_in, read_method_file
 
 ENTRY_POINT_GROUP = "cdpr_bench.methods"
-_INFRASTRUCTURE = {"base", "registry", "local", "starts", "external_method", "external_protocol", "method_files"}
+_INFRASTRUCTURE = {"base", "registry", "local", "external_method", "external_protocol", "method_files"}
 #: external methods registered by register_method_files, by name
 _from_files: dict[str, type[Method]] = {}
 

@@ -158,8 +158,7 @@ class CasadiModel:
     """The same equations as CasADi SX expressions and compiled Functions, built once per robot.
 
     Attributes: ``z`` (SX, 6 + n), ``lengths`` (SX, n) symbols; ``residual_expr``; Functions
-    ``residual(z, lengths)``, ``jacobian(z)`` (the analytic one) and ``ad_jacobian(z, lengths)``
-    (CasADi's algorithmic differentiation of the residual, an independent check).
+    ``residual(z, lengths)`` and ``jacobian(z)`` (the analytic one).
     """
 
     def __init__(self, robot: Robot):
@@ -172,9 +171,6 @@ class CasadiModel:
         self.residual_expr = equations.residual(CasadiOps, robot, pose, tensions, self.lengths.T)
         self.residual = ca.Function("residual", [self.z, self.lengths], [self.residual_expr])
         self.jacobian = ca.Function("jacobian", [self.z], [equations.jacobian(CasadiOps, robot, pose, tensions)])
-        self.ad_jacobian = ca.Function(
-            "ad_jacobian", [self.z, self.lengths], [ca.jacobian(self.residual_expr, self.z)]
-        )
         self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
         self.squared_lengths_expr = equations.squared_cable_lengths(CasadiOps, robot, pose).T
         # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)

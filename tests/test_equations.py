@@ -1,5 +1,6 @@
 """The equations against independent truth: the paper's numbers, central differences, CasADi."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -80,6 +81,8 @@ def test_batched_equals_single_evaluation(any_robot):
 
 def test_numpy_equals_casadi_evaluation(any_robot):
     cm = model.casadi_model(any_robot)
+    # CasADi's algorithmic derivative of the residual is an independent check of the analytic one
+    ad_jacobian = ca.Function("ad_jacobian", [cm.z, cm.lengths], [ca.jacobian(cm.residual_expr, cm.z)])
     points = _random_points(any_robot, 20, seed=5)
     lengths = _given_lengths(any_robot, points[0])
     for z in points:
@@ -87,8 +90,7 @@ def test_numpy_equals_casadi_evaluation(any_robot):
         j_np = model.jacobians(any_robot, z)
         np.testing.assert_allclose(np.array(cm.residual(z, lengths)).ravel(), r_np, rtol=0, atol=1e-12)
         np.testing.assert_allclose(np.array(cm.jacobian(z)), j_np, rtol=0, atol=1e-12)
-        # CasADi's algorithmic derivative of the residual is an independent check of the analytic one
-        np.testing.assert_allclose(np.array(cm.ad_jacobian(z, lengths)), j_np, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(np.array(ad_jacobian(z, lengths)), j_np, rtol=0, atol=1e-11)
         np.testing.assert_allclose(model.residual_at(any_robot, z, lengths), r_np, rtol=0, atol=1e-12)
 
 

@@ -1,4 +1,4 @@
-"""The performance figures of issue 5, computed from ONE pytest-benchmark JSON (one run).
+"""The performance figures against their targets, computed from ONE pytest-benchmark JSON (one run).
 
 * paper-ga vs PyGAD: the cost of one generation at population 200, (t(11) - t(1)) / 10 from the
   capped runs of test_ga_run, and its ratio (target: paper-ga >= 50x faster);

@@ -35,7 +35,7 @@ from .tracker import track
 
 #: seed of every monodromy run, so that regenerated data are the same
 MONODROMY_SEED = 20260613
-#: at most this many slack cables are considered (issue: equilibria with 1 or 2 slack cables)
+#: at most this many slack cables are considered (equilibria with 1 or 2 slack cables)
 MAX_SLACK = 2
 
 
