@@ -71,8 +71,13 @@ def finish_share_axes(ax: Any, xlabel: str, ylabel: str, title: str, base: float
     ax.set_ylim(-0.02, 1.02)
     ax.grid(True, which="both", alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend()
+        outside_legend(ax)
     ax.set_title(title)
+
+
+def outside_legend(ax: Any) -> None:
+    """The legend to the right of the axes, where it covers no curve."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
 
 def missing_answers(runs: pd.DataFrame) -> str | None:

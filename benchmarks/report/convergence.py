@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .base import Section, history_points, method_order, new_figure
+from .base import Section, history_points, method_order, new_figure, outside_legend
 
 GRID_POINTS = 120
 
@@ -60,7 +60,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section:
     finish_delta_axes(ax, "function evaluations (nfev)")
     if plotted:
         # outside the axes: inside, it covered the low-Delta curves (memetic-ga's)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        outside_legend(ax)
     ax.set_title("Convergence: best Delta vs nfev (median, IQR band)")
     text = (
         "Median over runs of the best Delta reached after a given number of residual evaluations, "

@@ -14,7 +14,7 @@ MARKERS = ("o", "s", "^", "v", "D", "x", "+", "*")
 def method_styles(methods: list[str]) -> dict[str, dict[str, Any]]:
     """Matplotlib keyword arguments per method: its own colour, dash pattern and marker
     (markers spaced so they do not hide the line)."""
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = plt.get_cmap("tab20").colors  # 20 colours: a dozen methods without a repeat
     return {
         method: dict(
             color=colours[i % len(colours)],
