@@ -63,6 +63,10 @@ def _metamodel_guard(nevergrad: Any) -> Iterator[None]:
         metamodel.learn_on_k_best = optimizerlib.learn_on_k_best = original
 
 
+#: the largest batch (see the ``batch`` parameter)
+MAX_BATCH = 1000
+
+
 class NevergradOptimizer(Method):
     name = "nevergrad"
     summary = "a nevergrad optimiser on Delta (NGOpt by default), batched ask/tell through the batched Delta"
@@ -70,7 +74,9 @@ class NevergradOptimizer(Method):
     default_max_iterations = 2000
     params = {
         "optimizer": Param("NGOpt", "name of the optimiser in nevergrad's registry (e.g. NGOpt, TwoPointsDE, CMA)"),
-        "batch": Param(50, "candidates asked per iteration (nevergrad's num_workers)", low=1, high=100_000),
+        # the time limit is checked between batches and one ask/tell costs nevergrad up to ~1 ms
+        # (NGOpt, docs/performance.md), so a batch is capped where a limit still cuts within ~1 s
+        "batch": Param(50, "candidates asked per iteration (nevergrad's num_workers)", low=1, high=MAX_BATCH),
         "max_evaluations": Param(20_000, "the optimiser's budget in evaluations (NGOpt picks its algorithm by it)",
                                  low=1, high=10**9),
         "tol": Param(MAX_TOLERANCE, "stop when the best Delta is below this", low=0.0, high=MAX_TOLERANCE),

@@ -89,6 +89,15 @@ def test_nevergrad_asks_in_batches_within_its_budget_and_restores_nevergrad(prob
     assert metamodel.learn_on_k_best is original and optimizerlib.learn_on_k_best is original
 
 
+def test_nevergrad_batch_is_capped_where_the_time_limit_still_cuts(problem):
+    # a batch of 100,000 asks ran past a 0.05 s limit by more than 20 s (found by the long property profile)
+    with pytest.raises(MethodError, match="batch"):
+        make_method("nevergrad", batch=100_000)
+    solution = make_method("nevergrad", batch=1000).solve(problem, seed=0, budget=Budget(time_limit=0.05))
+    assert solution.iterations == 1 and solution.nfev == 1000  # one batch, then the limit stops it
+    assert solution.status == "time-limit"
+
+
 def test_nevergrad_unknown_optimizer_is_refused(problem):
     with pytest.raises(MethodError, match="no optimiser 'NoSuchOptimizer'"):
         make_method("nevergrad", optimizer="NoSuchOptimizer").solve(problem, seed=0)

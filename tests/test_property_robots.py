@@ -94,7 +94,8 @@ def mutated_document(draw) -> str:
             elif op == "add":
                 rows.append(draw(st.lists(numbers, min_size=3, max_size=3)))
             elif isinstance(rows[j], list):
-                rows[i] = [c + draw(st.floats(-1e-5, 1e-5)) if isinstance(c, (int, float)) else c for c in rows[j]]
+                nudgeable = (int, float) if all(abs(c) < 1e300 for c in rows[j] if isinstance(c, (int, float))) else ()
+                rows[i] = [c + draw(st.floats(-1e-5, 1e-5)) if isinstance(c, nudgeable) else c for c in rows[j]]
         elif keys:
             key = draw(st.sampled_from(keys))
             factor = draw(st.sampled_from([10.0**k for k in (-300, -12, -6, -1, 1, 6, 12, 300)]))
