@@ -1,7 +1,10 @@
 """``cdpr-bench methods`` and ``cdpr-bench solve``: the JSON contract, the paper case answer,
-and bad input as one line with exit code 2."""
+bad input as one line with exit code 2, and the cached method listing (the same bytes as the
+listing built from the registry, rebuilt whenever what it is built from changes)."""
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +15,7 @@ import pytest
 from benchmarks.cli import main
 from methods.registry import available_methods
 from problem import scoring
+from problem.cache import write_verified
 from problem.poses import generate_poses
 from problem.robot import load_robot
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
@@ -162,3 +166,139 @@ def test_bad_lengths_surface_the_problems_error(capsys, lengths, words):
     assert err.count("\n") == 0
     for word in words:
         assert word in err
+
+
+#: the registry's own listing, as ``cdpr-bench methods`` printed it before it was cached
+REGISTRY_LISTING = """
+import sys
+from methods.registry import available_methods, register_method_files
+register_method_files(sys.argv[1:])
+for cls in available_methods().values():
+    print(cls.describe())
+"""
+LSQ_SUMMARY = "scipy.optimize.least_squares with the analytic Jacobian"
+
+
+@pytest.fixture
+def listing_env(tmp_path):
+    """The environment of a listing process: an empty cache folder of its own, no method folders."""
+    env = {key: value for key, value in os.environ.items() if key != "CDPR_BENCH_METHODS_PATH"}
+    env["CDPR_BENCH_CACHE"] = str(tmp_path / "cache")
+    return env
+
+
+def registry_listing(env: dict, *method_files: Path, cwd: Path = REPO) -> bytes:
+    done = subprocess.run([sys.executable, "-c", REGISTRY_LISTING, *map(str, method_files)],
+                          cwd=cwd, env=env, capture_output=True, timeout=120, check=True)
+    return done.stdout
+
+
+def listing(env: dict, *args: str, cwd: Path = REPO) -> tuple[subprocess.CompletedProcess, bool]:
+    """``cdpr-bench methods ARGS`` as a new process, and whether it imported numpy (built the
+    list, rather than read it from the cache)."""
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "benchmarks.cli", "methods", *args],
+                          cwd=cwd, env=env, capture_output=True, timeout=120, check=False)
+    imported = {line.split(b"|")[-1].strip() for line in done.stderr.splitlines() if line.startswith(b"import time:")}
+    return done, b"numpy" in imported
+
+
+def edit_keeping_mtime(path: Path, old: str, new: str) -> None:
+    """Replace ``old`` by ``new`` in ``path`` and set its modification time back: only the bytes
+    can tell the change."""
+    before = path.stat()
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
+
+
+def test_the_cached_listing_is_the_registrys_byte_for_byte(listing_env, tmp_path):
+    built, built_imports = listing(listing_env)
+    cached, cached_imports = listing(listing_env)
+    assert built.returncode == cached.returncode == 0
+    assert built_imports and not cached_imports  # the second one read the cache
+    assert built.stdout == cached.stdout == registry_listing(listing_env)
+    folder = tmp_path / "cache" / "listing"
+    assert os.stat(folder).st_mode & 0o777 == 0o700
+    assert {os.stat(f).st_mode & 0o777 for f in folder.iterdir()} == {0o600}
+
+
+def test_an_edited_method_module_is_listed_at_once(listing_env, tmp_path):
+    project = tmp_path / "project"
+    for package in ("benchmarks", "methods", "problem"):
+        shutil.copytree(REPO / package, project / package, ignore=shutil.ignore_patterns("__pycache__"))
+    listing(listing_env, cwd=project)
+    assert not listing(listing_env, cwd=project)[1]
+    edit_keeping_mtime(project / "methods" / "scipy_lsq.py", LSQ_SUMMARY, "EDITED least_squares")
+    edited, imports = listing(listing_env, cwd=project)
+    assert imports and b"EDITED least_squares" in edited.stdout and LSQ_SUMMARY.encode() not in edited.stdout
+    assert edited.stdout == registry_listing(listing_env, cwd=project)
+    again, imports = listing(listing_env, cwd=project)
+    assert not imports and again.stdout == edited.stdout
+
+
+def test_method_files_are_listed_and_their_edits_seen(listing_env, tmp_path):
+    example = REPO / "methods" / "external" / "python_lm.toml"
+    given = tmp_path / "lm.toml"
+    shutil.copy2(example, given)
+    first, _ = listing(listing_env, "--method-file", str(given))
+    hit, imports = listing(listing_env, "--method-file", str(given))
+    assert not imports and hit.stdout == first.stdout == registry_listing(listing_env, given)
+    assert any(line.split()[0] == b"python-lm" for line in hit.stdout.splitlines())
+    edit_keeping_mtime(given, 'summary = "', 'summary = "EDITED ')
+    edited, imports = listing(listing_env, "--method-file", str(given))
+    assert imports and b"EDITED Levenberg" in edited.stdout
+
+    folder = tmp_path / "more"
+    folder.mkdir()
+    shutil.copy2(example, folder / "a.toml")
+    env = {**listing_env, "CDPR_BENCH_METHODS_PATH": str(folder)}
+    listing(env)
+    assert not listing(env)[1]
+    (folder / "b.toml").write_text(example.read_text().replace('name = "python-lm"', 'name = "python-lm-2"'))
+    added, imports = listing(env)
+    assert imports and added.stdout == registry_listing(env)
+    assert {b"python-lm", b"python-lm-2"} <= {line.split()[0] for line in added.stdout.splitlines()}
+    shutil.rmtree(folder)
+    gone, _ = listing(env)
+    refusal = [line for line in gone.stderr.splitlines() if not line.startswith(b"import time:")]
+    assert gone.returncode == 2 and len(refusal) == 1 and b"is not a folder" in refusal[0]
+
+
+def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, tmp_path):
+    truth = registry_listing(listing_env)
+    listing(listing_env)
+    (entry,) = (tmp_path / "cache" / "listing").glob("*.json")
+
+    def rewritten(**changes):
+        return lambda: write_verified(entry, json.dumps({**json.loads(entry.read_bytes()), **changes}).encode())
+
+    damages = {
+        "truncated": lambda: entry.write_bytes(entry.read_bytes()[:-10]),
+        "writable by others": lambda: entry.chmod(0o666),
+        "another layout": rewritten(format=0),
+        "another digest": rewritten(digest="0" * 64),
+        "listing not text": rewritten(listing=["scipy-lsq"]),
+        "sources not paths": rewritten(sources=[1]),
+    }
+    for name, damage in damages.items():
+        damage()
+        done, imports = listing(listing_env)
+        assert imports and done.stdout == truth, name
+    done, imports = listing(listing_env)
+    assert not imports and done.stdout == truth
+
+
+def test_a_package_installed_later_with_an_entry_point_is_listed(listing_env, tmp_path):
+    site = tmp_path / "site"
+    site.mkdir()
+    env = {**listing_env, "PYTHONPATH": os.pathsep.join([str(site), str(REPO)])}
+    listing(env)
+    assert not listing(env)[1]
+    dist = site / "toy_plugin-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-plugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[cdpr_bench.methods]\ntoy-midpoint = tests.toy_methods:Midpoint\n")
+    installed, imports = listing(env)
+    assert imports and installed.stdout == registry_listing(env)
+    assert b"toy-midpoint" in {line.split()[0] for line in installed.stdout.splitlines()}

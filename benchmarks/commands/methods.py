@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
-from ._options import add_method_file_argument, register_method_files
+from ._options import add_method_file_argument
 
 NAME = "methods"
 HELP = "list the available methods with their parameters and defaults"
@@ -16,9 +17,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from methods.registry import available_methods
+    # cached: a repeated listing imports no method (see _methods_listing)
+    from ._methods_listing import method_listing
 
-    register_method_files(args)
-    for cls in available_methods().values():
-        print(cls.describe())
+    sys.stdout.write(method_listing(args.method_file))
     return 0
