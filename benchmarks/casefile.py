@@ -17,6 +17,18 @@ may name different robots (a mixed-robot suite): the header then has the length 
 columns of the robot with the most cables, and a row leaves the cells its robot lacks empty. An
 optional ``scenario`` column names the generator of each case (``cdpr-bench poses --scenario``).
 A file without a ``robot`` column holds cases of the robot the reader is given.
+
+Optional columns of special cases (a row leaves them empty when it is an ordinary case):
+
+* ``nominal_x .. nominal_psi, noise_sigma`` (``poses --scenario noisy``): the noise-free pose of
+  a case whose lengths carry encoder noise of standard deviation ``noise_sigma`` (m); such a row
+  reads as a :class:`~problem.scenarios.NoisyCase` whose ``nominal`` is that pose.
+* ``trajectory, trajectory_hash``: the row starts a trajectory file (``cdpr-bench trajectory``;
+  its path relative to the case file's folder, or absolute, and the SHA-256 of its bytes), and its
+  lengths and truth are the trajectory's step 0. It reads as a :class:`TrackingCase`: one run of
+  it tracks every step (:mod:`benchmarks.trajectory`). The trajectory must have its true path, fit
+  the row's robot (every step's truth solves the equations at its lengths, as a row's must) and
+  start at the row's case; a trajectory whose bytes changed since is refused.
 """
 
 from __future__ import annotations
@@ -38,6 +50,8 @@ from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot, bundled_robot_names, load_robot
+from problem.scenarios import NoisyCase
+from problem.tracking import Path as TrajectoryPath
 
 from .atomic import write_atomic
 
@@ -49,6 +63,12 @@ AMBIGUOUS_COLUMN = "ambiguous"
 ROBOT_COLUMN = "robot"
 ROBOT_HASH_COLUMN = "robot_hash"
 SCENARIO_COLUMN = "scenario"
+#: optional columns of a noisy case: its noise-free pose and the noise's standard deviation (m)
+NOMINAL_COLUMNS = tuple(f"nominal_{name}" for name in POSE_COLUMNS)
+NOISE_SIGMA_COLUMN = "noise_sigma"
+#: optional columns of a row that starts a trajectory: its file and the SHA-256 of its bytes
+TRAJECTORY_COLUMN = "trajectory"
+TRAJECTORY_HASH_COLUMN = "trajectory_hash"
 #: how far a row's truth may be from solving the equations at its lengths (m; times m g for the
 #: balance, in N and N m)
 TRUTH_TOLERANCE = 1e-6
@@ -75,6 +95,30 @@ class SuiteCase:
     case: Case
     robot: Robot
     scenario: str = ""
+
+
+@dataclass(frozen=True)
+class TrackingCase(Case):
+    """A case that starts a trajectory: its lengths and truth are the trajectory's step 0.
+
+    Parameters
+    ----------
+    trajectory
+        The trajectory with its true path (one run tracks every step of it).
+    source
+        The ``trajectory`` cell: where the file lies, relative to the case file's folder.
+    digest
+        SHA-256 of the trajectory file's bytes.
+    """
+
+    trajectory: TrajectoryPath | None = None
+    source: str = ""
+    digest: str = ""
+
+    @property
+    def extra_columns(self) -> dict[str, str]:
+        """The columns a case file writes for it: ``trajectory`` and ``trajectory_hash``."""
+        return {TRAJECTORY_COLUMN: self.source, TRAJECTORY_HASH_COLUMN: self.digest}
 
 
 def robot_digest(robot: Robot) -> str:
@@ -164,8 +208,9 @@ def write_cases(
     Parameters
     ----------
     cases
-        Cases of one robot. A case type may offer ``extra_columns`` (name -> number, the same
-        names for every case), written after the standard columns (and ``ambiguous``), in order.
+        Cases of one robot. A case type may offer ``extra_columns`` (name -> number or text),
+        written after the standard columns (and ``ambiguous``) in the order first met; a case
+        without one of them leaves its cell empty.
     path
         The CSV file; its folder is created if missing. It is replaced in one step, so a
         failure leaves no partial file.
@@ -190,7 +235,7 @@ def write_cases(
     """
     n = len(cases[0].lengths) if cases else 0
     flagged = any(case.ambiguous is not None for case in cases)
-    extra = list(getattr(cases[0], "extra_columns", {})) if cases else []
+    extra = list(dict.fromkeys(name for case in cases for name in getattr(case, "extra_columns", {})))
     named = [robot_reference(robot_source, path), robot_digest(robot)] if robot is not None else []
     scenarios = [scenario] * len(cases) if isinstance(scenario, str) else scenario
     tag_names = [ROBOT_COLUMN, ROBOT_HASH_COLUMN] if named else []
@@ -205,9 +250,16 @@ def write_cases(
         writer.writerow([
             case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)),
             *named, *([scenarios[k]] if scenarios is not None else []), *flag,
-            *(repr(float(values[name])) for name in extra),
+            *(_extra_cell(values.get(name)) for name in extra),
         ])
     return write_atomic(path, buffer.getvalue(), make_folder=True)
+
+
+def _extra_cell(value: float | str | None) -> str:
+    """An extra column's cell: text as it is, a number in its shortest round-trip form, None empty."""
+    if value is None:
+        return ""
+    return value if isinstance(value, str) else repr(float(value))
 
 
 def _parse_float(text: str, where: str) -> float:
@@ -377,6 +429,9 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
             f"case file '{path}' has {n_lengths} length columns but robot '{fixed.name}' has {fixed.n_cables} cables"
         )
     column = {name: i for i, name in enumerate(header)}
+    lacking = [name for name in (*NOMINAL_COLUMNS, NOISE_SIGMA_COLUMN) if name not in column]
+    if lacking and any(name in column for name in NOMINAL_COLUMNS):
+        raise CaseFileError(f"case file '{path}' lacks column(s) {', '.join(lacking)} of its noisy cases")
     known: dict[str, tuple[Robot, str]] = {}
     names: dict[str, str] = {}
     cases, seen = [], set()
@@ -394,8 +449,9 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
                 raise CaseFileError(f"{where}: two different robots are named '{case_robot.name}'")
         else:
             case_robot = fixed
-        cases.append(SuiteCase(_read_case(path, header, cell, case_robot, number, seen), case_robot,
-                               cell.get(SCENARIO_COLUMN, "")))
+        case = _read_case(path, header, cell, case_robot, number, seen)
+        case = _tracking_case(path, cell, _noisy_case(cell, case, where), case_robot, where)
+        cases.append(SuiteCase(case, case_robot, cell.get(SCENARIO_COLUMN, "")))
     if not cases:
         raise CaseFileError(f"case file '{path}' has no cases")
     return cases
@@ -435,3 +491,56 @@ def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot
     if problem:
         raise CaseFileError(f"{where} (case {case_id!r}): {problem}")
     return Case(case_id, lengths, truth)
+
+
+def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
+    """The row's case as a NoisyCase when it fills the noise-free pose and sigma, else as it is."""
+    names = (*NOMINAL_COLUMNS, NOISE_SIGMA_COLUMN)
+    if NOMINAL_COLUMNS[0] not in cell or not any(cell[name] for name in names):
+        return case  # no noisy cases in the file (a lone noise_sigma is an ignored extra column), or not this row
+    empty = [name for name in names if not cell[name]]
+    if empty:
+        raise CaseFileError(f"{where}, column '{empty[0]}': empty (a noisy case fills {', '.join(names)})")
+    values = [_parse_float(cell[name], f"{where}, column '{name}'") for name in names]
+    if values[-1] < 0:
+        raise CaseFileError(f"{where}, column '{NOISE_SIGMA_COLUMN}': {values[-1]!r} is not a standard deviation")
+    return NoisyCase(case.case_id, case.lengths, case.truth, nominal=np.array(values[:-1]), sigma=values[-1])
+
+
+def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, where: str) -> Case:
+    """The row's case as a TrackingCase when it names a trajectory (validated), else as it is."""
+    source = cell.get(TRAJECTORY_COLUMN, "")
+    if not source:
+        return case
+    where = f"{where}, column '{TRAJECTORY_COLUMN}'"
+    if isinstance(case, NoisyCase):
+        raise CaseFileError(f"{where}: a row is a noisy case or starts a trajectory, not both")
+    from .trajectory import read_trajectory  # here: tracking imports the methods, which plain case files need not
+
+    file = Path(source) if Path(source).is_absolute() else path.parent / source
+    try:
+        digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise CaseFileError(f"{where}: trajectory file '{file}' cannot be read ({exc.strerror or exc})") from None
+    recorded = cell.get(TRAJECTORY_HASH_COLUMN)
+    if recorded and recorded != digest:
+        raise CaseFileError(
+            f"{where}: trajectory file '{file}' changed since the case file was written "
+            f"(content hash {digest[:12]}, the file records {recorded[:12]})"
+        )
+    try:
+        trajectory = read_trajectory(file, robot)
+    except CdprError as exc:
+        raise CaseFileError(f"{where}: {exc}") from None
+    if trajectory.truth is None:
+        raise CaseFileError(f"{where}: trajectory file '{file}' has no true path, which tracking is scored against")
+    starts_here = np.allclose(trajectory.lengths[0], case.lengths, rtol=0, atol=TRUTH_TOLERANCE) and np.allclose(
+        trajectory.truth[0], case.truth, rtol=0, atol=TRUTH_TOLERANCE
+    )
+    if not starts_here:
+        raise CaseFileError(f"{where}: trajectory file '{file}' does not start at the lengths and truth of the row")
+    for step, (lengths, truth) in enumerate(zip(trajectory.lengths, trajectory.truth, strict=True)):
+        problem = truth_problem(robot, lengths, truth)
+        if problem:
+            raise CaseFileError(f"{where}: trajectory file '{file}' step {step}, robot '{robot.name}': {problem}")
+    return TrackingCase(case.case_id, case.lengths, case.truth, trajectory=trajectory, source=source, digest=digest)

@@ -9,7 +9,17 @@ history. ``params`` is the method's full resolved configuration, the same whethe
 finished or failed.
 ``robot`` and ``scenario`` name the case's robot and the generator of its case (as the suite file
 says; ``-`` when it does not, the report's label of an unrecorded scenario).
-``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``.
+``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``; columns added
+later come at its end (a folder written before them reads back with them empty).
+
+A noisy case's row (:class:`~problem.scenarios.NoisyCase`) also records ``noise_sigma`` and the
+errors of the answer against the noise-free pose, ``nominal_position_error`` and
+``nominal_orientation_error``: next to ``position_error`` (against the equilibrium of the noisy
+lengths) they show how far the noise alone moves the answer. A tracking run (one run = one
+trajectory, :func:`tracking_row`) records the figures of ``cdpr-bench track --json``: ``steps,
+median_step_s, p99_step_s, within_budget`` (the share of steps within ``step_budget_s``) and
+``jumps``, with ``position_error`` and ``orientation_error`` the largest over its steps. These
+columns are empty in the rows of other runs.
 """
 
 from __future__ import annotations
@@ -25,6 +35,7 @@ import numpy as np
 from methods.base import Budget, Method, MethodError, Solution
 from problem import scoring
 from problem.robot import Robot
+from problem.tracking import Path as TrajectoryPath
 
 #: at most this many points of a run's convergence history are kept
 HISTORY_POINTS = 48
@@ -35,7 +46,13 @@ TIMEOUT = "timeout"
 CRASHED = "crashed"
 #: the ``scenario`` of a run whose case file does not name the scenario of its cases
 UNKNOWN_SCENARIO = "-"
+#: the time budget of one tracked step in a suite's tracking run (s): a 1 kHz control loop,
+#: as ``cdpr-bench track --budget-us`` assumes by default
+STEP_BUDGET_S = 1e-3
 
+#: columns filled only in the rows of noisy cases, and only in those of tracking runs
+NOISY_COLUMNS = ("noise_sigma", "nominal_position_error", "nominal_orientation_error")
+TRACKING_COLUMNS = ("steps", "median_step_s", "p99_step_s", "within_budget", "jumps", "step_budget_s")
 RECORD_COLUMNS = (
     "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
     "status", "message", "converged", "success",
@@ -43,6 +60,7 @@ RECORD_COLUMNS = (
     "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
     "iterations", "nfev", "njev", "wall_time", "setup_time",
     "z", "history", "host", "solve_time", "robot", "scenario",
+    *NOISY_COLUMNS, *TRACKING_COLUMNS,
 )
 KEY_COLUMNS = ("case_id", "method", "repeat")
 
@@ -52,7 +70,9 @@ MethodFactory = Callable[..., Method]
 @dataclass(frozen=True)
 class RunSpec:
     """One run: a case, a method (factory + parameters), a repeat index, its seed and budget, and
-    the scenario of the case (UNKNOWN_SCENARIO when its suite does not say)."""
+    the scenario of the case (UNKNOWN_SCENARIO when its suite does not say). A noisy case brings
+    its noise-free pose ``nominal`` (6,) and ``noise_sigma``; a tracking run its ``trajectory``
+    (lengths and truth are then its step 0)."""
 
     case_id: str
     lengths: tuple[float, ...]
@@ -65,6 +85,9 @@ class RunSpec:
     seed: int
     budget: Budget
     scenario: str = UNKNOWN_SCENARIO
+    nominal: tuple[float, ...] | None = None
+    noise_sigma: float | None = None
+    trajectory: TrajectoryPath | None = None
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -102,7 +125,21 @@ def resolved_params(spec: RunSpec) -> dict[str, Any]:
     return dict(spec.params)
 
 
-def _base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
+def base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
+    """The columns every row of ``spec`` has, whatever the run left: its key, budget, robot and case.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    params : dict
+        The method's resolved parameters.
+
+    Returns
+    -------
+    dict
+        Key, parameters (JSON), seed, budget, host, robot, scenario, noise sigma and step budget.
+    """
     return dict(
         case_id=spec.case_id,
         method=spec.method,
@@ -114,6 +151,20 @@ def _base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
         host=socket.gethostname(),
         robot=spec.robot.name,
         scenario=spec.scenario,
+        noise_sigma=spec.noise_sigma,
+        step_budget_s=STEP_BUDGET_S if spec.trajectory is not None else None,
+    )
+
+
+def nominal_errors(spec: RunSpec, z: np.ndarray) -> dict[str, float | None]:
+    """The errors of the answer ``z`` against the noise-free pose of a noisy case (None for another case)."""
+    if spec.nominal is None:
+        return dict(nominal_position_error=None, nominal_orientation_error=None)
+    nominal = np.asarray(spec.nominal)
+    finite = bool(np.all(np.isfinite(z))) and len(z) >= 6
+    return dict(
+        nominal_position_error=scoring.position_error(z, nominal) if finite else math.nan,
+        nominal_orientation_error=scoring.orientation_error(z, nominal) if finite else math.nan,
     )
 
 
@@ -134,7 +185,7 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
     """
     figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths), solution.verdict)
     success = scoring.true_pose_reached(figures["position_error"], figures["orientation_error"], figures["feasible"])
-    return _base_row(spec, solution.params) | figures | dict(
+    return base_row(spec, solution.params) | figures | nominal_errors(spec, solution.z) | dict(
         status=solution.status,
         message=solution.message,
         converged=solution.converged,
@@ -172,7 +223,7 @@ def failure_row(spec: RunSpec, status: str, message: str, wall_time: float) -> d
         The row, with the keys of RECORD_COLUMNS but ``equilibrium``.
     """
     nan = math.nan
-    return _base_row(spec, resolved_params(spec)) | dict(
+    return base_row(spec, resolved_params(spec)) | nominal_errors(spec, np.array([])) | dict(
         status=status, message=message, converged=False, success=False,
         delta=math.inf, length_residual=nan, wrench_residual=nan,
         position_error=nan, orientation_error=nan, tension_error=nan,

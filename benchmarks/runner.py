@@ -15,6 +15,11 @@ entries of the same method, each with its own ``variant`` of parameters: such an
 carry the label ``name[key=value,...]`` in the ``method`` column, so the parameters are part of
 each run's key and every report table shows each setting apart. Plain entries keep the label
 ``name``, as in every results folder written before grids existed.
+
+A case that starts a trajectory (a tracking suite, :class:`benchmarks.casefile.TrackingCase`) is
+one run that tracks every step of it; a suite with such cases runs the local methods (the ones
+that can warm-start, :func:`benchmarks.trajectory.can_track`) by default and refuses a named
+method that cannot track.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from tqdm import tqdm
 
 from methods.base import Budget, Method
 from methods.registry import available_methods, method_class
+from problem.poses import Case
 
 from .environment import environment
 from .equilibrium_labels import NOT_AVAILABLE, prepare_labels, with_equilibrium
@@ -43,6 +49,7 @@ from .records import UNKNOWN_SCENARIO, MethodFactory, RunSpec
 from .seeds import run_seed
 from .storage import ResultsError, RunStore, read_meta, write_meta
 from .suites import MethodBudget, Suite, load_suite
+from .trajectory import can_track
 
 RESULTS_FOLDER = Path("results")
 #: the largest benchmark planned: more runs (e.g. a mistyped --repeats) are refused before any is built
@@ -189,7 +196,8 @@ def method_entries(
     suite
         The suite whose budgets apply.
     methods
-        Registered names or Method classes; None: every registered method.
+        Registered names or Method classes; None: every registered method (for a suite with
+        trajectories, every one that can track them).
     repeats, time_limit
         Override the suite's repeats and time limit of every method.
 
@@ -199,12 +207,20 @@ def method_entries(
         One per method, in the order given.
     """
     check_budget_overrides(repeats, time_limit)
+    tracking = any(tracks(case) for case in suite.cases)
     chosen = list(available_methods()) if methods is None else list(methods)
-    if not chosen:
+    classes = [method_class(method) if isinstance(method, str) else method for method in chosen]
+    if tracking and methods is None:
+        classes = [cls for cls in classes if can_track(cls)]
+    if not classes:
         raise ResultsError("no methods to run")
     entries = []
-    for method in chosen:
-        cls = method_class(method) if isinstance(method, str) else method
+    for cls in classes:
+        if tracking and not can_track(cls):
+            raise ResultsError(
+                f"method '{cls.name}' cannot track the trajectories of suite '{suite.name}': "
+                "tracking warm-starts a local method from the previous answer"
+            )
         budget = suite.budget_for(cls.name)
         if repeats is not None:
             budget = replace(budget, repeats=int(repeats))
@@ -230,6 +246,11 @@ def check_entries(entries: Sequence[MethodEntry]) -> None:
     labels = [e.label for e in entries]
     if len(set(labels)) != len(labels):
         raise ResultsError(f"methods listed more than once: {', '.join(labels)}")
+
+
+def tracks(case: Case) -> bool:
+    """Whether a run of ``case`` tracks a trajectory (the case starts one)."""
+    return getattr(case, "trajectory", None) is not None
 
 
 def count_runs(suite: Suite, entries: Sequence[MethodEntry]) -> int:
@@ -282,11 +303,20 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
             seed=entry.seed(case.case_id, repeat),
             budget=Budget(max_iterations=entry.budget.max_iterations, time_limit=entry.budget.time_limit),
             scenario=suite.scenarios.get(case.case_id, UNKNOWN_SCENARIO),
+            nominal=_nominal(case),
+            noise_sigma=getattr(case, "sigma", None) if _nominal(case) is not None else None,
+            trajectory=getattr(case, "trajectory", None),
         )
         for case in suite.cases
         for entry in entries
         for repeat in range(entry.budget.repeats)
     ]
+
+
+def _nominal(case: Case) -> tuple[float, ...] | None:
+    """The noise-free pose of a noisy case (:class:`problem.scenarios.NoisyCase`), None for another case."""
+    nominal = getattr(case, "nominal", None)
+    return None if nominal is None else tuple(float(v) for v in nominal[:6])
 
 
 def _now() -> str:
@@ -482,12 +512,15 @@ def run_benchmark(
     rows = executor.run(pending)
     try:
         if label_equilibria and pending:  # every case's equilibria, in parallel helper processes (cached per suite)
+            labelled = [case for case in suite.cases if not tracks(case)]  # a tracking run ends elsewhere
             for name, robot in suite.robots().items():
-                prepare_labels(robot, [case for case in suite.cases if suite.robot_of(case.case_id).name == name])
+                mine = [case for case in labelled if suite.robot_of(case.case_id).name == name]
+                if mine:
+                    prepare_labels(robot, mine)
         with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
             for row in rows:
-                if label_equilibria:
-                    case_id = row["case_id"]
+                case_id = row["case_id"]
+                if label_equilibria and not tracks(cases[case_id]):
                     store.append(with_equilibrium(row, suite.robot_of(case_id), cases[case_id]))
                 else:
                     store.append(row | {"equilibrium": NOT_AVAILABLE})

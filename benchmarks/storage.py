@@ -6,7 +6,9 @@ process has written survives it; no fsync per row, which cost ~5 ms a run: only 
 between the write and the kernel's own flush could lose a row). A row that fails to be written
 (full disk) is cut off again, so the rows before it stay intact. Opening a folder for
 ``--resume`` first cuts a line left half-written by a kill, and drops (with a warning) a last
-row that ends in a newline but is damaged, so its run is done again. ``runs.parquet`` is
+row that ends in a newline but is damaged, so its run is done again; a ``runs.csv`` of an older
+version, whose columns are the first ones of :data:`~benchmarks.records.RECORD_COLUMNS`, first
+gets the columns added since, empty in its rows (replaced atomically). ``runs.parquet`` is
 written from the CSV when a benchmark ends (and by :func:`load_runs` whenever it is older than
 the CSV); it and ``meta.json`` are replaced atomically (:func:`benchmarks.atomic.write_atomic`),
 never left half-written.
@@ -211,6 +213,7 @@ class RunStore:
         store = cls(folder)
         if not store.csv_path.is_file():
             raise ResultsError(f"cannot resume: '{store.csv_path}' does not exist")
+        _widen_older_csv(store.csv_path)
         with writing(store.csv_path), open(store.csv_path, "r+b") as handle:
             data = handle.read()
             keep = data.rfind(b"\n") + 1 if data and not data.endswith(b"\n") else len(data)
@@ -286,6 +289,40 @@ class RunStore:
         return write_atomic(path, buffer.getvalue())
 
 
+def _older_header(header: list[str]) -> bool:
+    """Whether a runs.csv header is that of an older version: the first columns of RECORD_COLUMNS."""
+    return 0 < len(header) < len(RECORD_COLUMNS) and tuple(header) == RECORD_COLUMNS[: len(header)]
+
+
+def _widen_older_csv(path: Path) -> None:
+    """Give an older runs.csv the columns added since: the new header, and its whole rows
+    (those with the old field count, before the last newline) widened by empty cells; a damaged
+    row or a half-written last line is kept as it is, for :meth:`RunStore.open` to judge."""
+    data = path.read_bytes()
+    text = data.decode(errors="surrogateescape")
+    header = next(csv.reader([text.split("\n", 1)[0]]), [])
+    if not _older_header(header):
+        return
+    whole = text[: text.rfind("\n") + 1]
+    records = list(_records(whole))
+    ends = [start for start, _ in records[1:]] + [len(whole)]
+    added = [""] * (len(RECORD_COLUMNS) - len(header))
+    lines = [_csv_line(list(RECORD_COLUMNS))]
+    for (start, cells), end in zip(records, ends, strict=True):
+        keep = whole[start:end].encode(errors="surrogateescape")
+        lines.append(_csv_line(cells + added) if len(cells) == len(header) else keep)
+    write_atomic(path, b"".join(lines) + text[len(whole):].encode(errors="surrogateescape"))
+
+
+def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with every column of RECORD_COLUMNS: the ones an older runs.csv lacks added empty."""
+    missing = [column for column in RECORD_COLUMNS if column not in frame.columns]
+    if not missing:
+        return frame
+    empty = pd.DataFrame({column: np.full(len(frame), np.nan) for column in missing}, index=frame.index)
+    return pd.concat([frame, empty], axis=1)
+
+
 def read_csv(path: Path) -> pd.DataFrame:
     """The rows of a runs.csv with stable dtypes.
 
@@ -298,7 +335,8 @@ def read_csv(path: Path) -> pd.DataFrame:
     -------
     pandas.DataFrame
         One row per run; the :data:`TEXT_COLUMNS` as strings (an empty cell as ``""``, a label
-        such as ``n/a`` as itself), empty numeric cells as NaN.
+        such as ``n/a`` as itself), empty numeric cells as NaN; columns that an older runs.csv
+        lacks are added, empty.
 
     Raises
     ------
@@ -307,10 +345,10 @@ def read_csv(path: Path) -> pd.DataFrame:
     """
     numeric = [column for column in RECORD_COLUMNS if column not in TEXT_COLUMNS]
     try:
-        return pd.read_csv(
+        return _with_all_columns(pd.read_csv(
             path, dtype=dict.fromkeys(TEXT_COLUMNS, str), keep_default_na=False,
             na_values={column: ["", "nan"] for column in numeric},
-        )
+        ))
     except (ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
         raise ResultsError(f"'{path}' is damaged: {str(exc).splitlines()[0]}") from None
 
@@ -342,7 +380,7 @@ def load_runs(folder: str | Path) -> pd.DataFrame:
         raise ResultsError(f"'{folder}' is not a results folder: {RUNS_CSV} is missing")
     if not parquet_path.is_file() or parquet_path.stat().st_mtime < csv_path.stat().st_mtime:
         RunStore(folder).write_parquet()
-    return pd.read_parquet(parquet_path)
+    return _with_all_columns(pd.read_parquet(parquet_path))
 
 
 def write_meta(folder: str | Path, meta: dict[str, Any]) -> None:

@@ -14,11 +14,16 @@ previous answer was on the true path (position and orientation errors within the
 tolerances of :mod:`problem.scoring`) and this one solves the equations (Delta below the
 method's tolerance) but lies off it: it moved to another equilibrium branch. Without a true
 path in the file, errors and jumps are unknown (None).
+
+In a suite, a case that starts a trajectory (:class:`benchmarks.casefile.TrackingCase`) makes one
+run track the whole of it (:func:`tracking_row`); the harness times, isolates and records it like
+any other run.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import time
 from collections.abc import Callable
@@ -28,7 +33,8 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from benchmarks.casefile import POSE_COLUMNS
-from methods.base import Budget, Method, MethodError, Progress
+from benchmarks.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
+from methods.base import CONVERGED, FAILED, Budget, Method, MethodError, Progress
 from methods.local import LocalMethod, deterministic_start
 from methods.newton import Newton, NewtonSolver
 from problem import model, scoring
@@ -114,7 +120,7 @@ def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One tracked step: the method's wall time, its errors against the truth, Delta, a jump."""
+    """One tracked step: the method's wall time, its errors against the truth, Delta, a jump, the answer."""
 
     step: int
     t: float
@@ -123,10 +129,16 @@ class StepRecord:
     orientation_error: float | None
     delta: float
     jump: bool | None
+    z: np.ndarray
 
 
 def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
+
+
+def _worst(errors: list[float]) -> float:
+    """The largest error; a step without an answer (NaN) counts as infinitely far."""
+    return float(np.max(np.nan_to_num(np.asarray(errors, dtype=float), nan=math.inf)))
 
 
 def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
@@ -134,14 +146,14 @@ def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
     fraction of steps whose wall time is at most ``budget_s``; errors and jumps are None when
     the trajectory has no truth."""
     times = [r.wall_time for r in records]
-    known = all(r.position_error is not None for r in records)
+    known = bool(records) and all(r.position_error is not None for r in records)
     return {
         "steps": len(records),
         "median_step_s": _percentile(times, 50),
         "p99_step_s": _percentile(times, 99),
         "within_budget": float(np.mean(np.array(times) <= budget_s)) if times else math.nan,
-        "max_position_error": max(r.position_error for r in records) if known and records else None,
-        "max_orientation_error": max(r.orientation_error for r in records) if known and records else None,
+        "max_position_error": _worst([r.position_error for r in records]) if known else None,
+        "max_orientation_error": _worst([r.orientation_error for r in records]) if known else None,
         "jumps": sum(bool(r.jump) for r in records) if known else None,
     }
 
@@ -149,8 +161,14 @@ def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
 Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
 
 
-def _stepper(method: Method, robot: Robot) -> Stepper:
-    """A function (lengths, previous answer) -> (answer, seconds of the method's own work)."""
+def can_track(method: type[Method] | Method) -> bool:
+    """Whether a method (class or instance) can track: a local method refines a given start."""
+    return issubclass(method if isinstance(method, type) else type(method), LocalMethod)
+
+
+def stepper(method: Method, robot: Robot) -> Stepper:
+    """A function (lengths, previous answer) -> (answer, seconds of the method's own work), with
+    the method's one-off setup for ``robot`` done."""
     if isinstance(method, Newton):
         solver = NewtonSolver(robot, method.config["ftol"], method.config["iterations_per_start"])
 
@@ -160,7 +178,7 @@ def _stepper(method: Method, robot: Robot) -> Stepper:
             return found.z, time.perf_counter() - start
 
         return newton_step
-    if not isinstance(method, LocalMethod):
+    if not can_track(method):
         raise MethodError(
             f"method '{method.name}' is not a local method: tracking warm-starts from the previous answer"
         )
@@ -180,9 +198,26 @@ def _stepper(method: Method, robot: Robot) -> Stepper:
     return local_step
 
 
-def track(robot: Robot, path: Path, method: Method) -> list[StepRecord]:
-    """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring)."""
-    step = _stepper(method, robot)
+def track(robot: Robot, path: Path, method: Method, step: Stepper | None = None) -> list[StepRecord]:
+    """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring).
+
+    Parameters
+    ----------
+    robot
+        The robot of the trajectory.
+    path
+        Its lengths per step, and its true path if known.
+    method
+        A local method (:func:`can_track`).
+    step
+        The method's :func:`stepper` for ``robot``, if already made (its setup then is not repeated).
+
+    Returns
+    -------
+    list of StepRecord
+        One per step, in order.
+    """
+    step = step if step is not None else stepper(method, robot)
     previous = path.truth[0] if path.truth is not None else deterministic_start(DKProblem(robot, path.lengths[0]))
     records: list[StepRecord] = []
     on_branch = True
@@ -197,7 +232,7 @@ def track(robot: Robot, path: Path, method: Method) -> list[StepRecord]:
             now_on = position <= scoring.POSITION_TOLERANCE and orientation <= scoring.ORIENTATION_TOLERANCE
             jump = k > 0 and on_branch and not now_on and delta < method.tol
             on_branch = now_on
-        records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump))
+        records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump, z))
         previous = z
     return records
 
@@ -214,3 +249,61 @@ def write_steps(records: list[StepRecord], out: str | FilePath) -> FilePath:
             errors = ("" if v is None else repr(v) for v in (r.position_error, r.orientation_error))
             writer.writerow([r.step, repr(r.t), repr(r.wall_time), *errors, repr(r.delta), jump])
     return out
+
+
+def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
+    """Track ``spec.trajectory`` with ``method`` and return the run's row (keys RECORD_COLUMNS but ``equilibrium``).
+
+    The row holds the figures of :func:`summary` at :data:`~benchmarks.records.STEP_BUDGET_S`
+    per step; ``position_error`` and ``orientation_error`` are the largest over the steps, ``delta``
+    the largest Delta; the residuals, tension error, feasibility and stability are those of the
+    last step's answer against the last true equilibrium. ``converged`` (status ``converged``):
+    every step's Delta is below the method's tolerance (else status ``failed``); ``success``: the
+    largest errors are within the success tolerances and the last answer is feasible, so the
+    method never left the true path. ``wall_time`` adds up the steps' own times, ``setup_time``
+    is the method's one-off setup for the robot.
+
+    Parameters
+    ----------
+    spec
+        A run whose ``trajectory`` has its true path.
+    method
+        A local method, built with the run's parameters.
+
+    Returns
+    -------
+    dict
+        The row.
+    """
+    path = spec.trajectory
+    assert path is not None and path.truth is not None, "a tracking run has a trajectory with its true path"
+    started = time.perf_counter()
+    step = stepper(method, spec.robot)
+    setup_time = time.perf_counter() - started
+    records = track(spec.robot, path, method, step)
+    figures = summary(records, STEP_BUDGET_S)
+    last = records[-1].z
+    scores = scoring.score(spec.robot, last, path.truth[-1], path.lengths[-1])
+    unsolved = sum(not r.delta < method.tol for r in records)
+    position, orientation = figures["max_position_error"], figures["max_orientation_error"]
+    wall = float(sum(r.wall_time for r in records))
+    return base_row(spec, dict(method.config)) | scores | nominal_errors(spec, last) | dict(
+        status=CONVERGED if unsolved == 0 else FAILED,
+        message=f"tracked {len(records)} steps: {unsolved} with Delta >= {method.tol:g}, {figures['jumps']} jump(s)",
+        converged=unsolved == 0,
+        success=scoring.true_pose_reached(position, orientation, bool(scores["feasible"])),
+        delta=max(r.delta for r in records),
+        position_error=position,
+        orientation_error=orientation,
+        iterations=math.nan, nfev=math.nan, njev=math.nan,
+        wall_time=wall,
+        setup_time=setup_time,
+        solve_time=wall,
+        z=json.dumps([float(v) for v in last]),
+        history="[]",
+        steps=figures["steps"],
+        median_step_s=figures["median_step_s"],
+        p99_step_s=figures["p99_step_s"],
+        within_budget=figures["within_budget"],
+        jumps=figures["jumps"],
+    )

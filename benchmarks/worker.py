@@ -3,6 +3,7 @@
 A worker keeps one method instance per (method, parameters) and one robot object per distinct
 robot, so one-off setup (e.g. building an NLP) is paid once per worker and recorded as the
 ``setup_time`` of that worker's first run, as :meth:`methods.base.Method.solve` intends.
+A run of a case that starts a trajectory tracks all of it (:func:`benchmarks.trajectory.tracking_row`).
 Exceptions never escape: they become a row with status ``error``. A worker's BLAS and OpenMP
 pools are capped at THREADS_PER_RUN threads (recorded in meta.json under ``executor``).
 """
@@ -26,6 +27,7 @@ from problem.robot import Robot
 
 from .lifeline import die_with_parent
 from .records import ERROR, RunSpec, failure_row, solution_row
+from .trajectory import tracking_row
 
 _methods: dict[tuple[str, str], Method] = {}
 _robots: dict[bytes, Robot] = {}
@@ -50,6 +52,8 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         # every unpickled spec brings its own robot object; scoring it would rebuild the robot's
         # CasADi model (cached by identity) at every run, ~40 ms, so the shared one is used
         spec = replace(spec, robot=_shared_robot(spec.robot))
+        if spec.trajectory is not None:
+            return tracking_row(spec, _method(spec))
         problem = DKProblem(spec.robot, spec.lengths)
         solution = _method(spec).solve(problem, seed=spec.seed, budget=spec.budget)
         return solution_row(spec, solution)

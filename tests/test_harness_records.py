@@ -1,22 +1,33 @@
 """A run's record: ``converged`` is the method's claim verified by the verdict, ``success`` the
-true pose reached, and ``params`` the resolved configuration whether the run finished or failed."""
+true pose reached, and ``params`` the resolved configuration whether the run finished or failed;
+a noisy case's row adds its errors against the noise-free pose, and a folder of an older version
+(without the columns added since) resumes and reads back with them empty."""
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
+import re
 
 import numpy as np
+import pandas as pd
+import pytest
 
-from benchmarks.records import ERROR, failure_row, solution_row
-from benchmarks.runner import method_entries, plan_runs
+from benchmarks.casefile import CaseFileError, read_suite_cases, write_cases
+from benchmarks.executors.local import LocalExecutor
+from benchmarks.records import ERROR, NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS, failure_row, solution_row
+from benchmarks.runner import method_entries, plan_runs, run_benchmark
+from benchmarks.storage import load_runs
 from benchmarks.suites import load_suite
 from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
 from methods.paper_ga import PaperGA
-from problem import scoring
+from problem import model, scoring
 from problem.dk import DKProblem
+from problem.poses import generate_poses
+from problem.scenarios import NoisyCase, generate_scenario
 from problem.slack import generate_slack_cases
-from tests.toy_methods import Midpoint
+from tests.toy_methods import Midpoint, SecondMidpoint
 
 
 def _spec(method=Midpoint):
@@ -94,3 +105,69 @@ def test_a_claimed_convergence_with_a_pushing_cable_fails_and_says_why(paper):
     solution = method.solve(DKProblem(paper, case.lengths), seed=0)
     assert solution.judged_delta < solution.tolerance and solution.in_bounds
     assert solution.status == FAILED and "negative tension" in solution.message
+
+
+def _rotation_angle(a, b):
+    """The angle of the rotation between two orientations, from the trace of R_a^T R_b."""
+    ra, rb = model.rotation_matrix(np.asarray(a)[3:6]), model.rotation_matrix(np.asarray(b)[3:6])
+    return float(np.arccos(np.clip((np.trace(ra.T @ rb) - 1) / 2, -1, 1)))
+
+
+def test_a_noisy_case_row_records_its_errors_against_the_noise_free_pose(tmp_path, paper):
+    noisy = generate_scenario(paper, "noisy", 2, seed=5)
+    plain = generate_poses(paper, 1, seed=5)
+    path = write_cases([*noisy, *plain], tmp_path / "noisy.csv", paper, "paper")  # a plain row leaves them empty
+    suite = load_suite(str(path))
+    assert [isinstance(c, NoisyCase) for c in suite.cases] == [True, True, False]
+    folder = run_benchmark(suite, method_entries(suite, ["scipy-lsq"]), tmp_path / "out", executor=LocalExecutor(1),
+                           progress=False, label_equilibria=False)
+    runs = pd.read_csv(folder / "runs.csv")  # plain pandas: the new columns are numbers, empty cells NaN
+    assert all(runs[column].dtype == float for column in NOISY_COLUMNS)
+    for case in noisy:
+        row = runs.set_index("case_id").loc[case.case_id]
+        z = np.array(json.loads(row["z"]))
+        assert row["success"] and row["noise_sigma"] == case.sigma
+        assert row["nominal_position_error"] == pytest.approx(np.linalg.norm(z[:3] - case.nominal[:3]), rel=1e-12)
+        assert row["nominal_orientation_error"] == pytest.approx(_rotation_angle(case.nominal, z), abs=1e-9)
+        # the answer is the noisy lengths' equilibrium: the noise alone moved it from the noise-free pose
+        assert row["position_error"] < 1e-6 < row["nominal_position_error"]
+    assert runs.set_index("case_id").loc[plain[0].case_id, list(NOISY_COLUMNS)].isna().all()
+
+
+@pytest.mark.parametrize(
+    "column, text, expected",
+    [("nominal_y", "nan", "column 'nominal_y': 'nan' is not a finite number"),
+     ("noise_sigma", "-0.001", "column 'noise_sigma': -0.001 is not a standard deviation"),
+     ("nominal_psi", "", "column 'nominal_psi': empty (a noisy case fills")],
+)
+def test_bad_noise_free_poses_are_refused_naming_row_and_column(tmp_path, paper, column, text, expected):
+    path = write_cases(generate_scenario(paper, "noisy", 2, seed=5), tmp_path / "noisy.csv", paper, "paper")
+    rows = list(csv.reader(path.read_text().splitlines()))
+    rows[2][rows[0].index(column)] = text
+    path.write_text("\n".join(",".join(row) for row in rows) + "\n")
+    with pytest.raises(CaseFileError, match=re.escape(f"row 2, {expected}")):
+        read_suite_cases(path, paper)
+
+
+def test_an_older_results_folder_resumes_and_reads_back_with_the_new_columns(tmp_path):
+    suite = load_suite("quick")
+    suite = dataclasses.replace(suite, cases=suite.cases[:2])
+    folder = tmp_path / "old"
+    run_benchmark(suite, method_entries(suite, [Midpoint]), folder, executor=LocalExecutor(1), progress=False)
+    # the folder as the version before the noisy and tracking columns wrote it
+    old = len(RECORD_COLUMNS) - len(NOISY_COLUMNS) - len(TRACKING_COLUMNS)
+    with open(folder / "runs.csv", newline="") as handle:
+        rows = [row[:old] for row in csv.reader(handle)]
+    with open(folder / "runs.csv", "w", newline="") as handle:
+        csv.writer(handle).writerows(rows)
+    pd.read_csv(folder / "runs.csv").to_parquet(folder / "runs.parquet", index=False)
+    assert list(load_runs(folder).columns) == list(RECORD_COLUMNS), "an old parquet reads with the new columns"
+    before = load_runs(folder)
+    run_benchmark(suite, method_entries(suite, [Midpoint, SecondMidpoint]), folder, executor=LocalExecutor(1),
+                  resume=True, progress=False)
+    after = load_runs(folder)
+    assert list(after.columns) == list(RECORD_COLUMNS) and len(after) == 4
+    assert sorted(set(after["method"])) == ["toy-midpoint", "toy-midpoint-2"]
+    pd.testing.assert_frame_equal(after.iloc[:2], before, check_dtype=False)  # the old rows, widened, unchanged
+    with open(folder / "runs.csv", newline="") as handle:
+        assert {len(row) for row in csv.reader(handle)} == {len(RECORD_COLUMNS)}

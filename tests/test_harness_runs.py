@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import RECORD_COLUMNS
+from benchmarks.records import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
 from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.seeds import run_seed
@@ -43,7 +43,8 @@ def test_honest_rows_are_complete_and_scored_against_the_truth(broken_run, small
     honest = runs[runs["method"] == "toy-midpoint"].set_index("case_id")
     assert sorted(honest.index) == sorted(c.case_id for c in small_suite.cases)
     assert list(runs.columns) == list(RECORD_COLUMNS)
-    assert honest.drop(columns=["max_iterations"]).notna().all().all()
+    assert honest.drop(columns=["max_iterations", *NOISY_COLUMNS, *TRACKING_COLUMNS]).notna().all().all()
+    assert honest[[*NOISY_COLUMNS, *TRACKING_COLUMNS]].isna().all().all(), "plain cases leave them empty"
     assert (honest["status"] == "max-iterations").all()
     for case in small_suite.cases:
         row = honest.loc[case.case_id]
