@@ -105,37 +105,47 @@ static void evaluate(point *p, const double *q, const double *d, double t, const
    pivoting, or 0 (nothing written) when a pivot is below PIVOT_TOLERANCE times the largest entry
    of J: J is singular or too ill-conditioned for this solve to be trusted. The columns are taken
    tensions first: the length rows have zeros there, so the tension columns are eliminated
-   within the 6 balance rows, and only the last 6 unknowns (the step in q) are substituted back. */
+   within the 6 balance rows, and only the last 6 unknowns (the step in q) are substituted back.
+   The loops have compile-time bounds and are unrolled; rows are swapped by pointer; the largest
+   entry is found by one running maximum per row (a single chain of 100 maxima was a third of the
+   solve); -r rides along as column NZ. Every row sees the same operations as in textbook order,
+   so the step has the same bits. */
+#define UNROLL _Pragma("GCC unroll 16")
 static int lu_step(double *step, const double *jacobian, const double *r) {{
-    double a[NZ][NZ], b[NZ], x[6], largest = 0.0;
-    for (int c = 0; c < NZ; ++c) {{ /* column-major J, taken columns f then q */
+    double a[NZ][NZ + 1], row_largest[NZ] = {{0.0}}, largest = 0.0, x[6], *row[NZ];
+    UNROLL for (int c = 0; c < NZ; ++c) {{ /* column-major J, taken columns f then q */
         const double *column = jacobian + (c < NC ? 6 + c : c - NC) * NZ;
-        for (int i = 0; i < NZ; ++i) {{
+        UNROLL for (int i = 0; i < NZ; ++i) {{
+            double size = fabs(column[i]);
             a[i][c] = column[i];
-            if (fabs(column[i]) > largest) largest = fabs(column[i]);
+            row_largest[i] = size > row_largest[i] ? size : row_largest[i];
         }}
     }}
-    for (int i = 0; i < NZ; ++i) b[i] = -r[i];
-    for (int k = 0; k < NZ; ++k) {{
+    UNROLL for (int i = 0; i < NZ; ++i) {{
+        largest = row_largest[i] > largest ? row_largest[i] : largest;
+        a[i][NZ] = -r[i];
+        row[i] = a[i];
+    }}
+    UNROLL for (int k = 0; k < NZ; ++k) {{
         int pivot = k;
-        for (int i = k + 1; i < NZ; ++i)
-            if (fabs(a[i][k]) > fabs(a[pivot][k])) pivot = i;
-        if (!(fabs(a[pivot][k]) > PIVOT_TOLERANCE * largest)) return 0; /* also refuses NaN */
-        if (pivot != k) {{
-            for (int j = k; j < NZ; ++j) {{ double s = a[k][j]; a[k][j] = a[pivot][j]; a[pivot][j] = s; }}
-            double s = b[k]; b[k] = b[pivot]; b[pivot] = s;
-        }}
-        for (int i = k + 1; i < NZ; ++i) {{
-            if (a[i][k] == 0.0) continue; /* the length rows in the tension columns */
-            double m = a[i][k] / a[k][k];
-            for (int j = k + 1; j < NZ; ++j) a[i][j] -= m * a[k][j];
-            b[i] -= m * b[k];
+        double size = fabs(row[k][k]);
+        UNROLL for (int i = k + 1; i < NZ; ++i)
+            if (fabs(row[i][k]) > size) {{ size = fabs(row[i][k]); pivot = i; }}
+        if (!(size > PIVOT_TOLERANCE * largest)) return 0; /* also refuses NaN */
+        double *top = row[pivot];
+        row[pivot] = row[k];
+        row[k] = top;
+        UNROLL for (int i = k + 1; i < NZ; ++i) {{
+            double *below = row[i];
+            if (below[k] == 0.0) continue; /* the length rows in the tension columns */
+            double m = below[k] / top[k];
+            UNROLL for (int j = k + 1; j <= NZ; ++j) below[j] -= m * top[j];
         }}
     }}
-    for (int i = NZ - 1; i >= NC; --i) {{
-        double s = b[i];
-        for (int j = i + 1; j < NZ; ++j) s -= a[i][j] * x[j - NC];
-        x[i - NC] = s / a[i][i];
+    UNROLL for (int i = NZ - 1; i >= NC; --i) {{
+        double s = row[i][NZ];
+        UNROLL for (int j = i + 1; j < NZ; ++j) s -= row[i][j] * x[j - NC];
+        x[i - NC] = s / row[i][i];
     }}
     memcpy(step, x, sizeof x);
     return 1;
