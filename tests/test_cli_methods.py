@@ -177,6 +177,20 @@ for cls in available_methods().values():
     print(cls.describe())
 """
 LSQ_SUMMARY = "scipy.optimize.least_squares with the analytic Jacobian"
+#: modification time given to the project copy's files (ns): long settled, so that any listing
+#: built from them is cached, whatever is being edited in the working tree meanwhile
+SETTLED = 1_700_000_000 * 10**9
+
+
+@pytest.fixture
+def project(tmp_path):
+    """A copy of the project's packages, where listings run (cwd) and sources can be edited."""
+    copy = tmp_path / "project"
+    for package in ("benchmarks", "methods", "problem"):
+        shutil.copytree(REPO / package, copy / package, ignore=shutil.ignore_patterns("__pycache__"))
+    for file in copy.rglob("*"):
+        os.utime(file, ns=(SETTLED, SETTLED))
+    return copy
 
 
 @pytest.fixture
@@ -187,13 +201,13 @@ def listing_env(tmp_path):
     return env
 
 
-def registry_listing(env: dict, *method_files: Path, cwd: Path = REPO) -> bytes:
+def registry_listing(env: dict, cwd: Path, *method_files: Path) -> bytes:
     done = subprocess.run([sys.executable, "-c", REGISTRY_LISTING, *map(str, method_files)],
                           cwd=cwd, env=env, capture_output=True, timeout=120, check=True)
     return done.stdout
 
 
-def listing(env: dict, *args: str, cwd: Path = REPO) -> tuple[subprocess.CompletedProcess, bool]:
+def listing(env: dict, cwd: Path, *args: str) -> tuple[subprocess.CompletedProcess, bool]:
     """``cdpr-bench methods ARGS`` as a new process, and whether it imported numpy (built the
     list, rather than read it from the cache)."""
     done = subprocess.run([sys.executable, "-X", "importtime", "-m", "benchmarks.cli", "methods", *args],
@@ -212,62 +226,59 @@ def edit_keeping_mtime(path: Path, old: str, new: str) -> None:
     os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
 
 
-def test_the_cached_listing_is_the_registrys_byte_for_byte(listing_env, tmp_path):
-    built, built_imports = listing(listing_env)
-    cached, cached_imports = listing(listing_env)
+def test_the_cached_listing_is_the_registrys_byte_for_byte(listing_env, project, tmp_path):
+    built, built_imports = listing(listing_env, project)
+    cached, cached_imports = listing(listing_env, project)
     assert built.returncode == cached.returncode == 0
     assert built_imports and not cached_imports  # the second one read the cache
-    assert built.stdout == cached.stdout == registry_listing(listing_env)
+    assert built.stdout == cached.stdout == registry_listing(listing_env, project)
     folder = tmp_path / "cache" / "listing"
     assert os.stat(folder).st_mode & 0o777 == 0o700
     assert {os.stat(f).st_mode & 0o777 for f in folder.iterdir()} == {0o600}
 
 
-def test_an_edited_method_module_is_listed_at_once(listing_env, tmp_path):
-    project = tmp_path / "project"
-    for package in ("benchmarks", "methods", "problem"):
-        shutil.copytree(REPO / package, project / package, ignore=shutil.ignore_patterns("__pycache__"))
-    listing(listing_env, cwd=project)
-    assert not listing(listing_env, cwd=project)[1]
+def test_an_edited_method_module_is_listed_at_once(listing_env, project):
+    listing(listing_env, project)
+    assert not listing(listing_env, project)[1]
     edit_keeping_mtime(project / "methods" / "scipy_lsq.py", LSQ_SUMMARY, "EDITED least_squares")
-    edited, imports = listing(listing_env, cwd=project)
+    edited, imports = listing(listing_env, project)
     assert imports and b"EDITED least_squares" in edited.stdout and LSQ_SUMMARY.encode() not in edited.stdout
-    assert edited.stdout == registry_listing(listing_env, cwd=project)
-    again, imports = listing(listing_env, cwd=project)
+    assert edited.stdout == registry_listing(listing_env, project)
+    again, imports = listing(listing_env, project)
     assert not imports and again.stdout == edited.stdout
 
 
-def test_method_files_are_listed_and_their_edits_seen(listing_env, tmp_path):
-    example = REPO / "methods" / "external" / "python_lm.toml"
+def test_method_files_are_listed_and_their_edits_seen(listing_env, project, tmp_path):
+    example = project / "methods" / "external" / "python_lm.toml"
     given = tmp_path / "lm.toml"
     shutil.copy2(example, given)
-    first, _ = listing(listing_env, "--method-file", str(given))
-    hit, imports = listing(listing_env, "--method-file", str(given))
-    assert not imports and hit.stdout == first.stdout == registry_listing(listing_env, given)
+    first, _ = listing(listing_env, project, "--method-file", str(given))
+    hit, imports = listing(listing_env, project, "--method-file", str(given))
+    assert not imports and hit.stdout == first.stdout == registry_listing(listing_env, project, given)
     assert any(line.split()[0] == b"python-lm" for line in hit.stdout.splitlines())
     edit_keeping_mtime(given, 'summary = "', 'summary = "EDITED ')
-    edited, imports = listing(listing_env, "--method-file", str(given))
+    edited, imports = listing(listing_env, project, "--method-file", str(given))
     assert imports and b"EDITED Levenberg" in edited.stdout
 
     folder = tmp_path / "more"
     folder.mkdir()
     shutil.copy2(example, folder / "a.toml")
     env = {**listing_env, "CDPR_BENCH_METHODS_PATH": str(folder)}
-    listing(env)
-    assert not listing(env)[1]
+    listing(env, project)
+    assert not listing(env, project)[1]
     (folder / "b.toml").write_text(example.read_text().replace('name = "python-lm"', 'name = "python-lm-2"'))
-    added, imports = listing(env)
-    assert imports and added.stdout == registry_listing(env)
+    added, imports = listing(env, project)
+    assert imports and added.stdout == registry_listing(env, project)
     assert {b"python-lm", b"python-lm-2"} <= {line.split()[0] for line in added.stdout.splitlines()}
     shutil.rmtree(folder)
-    gone, _ = listing(env)
+    gone, _ = listing(env, project)
     refusal = [line for line in gone.stderr.splitlines() if not line.startswith(b"import time:")]
     assert gone.returncode == 2 and len(refusal) == 1 and b"is not a folder" in refusal[0]
 
 
-def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, tmp_path):
-    truth = registry_listing(listing_env)
-    listing(listing_env)
+def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, project, tmp_path):
+    truth = registry_listing(listing_env, project)
+    listing(listing_env, project)
     (entry,) = (tmp_path / "cache" / "listing").glob("*.json")
 
     def rewritten(**changes):
@@ -283,22 +294,23 @@ def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, tmp_path):
     }
     for name, damage in damages.items():
         damage()
-        done, imports = listing(listing_env)
+        done, imports = listing(listing_env, project)
         assert imports and done.stdout == truth, name
-    done, imports = listing(listing_env)
+    done, imports = listing(listing_env, project)
     assert not imports and done.stdout == truth
 
 
-def test_a_package_installed_later_with_an_entry_point_is_listed(listing_env, tmp_path):
+def test_a_package_installed_later_with_an_entry_point_is_listed(listing_env, project, tmp_path):
+    """A distribution appears on the path (its entry point names a test method of tests/)."""
     site = tmp_path / "site"
     site.mkdir()
     env = {**listing_env, "PYTHONPATH": os.pathsep.join([str(site), str(REPO)])}
-    listing(env)
-    assert not listing(env)[1]
+    listing(env, project)
+    assert not listing(env, project)[1]
     dist = site / "toy_plugin-1.0.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-plugin\nVersion: 1.0\n")
     (dist / "entry_points.txt").write_text("[cdpr_bench.methods]\ntoy-midpoint = tests.toy_methods:Midpoint\n")
-    installed, imports = listing(env)
-    assert imports and installed.stdout == registry_listing(env)
+    installed, imports = listing(env, project)
+    assert imports and installed.stdout == registry_listing(env, project)
     assert b"toy-midpoint" in {line.split()[0] for line in installed.stdout.splitlines()}

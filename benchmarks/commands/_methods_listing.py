@@ -1,6 +1,6 @@
 """The text ``cdpr-bench methods`` prints, kept in the cache folder so that a repeated listing
 imports no method (building it imports every method module, hence numpy, CasADi and most of the
-project: about twice numpy's own import time).
+project; docs/performance.md has the times).
 
 The cached text is printed only when a SHA-256 digest of everything it was built from, computed
 anew without importing numpy or any method, equals the digest stored with it:
@@ -44,8 +44,8 @@ FORMAT = 1
 #: the variable :mod:`methods.method_files` reads (named here so that the key imports no method)
 METHODS_PATH_VARIABLE = "CDPR_BENCH_METHODS_PATH"
 PACKAGES = ("benchmarks", "methods", "problem")
-#: a module file changed less than this before the list was built may have been read in either
-#: version, so that list is not stored (ns)
+#: a list is not stored when a file it was built from changed later than this before the build
+#: began (ns): the build may have read either version of it
 SETTLED_NS = 1_000_000_000
 ENTRY_KEYS = {"format", "context", "sources", "digest", "listing"}
 

@@ -2,8 +2,11 @@
 against ``python3 -c "import numpy"`` on the same machine (targets: ``--help`` and ``methods``
 at most 1.5x, ``solve --method newton`` with its compiled kernel cached at most 4x).
 
-Each command runs once unmeasured (file cache, newton's kernel cache), then REPEATS times; the
-figure is the median wall time. Print the table with::
+Each command runs once unmeasured (file cache, newton's kernel cache, the methods listing
+cache), then REPEATS times; the figure is the median wall time. ``methods`` is measured twice:
+warm (its listing cached, the common case) and cold (every run with an empty cache folder of its
+own, so the listing is built by importing every method and stored, as after a change to one).
+Print the table with::
 
     python3 -m benchmarks.perf.bench_startup
 
@@ -17,6 +20,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -25,48 +29,57 @@ import pytest
 REPEATS = 7
 PAPER_LENGTHS = ("2.3523", "3.4806", "2.9890", "1.6611")
 BASELINE = ("numpy import", [sys.executable, "-c", "import numpy"])
-#: (label, arguments of cdpr-bench, the largest ratio to the baseline that is the target)
+#: (label, arguments of cdpr-bench, the largest ratio to the baseline that is the target (None:
+#: no target), whether every run gets an empty cache folder of its own)
 COMMANDS = (
-    ("cdpr-bench --help", ["--help"], 1.5),
-    ("cdpr-bench methods", ["methods"], 1.5),
-    ("cdpr-bench solve --method newton", ["solve", "--lengths", *PAPER_LENGTHS, "--method", "newton", "--json"], 4.0),
+    ("cdpr-bench --help", ["--help"], 1.5, False),
+    ("cdpr-bench methods (warm)", ["methods"], 1.5, False),
+    ("cdpr-bench methods (cold)", ["methods"], None, True),
+    ("cdpr-bench solve --method newton", ["solve", "--lengths", *PAPER_LENGTHS, "--method", "newton", "--json"], 4.0,
+     False),
 )
 
 
 def _program() -> list[str]:
-    """The installed console script, else the module (same code, same imports)."""
+    """The installed console script when it runs, else the module (same code, same imports)."""
     script = shutil.which("cdpr-bench")
-    return [script] if script else [sys.executable, "-m", "benchmarks.cli"]
+    if script and subprocess.run([script, "--help"], capture_output=True, check=False).returncode == 0:
+        return [script]
+    return [sys.executable, "-m", "benchmarks.cli"]
 
 
-def wall_time(argv: list[str], repeats: int = REPEATS) -> float:
-    """Median wall time (s) of ``argv`` as a new process, after one unmeasured run."""
+def wall_time(argv: list[str], repeats: int = REPEATS, cold: bool = False) -> float:
+    """Median wall time (s) of ``argv`` as a new process, after one unmeasured run; ``cold``: each
+    run with an empty cache folder (``CDPR_BENCH_CACHE``), made and removed outside the timing."""
     times = []
     for attempt in range(repeats + 1):
-        start = time.perf_counter()
-        subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
-        if attempt:
-            times.append(time.perf_counter() - start)
+        with tempfile.TemporaryDirectory(prefix="cdpr-bench-cold-") as empty:
+            env = {**os.environ, "CDPR_BENCH_CACHE": empty} if cold else None
+            start = time.perf_counter()
+            subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True, env=env)
+            if attempt:
+                times.append(time.perf_counter() - start)
     return statistics.median(times)
 
 
-def measure(repeats: int = REPEATS) -> list[tuple[str, float, float, float]]:
-    """(label, median wall time s, ratio to the numpy import, target ratio) of every command,
-    the baseline first."""
+def measure(repeats: int = REPEATS) -> list[tuple[str, float, float, float | None]]:
+    """(label, median wall time s, ratio to the numpy import, target ratio or None) of every
+    command, the baseline first."""
     base = wall_time(BASELINE[1], repeats)
-    rows = [(BASELINE[0], base, 1.0, 1.0)]
-    for label, args, target in COMMANDS:
-        seconds = wall_time([*_program(), *args], repeats)
+    rows: list[tuple[str, float, float, float | None]] = [(BASELINE[0], base, 1.0, None)]
+    program = _program()
+    for label, args, target, cold in COMMANDS:
+        seconds = wall_time([*program, *args], repeats, cold)
         rows.append((label, seconds, seconds / base, target))
     return rows
 
 
-def lines(rows: list[tuple[str, float, float, float]]) -> list[str]:
-    """The table of :func:`measure` as text, with the machine's load."""
+def lines(rows: list[tuple[str, float, float, float | None]]) -> list[str]:
+    """The table of :func:`measure` as text, with the program measured and the machine's load."""
     load = ", ".join(f"{v:.2f}" for v in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
-    out = [f"start-up (median of {REPEATS} runs; load average {load})"]
+    out = [f"start-up of {' '.join(_program())} (median of {REPEATS} runs; load average {load})"]
     for label, seconds, ratio, target in rows:
-        verdict = "" if label == BASELINE[0] else f"  target <= {target:g}x: {'met' if ratio <= target else 'MISSED'}"
+        verdict = "" if target is None else f"  target <= {target:g}x: {'met' if ratio <= target else 'MISSED'}"
         out.append(f"  {label:<36} {seconds * 1e3:7.0f} ms  {ratio:5.2f}x{verdict}")
     return out
 
