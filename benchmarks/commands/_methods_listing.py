@@ -146,7 +146,9 @@ def _digest(context: dict[str, Any], sources: list[str]) -> str | None:
 
 
 def _installed() -> Iterator[bytes]:
-    """Name and entry points of every distribution installed on ``sys.path``."""
+    """Name (with the version), time of installation (the folder's modification time: a
+    reinstalled distribution has a new folder) and entry points of every distribution installed
+    on ``sys.path``."""
     for entry in _search_path():
         try:
             names = sorted(os.listdir(entry))
@@ -154,11 +156,12 @@ def _installed() -> Iterator[bytes]:
             continue
         for name in names:
             if name.endswith((".dist-info", ".egg-info")):
+                folder = Path(entry, name)
                 try:
-                    points = Path(entry, name, "entry_points.txt").read_bytes()
+                    points = (folder / "entry_points.txt").read_bytes()
                 except OSError:  # a distribution without entry points
                     points = b""
-                yield f"{entry}/{name}\0".encode() + points
+                yield f"{folder}\0{folder.stat().st_mtime_ns}\0".encode() + points
 
 
 def _method_files(context: dict[str, Any]) -> list[str]:
@@ -172,7 +175,8 @@ def _method_files(context: dict[str, Any]) -> list[str]:
 
 
 def _loaded_sources() -> list[str]:
-    """The files of the loaded modules that are neither the standard library nor installed."""
+    """The files of the loaded modules, but those of the standard library and of installed
+    distributions other than this project (whose modules count wherever they are installed)."""
     import site
     import sysconfig
 
@@ -180,9 +184,14 @@ def _loaded_sources() -> list[str]:
     installed = {paths[key] for key in ("stdlib", "platstdlib", "purelib", "platlib")}
     installed |= {site.getusersitepackages(), *site.getsitepackages()}
     prefixes = tuple(os.path.join(os.path.realpath(p), "") for p in installed)
-    loaded = (getattr(module, "__file__", None) for module in list(sys.modules.values()))
-    files = {os.path.realpath(file) for file in loaded if isinstance(file, str)}
-    return sorted(file for file in files if not file.startswith(prefixes))
+    files = set()
+    for name, module in list(sys.modules.items()):
+        file = getattr(module, "__file__", None)
+        if isinstance(file, str):
+            file = os.path.realpath(file)
+            if name.partition(".")[0] in PACKAGES or not file.startswith(prefixes):
+                files.add(file)
+    return sorted(files)
 
 
 def _cached(path: Path, context: dict[str, Any]) -> str | None:

@@ -3,9 +3,10 @@ against ``python3 -c "import numpy"`` on the same machine (targets: ``--help`` a
 at most 1.5x, ``solve --method newton`` with its compiled kernel cached at most 4x).
 
 Each command runs once unmeasured (file cache, newton's kernel cache, the methods listing
-cache), then REPEATS times; the figure is the median wall time. ``methods`` is measured twice:
-warm (its listing cached, the common case) and cold (every run with an empty cache folder of its
-own, so the listing is built by importing every method and stored, as after a change to one).
+cache), then REPEATS times, the commands taking turns; the figure is the median wall time.
+``methods`` is measured twice: warm (its listing cached, the common case) and cold (every run
+with an empty cache folder of its own, so the listing is built by importing every method and
+stored, as after a change to one).
 Print the table with::
 
     python3 -m benchmarks.perf.bench_startup
@@ -48,30 +49,33 @@ def _program() -> list[str]:
     return [sys.executable, "-m", "benchmarks.cli"]
 
 
-def wall_time(argv: list[str], repeats: int = REPEATS, cold: bool = False) -> float:
-    """Median wall time (s) of ``argv`` as a new process, after one unmeasured run; ``cold``: each
-    run with an empty cache folder (``CDPR_BENCH_CACHE``), made and removed outside the timing."""
-    times = []
-    for attempt in range(repeats + 1):
-        with tempfile.TemporaryDirectory(prefix="cdpr-bench-cold-") as empty:
-            env = {**os.environ, "CDPR_BENCH_CACHE": empty} if cold else None
-            start = time.perf_counter()
-            subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True, env=env)
-            if attempt:
-                times.append(time.perf_counter() - start)
-    return statistics.median(times)
+def wall_time(argv: list[str], cold: bool = False) -> float:
+    """Wall time (s) of ``argv`` as a new process; ``cold``: with an empty cache folder
+    (``CDPR_BENCH_CACHE``), made and removed outside the timing."""
+    with tempfile.TemporaryDirectory(prefix="cdpr-bench-cold-") as empty:
+        env = {**os.environ, "CDPR_BENCH_CACHE": empty} if cold else None
+        start = time.perf_counter()
+        subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True, env=env)
+        return time.perf_counter() - start
 
 
 def measure(repeats: int = REPEATS) -> list[tuple[str, float, float, float | None]]:
     """(label, median wall time s, ratio to the numpy import, target ratio or None) of every
-    command, the baseline first."""
-    base = wall_time(BASELINE[1], repeats)
-    rows: list[tuple[str, float, float, float | None]] = [(BASELINE[0], base, 1.0, None)]
+    command, the baseline first. The commands take turns (one run of each, REPEATS + 1 rounds,
+    the first unmeasured), so that a change of the machine's load meets all of them alike."""
     program = _program()
-    for label, args, target, cold in COMMANDS:
-        seconds = wall_time([*program, *args], repeats, cold)
-        rows.append((label, seconds, seconds / base, target))
-    return rows
+    runs = [(BASELINE[0], BASELINE[1], None, False)] + [
+        (label, [*program, *args], target, cold) for label, args, target, cold in COMMANDS
+    ]
+    times: dict[str, list[float]] = {label: [] for label, *_ in runs}
+    for attempt in range(repeats + 1):
+        for label, argv, _, cold in runs:
+            seconds = wall_time(argv, cold)
+            if attempt:
+                times[label].append(seconds)
+    base = statistics.median(times[BASELINE[0]])
+    return [(label, statistics.median(times[label]), statistics.median(times[label]) / base, target)
+            for label, _, target, _ in runs]
 
 
 def lines(rows: list[tuple[str, float, float, float | None]]) -> list[str]:
