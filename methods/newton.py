@@ -218,8 +218,8 @@ class NewtonSolver:
         self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
         self.loop: Loop | None = load_loop(robot, lambda: loop_functions(robot), MIN_STEP) if one_call else None
         self._size, self._cache = robot.n_unknowns, 0 if self.loop is None else self.loop.cache_size
-        self._bind_block(np.zeros(self._head() + 6))
         self._solve_c = None if self.loop is None else self.loop.solve
+        self._bind_block(np.zeros(self._head() + 6))
 
     @functools.cached_property
     def kernel(self) -> Kernel:
@@ -248,6 +248,10 @@ class NewtonSolver:
     def solve(self, lengths: np.ndarray, starts: np.ndarray) -> Descent:
         """Try the poses ``starts`` (rows of at least 6 entries; tensions are ignored) in order
         until one reaches an admissible root; return that, or the best failed descent."""
+        if self._door is not None:
+            found = self._door(lengths, starts, self.ftol, self.iterations_per_start)
+            if found is not None:
+                return found
         lengths = np.asarray(lengths, dtype=float)
         self._check(lengths)
         if self.loop is None:
@@ -259,6 +263,10 @@ class NewtonSolver:
         if self.loop is None:
             return self.descend_reference(start, lengths, max_iterations)
         cap = self.iterations_per_start if max_iterations is None else min(max_iterations, self.iterations_per_start)
+        if self._door is not None:
+            found = self._door(lengths, start, self.ftol, cap)
+            if found is not None:
+                return found
         return self._one_call(lengths, np.asarray(start, dtype=float), cap)
 
     def _one_call(self, lengths: np.ndarray, starts: np.ndarray, cap: int) -> Descent:
@@ -302,6 +310,10 @@ class NewtonSolver:
         self._starts = block[self._head() :].reshape(-1, 6)
         self._first_start = self._starts[0]
         self._address = ctypes.c_void_p(block.ctypes.data)
+        # the library's Python door on this block, where it was built with Python.h: it reads the
+        # caller's float64 arrays in place and makes the Descent in C (None: only the ctypes call)
+        state = (block.ctypes.data, Descent, self._z.copy, block)
+        self._door = None if self.loop is None else self.loop.python_solve(state)
 
     def solve_many(self, lengths: np.ndarray, starts: np.ndarray) -> Batch:
         """:meth:`solve` for every row of ``lengths``, in one call of compiled C.

@@ -34,7 +34,7 @@ from typing import Callable, NamedTuple
 import casadi as ca
 import numpy as np
 
-from problem.compiled import c_name, compile_program, generate_source
+from problem.compiled import PYTHON_MACRO, c_name, compile_program, generate_source
 from problem.robot import Robot
 
 #: first-order branch test of tracking: a step left the branch when its pose change differs from
@@ -305,6 +305,86 @@ int cdpr_track(long long steps, const double *lengths, const double *start, doub
 }}
 """
 
+#: the Python door of cdpr_solve, compiled where Python.h is installed (problem.compiled.python_flags):
+#: a builtin function that takes the caller's arrays as they are and returns the Descent itself, so a
+#: solve costs one Python call instead of a ctypes call and the numpy copies around it
+PYTHON_SOURCE = r"""
+#ifdef CDPR_PYTHON
+/* ---- the Python door: solve(lengths, starts, ftol, cap) as a builtin function ---- */
+
+/* a C-contiguous float64 view of obj (1 or 2 dimensions), or 0 with no error set: the caller's
+   Python path then converts the input, or refuses it with the right error */
+static int doubles(Py_buffer *view, PyObject *obj) {{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {{
+        PyErr_Clear();
+        return 0;
+    }}
+    if (view->itemsize == 8 && view->format && strcmp(view->format, "d") == 0 && (view->ndim == 1 || view->ndim == 2))
+        return 1;
+    PyBuffer_Release(view);
+    return 0;
+}}
+
+/* self = (address of the solver's block, the Descent class, a callable returning a copy of the
+   block's z, the block). The starts are read where they are (a pose, or rows of poses with their
+   tensions after them); the result and the QR cache are the block's, as in cdpr_solve. Returns the
+   Descent, or None when lengths or starts are not float64 arrays of the right shapes. */
+static PyObject *python_solve(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {{
+    if (nargs != 4) {{
+        PyErr_SetString(PyExc_TypeError, "solve(lengths, starts, ftol, cap) takes 4 arguments");
+        return NULL;
+    }}
+    double *block = PyLong_AsVoidPtr(PyTuple_GET_ITEM(self, 0));
+    double ftol = PyFloat_AsDouble(args[2]), cap = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred()) return NULL;
+    Py_buffer lengths, starts;
+    if (!doubles(&lengths, args[0])) Py_RETURN_NONE;
+    if (!doubles(&starts, args[1])) {{
+        PyBuffer_Release(&lengths);
+        Py_RETURN_NONE;
+    }}
+    long long count = starts.ndim == 1 ? 1 : (long long)starts.shape[0], stride = starts.shape[starts.ndim - 1];
+    int fits = lengths.ndim == 1 && lengths.shape[0] == NC && count > 0 && stride >= 6;
+    double *out = block + 3 + NC, *cache = out + NZ + {fields};
+    if (fits) {{
+        Py_BEGIN_ALLOW_THREADS
+        solve(out, lengths.buf, starts.buf, count, stride, ftol, (long long)cap, cache);
+        Py_END_ALLOW_THREADS
+    }}
+    PyBuffer_Release(&lengths);
+    PyBuffer_Release(&starts);
+    if (!fits) Py_RETURN_NONE;
+    const double *counts = out + NZ; /* delta, iterations, calls, root, starts tried, QR steps */
+    PyObject *fields[7] = {{
+        PyObject_CallNoArgs(PyTuple_GET_ITEM(self, 2)), PyFloat_FromDouble(counts[0]),
+        PyLong_FromLongLong((long long)counts[1]), PyLong_FromLongLong((long long)counts[2]),
+        PyBool_FromLong(counts[3] > 0), PyLong_FromLongLong((long long)counts[4]),
+        PyLong_FromLongLong((long long)counts[5]),
+    }};
+    PyObject *found = NULL;
+    int complete = 1;
+    for (int i = 0; i < 7; ++i) complete = complete && fields[i] != NULL;
+    if (complete) found = PyObject_Vectorcall(PyTuple_GET_ITEM(self, 1), fields, 7, NULL);
+    for (int i = 0; i < 7; ++i) Py_XDECREF(fields[i]);
+    return found;
+}}
+
+static PyMethodDef python_solve_definition = {{
+    "solve", (PyCFunction)(void (*)(void))python_solve, METH_FASTCALL,
+    "solve(lengths, starts, ftol, cap) -> Descent, or None for inputs the Python path must convert",
+}};
+
+/* the builtin function solve bound to state (a tuple, see python_solve); a new reference */
+PyObject *cdpr_python_solve(PyObject *state) {{
+    if (!PyTuple_Check(state) || PyTuple_GET_SIZE(state) != 4 || !PyLong_Check(PyTuple_GET_ITEM(state, 0))) {{
+        PyErr_SetString(PyExc_TypeError, "state must be (address, Descent, copy of z, block)");
+        return NULL;
+    }}
+    return PyCFunction_New(&python_solve_definition, state);
+}}
+#endif
+"""
+
 
 def program_source(functions: Functions, n_cables: int, min_step: float) -> str:
     """The C source of the one-call solver: CasADi's code of the point, Jacobian and QR
@@ -323,7 +403,9 @@ def program_source(functions: Functions, n_cables: int, min_step: float) -> str:
         branch_floor=repr(BRANCH_FLOOR),
         fields=RESULT_FIELDS,
     )
-    return generate_source(*functions) + loop
+    # Python.h comes before any other header, as its documentation asks
+    header = f"#ifdef {PYTHON_MACRO}\n#define PY_SSIZE_T_CLEAN\n#include <Python.h>\n#endif\n"
+    return header + generate_source(*functions) + loop + PYTHON_SOURCE.format(fields=RESULT_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -356,6 +438,17 @@ class Loop:
     def track(self):
         return self.library.cdpr_track
 
+    def python_solve(self, state: tuple) -> Callable | None:
+        """The Python door of cdpr_solve bound to ``state`` = (address of a solver's block, the
+        Descent class, a callable copying the block's z, the block), or None when the library
+        was built without Python.h. ``door(lengths, starts, ftol, cap)`` returns the Descent, or
+        None for inputs that are not float64 arrays of the right shapes."""
+        try:
+            factory = ctypes.PYFUNCTYPE(ctypes.py_object, ctypes.py_object)(("cdpr_python_solve", self.library))
+        except AttributeError:
+            return None
+        return factory(state)
+
     @property
     def cache_size(self) -> int:
         """Doubles of the QR cache in cdpr_solve's block."""
@@ -374,7 +467,7 @@ def load_loop(robot: Robot, build: Callable[[], Functions], min_step: float) -> 
     if key not in _loops:
         source = program_source(build(), robot.n_cables, min_step)
         purpose = f"newton on '{robot.name}' keeps its Python loop around the step kernel (slower)"
-        library = compile_program(c_name("newton_loop", robot.name), source, purpose)
+        library = compile_program(c_name("newton_loop", robot.name), source, purpose, python=True)
         _loops[key] = None if library is None else Loop(library)
     return _loops[key]
 

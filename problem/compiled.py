@@ -40,6 +40,7 @@ import re
 import shutil
 import stat
 import subprocess
+import sysconfig
 import tempfile
 import threading
 import warnings
@@ -62,6 +63,20 @@ COMPILER_ENV = "CC"
 #: nothing measurable to this scalar code, a shared cache may serve other CPUs, and it would let
 #: the compiler fuse multiply-adds, which rounds differently from the answers the tests pin.
 COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition")
+#: defined when a program is compiled against this Python's C API (:func:`python_flags`)
+PYTHON_MACRO = "CDPR_PYTHON"
+
+
+def python_flags() -> tuple[str, ...] | None:
+    """The extra flags that compile a program against this interpreter's C API (its Python.h,
+    ``-DCDPR_PYTHON`` for the program's ``#ifdef``, and ``-DNDEBUG`` as for CPython's own
+    extensions), or None when Python.h is not installed.
+    The include folder names the Python version, so a library built for one interpreter is never
+    served to another: the flags are part of the cache key."""
+    include = sysconfig.get_paths().get("include")
+    if not include or not (Path(include) / "Python.h").is_file():
+        return None
+    return (f"-I{include}", f"-D{PYTHON_MACRO}", "-DNDEBUG")  # NDEBUG: the C API's release inline code
 
 
 class CompilerWarning(UserWarning):
@@ -220,10 +235,10 @@ def generate_source(*functions: ca.Function) -> str:
 MAX_LIBRARY_BYTES = 64 << 20
 
 
-def library_path(name: str, source: str) -> Path:
-    """Where the library compiled from ``source`` is cached: named by the hash of the source
-    and the flags (the name says which source it claims to be; the signature says it is)."""
-    digest = hashlib.sha256((source + " ".join(COMPILE_FLAGS)).encode()).hexdigest()[:16]
+def library_path(name: str, source: str, flags: tuple[str, ...] = COMPILE_FLAGS) -> Path:
+    """Where the library compiled from ``source`` with ``flags`` is cached: named by the hash of
+    the source and the flags (the name says which source it claims to be; the signature says it is)."""
+    digest = hashlib.sha256((source + " ".join(flags)).encode()).hexdigest()[:16]
     return private_folder(cache_dir()) / f"{name}-{digest}.so"
 
 
@@ -246,15 +261,16 @@ def _verified_bytes(target: Path, key: bytes) -> bytes | None:
     return None
 
 
-def _compile(source: str, compiler: str, target: Path, key: bytes) -> bytes:
-    """Compile ``source`` in a private temporary folder beside ``target``, sign it and rename
-    library and signature into place (atomic: concurrent builders each leave a consistent pair or
-    a mismatch that the next load rebuilds); return the bytes this call compiled."""
+def _compile(source: str, compiler: str, target: Path, key: bytes, flags: tuple[str, ...]) -> bytes:
+    """Compile ``source`` with ``flags`` in a private temporary folder beside ``target``, sign it
+    and rename library and signature into place (atomic: concurrent builders each leave a
+    consistent pair or a mismatch that the next load rebuilds); return the bytes this call compiled."""
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         src, lib, sig = Path(tmp) / "kernel.c", Path(tmp) / "kernel.so", Path(tmp) / "kernel.sig"
         src.write_text(source)
-        command = [compiler, *COMPILE_FLAGS, str(src), "-o", str(lib), "-lm"]
-        subprocess.run(command, check=True, capture_output=True, text=True)
+        # relative names, so that no temporary path ends up in the library (__FILE__ in assertions)
+        command = [compiler, *flags, src.name, "-o", lib.name, "-lm"]
+        subprocess.run(command, check=True, capture_output=True, text=True, cwd=tmp)
         data = lib.read_bytes()
         sig.write_text(signature(target.name, data, key))
         os.replace(sig, target.with_name(target.name + ".sig"))
@@ -283,31 +299,41 @@ def _load_bytes(data: bytes, folder: Path) -> ctypes.CDLL:
         os.unlink(path)
 
 
-def load_library(source: str, name: str, compiler: str) -> ctypes.CDLL:
-    """The shared library of the C ``source``, cached under ``name`` and the source's hash: the
-    cached one if its signature verifies, else compiled now; loaded only after the check."""
-    target = library_path(name, source)
+def load_library(source: str, name: str, compiler: str, flags: tuple[str, ...] = COMPILE_FLAGS) -> ctypes.CDLL:
+    """The shared library of the C ``source`` compiled with ``flags``, cached under ``name`` and
+    the hash of source and flags: the cached one if its signature verifies, else compiled now;
+    loaded only after the check."""
+    target = library_path(name, source, flags)
     key = signing_key()
     data = _verified_bytes(target, key)
     if data is None:
-        data = _compile(source, compiler, target, key)
+        data = _compile(source, compiler, target, key, flags)
     return _load_bytes(data, target.parent)
 
 
-def compile_program(name: str, source: str, purpose: str) -> ctypes.CDLL | None:
+def compile_program(name: str, source: str, purpose: str, python: bool = False) -> ctypes.CDLL | None:
     """The verified library of the C ``source`` (cached under ``name``), or None with a
     :class:`CompilerWarning` naming ``purpose``'s fallback when there is no C compiler or the
-    build fails."""
+    build fails.
+
+    ``python=True`` compiles the source against this interpreter's C API as well (with
+    :func:`python_flags`; the source's ``#ifdef CDPR_PYTHON`` parts may then create Python
+    objects) when Python.h is installed, and without it otherwise or when that build fails, so the
+    caller checks for its Python entry points. Both builds go through the same signed cache."""
     compiler = find_compiler()
     if compiler is None:
         warnings.warn(f"no C compiler found: {purpose}", CompilerWarning, stacklevel=3)
         return None
-    try:
-        return load_library(source, name, compiler)
-    except (OSError, subprocess.CalledProcessError) as exc:
-        detail = (getattr(exc, "stderr", "") or str(exc)).strip()[:200]
-        warnings.warn(f"compiling '{name}' failed ({detail}): {purpose}", CompilerWarning, stacklevel=3)
-        return None
+    extra = python_flags() if python else None
+    builds = ([COMPILE_FLAGS + extra] if extra else []) + [COMPILE_FLAGS]
+    for flags in builds:
+        try:
+            return load_library(source, name, compiler, flags)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = (getattr(exc, "stderr", "") or str(exc)).strip()[:200]
+            failure = f"compiling '{name}' failed ({detail})"
+    warnings.warn(f"{failure}: {purpose}", CompilerWarning, stacklevel=3)
+    return None
 
 
 class Kernel:

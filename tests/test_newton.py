@@ -8,12 +8,13 @@ import pytest
 
 from benchmarks.casefile import read_cases
 from benchmarks.suites import suites_folder
+from methods import newton_loop
 from methods.base import MethodError
 from methods.local import deterministic_start, random_starts
 from methods.newton import NewtonSolver, jacobian_function, point_function, qr_functions, step_function
 from methods.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
 from methods.registry import make_method
-from problem import model, scoring
+from problem import compiled, model, scoring
 from problem.compiled import CompilerWarning, Kernel, cache_dir
 from problem.dk import DKProblem
 from problem.errors import LengthsError
@@ -315,3 +316,47 @@ def test_threads_share_the_library_but_not_the_buffers(paper):
         for batch, singles in pool.map(work, range(8)):
             np.testing.assert_array_equal(batch, expected.z)
             np.testing.assert_array_equal(singles, expected.z)
+
+
+
+def _same_descent(found, other):
+    """Every field of two Descents equal, bit for bit."""
+    assert vars(found).keys() == vars(other).keys()
+    assert all(np.array_equal(a, b) for a, b in zip(vars(found).values(), vars(other).values(), strict=True))
+
+
+def test_the_python_door_gives_the_ctypes_answers_and_hands_other_inputs_on(paper):
+    """Where Python.h is installed the library carries a builtin function that solves from the
+    caller's float64 arrays in place: its Descents are the ctypes call's, field for field, and
+    inputs it does not take (lists, strided or integer arrays) get the same answer through the
+    Python path, and bad ones the same errors."""
+    solver = NewtonSolver(paper)
+    assert (solver._door is not None) == (compiled.python_flags() is not None)
+    cases = read_cases(suites_folder() / "standard.csv", paper)[:20]
+    start = deterministic_start(DKProblem(paper, cases[0].lengths))
+    rows = np.vstack([start, start + 0.1])
+    for case in cases:
+        for starts in (start, rows, np.hstack([rows, np.ones((2, paper.n_cables))])):
+            found = solver.solve(case.lengths, starts)
+            _same_descent(found, solver._one_call(case.lengths, starts, solver.iterations_per_start))
+        _same_descent(solver.descend(start, case.lengths, 3), solver._one_call(case.lengths, start, 3))
+    lengths = cases[0].lengths
+    reference = solver.solve(lengths, rows)
+    for other in ((list(lengths), rows), (np.repeat(lengths, 2)[::2], rows), (lengths, np.hstack([rows, rows])[:, :6])):
+        _same_descent(solver.solve(*other), reference)
+    rounded = np.round(start)
+    _same_descent(solver.descend(rounded.astype(int), lengths), solver.descend(rounded, lengths))
+    with pytest.raises(LengthsError):
+        solver.solve(lengths[:3], start)
+    with pytest.raises(ValueError, match="no start"):
+        solver.solve(lengths, np.empty((0, 6)))
+
+
+def test_without_python_h_the_ctypes_call_serves(paper, monkeypatch):
+    start = deterministic_start(DKProblem(paper, np.asarray(PAPER_LENGTHS)))
+    expected = NewtonSolver(paper).solve(PAPER_LENGTHS, start)
+    monkeypatch.setattr(compiled, "python_flags", lambda: None)
+    monkeypatch.setattr(newton_loop, "_loops", {})
+    solver = NewtonSolver(paper)
+    assert solver.loop is not None and solver._door is None
+    _same_descent(solver.solve(PAPER_LENGTHS, start), expected)
