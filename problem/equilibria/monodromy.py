@@ -4,21 +4,18 @@ A random complex point on the parameter-free equations (orthonormality and wrenc
 gives one root x0 of F(.; p0), with p0 read off the length equations. Tracking the known roots
 around random triangles p0 -> p1 -> p2 -> p0 permutes them and reveals new ones; a fresh random
 seed point is added on every loop, so several components would be found too. The search stops
-when the linear trace test (:func:`trace_residual`) certifies the set complete, at the
-``expected`` root count when one is known (from msolve, see
-:func:`problem.equilibria.startdata.expected_root_count`), else when ``stall_loops`` loops in a
-row add nothing (which can stop a few roots short: the last ones are found slowly; with a
-known count, four times as many idle loops end the search and the shortfall shows in the data).
-The trace test needs the solutions at infinity of the system not to meet every slice: it
-passes for complete sets of e.g. hall6's and gantry3's slack subsets, but not for the paper
-robot's systems (complete by msolve's count, trace deviation ~1e-2), so its verdict is stored
-beside msolve's count, never instead of it. This is offline work: the result is stored
+when the linear trace test (:func:`trace_test`) certifies the set complete, which needs no
+count; msolve's exact count, when known (see
+:func:`problem.equilibria.startdata.expected_root_count`), only says when to run the test,
+else the test runs each time a loop adds nothing, and ``stall_loops`` idle loops in a row (four
+times as many with a count) end a search the test never passed (the shortfall shows in the
+stored verdict). This is offline work: the result is stored
 (:mod:`problem.equilibria.startdata`) and every later solve is one parameter homotopy.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import expm
@@ -30,8 +27,12 @@ from .tracker import TrackSettings, track
 SAME_ROOT = 1e-6
 #: tracker settings of the trace test, whose sums need every path exact
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
-#: a trace deviation below this (relative to the sum of the roots' sizes) passes the trace test
-TRACE_TOLERANCE = 1e-8
+#: a trace deviation below this (relative to the coordinate's sum of magnitudes over the roots)
+#: is affine: complete sets measure 1e-15 to 2e-12, sets missing 1 to 4 roots 4e-8 to 1e-4
+TRACE_TOLERANCE = 1e-10
+#: slices of each trace-test line besides p0 (on a circle around it; the affine fit has
+#: TRACE_SLICES - 1 degrees of freedom left to fail)
+TRACE_SLICES = 4
 
 
 #: condition number of the Jacobian at a generic seed above which the system has no isolated roots
@@ -47,8 +48,8 @@ class StartSystem:
     generic root, e.g. two cables whose attachment line passes through the centre of gravity,
     so the platform may spin about that line); it then has no solutions. ``verified_count`` is
     msolve's independent root count (-1 when it was not available); ``trace`` the deviation of
-    the linear trace test (:func:`trace_residual`; below TRACE_TOLERANCE: complete; NaN: not
-    run)."""
+    the linear trace test (:func:`trace_test`; below TRACE_TOLERANCE: complete; NaN: not
+    run) and ``escaping`` the coordinates it left out (their roots escape to infinity)."""
 
     system: QuadraticSystem
     parameters: np.ndarray
@@ -56,6 +57,7 @@ class StartSystem:
     degenerate: bool = False
     verified_count: int = -1
     trace: float = float("nan")
+    escaping: tuple[int, ...] = ()
 
     @property
     def trace_passed(self) -> bool:
@@ -129,32 +131,101 @@ def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.ra
     return _finite_roots(points, success)
 
 
-def trace_residual(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> float:
-    """The linear trace test of a set of roots at p0: 0 (to rounding) when they are complete.
+@dataclass(frozen=True)
+class TraceTest:
+    """The verdict of :func:`trace_test`: ``deviation`` from affine of the traces of the
+    coordinates it relies on (inf: a path failed, or no coordinate set could be relied on) and
+    ``escaping``, the coordinates left out because their traces have poles (roots escaping to
+    infinity in them along the test lines)."""
 
-    With u_i = |L_i(x)|^2 as extra coordinates, the roots at p are the points of a fixed variety
-    on the affine slice u = p; on the parallel slices u = p0 + t v (v a random direction) they
-    sweep a curve, and the sum of the points of a complete fibre of a curve cut by parallel
-    hyperplanes is an affine function of t. A partial set's sum is not (generically), so the
-    relative deviation of the sums at t = 0, t1, t2 from a straight line certifies completeness
-    without trusting any count (a root set that is the union of whole fibres of some components
-    also passes: monodromy's fresh seed points each loop meet every component).
-    """
-    if len(roots) == 0:
-        return 0.0
+    deviation: float
+    escaping: tuple[int, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.deviation < TRACE_TOLERANCE)
+
+
+def _affine_deviation(values: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Largest deviation of values (T, ...) at ``times`` (T,) from their least-squares affine fit."""
+    design = np.stack([np.ones_like(times), times], axis=1)
+    flat = values.reshape(len(times), -1)
+    fit, *_ = np.linalg.lstsq(design, flat, rcond=None)
+    return np.max(np.abs(flat - design @ fit), axis=0).reshape(values.shape[1:])
+
+
+def _line_traces(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """On one random line p0 + t v: each coordinate's deviation (m,) from affine of the roots'
+    sum over the slices (relative to the coordinate's sum of magnitudes; NaN for a coordinate
+    that is 0 on every root) and each root's own deviation (R, m) (relative to its size); None
+    when a path failed or ended at infinity."""
     taut = system.taut_mask
     direction = np.where(taut, rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size), 0.0)
     direction *= 0.3 * np.abs(p0[taut]).mean() / np.linalg.norm(direction)
-    weights = rng.normal(size=system.n_unknowns) + 1j * rng.normal(size=system.n_unknowns)
-    sums = [np.sum(roots @ weights)]
-    for t in (rng.normal() + 1j * rng.normal(), rng.normal() + 1j * rng.normal()):
+    times = np.r_[0.0, np.exp(2j * np.pi * (np.arange(TRACE_SLICES) / TRACE_SLICES + rng.uniform()))]
+    points = [roots]
+    for t in times[1:]:
         ends = track(system, homogenise(roots), p0, p0 + t * direction, CAREFUL)
         if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < 1e-8):
-            return float("inf")
-        sums.append((np.sum(dehomogenise(ends.points) @ weights), t))
-    (s1, t1), (s2, t2) = sums[1], sums[2]
-    scale = float(np.sum(np.abs(roots @ weights)))
-    return float(abs((s1 - sums[0]) - (t1 / t2) * (s2 - sums[0])) / scale)
+            return None
+        points.append(dehomogenise(ends.points))
+    points = np.array(points)
+    scale = np.abs(roots).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        summed = _affine_deviation(points.sum(axis=1), times) / scale
+    each = _affine_deviation(points, times) / np.maximum(1.0, np.linalg.norm(roots, axis=1))[:, None]
+    return np.where(scale > 1e-12 * scale.max(), summed, np.nan), each
+
+
+def _separates(roots: np.ndarray, columns: np.ndarray) -> bool:
+    """The roots are pairwise distinct in ``columns`` alone."""
+    part = roots[:, columns]
+    scale = np.maximum(1.0, np.linalg.norm(roots, axis=1))
+    dist = np.linalg.norm(part[:, None, :] - part[None, :, :], axis=2) / scale[:, None]
+    return bool(np.all(dist[np.triu_indices(len(roots), k=1)] > SAME_ROOT))
+
+
+def trace_test(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> TraceTest:
+    """The linear trace test of a set of roots at p0, certifying it complete without any count.
+
+    With u_i = |L_i(x)|^2 as extra coordinates the roots at p are the points of a fixed variety
+    on the affine slice u = p; on the parallel slices u = p0 + t v (v a random direction) they
+    sweep a curve, and the sum of the points of a complete fibre is an affine function of t
+    when no root escapes to infinity at a finite t. A partial set's sum is not affine: its
+    roots are permuted with the missing ones around the branch points.
+
+    Some robots' roots do escape: the paper robot's attachment square is similar to its anchor
+    square, so a complex rotation about the vertical maps one onto the other in an isotropic
+    direction, and the position can run off to infinity along it while every length stays
+    finite. The traces of the coordinates that escape have poles; the others stay affine. So
+    each coordinate is tested on its own, on two random lines, and the set passes when the
+    coordinates J that are affine on both
+
+    * tell every root from every other (their sums make a generic linear trace), and
+    * move non-affinely on every root, in at least one of them (a coordinate that is affine on a
+      root of a component is the same on all of its roots, e.g. a plane of symmetry; such
+      coordinates cannot notice a missing root, and a partial set of a symmetric robot may be
+      affine in those alone);
+
+    the others are reported as escaping. As with every trace test, the roots must meet each
+    component of the system (monodromy's fresh seed points each loop meet every component); a
+    component missed entirely is not seen.
+    """
+    if len(roots) == 0:
+        return TraceTest(0.0)
+    lines = [_line_traces(system, roots, p0, rng) for _ in range(2)]
+    if any(line is None for line in lines):
+        return TraceTest(float("inf"))
+    worst = np.fmax(lines[0][0], lines[1][0])  # NaN only where the coordinate is 0 on every root
+    moving = np.fmax(lines[0][1], lines[1][1]) > 1e-6
+    affine = np.flatnonzero(worst < TRACE_TOLERANCE)
+    escaping = tuple(int(j) for j in np.flatnonzero(worst >= TRACE_TOLERANCE))
+    relied_on = affine.size > 0 and _separates(roots, affine) and bool(np.all(moving[:, affine].any(axis=1)))
+    if not relied_on:
+        finite = worst[np.isfinite(worst)]
+        return TraceTest(float(finite.min()) if finite.size else float("inf"), escaping)
+    return TraceTest(float(np.max(worst[affine])), escaping)
 
 
 def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
@@ -170,7 +241,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
     else:
         p0, roots = known.parameters, known.solutions
     stalled = 0
-    trace = float("nan")
+    verdict = TraceTest(float("nan"))
     for _ in range(max_loops):
         before = len(roots)
         x_new, p_new = seed_point(system, rng)
@@ -178,10 +249,14 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
-        if stalled == 1:  # the set stopped growing: is it complete?
-            trace = trace_residual(system, roots, p0, rng)
-        if len(roots) == expected or trace < TRACE_TOLERANCE:
+        if stalled == 1 or len(roots) == expected:  # the set stopped growing: is it complete?
+            verdict = trace_test(system, roots, p0, rng)
+        if verdict.passed or stalled >= (stall_loops if expected is None else 4 * stall_loops):
             break
-        if stalled >= (stall_loops if expected is None else 4 * stall_loops):
-            break
-    return StartSystem(system, p0, roots, trace=trace_residual(system, roots, p0, rng))
+    return certified(StartSystem(system, p0, roots), rng)
+
+
+def certified(start: StartSystem, rng: np.random.Generator) -> StartSystem:
+    """``start`` with the verdict of a fresh trace test on its roots."""
+    verdict = trace_test(start.system, start.solutions, start.parameters, rng)
+    return replace(start, trace=verdict.deviation, escaping=verdict.escaping)

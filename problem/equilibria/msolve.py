@@ -135,6 +135,94 @@ def parse_output(text: str, n_unknowns: int, counted: bool) -> MsolveResult:
     return MsolveResult(False, count, real)
 
 
+def _fixed(z: complex, bits: int) -> tuple[int, int]:
+    return int(Fraction(z.real) * 2**bits), int(Fraction(z.imag) * 2**bits)
+
+
+def _horner(coefficients: list[int], theta: tuple[int, int],
+            bits: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    """A polynomial (integer coefficients from the constant up) and its derivative at the complex
+    theta in fixed point with ``bits`` fraction bits, exact up to that rounding (the integer
+    coefficients have hundreds of digits and cancel: double precision would leave noise)."""
+    one = 2**bits
+    (tr, ti), value, slope = theta, (0, 0), (0, 0)
+    for c in reversed(coefficients):
+        slope = (((slope[0] * tr - slope[1] * ti) >> bits) + value[0],
+                 ((slope[0] * ti + slope[1] * tr) >> bits) + value[1])
+        value = ((value[0] * tr - value[1] * ti) >> bits) + c * one, (value[0] * ti + value[1] * tr) >> bits
+    return value, slope
+
+
+def _ratio(a: tuple[int, int], b: tuple[int, int]) -> complex:
+    """a / b of two (huge) fixed-point complex numbers, as a complex double."""
+    norm = b[0] * b[0] + b[1] * b[1]
+    return complex(float(Fraction(a[0] * b[0] + a[1] * b[1], norm)), float(Fraction(a[1] * b[0] - a[0] * b[1], norm)))
+
+
+def _roots(coefficients: list[int], bits: int, iterations: int = 200) -> list[tuple[int, int]]:
+    """Every root of an integer polynomial (from the constant up), in fixed point: Aberth's
+    simultaneous iteration from the double-precision companion roots with exact Newton ratios
+    P/P', then Newton's method in fixed point on each."""
+    top = max(abs(c).bit_length() for c in coefficients)
+    theta = np.polynomial.polynomial.polyroots([float(Fraction(c, 2 ** max(top - 60, 0))) for c in coefficients])
+    for _ in range(iterations):
+        ratio = np.array([_ratio(*_horner(coefficients, _fixed(complex(z), bits), bits)) for z in theta])
+        with np.errstate(all="ignore"):
+            spread = theta[:, None] - theta[None, :]
+            np.fill_diagonal(spread, np.inf)
+            step = ratio / (1.0 - ratio * np.sum(1.0 / spread, axis=1))
+        theta = theta - step
+        if np.all(np.abs(step) < 1e-15 * np.maximum(1.0, np.abs(theta))):
+            break
+    roots = []
+    for z in theta:
+        point = _fixed(complex(z), bits)
+        for _ in range(4):
+            value, slope = _horner(coefficients, point, bits)
+            if slope == (0, 0):
+                break
+            step = _fixed(_ratio(value, slope), bits)
+            point = point[0] - step[0], point[1] - step[1]
+        roots.append(point)
+    return roots
+
+
+def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, *, timeout: float = 600.0) -> np.ndarray:
+    """Approximations (K, m) of every complex root of ``system`` at ``lengths``, read off msolve's
+    rational parametrisation: the roots theta of the eliminating polynomial (:func:`_roots`)
+    and x_v = -P_v(theta) / (c_v P'(theta)). They are starting
+    points for Newton's method (clustered or huge roots come out rough), not certified values.
+    Raises MsolveError when msolve fails or the system is positive-dimensional."""
+    binary = msolve_binary()
+    if binary is None:
+        raise MsolveError("msolve not found (see problem/equilibria/msolve.py)")
+    with tempfile.TemporaryDirectory() as tmp:
+        source, target = Path(tmp) / "in.ms", Path(tmp) / "out.ms"
+        source.write_text(input_text(system, lengths))
+        try:
+            subprocess.run([str(binary), "-f", str(source), "-o", str(target), "-P", "1"], check=True,
+                           capture_output=True, timeout=timeout)
+        except (subprocess.CalledProcessError, subprocess.TimeoutExpired, OSError) as exc:
+            raise MsolveError(f"msolve failed: {exc}") from None
+        text = target.read_text()
+    data = ast.literal_eval(_RATIONAL.sub("0", text.strip().rstrip(":")))
+    if data == [-1]:
+        return np.zeros((0, system.n_unknowns), complex)
+    if data[0] != 0:
+        raise MsolveError("the system is positive-dimensional")
+    names, (_, (elimination, derivative, parameters)) = data[1][3], data[1][5]
+    coefficients = elimination[1]
+    bits = 2 * max(abs(c).bit_length() for c in coefficients) + 128  # cancellation is at most the coefficients' size
+    roots = _roots(coefficients, bits)
+    out = np.zeros((len(roots), system.n_unknowns), complex)
+    for k, theta in enumerate(roots):
+        denominator = _horner(derivative[1], theta, bits)[0]
+        out[k, int(names[-1][1:])] = _ratio(theta, (2**bits, 0))
+        for name, ((_, numerator), scale) in zip(names[:-1], parameters, strict=True):
+            out[k, int(name[1:])] = -_ratio(_horner(numerator, theta, bits)[0], denominator) / scale
+    return out
+
+
 def solve_with_msolve(system: QuadraticSystem, lengths: np.ndarray, *, count: bool = False,
                       timeout: float = 120.0) -> MsolveResult:
     """Solve ``system`` at ``lengths`` exactly (``count``: also the number of complex roots, at

@@ -2,6 +2,7 @@
 
     python3 -m problem.equilibria.regenerate paper gantry3     # bundled: problem/equilibria/data/<robot>.npz
     python3 -m problem.equilibria.regenerate my_robot.toml     # a robot file: into the user's cache
+    python3 -m problem.equilibria.regenerate --retrace paper   # the trace test again on stored roots
 
 Minutes per robot on one core; each subset is saved as soon as it is done and kept on a rerun
 (delete the file to start afresh). With msolve installed every root count is checked exactly.
@@ -20,7 +21,7 @@ import numpy as np
 
 from ..errors import CdprError
 from ..robot import bundled_robot_names, load_robot
-from .monodromy import StartSystem, solve_by_monodromy
+from .monodromy import StartSystem, certified, solve_by_monodromy
 from .startdata import (
     MONODROMY_SEED,
     arrays_to_start,
@@ -33,10 +34,12 @@ from .startdata import (
 )
 
 
-def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_incomplete: bool = False) -> Path:
+def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_incomplete: bool = False,
+               retrace: bool = False) -> Path:
     """Recompute by monodromy every start system of a bundled robot into ``<name>.npz``, saved
     after each subset; subsets already in that file are kept (delete it to start afresh), or
-    with ``continue_incomplete`` monodromy goes on from those not certified complete."""
+    with ``continue_incomplete`` monodromy goes on from those the trace test did not pass, and
+    with ``retrace`` the trace test is run again on the stored roots (seconds a subset)."""
     robot = load_robot(robot_name)
     path = folder / f"{robot_name}.npz"
     arrays: dict[str, np.ndarray] = {}
@@ -48,12 +51,16 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
         if f"{fp}/solutions" in arrays:
             stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                      if k.startswith(f"{fp}/")})
-            if continue_incomplete and not (stored.degenerate or stored.trace_passed
-                                            or stored.verified_count == len(stored.solutions)):
+            expected = None if stored.verified_count < 0 else stored.verified_count
+            if retrace and not stored.degenerate:
+                _store(arrays, fp, certified(stored, np.random.default_rng(MONODROMY_SEED)), expected, path,
+                       f"{robot_name}: cables {[c + 1 for c in cables]} taut, trace test run again")
+                stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
+                                                         if k.startswith(f"{fp}/")})
+            if continue_incomplete and not (stored.degenerate or stored.trace_passed):
                 start = solve_by_monodromy(stored.system, np.random.default_rng(MONODROMY_SEED + 1),
-                                           expected=None if stored.verified_count < 0 else stored.verified_count,
-                                           stall_loops=40, known=stored)
-                _store(arrays, fp, start, None if stored.verified_count < 0 else stored.verified_count, path,
+                                           expected=expected, stall_loops=40, known=stored)
+                _store(arrays, fp, start, expected, path,
                        f"{robot_name}: cables {[c + 1 for c in cables]} taut, continued")
             continue
         start, expected = compute_start_system(robot, cables, use_msolve)
@@ -64,8 +71,10 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
 def _store(arrays: dict[str, np.ndarray], fp: str, start: StartSystem, expected: int | None, path: Path,
            what: str) -> None:
     """Add one start system to the robot's data file (rewritten at once) and say what it holds."""
-    state = "degenerate" if start.degenerate else (f"{len(start.solutions)} roots (msolve: {expected}, "
-                                                   f"trace test deviation {start.trace:.1e})")
+    verdict = "passed" if start.trace_passed else "failed"
+    state = "degenerate" if start.degenerate else (f"{len(start.solutions)} roots (msolve: {expected}, trace test "
+                                                   f"{verdict}, deviation {start.trace:.1e}, escaping coordinates "
+                                                   f"{list(start.escaping)})")
     print(f"{what}: {state}", flush=True)
     arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
     np.savez_compressed(path, **arrays)
@@ -77,20 +86,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-msolve", action="store_true", help="no msolve root counts (the trace test alone)")
     parser.add_argument("--continue", dest="resume", action="store_true",
                         help="go on with monodromy from stored start systems that are not certified complete")
+    parser.add_argument("--retrace", action="store_true", help="run the trace test again on stored start systems")
     args = parser.parse_args(argv)
     folder = Path(str(resources.files(__package__).joinpath("data")))
     try:
         for name in args.robots:
-            _regenerate_one(name, folder, not args.no_msolve, args.resume)
+            _regenerate_one(name, folder, not args.no_msolve, args.resume, args.retrace)
     except CdprError as exc:
         print(f"regenerate: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
-def _regenerate_one(name: str, folder: Path, use_msolve: bool, resume: bool) -> None:
+def _regenerate_one(name: str, folder: Path, use_msolve: bool, resume: bool, retrace: bool) -> None:
     """A bundled robot into the package data, a robot file into the user's cache."""
     if name in bundled_robot_names():
-        print(f"wrote {regenerate(name, folder, use_msolve, resume)}")
+        print(f"wrote {regenerate(name, folder, use_msolve, resume, retrace)}")
         return
     robot = load_robot(name)
     done = ensure_start_systems(robot, cable_subsets(robot))

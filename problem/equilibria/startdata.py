@@ -28,7 +28,7 @@ from tqdm import tqdm
 from .. import model
 from ..cache import cache_root, read_verified, write_verified
 from ..robot import Robot
-from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, solve_by_monodromy, trace_residual
+from .monodromy import StartSystem, certified, dehomogenise, homogenise, merge_roots, solve_by_monodromy
 from .msolve import MsolveError, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
@@ -98,8 +98,7 @@ def fill_from_real_roots(robot: Robot, start: StartSystem, expected: int, rng: n
         if missing:
             back = track(system, homogenise(np.array(missing, dtype=complex)), target, start.parameters)
             roots = merge_roots(roots, dehomogenise(back.points[back.success]))
-    return StartSystem(system, start.parameters, roots, start.degenerate,
-                       trace=trace_residual(system, roots, start.parameters, rng))
+    return certified(StartSystem(system, start.parameters, roots, start.degenerate), rng)
 
 
 def compute_start_system(robot: Robot, cables: tuple[int, ...],
@@ -113,6 +112,20 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...],
     if expected is not None and len(start.solutions) < expected and not start.trace_passed:
         start = fill_from_real_roots(robot, start, expected, rng)
     return start, expected
+
+
+def degenerate_reason(robot: Robot, cables: tuple[int, ...]) -> str:
+    """Why the start system of ``cables`` has no isolated roots (see
+    :attr:`problem.equilibria.monodromy.StartSystem.degenerate`), in words."""
+    if len(cables) == 2:
+        first, second = robot.attachments[list(cables)]
+        axis = second - first
+        offset = robot.center_of_gravity - first
+        if np.linalg.norm(np.cross(axis, offset)) < 1e-9 * max(1.0, float(np.linalg.norm(axis)) ** 2):
+            return (f"the centre of gravity lies on the line through the attachments of cables "
+                    f"{cables[0] + 1} and {cables[1] + 1}: the platform may turn about that line in "
+                    "equilibrium, so no equilibrium is isolated")
+    return "the Jacobian is singular at a generic root: the solutions form curves or surfaces, not points"
 
 
 def _stored_columns(system: QuadraticSystem) -> np.ndarray:
@@ -135,6 +148,7 @@ def arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.
         degenerate=bool(arrays["degenerate"]),
         verified_count=int(arrays["verified_count"]),
         trace=float(arrays["trace"]) if "trace" in arrays else float("nan"),
+        escaping=tuple(int(j) for j in arrays.get("trace_escaping", ())),
     )
 
 
@@ -147,6 +161,7 @@ def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarr
         "degenerate": np.array(start.degenerate),
         "verified_count": np.array(-1 if expected is None else expected),
         "trace": np.array(start.trace),
+        "trace_escaping": np.array(start.escaping, dtype=int),
     }
 
 

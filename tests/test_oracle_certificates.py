@@ -1,0 +1,63 @@
+"""What the oracle's completeness certificate rests on: the linear trace test passes on complete
+start systems and fails as soon as one root is missing, and the 2-cable root count above the
+published one is explained root by root (the extra roots hang from one cable alone)."""
+
+import numpy as np
+import pytest
+
+from problem.equilibria.monodromy import trace_test
+from problem.equilibria.polynomial import rotation_from_columns
+from problem.equilibria.startdata import degenerate_reason, start_system
+from problem.robot import load_robot
+
+#: published complex root count for 2 taut cables of a general geometry (Abbasnejad & Carricato)
+PUBLISHED_TWO_CABLE_COUNT = 24
+
+
+@pytest.mark.parametrize(("name", "cables"), [("paper", (0, 1, 2, 3)), ("hall6", (1, 3, 4, 5))])
+def test_trace_test_passes_on_complete_roots_and_fails_with_one_removed(name, cables):
+    start = start_system(load_robot(name), cables)
+    verdict = trace_test(start.system, start.solutions, start.parameters, np.random.default_rng(1))
+    assert verdict.passed, verdict
+    rng = np.random.default_rng(2)
+    for k in rng.choice(len(start.solutions), size=2, replace=False):
+        partial = np.delete(start.solutions, k, axis=0)
+        assert not trace_test(start.system, partial, start.parameters, np.random.default_rng(1)).passed
+
+
+def test_trace_test_leaves_out_the_paper_robots_escaping_coordinates(paper):
+    """The paper's attachment square is similar to its anchor square: the position runs off to
+    infinity along an isotropic direction (x, y) with a complex rotation about the vertical
+    (r1x, r2y), so those traces have poles; every other coordinate's trace is affine."""
+    start = start_system(paper, (0, 1, 2, 3))
+    verdict = trace_test(start.system, start.solutions, start.parameters, np.random.default_rng(3))
+    assert verdict.passed and verdict.escaping == (0, 1, 3, 7)
+    hall = start_system(load_robot("hall6"), (1, 3, 4, 5))
+    assert trace_test(hall.system, hall.solutions, hall.parameters, np.random.default_rng(3)).escaping == ()
+
+
+@pytest.mark.parametrize("name", ["paper", "gantry3"])
+def test_two_cable_roots_beyond_the_published_count_hang_from_one_cable(name):
+    """40 roots, not 24: the 16 others have one tension 0, the platform hanging from the other
+    cable alone, so that cable is vertical and the centre of gravity lies on its line."""
+    robot = load_robot(name)
+    start = start_system(robot, (0, 1))
+    system = start.system
+    tensions = start.solutions[:, system.tension_columns[:2]]
+    zero = np.abs(tensions) < 1e-9
+    assert len(start.solutions) == 40 and start.trace_passed
+    assert np.sum(~zero.any(axis=1)) == PUBLISHED_TWO_CABLE_COUNT
+    for root, idle in zip(start.solutions[zero.any(axis=1)], zero[zero.any(axis=1)], strict=True):
+        hanging = int(np.flatnonzero(~idle)[0])
+        rot = rotation_from_columns(root[3:6], root[6:9])
+        arm = rot @ (robot.center_of_gravity - robot.attachments[hanging])
+        cable = robot.anchors[hanging] - root[:3] - rot @ robot.attachments[hanging]
+        assert np.allclose(arm[:2], 0.0, atol=1e-9) and np.allclose(cable[:2], 0.0, atol=1e-9)
+
+
+def test_degenerate_subset_says_why(paper):
+    """Diagonal cables of the paper robot: their attachments' line passes through the centre of
+    gravity, so the platform may turn about it."""
+    assert start_system(paper, (0, 2)).degenerate
+    assert "centre of gravity lies on the line through the attachments of cables 1 and 3" in degenerate_reason(
+        paper, (0, 2))
