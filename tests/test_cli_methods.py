@@ -291,6 +291,7 @@ def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, project, tmp_p
         "another digest": rewritten(digest="0" * 64),
         "listing not text": rewritten(listing=["scipy-lsq"]),
         "sources not paths": rewritten(sources=[1]),
+        "no digest, a source unreadable": rewritten(digest=None, sources=[str(tmp_path / "nowhere.py")]),
     }
     for name, damage in damages.items():
         damage()

@@ -216,6 +216,7 @@ def _cached(path: Path, context: dict[str, Any]) -> str | None:
         and isinstance(entry["sources"], list)
         and all(isinstance(source, str) for source in entry["sources"])
         and isinstance(entry["listing"], str)
+        and isinstance(entry["digest"], str)
     ):
         return None
     return entry["listing"] if entry["digest"] == _digest(context, entry["sources"]) else None
