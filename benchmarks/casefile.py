@@ -199,27 +199,29 @@ def case_columns(n_cables: int) -> list[str]:
 def write_cases(
     cases: list[Case],
     path: str | Path,
-    robot: Robot | None = None,
-    robot_source: str | Path | None = None,
+    robot: Robot | list[Robot] | None = None,
+    robot_source: str | Path | None | list[str | Path | None] = None,
     scenario: str | list[str] | None = None,
 ) -> Path:
-    """Write ``cases`` (all of one robot) to ``path`` in the case CSV format.
+    """Write ``cases`` to ``path`` in the case CSV format.
 
     Parameters
     ----------
     cases
-        Cases of one robot. A case type may offer ``extra_columns`` (name -> number or text),
-        written after the standard columns (and ``ambiguous``) in the order first met; a case
-        without one of them leaves its cell empty.
+        The cases. A case type may offer ``extra_columns`` (name -> number or text), written
+        after the standard columns (and ``ambiguous``) in the order first met; a case without
+        one of them leaves its cell empty.
     path
         The CSV file; its folder is created if missing. It is replaced in one step, so a
         failure leaves no partial file.
     robot
-        Their robot: given, the file names it in columns ``robot`` and ``robot_hash`` (after the
+        Their robot, or each case's (a mixed-robot file: the header has the length and tension
+        columns of the robot with the most cables, a case of fewer cables leaves the rest
+        empty): given, the file names it in columns ``robot`` and ``robot_hash`` (after the
         standard columns; then ``scenario``, ``ambiguous`` and the extra columns).
     robot_source
         Where ``robot`` was loaded from (bundled name or TOML path; None: the paper robot), see
-        :func:`robot_reference`.
+        :func:`robot_reference`; a list when ``robot`` is one.
     scenario
         Given, a last column ``scenario``: this value in every row, or each case's from a list.
 
@@ -233,12 +235,14 @@ def write_cases(
     OutputError
         The file cannot be written (full disk, read-only, not a folder, not a regular file).
     """
-    n = len(cases[0].lengths) if cases else 0
+    n = max((len(case.lengths) for case in cases), default=0)
     flagged = any(case.ambiguous is not None for case in cases)
     extra = list(dict.fromkeys(name for case in cases for name in getattr(case, "extra_columns", {})))
-    named = [robot_reference(robot_source, path), robot_digest(robot)] if robot is not None else []
+    robots = robot if isinstance(robot, list) else [robot] * len(cases)
+    sources = robot_source if isinstance(robot_source, list) else [robot_source] * len(cases)
+    digests = {id(r): robot_digest(r) for r in robots if r is not None}
     scenarios = [scenario] * len(cases) if isinstance(scenario, str) else scenario
-    tag_names = [ROBOT_COLUMN, ROBOT_HASH_COLUMN] if named else []
+    tag_names = [ROBOT_COLUMN, ROBOT_HASH_COLUMN] if robot is not None else []
     tag_names += [SCENARIO_COLUMN] if scenarios is not None else []
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -247,8 +251,10 @@ def write_cases(
     for k, case in enumerate(cases):
         flag = [str(case.ambiguous).lower()] if flagged else []
         values = getattr(case, "extra_columns", {})
+        spare = [""] * (n - len(case.lengths))
+        named = [robot_reference(sources[k], path), digests[id(robots[k])]] if robot is not None else []
         writer.writerow([
-            case.case_id, *map(repr, map(float, case.lengths)), *map(repr, map(float, case.truth)),
+            case.case_id, *map(repr, map(float, case.lengths)), *spare, *map(repr, map(float, case.truth)), *spare,
             *named, *([scenarios[k]] if scenarios is not None else []), *flag,
             *(_extra_cell(values.get(name)) for name in extra),
         ])

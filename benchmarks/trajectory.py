@@ -34,7 +34,7 @@ import numpy as np
 
 from benchmarks.casefile import POSE_COLUMNS
 from benchmarks.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
-from methods.base import CONVERGED, FAILED, Budget, Method, MethodError, Progress
+from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError, Progress
 from methods.local import LocalMethod, deterministic_start
 from methods.newton import Newton, NewtonSolver
 from problem import model, scoring
@@ -198,7 +198,9 @@ def stepper(method: Method, robot: Robot) -> Stepper:
     return local_step
 
 
-def track(robot: Robot, path: Path, method: Method, step: Stepper | None = None) -> list[StepRecord]:
+def track(
+    robot: Robot, path: Path, method: Method, step: Stepper | None = None, time_limit: float = math.inf
+) -> list[StepRecord]:
     """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring).
 
     Parameters
@@ -211,17 +213,22 @@ def track(robot: Robot, path: Path, method: Method, step: Stepper | None = None)
         A local method (:func:`can_track`).
     step
         The method's :func:`stepper` for ``robot``, if already made (its setup then is not repeated).
+    time_limit
+        Seconds of wall time (from the first step on) after which no further step starts.
 
     Returns
     -------
     list of StepRecord
-        One per step, in order.
+        One per step tracked, in order: all of them unless the time limit stopped the tracking.
     """
     step = step if step is not None else stepper(method, robot)
+    started = time.perf_counter()
     previous = path.truth[0] if path.truth is not None else deterministic_start(DKProblem(robot, path.lengths[0]))
     records: list[StepRecord] = []
     on_branch = True
     for k, lengths in enumerate(path.lengths):
+        if k > 0 and time.perf_counter() - started >= time_limit:
+            break
         z, seconds = step(lengths, previous)
         residual = model.residual_at(robot, z, lengths)
         delta = float(residual @ residual)
@@ -257,11 +264,12 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     The row holds the figures of :func:`summary` at :data:`~benchmarks.records.STEP_BUDGET_S`
     per step; ``position_error`` and ``orientation_error`` are the largest over the steps, ``delta``
     the largest Delta; the residuals, tension error, feasibility and stability are those of the
-    last step's answer against the last true equilibrium. ``converged`` (status ``converged``):
-    every step's Delta is below the method's tolerance (else status ``failed``); ``success``: the
-    largest errors are within the success tolerances and the last answer is feasible, so the
-    method never left the true path. ``wall_time`` adds up the steps' own times, ``setup_time``
-    is the method's one-off setup for the robot.
+    answer last tracked against its true equilibrium. ``converged`` (status ``converged``): every
+    step's Delta is below the method's tolerance (else status ``failed``); a run that reached its
+    time limit before the last step has status ``time-limit`` and the steps it tracked.
+    ``success``: every step tracked, the largest errors within the success tolerances and the
+    last answer feasible, so the method never left the true path. ``wall_time`` adds up the
+    steps' own times, ``setup_time`` is the method's one-off setup for the robot.
 
     Parameters
     ----------
@@ -280,18 +288,23 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     started = time.perf_counter()
     step = stepper(method, spec.robot)
     setup_time = time.perf_counter() - started
-    records = track(spec.robot, path, method, step)
+    records = track(spec.robot, path, method, step, spec.time_limit)
     figures = summary(records, STEP_BUDGET_S)
-    last = records[-1].z
-    scores = scoring.score(spec.robot, last, path.truth[-1], path.lengths[-1])
+    last, tracked = records[-1].z, len(records)
+    scores = scoring.score(spec.robot, last, path.truth[tracked - 1], path.lengths[tracked - 1])
     unsolved = sum(not r.delta < method.tol for r in records)
     position, orientation = figures["max_position_error"], figures["max_orientation_error"]
     wall = float(sum(r.wall_time for r in records))
+    whole = tracked == len(path.t)
+    message = f"tracked {tracked} of {len(path.t)} steps: {unsolved} with Delta >= {method.tol:g}, "
+    message += f"{figures['jumps']} jump(s)"
+    if not whole:
+        message += f"; stopped at the time limit of {spec.time_limit:g} s"
     return base_row(spec, dict(method.config)) | scores | nominal_errors(spec, last) | dict(
-        status=CONVERGED if unsolved == 0 else FAILED,
-        message=f"tracked {len(records)} steps: {unsolved} with Delta >= {method.tol:g}, {figures['jumps']} jump(s)",
-        converged=unsolved == 0,
-        success=scoring.true_pose_reached(position, orientation, bool(scores["feasible"])),
+        status=(CONVERGED if unsolved == 0 else FAILED) if whole else TIME_LIMIT,
+        message=message,
+        converged=whole and unsolved == 0,
+        success=whole and scoring.true_pose_reached(position, orientation, bool(scores["feasible"])),
         delta=max(r.delta for r in records),
         position_error=position,
         orientation_error=orientation,

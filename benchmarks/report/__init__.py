@@ -37,6 +37,7 @@ from . import (
     statuses,
     summary,
     targets,
+    tracking,
 )
 from .base import missing_answers
 from .render import write_report
@@ -51,6 +52,7 @@ SECTIONS = (
     memetic,
     slack,
     sensitivity,
+    tracking,
     equilibria,
     profile,
     ecdf,
