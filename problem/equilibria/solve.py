@@ -27,7 +27,7 @@ from ..unknowns import UnknownsView
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
-from .tracker import PathEnds, TrackSettings, batched_solve, track
+from .tracker import PathEnds, TrackSettings, polish, track
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
@@ -43,6 +43,9 @@ CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e
 SLACK_TOLERANCE = 1e-9
 #: a tension this far below 0 (relative to m g) still counts as >= 0 (a zero tension computed)
 TENSION_TOLERANCE = 1e-9
+#: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
+#: dropped unrefined: refinement moves a polished root by orders of magnitude less
+UNREFINED_MARGIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -171,17 +174,6 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
     return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
 
 
-def _polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray,
-            iterations: int = 3) -> np.ndarray:
-    """Complex Newton on the affine system of each point's subset (``taut`` (B, n))."""
-    params = np.broadcast_to(p, (len(x), system.n_cables))
-    with np.errstate(all="ignore"):
-        for _ in range(iterations):
-            values, jac = system.evaluate(homogenise(x), params, taut)
-            x = x - batched_solve(jac[:, :, :-1], values[..., None])[..., 0]
-    return x
-
-
 def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray) -> np.ndarray:
     """Condition numbers of the affine Jacobians at the points x (B, m)."""
     if len(x) == 0:
@@ -197,21 +189,18 @@ def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
     kernels), over the pose and the taut tensions (the slack ones stay 0); returns z and max |r|."""
     rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
     cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
-
-    def size_at(w: np.ndarray) -> float:
-        return float(np.max(np.abs(model.residual_at(robot, w, lengths)[rows])))
-
-    best = z, size_at(z)
-    w = z.copy()
+    w = z
+    r = model.residual_at(robot, w, lengths)[rows]
+    best = w, float(np.max(np.abs(r)))
     for _ in range(iterations):
-        r = model.residual_at(robot, w, lengths)[rows]
         try:
             step = np.linalg.solve(model.jacobian_at(robot, w)[np.ix_(rows, cols)], r)
         except np.linalg.LinAlgError:
             break
         w = w.copy()
         w[cols] -= step
-        size = size_at(w)
+        r = model.residual_at(robot, w, lengths)[rows]
+        size = float(np.max(np.abs(r)))
         if np.isfinite(size) and size < best[1]:
             best = w, size
         if size < 1e-14:
@@ -220,12 +209,23 @@ def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
 
 
 def _count_duplicates(x: np.ndarray) -> int:
-    """Endpoints that coincide with another (each pair counted once)."""
+    """Endpoints that coincide with another (each pair counted once): |x_i - x_j| below
+    SAME_ROOT x max(1, |x_i|) for i < j. Only pairs whose projections on a fixed unit direction
+    are that close can be (the projection does not lengthen distances), so the points are
+    sorted by projection and only those pairs are measured."""
     if len(x) < 2:
         return 0
+    pairs = np.concatenate([x.real, x.imag], axis=1)
+    direction = np.linspace(1.0, 2.0, pairs.shape[1])
+    projection = pairs @ (direction / np.linalg.norm(direction))
     scale = np.maximum(1.0, np.linalg.norm(x, axis=1))
-    dist = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2) / scale[:, None]
-    return int(np.sum(np.triu(dist < SAME_ROOT, k=1)))
+    order = np.argsort(projection)
+    ends = np.searchsorted(projection[order], projection[order] + SAME_ROOT * scale.max(), side="right")
+    counts = ends - np.arange(len(x)) - 1
+    first = np.repeat(np.arange(len(x)), counts)
+    second = first + 1 + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+    i, j = np.minimum(order[first], order[second]), np.maximum(order[first], order[second])
+    return int(np.sum(np.linalg.norm(x[i] - x[j], axis=1) < SAME_ROOT * scale[i]))
 
 
 def _stability(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> str:
@@ -240,9 +240,13 @@ def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: 
     """The refined equilibrium of the real root x of ``system``'s subset; None for a slack-cable
     root that is infeasible or whose slack cables would have to stretch."""
     cables = system.cables
-    z, residual = _refine(robot, z_from_unknowns(system, robot, x, lengths), lengths, system.taut_mask)
+    z = z_from_unknowns(system, robot, x, lengths)
+    slack = len(cables) < robot.n_cables
+    if slack and not _physical_slack(robot, z, lengths, cables, UNREFINED_MARGIN):
+        return None  # far from feasible: no refinement could change the verdict
+    z, residual = _refine(robot, z, lengths, system.taut_mask)
     feasible = bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight))
-    if len(cables) < robot.n_cables and not (feasible and _slack_cables_fit(robot, z, lengths, cables)):
+    if slack and not _physical_slack(robot, z, lengths, cables, 0.0):
         return None
     return Equilibrium(
         z=z,
@@ -255,15 +259,21 @@ def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: 
     )
 
 
-def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> bool:
-    """Every slack cable's straight-line distance is at most its length."""
+def _physical_slack(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...],
+                    margin: float) -> bool:
+    """A root with slack cables is kept: every tension >= 0 and every slack cable's straight-line
+    distance at most its length, each up to its tolerance plus ``margin`` (relative to m g and
+    in m)."""
+    if not np.all(z[6:] >= -(TENSION_TOLERANCE + margin) * robot.weight):
+        return False
     slack = [i for i in range(robot.n_cables) if i not in cables]
     distance = model.inverse_kinematics(robot, z[:6])
-    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
+    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE + margin))
 
 
-def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool]) -> list[PathEnds]:
-    """Track the start roots of every subset to ``target`` in one batch; the ends per subset."""
+def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[PathEnds]:
+    """Track the start roots of every subset to ``target`` in one batch (``stop`` as in
+    :func:`all_equilibria`); the ends per subset."""
     offsets = np.cumsum([0] + [len(start.solutions) for start in starts])
     live = [start for start in starts if len(start.solutions)]
     if not live:
@@ -282,7 +292,7 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
-    if stop():
+    if stop is not None and stop():
         return split
     return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, split, strict=True)]
 
@@ -306,7 +316,7 @@ def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
     taut = system.taut_mask[None]
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = ends.success & ~at_infinity
-    x = _polish(system, dehomogenise(ends.points[finite]), target, taut)
+    x = polish(system, dehomogenise(ends.points[finite]), target)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
@@ -379,7 +389,8 @@ def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool]
         stopped[0] = stopped[0] or bool(stop is not None and stop())
         return stopped[0]
 
-    for start, ends in zip(starts, _track_all(starts, lengths**2, stop_and_note), strict=True):
+    ends_per_subset = _track_all(starts, lengths**2, None if stop is None else stop_and_note)
+    for start, ends in zip(starts, ends_per_subset, strict=True):
         found, certificate = _solve_subset(robot, start, ends, lengths)
         for root in found:
             if not any(_same_root(root, known) for known in solutions):

@@ -19,6 +19,11 @@ stays finite (its h tends to 0). A step costs two batched solves:
 A step is accepted only when the first Newton correction is below ``predictor_tolerance``
 (relative to |y|) and the second shows quadratic convergence, which guards against path jumping;
 the step size follows the first correction.
+
+:func:`track` runs these steps in one compiled C call for the whole batch
+(:mod:`problem.equilibria.compiled_tracker`, path after path, the same rules); the numpy code
+here is the fallback without a C compiler and the reference the compiled tracker is tested
+against.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from typing import Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .compiled_tracker import load_tracker
 from .polynomial import QuadraticSystem
 
 
@@ -124,24 +130,32 @@ def track(
     settings: TrackSettings = TrackSettings(),
     taut: np.ndarray | None = None,
     stop: Callable[[], bool] | None = None,
+    compiled: bool = True,
 ) -> PathEnds:
     """Follow every start root y (B, m + 1) of F(.; p0) to a root of F(.; p1); the endpoints
     come back with unit norm. ``p0``, ``p1`` are (n,) or per path (B, n); ``taut`` (B, n) gives
     each path its subset of taut cables (default: the system's); ``stop()`` true before a step
-    ends the tracking there (the unfinished paths count as failed). BLAS runs single-threaded
-    here: its threads only contend on products this small."""
+    (compiled: before a chunk of paths) ends the tracking there (the unfinished paths count as
+    failed). ``compiled=False``, or no C compiler, runs the numpy tracker below; BLAS then runs
+    single-threaded: its threads only contend on products this small."""
+    count = len(starts)
+    n = system.n_cables
+    p0 = np.broadcast_to(np.asarray(p0, complex), (count, n))
+    p1 = np.broadcast_to(np.asarray(p1, complex), (count, n))
+    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (count, n))
+    library = load_tracker(system) if compiled else None
+    if library is not None:
+        return PathEnds(*library.track(starts, p0, p1, taut, settings, stop))
     with threadpool_limits(limits=1, user_api="blas"):
         return _track(system, starts, p0, p1, settings, taut, stop)
 
 
 def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-           settings: TrackSettings, taut: np.ndarray | None, stop: Callable[[], bool] | None) -> PathEnds:
+           settings: TrackSettings, taut: np.ndarray, stop: Callable[[], bool] | None) -> PathEnds:
+    """The numpy tracker: every path advances one step per iteration, batched; ``p0``, ``p1``
+    and ``taut`` per path (B, n)."""
     y = normalised(np.asarray(starts, complex))
-    count, width = y.shape
-    n = system.n_cables
-    p0 = np.broadcast_to(np.asarray(p0, complex), (count, n))
-    p1 = np.broadcast_to(np.asarray(p1, complex), (count, n))
-    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (count, n))
+    count = len(y)
     hom = _Homotopy(system, p0, p1, taut)
     every = np.arange(count)
     s = np.zeros(count)
@@ -202,3 +216,21 @@ def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.n
             delta, _ = hom.newton(done, y[done], ones, y[done].conj())
             y[done] = y[done] - delta
     return PathEnds(normalised(y), ~failed, steps, s)
+
+
+def polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None,
+           iterations: int = 3, compiled: bool = True) -> np.ndarray:
+    """``iterations`` complex Newton steps on the affine system (h = 1) from each point x (B, m)
+    at squared lengths p ((n,) or (B, n)) with its subset ``taut`` ((n,) or (B, n); default: the
+    system's); compiled like :func:`track` where a C compiler is available."""
+    x = np.asarray(x, complex)
+    params = np.broadcast_to(np.asarray(p, complex), (len(x), system.n_cables))
+    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (len(x), system.n_cables))
+    library = load_tracker(system) if compiled else None
+    if library is not None:
+        return library.polish(x, params, taut, iterations)
+    with np.errstate(all="ignore"), threadpool_limits(limits=1, user_api="blas"):
+        for _ in range(iterations):
+            values, jac = system.evaluate(np.concatenate([x, np.ones((len(x), 1))], axis=1), params, taut)
+            x = x - batched_solve(jac[:, :, :-1], values[..., None])[..., 0]
+    return x

@@ -1,0 +1,497 @@
+"""The path tracker of :mod:`problem.equilibria.tracker` as one compiled C call for a whole batch.
+
+CasADi generates C for the homotopy of a :class:`~problem.equilibria.polynomial.QuadraticSystem`,
+H(y, s) = F(y; p0 + s dp) with its Jacobians dH/dy and dH/ds, built from the system's own
+quadratic forms (so the equations stay the ones of :mod:`problem.equilibria.polynomial`). CasADi
+has no complex numbers, so every complex quantity is a (real, imaginary) pair and the Jacobian
+in y is the one in Re y (F is holomorphic: dF/dy = d Re F / d Re y + i d Im F / d Re y).
+
+The hand-written C below runs, path after path, the very steps of the numpy tracker (the
+Hermite predictor, two Newton corrections on the moving chart, the same acceptance and step-size
+rules, the final Newton iterations), solving each linear system by Gaussian elimination with
+partial pivoting in complex arithmetic. Rounding differs from numpy's LAPACK solves in the last
+digits only, so a path ends at the same root. A second entry point polishes affine roots by
+complex Newton (:func:`polish`).
+
+The library is built and loaded through :func:`problem.compiled.compile_program` (the signed,
+verified kernel cache), one per robot geometry. Without a C compiler :func:`load_tracker`
+returns None (with a :class:`problem.compiled.CompilerWarning`) and the callers keep numpy.
+All state lives on the stack or in the caller's arrays, so one library serves every thread.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
+
+import casadi as ca
+import numpy as np
+
+from ..compiled import c_name, compile_program, generate_source
+from .polynomial import QuadraticSystem
+
+if TYPE_CHECKING:
+    from .tracker import TrackSettings
+
+#: paths per C call when the caller may stop the tracking (``stop()`` is asked between calls)
+STOPPABLE_CHUNK = 16
+
+LOOP_SOURCE = r"""
+/* ---- hand-written path tracker around the generated homotopy function above ---- */
+#include <complex.h>
+#include <math.h>
+#include <string.h>
+
+#define M {m}       /* equations */
+#define W (M + 1)   /* homogeneous unknowns y = (x, h) */
+#define NC {n_cables}
+#define FIRST_LENGTH {first_length}   /* row of cable 0's length equation */
+#define FIRST_TENSION {first_tension} /* column of cable 0's tension */
+#define HOMOTOPY {homotopy}
+#define HOMOTOPY_WORK {homotopy_work}
+
+typedef double complex cplx;
+
+/* Subnormal numbers (below ~1e-308; start roots hold some where a coordinate is zero) cost
+   ~100 cycles an operation on x86; on unit-norm points they are zeros, so the entry points
+   flush them to zero (FTZ and DAZ) and restore the caller's floating-point mode on return. */
+#if defined(__SSE2__)
+#include <xmmintrin.h>
+#define FLUSH_SUBNORMALS unsigned int saved_mode = _mm_getcsr(); _mm_setcsr(saved_mode | 0x8040);
+#define RESTORE_MODE _mm_setcsr(saved_mode);
+#else
+#define FLUSH_SUBNORMALS
+#define RESTORE_MODE
+#endif
+
+/* TrackSettings, in the order of the caller's array */
+typedef struct {{
+    double initial_step, max_step, min_step, predictor_tolerance, corrector_tolerance, contraction;
+    double final_iterations, max_iterations, max_steps;
+}} settings;
+
+/* One path: its parameters p(s) = p0 + s dp and taut cables (1.0 taut, 0.0 slack), and the
+   order in which its linear systems are eliminated: equation row[i] and unknown col[j] of the
+   path's system sit at (i, j). The slack cables come first, each row t_c = 0 (a unit row) with
+   its own column, so they are eliminated without any arithmetic on the matrix; then the other
+   tensions, which only the balance rows and the chart row hold (the other rows are skipped as
+   zeros), then pose and h. The chart row is last, and so is h: the leading M x M block is the
+   affine system. */
+typedef struct {{
+    const cplx *p0;
+    cplx dp[NC];
+    const double *taut;
+    int row[W], col[W], slack;
+}} path;
+
+static void set_up(path *pa, const cplx *p0, const cplx *p1, const double *taut) {{
+    int r = 0, c = 0;
+    pa->p0 = p0;
+    pa->taut = taut;
+    for (int i = 0; i < NC; ++i) {{
+        pa->dp[i] = p1 ? p1[i] - p0[i] : 0.0;
+        if (taut[i] == 0.0) pa->row[r++] = FIRST_LENGTH + i, pa->col[c++] = FIRST_TENSION + i;
+    }}
+    pa->slack = r;
+    for (int e = 0; e < M; ++e)
+        if (!(e >= FIRST_LENGTH && e < FIRST_LENGTH + NC && taut[e - FIRST_LENGTH] == 0.0)) pa->row[r++] = e;
+    for (int i = 0; i < NC; ++i)
+        if (taut[i] != 0.0) pa->col[c++] = FIRST_TENSION + i;
+    for (int u = 0; u < FIRST_TENSION; ++u) pa->col[c++] = u;
+    pa->col[c] = M;
+    pa->row[r] = M;
+}}
+
+/* A W x W complex matrix as separate real and imaginary parts (rows contiguous, so the
+   elimination's inner loops run over plain doubles), and up to 2 complex right-hand sides. */
+typedef struct {{
+    double re[W][W], im[W][W];
+}} matrix;
+typedef struct {{
+    double re[W][2], im[W][2];
+}} columns;
+
+/* 1 / (re + i im), scaled so that neither square overflows nor underflows */
+static cplx reciprocal(double re, double im) {{
+    double scale = 1.0 / fmax(fabs(re), fabs(im)), a = re * scale, b = im * scale, d = a * a + b * b;
+    return CMPLX(a * scale / d, -b * scale / d);
+}}
+
+/* The homotopy's matrix and right-hand sides at (y, s) in the path's order: [dF/dy; chart]
+   and [F, dF/ds; chart . y - 1, 0] (chart NULL: the affine system, its last row and column
+   unused). */
+static void assemble(const path *pa, const cplx *y, double s, const cplx *chart, matrix *a, columns *b) {{
+    matrix jac;
+    cplx values[M], ds[M];
+    double w[HOMOTOPY_WORK + 1];
+    const double *arg[5] = {{(const double *)y, &s, (const double *)pa->p0, (const double *)pa->dp, pa->taut}};
+    double *res[4] = {{(double *)values, &jac.re[0][0], &jac.im[0][0], (double *)ds}};
+    HOMOTOPY(arg, res, 0, w, 0);
+    for (int i = 0; i < M; ++i) {{
+        int e = pa->row[i];
+        for (int j = 0; j < W; ++j) {{
+            a->re[i][j] = jac.re[e][pa->col[j]];
+            a->im[i][j] = jac.im[e][pa->col[j]];
+        }}
+        b->re[i][0] = creal(values[e]), b->im[i][0] = cimag(values[e]);
+        b->re[i][1] = creal(ds[e]), b->im[i][1] = cimag(ds[e]);
+    }}
+    if (chart) {{
+        cplx dot = 0.0;
+        for (int j = 0; j < W; ++j) {{
+            a->re[M][j] = creal(chart[pa->col[j]]);
+            a->im[M][j] = cimag(chart[pa->col[j]]);
+            dot += chart[j] * y[j];
+        }}
+        b->re[M][0] = creal(dot) - 1.0, b->im[M][0] = cimag(dot);
+        b->re[M][1] = b->im[M][1] = 0.0;
+    }}
+}}
+
+/* Solve the leading size x size block of a for the first r columns of b, in place, by Gaussian
+   elimination with partial pivoting (by |re| + |im|, as LAPACK); the first ``unit`` rows are
+   unit rows e_k, eliminated as they stand. An exactly zero pivot (a singular matrix) fills b
+   with NaN, as the numpy tracker's solve does. */
+static void solve(int size, int unit, matrix *a, columns *b, int r) {{
+    cplx inverse[W];
+    for (int k = 0; k < size; ++k) {{
+        if (k >= unit) {{
+            int pivot = k;
+            double largest = fabs(a->re[k][k]) + fabs(a->im[k][k]);
+            for (int i = k + 1; i < size; ++i) {{
+                double candidate = fabs(a->re[i][k]) + fabs(a->im[i][k]);
+                if (candidate > largest) pivot = i, largest = candidate;
+            }}
+            if (largest == 0.0) {{
+                for (int i = 0; i < size; ++i)
+                    for (int q = 0; q < r; ++q) b->re[i][q] = b->im[i][q] = NAN;
+                return;
+            }}
+            if (pivot != k) {{
+                for (int j = k; j < size; ++j) {{
+                    double t = a->re[k][j]; a->re[k][j] = a->re[pivot][j]; a->re[pivot][j] = t;
+                    t = a->im[k][j]; a->im[k][j] = a->im[pivot][j]; a->im[pivot][j] = t;
+                }}
+                for (int q = 0; q < r; ++q) {{
+                    double t = b->re[k][q]; b->re[k][q] = b->re[pivot][q]; b->re[pivot][q] = t;
+                    t = b->im[k][q]; b->im[k][q] = b->im[pivot][q]; b->im[pivot][q] = t;
+                }}
+            }}
+        }}
+        inverse[k] = k < unit ? 1.0 : reciprocal(a->re[k][k], a->im[k][k]);
+        double ir = creal(inverse[k]), ii = cimag(inverse[k]);
+        const double *top_re = a->re[k], *top_im = a->im[k];
+        for (int i = k + 1; i < size; ++i) {{
+            double xr = a->re[i][k], xi = a->im[i][k];
+            if (xr == 0.0 && xi == 0.0) continue;
+            double fr = xr * ir - xi * ii, fi = xr * ii + xi * ir;
+            if (k >= unit) {{ /* a unit row has nothing right of its pivot */
+                double *row_re = a->re[i], *row_im = a->im[i];
+                for (int j = k + 1; j < size; ++j) {{
+                    double tr = top_re[j], ti = top_im[j];
+                    row_re[j] -= fr * tr - fi * ti;
+                    row_im[j] -= fr * ti + fi * tr;
+                }}
+            }}
+            for (int q = 0; q < r; ++q) {{
+                double tr = b->re[k][q], ti = b->im[k][q];
+                b->re[i][q] -= fr * tr - fi * ti;
+                b->im[i][q] -= fr * ti + fi * tr;
+            }}
+        }}
+    }}
+    for (int i = size - 1; i >= unit; --i)
+        for (int q = 0; q < r; ++q) {{
+            double tr = b->re[i][q], ti = b->im[i][q];
+            for (int j = i + 1; j < size; ++j) {{
+                tr -= a->re[i][j] * b->re[j][q] - a->im[i][j] * b->im[j][q];
+                ti -= a->re[i][j] * b->im[j][q] + a->im[i][j] * b->re[j][q];
+            }}
+            double ir = creal(inverse[i]), ii = cimag(inverse[i]);
+            b->re[i][q] = tr * ir - ti * ii;
+            b->im[i][q] = tr * ii + ti * ir;
+        }}
+}}
+
+/* The Newton correction delta at (y, s) of H(y, s) = [F(y; p(s)); chart . y - 1] and, when
+   tangent is not NULL, the tangent dy/ds there (a second right-hand side of the same solve). */
+static void newton(const path *pa, const cplx *y, double s, const cplx *chart, cplx *delta, cplx *tangent) {{
+    matrix a;
+    columns b;
+    assemble(pa, y, s, chart, &a, &b);
+    solve(W, pa->slack, &a, &b, tangent ? 2 : 1);
+    for (int j = 0; j < W; ++j) {{
+        delta[pa->col[j]] = CMPLX(b.re[j][0], b.im[j][0]);
+        if (tangent) tangent[pa->col[j]] = -CMPLX(b.re[j][1], b.im[j][1]);
+    }}
+}}
+
+static double norm(const cplx *y) {{
+    double sum = 0.0;
+    for (int u = 0; u < W; ++u) sum += creal(y[u]) * creal(y[u]) + cimag(y[u]) * cimag(y[u]);
+    return sqrt(sum);
+}}
+
+static void normalise(cplx *y) {{
+    double size = norm(y);
+    for (int u = 0; u < W; ++u) y[u] /= size;
+}}
+
+static void conjugate(cplx *out, const cplx *y) {{
+    for (int u = 0; u < W; ++u) out[u] = conj(y[u]);
+}}
+
+/* the point y and tangent v moved to the chart patch . y = 1 (the same projective curve) */
+static void to_patch(const cplx *patch, const cplx *y, const cplx *v, cplx *y_out, cplx *v_out) {{
+    cplx scale = 0.0, slope = 0.0;
+    for (int u = 0; u < W; ++u) {{
+        scale += patch[u] * y[u];
+        slope += patch[u] * v[u];
+    }}
+    cplx inverse = reciprocal(creal(scale), cimag(scale)), shift = slope * inverse * inverse;
+    for (int u = 0; u < W; ++u) {{
+        cplx yu = y[u], vu = v[u];
+        y_out[u] = yu * inverse;
+        v_out[u] = vu * inverse - yu * shift;
+    }}
+}}
+
+/* the cubic through (0, y0, v0) and (d, y1, v1), evaluated at d + h */
+static void hermite(cplx *out, const cplx *y0, const cplx *v0, const cplx *y1, const cplx *v1, double d, double h) {{
+    double t = 1.0 + h / d, t2 = t * t, t3 = t * t * t;
+    for (int u = 0; u < W; ++u)
+        out[u] = (2 * t3 - 3 * t2 + 1) * y0[u] + (t3 - 2 * t2 + t) * d * v0[u] + (-2 * t3 + 3 * t2) * y1[u]
+                 + (t3 - t2) * d * v1[u];
+}}
+
+/* Track one path from y (a start root) to s = 1; y ends as the unit-norm endpoint. */
+static void track_path(const settings *st, const path *pa, cplx *y, double *reached, long long *steps_out,
+                       unsigned char *success) {{
+    cplx v[W], y_prev[W], v_prev[W], guess[W], delta[W], tangent[W], patch[W];
+    double s = 0.0, d_prev = 0.0, step = st->initial_step; /* d_prev 0: no history yet */
+    long long steps = 0;
+    int active = 1, failed = 0;
+    normalise(y);
+    conjugate(patch, y);
+    newton(pa, y, 0.0, patch, delta, v);
+    for (long long iteration = 0; iteration < (long long)st->max_iterations && active; ++iteration) {{
+        double h = fmin(step, 1.0 - s), s_new = s + h;
+        int history = d_prev > 0;
+        conjugate(patch, y);
+        if (history)
+            hermite(guess, y_prev, v_prev, y, v, d_prev, h);
+        else
+            for (int u = 0; u < W; ++u) guess[u] = y[u] + h * v[u];
+        newton(pa, guess, s_new, patch, delta, NULL);
+        for (int u = 0; u < W; ++u) guess[u] -= delta[u];
+        double first = norm(delta);
+        newton(pa, guess, s_new, patch, delta, tangent);
+        for (int u = 0; u < W; ++u) guess[u] -= delta[u];
+        double second = norm(delta), scale = norm(guess);
+        first /= scale;
+        second /= scale;
+        int ok = isfinite(second) && isfinite(first) && first < st->predictor_tolerance
+                 && (second < st->corrector_tolerance || second < st->contraction * first);
+        double ratio = isfinite(first) && first > 0 ? st->predictor_tolerance / first : 0.0;
+        double factor = fmin(fmax(0.8 * pow(ratio, 1.0 / (history ? 4.0 : 2.0)), 0.2), 3.0);
+        if (ok) {{
+            cplx new_patch[W];
+            for (int u = 0; u < W; ++u) new_patch[u] = conj(guess[u] / scale);
+            to_patch(new_patch, y, v, y_prev, v_prev);
+            to_patch(new_patch, guess, tangent, y, v);
+            d_prev = h;
+            s = s_new >= 1.0 - 1e-14 ? 1.0 : s_new;
+            steps += 1;
+        }}
+        step = fmin(st->max_step, h * (ok ? factor : fmin(factor, 0.5)));
+        if (ok && s >= 1.0)
+            active = 0;
+        else if (!ok && (step < st->min_step || steps >= (long long)st->max_steps))
+            active = 0, failed = 1;
+    }}
+    failed |= active;
+    if (!failed)
+        for (int k = 0; k < (int)st->final_iterations; ++k) {{
+            normalise(y);
+            conjugate(patch, y);
+            newton(pa, y, 1.0, patch, delta, NULL);
+            for (int u = 0; u < W; ++u) y[u] -= delta[u];
+        }}
+    normalise(y);
+    *reached = s;
+    *steps_out = steps;
+    *success = (unsigned char)!failed;
+}}
+
+/* count paths: y (count x W complex, starts in, unit-norm endpoints out), p0, p1 (count x NC
+   complex), taut (count x NC), the settings (9 doubles); per path the s reached, the accepted
+   steps and success */
+int equilibria_track(long long count, double *y, const double *p0, const double *p1, const double *taut,
+                     const double *config, double *reached, long long *steps, unsigned char *success) {{
+    settings st;
+    memcpy(&st, config, sizeof st);
+    FLUSH_SUBNORMALS
+    for (long long b = 0; b < count; ++b) {{
+        path pa;
+        set_up(&pa, (const cplx *)p0 + b * NC, (const cplx *)p1 + b * NC, taut + b * NC);
+        track_path(&st, &pa, (cplx *)y + b * W, reached + b, steps + b, success + b);
+    }}
+    RESTORE_MODE
+    return 0;
+}}
+
+/* Newton on the affine system (h = 1) of count points x (count x M complex, in place) at the
+   squared lengths p (count x NC complex) with their taut cables (count x NC) */
+int equilibria_polish(long long count, double *x, const double *p, const double *taut, long long iterations) {{
+    FLUSH_SUBNORMALS
+    for (long long b = 0; b < count; ++b) {{
+        path pa;
+        set_up(&pa, (const cplx *)p + b * NC, NULL, taut + b * NC);
+        cplx *xb = (cplx *)x + b * M, y[W];
+        for (long long k = 0; k < iterations; ++k) {{
+            matrix a;
+            columns rhs;
+            memcpy(y, xb, sizeof(cplx) * M);
+            y[M] = 1.0;
+            assemble(&pa, y, 0.0, NULL, &a, &rhs);
+            solve(M, pa.slack, &a, &rhs, 1);
+            for (int j = 0; j < M; ++j) xb[pa.col[j]] -= CMPLX(rhs.re[j][0], rhs.im[j][0]);
+        }}
+    }}
+    RESTORE_MODE
+    return 0;
+}}
+"""
+
+
+def _pairs(symbol: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Real and imaginary parts of a vector stored as interleaved (re, im) pairs."""
+    return symbol[0::2], symbol[1::2]
+
+
+def _interleaved(real: ca.SX, imag: ca.SX) -> ca.SX:
+    """The dense column of (re, im) pairs of two column vectors."""
+    return ca.densify(ca.vec(ca.horzcat(real, imag).T))
+
+
+def _row_major(matrix: ca.SX) -> ca.SX:
+    """The dense column of a matrix's entries, row by row."""
+    return ca.densify(ca.vec(matrix.T))
+
+
+def homotopy_function(system: QuadraticSystem, name: str) -> ca.Function:
+    """H(y, s) = F(y; p0 + s dp) of ``system`` with dH/dy and dH/ds, as a CasADi Function.
+
+    Inputs: y (W complex), s, p0 (n complex), dp (n complex), taut (n, 1.0 for a taut cable);
+    complex vectors as interleaved (re, im) pairs. Outputs: F (m complex), the real and the
+    imaginary part of dF/dy (m x W, row-major) and dF/ds (m complex). Every subset of the robot
+    shares the forms; ``taut`` picks each cable's row, y^T Q_e y - p_i h^2 or t_i, as in
+    :meth:`QuadraticSystem.evaluate`.
+    """
+    m, n = system.n_unknowns, system.n_cables
+    y, s = ca.SX.sym("y", 2 * (m + 1)), ca.SX.sym("s")
+    p0, dp, taut = ca.SX.sym("p0", 2 * n), ca.SX.sym("dp", 2 * n), ca.SX.sym("taut", n)
+    yr, yi = _pairs(y)
+    (p0r, p0i), (dpr, dpi) = _pairs(p0), _pairs(dp)
+    real, imag = [], []
+    for form in system.forms:
+        q = ca.sparsify(ca.DM(form))  # symmetric: y^T Q y = (yr^T Q yr - yi^T Q yi) + 2i yr^T Q yi
+        real.append(ca.bilin(q, yr, yr) - ca.bilin(q, yi, yi))
+        imag.append(2 * ca.bilin(q, yr, yi))
+    hr, hi = yr[m], yi[m]
+    h2r, h2i = hr * hr - hi * hi, 2 * hr * hi
+    for i, (row, col) in enumerate(zip(system.length_rows, system.tension_columns, strict=True)):
+        pr, pi = p0r[i] + s * dpr[i], p0i[i] + s * dpi[i]
+        real[row] = ca.if_else(taut[i], real[row] - (pr * h2r - pi * h2i), yr[col])
+        imag[row] = ca.if_else(taut[i], imag[row] - (pr * h2i + pi * h2r), yi[col])
+    fr, fi = ca.vertcat(*real), ca.vertcat(*imag)
+    outputs = [_interleaved(fr, fi), _row_major(ca.jacobian(fr, yr)), _row_major(ca.jacobian(fi, yr)),
+               _interleaved(ca.jacobian(fr, s), ca.jacobian(fi, s))]
+    return ca.Function(name, [y, s, p0, dp, taut], outputs, ["y", "s", "p0", "dp", "taut"],
+                       ["F", "F_y_re", "F_y_im", "F_s"])
+
+
+def system_digest(system: QuadraticSystem) -> str:
+    """A short hash of what the generated code depends on: the forms and the layout."""
+    layout = np.array([system.n_cables, system.spatial], dtype=float)
+    return hashlib.sha256(np.ascontiguousarray(system.forms, dtype=float).tobytes() + layout.tobytes()).hexdigest()[:16]
+
+
+def program_source(system: QuadraticSystem, name: str) -> str:
+    """CasADi's C code of the homotopy function and the tracking loop above."""
+    function = homotopy_function(system, name)
+    loop = LOOP_SOURCE.format(m=system.n_unknowns, n_cables=system.n_cables, first_length=system.length_rows[0],
+                              first_tension=system.first_tension, homotopy=name, homotopy_work=function.sz_w())
+    return generate_source(function) + loop
+
+
+def _settings_array(settings: TrackSettings) -> np.ndarray:
+    """The settings in the order of the C ``settings`` struct."""
+    return np.array([settings.initial_step, settings.max_step, settings.min_step, settings.predictor_tolerance,
+                     settings.corrector_tolerance, settings.contraction, settings.final_iterations,
+                     settings.max_iterations, settings.max_steps], dtype=float)
+
+
+@dataclass(frozen=True)
+class TrackerLibrary:
+    """The loaded tracker of one robot geometry, its entry points typed for ctypes."""
+
+    library: ctypes.CDLL
+    width: int
+    n_cables: int
+
+    def __post_init__(self) -> None:
+        pointer, count = ctypes.c_void_p, ctypes.c_longlong
+        self.library.equilibria_track.argtypes = [count] + [pointer] * 8
+        self.library.equilibria_polish.argtypes = [count, pointer, pointer, pointer, count]
+        for entry in (self.library.equilibria_track, self.library.equilibria_polish):
+            entry.restype = ctypes.c_int
+
+    def track(self, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray, settings: TrackSettings,
+              stop: Callable[[], bool] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Unit-norm endpoints (B, W), success, accepted steps and the s reached of every path.
+        With ``stop``, the paths go in chunks of STOPPABLE_CHUNK and ``stop()`` true before a
+        chunk leaves it and the later ones unfinished (failed, at s = 0)."""
+        y = np.array(starts, dtype=complex, order="C")
+        p0 = np.ascontiguousarray(p0, dtype=complex)
+        p1 = np.ascontiguousarray(p1, dtype=complex)
+        taut = np.ascontiguousarray(taut, dtype=float)
+        count = len(y)
+        reached, steps, success = np.zeros(count), np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.uint8)
+        arrays = (y, p0, p1, taut, reached, steps, success)
+        addresses = [array.ctypes.data for array in arrays]
+        config = _settings_array(settings)
+        chunk = count if stop is None else STOPPABLE_CHUNK
+        for first in range(0, count, max(chunk, 1)):
+            if stop is not None and stop():
+                break
+            at = [address + first * array.strides[0] for address, array in zip(addresses, arrays, strict=True)]
+            self.library.equilibria_track(min(chunk, count - first), *at[:4], config.ctypes.data, *at[4:])
+        return y, success.astype(bool), steps, reached
+
+    def polish(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray, iterations: int) -> np.ndarray:
+        """``iterations`` complex Newton steps on the affine system of each point x (B, m)."""
+        out = np.array(x, dtype=complex, order="C")
+        p = np.ascontiguousarray(p, dtype=complex)
+        taut = np.ascontiguousarray(taut, dtype=float)
+        self.library.equilibria_polish(len(out), out.ctypes.data, p.ctypes.data, taut.ctypes.data, iterations)
+        return out
+
+
+#: system digest -> its loaded library (None: no compiler), once per process
+_libraries: dict[str, TrackerLibrary | None] = {}
+
+
+def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
+    """The compiled tracker of ``system``'s robot geometry (every subset shares it), built or
+    loaded from the verified cache; None, with a CompilerWarning, without a C compiler."""
+    key = system_digest(system)
+    if key not in _libraries:
+        name = c_name("equilibria_homotopy", key)
+        purpose = "the all-equilibria oracle tracks its paths in numpy (several times slower)"
+        library = compile_program(name, program_source(system, name), purpose)
+        _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1,
+                                                                     system.n_cables)
+    return _libraries[key]

@@ -1,0 +1,122 @@
+"""The compiled path tracker (problem.equilibria.compiled_tracker) against the numpy tracker it
+replaces: the same paths to the same endpoints, on the paper robot's stored start roots (all
+subsets, the paper case and seeded random cases) and on a spatial system; the paper's numbers
+through the whole oracle; stop and the fallback without a C compiler."""
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from problem import compiled
+from problem.equilibria import all_equilibria, compiled_tracker, tracker
+from problem.equilibria.monodromy import dehomogenise, homogenise, seed_point
+from problem.equilibria.polynomial import quadratic_system
+from problem.equilibria.startdata import cable_subsets, start_system
+from problem.poses import generate_poses
+from tests.paper_reference import PAPER_LENGTHS
+
+#: endpoints of the two trackers agree to this (relative); they differ by rounding only
+SAME_END = 1e-8
+
+
+def _assert_same_ends(system, starts, p0, p1, taut=None):
+    """Both trackers follow every path to the same end (finite ends compared affinely)."""
+    ours = tracker.track(system, starts, p0, p1, taut=taut)
+    reference = tracker.track(system, starts, p0, p1, taut=taut, compiled=False)
+    assert np.array_equal(ours.success, reference.success)
+    assert np.allclose(ours.reached, reference.reached)
+    finite = reference.success & (np.abs(reference.points[:, -1]) > 1e-3)
+    assert np.array_equal(finite, ours.success & (np.abs(ours.points[:, -1]) > 1e-3))
+    a, b = dehomogenise(ours.points[finite]), dehomogenise(reference.points[finite])
+    gap = np.linalg.norm(a - b, axis=1) / np.maximum(1.0, np.linalg.norm(b, axis=1))
+    assert np.max(gap, initial=0.0) < SAME_END
+    return ours
+
+
+@pytest.fixture(autouse=True)
+def _compiled_tracker(paper):
+    """These tests are about the compiled tracker: skip where there is no C compiler."""
+    if compiled.find_compiler() is None:
+        pytest.skip("no C compiler")
+
+
+@pytest.mark.parametrize("case", ["paper", 0, 1, 2])
+def test_every_subset_tracks_to_the_numpy_endpoints(paper, case):
+    lengths = PAPER_LENGTHS if case == "paper" else generate_poses(paper, 3, seed=2026)[case].lengths
+    for cables in cable_subsets(paper):
+        start = start_system(paper, cables)
+        if len(start.solutions):
+            _assert_same_ends(start.system, homogenise(start.solutions), start.parameters, np.asarray(lengths) ** 2)
+
+
+def test_one_batch_of_all_subsets_equals_the_numpy_batch(paper):
+    starts = [start_system(paper, cables) for cables in cable_subsets(paper)]
+    live = [s for s in starts if len(s.solutions)]
+    p0 = np.concatenate([np.broadcast_to(s.parameters, (len(s.solutions), 4)) for s in live])
+    taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (len(s.solutions), 4)) for s in live])
+    starts = np.concatenate([homogenise(s.solutions) for s in live])
+    ends = _assert_same_ends(live[0].system, starts, p0, np.asarray(PAPER_LENGTHS) ** 2, taut)
+    assert ends.success.all()
+
+
+def test_spatial_system_tracks_to_the_numpy_endpoints(paper):
+    bent = dataclasses.replace(paper, name="paper-bent", attachments=paper.attachments + np.array([0.0, 0.0, 0.05]))
+    (case,) = generate_poses(bent, 1, seed=3)
+    rng = np.random.default_rng(7)
+    for cables in [(0, 1, 2, 3), (0, 1, 3)]:
+        system = quadratic_system(bent, cables)
+        assert system.spatial
+        seeds = [seed_point(system, rng) for _ in range(3)]
+        p0 = np.array([p for _, p in seeds])
+        _assert_same_ends(system, homogenise(np.array([x for x, _ in seeds])), p0, case.lengths**2)
+
+
+def test_polish_equals_numpy_polish(paper):
+    start = start_system(paper, (0, 1, 3))
+    rng = np.random.default_rng(5)
+    x = start.solutions + 1e-4 * (rng.normal(size=start.solutions.shape) + 1j * rng.normal(size=start.solutions.shape))
+    ours = tracker.polish(start.system, x, start.parameters)
+    reference = tracker.polish(start.system, x, start.parameters, compiled=False)
+    assert np.max(np.abs(ours - reference)) < 1e-10
+    assert np.max(np.abs(ours - start.solutions)) < 1e-9
+
+
+def test_paper_case_through_the_oracle_with_either_tracker(paper, monkeypatch):
+    """140 finite roots, 12 real, 3 feasible, 1 in bounds (the paper's numbers) with the
+    compiled tracker, and the same equilibria as with the numpy tracker."""
+    found = all_equilibria(paper, PAPER_LENGTHS)
+    taut = [s for s in found.solutions if all(s.taut)]
+    assert (found.complex_count, found.real_count) == (140, 12)
+    assert (sum(s.feasible for s in taut), sum(s.feasible and s.in_bounds for s in taut)) == (3, 1)
+    monkeypatch.setattr(tracker, "load_tracker", lambda system: None)
+    reference = all_equilibria(paper, PAPER_LENGTHS)
+    assert [c.complex_count for c in found.certificates] == [c.complex_count for c in reference.certificates]
+    assert len(found.solutions) == len(reference.solutions)
+    for ours, theirs in zip(found.solutions, reference.solutions, strict=True):
+        assert ours.taut == theirs.taut and ours.stability == theirs.stability
+        assert np.allclose(ours.z, theirs.z, atol=1e-9)
+
+
+def test_stop_leaves_the_remaining_paths_failed(paper):
+    start = start_system(paper, (0, 1, 2, 3))
+    calls = iter(range(10**6))
+    ends = tracker.track(start.system, homogenise(start.solutions), start.parameters, np.asarray(PAPER_LENGTHS) ** 2,
+                         stop=lambda: next(calls) >= 2)
+    done = 2 * compiled_tracker.STOPPABLE_CHUNK
+    assert ends.success[:done].all() and not ends.success[done:].any()
+    assert np.all(ends.reached[done:] == 0.0)
+
+
+def test_without_a_compiler_it_warns_and_tracks_in_numpy(paper, monkeypatch):
+    monkeypatch.setattr(compiled, "find_compiler", lambda: None)
+    monkeypatch.setattr(compiled_tracker, "_libraries", {})
+    start = start_system(paper, (0, 1, 3))
+    args = (start.system, homogenise(start.solutions), start.parameters, np.asarray(PAPER_LENGTHS) ** 2)
+    with pytest.warns(compiled.CompilerWarning, match="numpy"):
+        ends = tracker.track(*args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reference = tracker.track(*args, compiled=False)
+    assert np.array_equal(ends.points, reference.points)
