@@ -18,7 +18,10 @@ HELP = "run a benchmark suite with the chosen methods and write the results and 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--suite", default="quick", help="quick (default), standard, or a case CSV written by 'cdpr-bench poses'"
+        "--suite",
+        default="quick",
+        help="quick (default), standard, tracking (trajectories, local methods), another bundled suite, "
+        "or a case CSV written by 'cdpr-bench poses'",
     )
     parser.add_argument(
         "--methods", default=None, help="comma-separated method names (default: all; see 'cdpr-bench methods')"
