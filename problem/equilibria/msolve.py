@@ -159,18 +159,27 @@ def _ratio(a: tuple[int, int], b: tuple[int, int]) -> complex:
     return complex(float(Fraction(a[0] * b[0] + a[1] * b[1], norm)), float(Fraction(a[1] * b[0] - a[0] * b[1], norm)))
 
 
-def _roots(coefficients: list[int], bits: int, iterations: int = 200) -> list[tuple[int, int]]:
-    """Every root of an integer polynomial (from the constant up), in fixed point: Aberth's
-    simultaneous iteration from the double-precision companion roots with exact Newton ratios
-    P/P', then Newton's method in fixed point on each."""
+def _roots(coefficients: list[int], bits: int, known: np.ndarray, iterations: int = 200) -> list[tuple[int, int]]:
+    """The roots of an integer polynomial (from the constant up) other than ``known`` (K,)
+    (accurate ones), in fixed point: Aberth's simultaneous iteration, the known roots held
+    fixed, from the double-precision companion roots farthest from them, with exact Newton
+    ratios P/P'; then Newton's method in fixed point on each."""
     top = max(abs(c).bit_length() for c in coefficients)
-    theta = np.polynomial.polynomial.polyroots([float(Fraction(c, 2 ** max(top - 60, 0))) for c in coefficients])
+    guesses = np.polynomial.polynomial.polyroots([float(Fraction(c, 2 ** max(top - 60, 0))) for c in coefficients])
+    count = len(guesses) - len(known)
+    if count <= 0:
+        return []
+    if len(known):
+        far = np.min(np.abs(guesses[:, None] - known[None, :]), axis=1)
+        guesses = guesses[np.argsort(-far)[:count]]
+    theta = guesses
     for _ in range(iterations):
         ratio = np.array([_ratio(*_horner(coefficients, _fixed(complex(z), bits), bits)) for z in theta])
         with np.errstate(all="ignore"):
             spread = theta[:, None] - theta[None, :]
             np.fill_diagonal(spread, np.inf)
-            step = ratio / (1.0 - ratio * np.sum(1.0 / spread, axis=1))
+            pull = np.sum(1.0 / spread, axis=1) + np.sum(1.0 / (theta[:, None] - known[None, :]), axis=1)
+            step = ratio / (1.0 - ratio * pull)
         theta = theta - step
         if np.all(np.abs(step) < 1e-15 * np.maximum(1.0, np.abs(theta))):
             break
@@ -187,8 +196,10 @@ def _roots(coefficients: list[int], bits: int, iterations: int = 200) -> list[tu
     return roots
 
 
-def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, *, timeout: float = 600.0) -> np.ndarray:
-    """Approximations (K, m) of every complex root of ``system`` at ``lengths``, read off msolve's
+def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, known: np.ndarray | None = None, *,
+                      timeout: float = 600.0) -> np.ndarray:
+    """Approximations (K, m) of the complex roots of ``system`` at ``lengths`` other than the
+    accurate roots ``known`` (default: none, so every root), read off msolve's
     rational parametrisation: the roots theta of the eliminating polynomial (:func:`_roots`)
     and x_v = -P_v(theta) / (c_v P'(theta)). They are starting
     points for Newton's method (clustered or huge roots come out rough), not certified values.
@@ -213,13 +224,17 @@ def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, *, timeout: 
     names, (_, (elimination, derivative, parameters)) = data[1][3], data[1][5]
     coefficients = elimination[1]
     bits = 2 * max(abs(c).bit_length() for c in coefficients) + 128  # cancellation is at most the coefficients' size
-    roots = _roots(coefficients, bits)
+    order = [int(name[1:]) for name in names]
+    form = np.array(data[1][4], dtype=float)
+    known = np.zeros((0, system.n_unknowns)) if known is None else np.asarray(known)
+    roots = _roots(coefficients, bits, known[:, order] @ form)
     out = np.zeros((len(roots), system.n_unknowns), complex)
     for k, theta in enumerate(roots):
         denominator = _horner(derivative[1], theta, bits)[0]
-        out[k, int(names[-1][1:])] = _ratio(theta, (2**bits, 0))
         for name, ((_, numerator), scale) in zip(names[:-1], parameters, strict=True):
             out[k, int(name[1:])] = -_ratio(_horner(numerator, theta, bits)[0], denominator) / scale
+        # the last variable follows from the linear form theta = form . x
+        out[k, order[-1]] = (_ratio(theta, (2**bits, 0)) - out[k, order[:-1]] @ form[:-1]) / form[-1]
     return out
 
 

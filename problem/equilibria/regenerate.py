@@ -29,6 +29,7 @@ from .startdata import (
     cache_dir,
     compute_start_system,
     ensure_start_systems,
+    fill_from_msolve,
     fingerprint,
     start_arrays,
 )
@@ -38,7 +39,8 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                retrace: bool = False) -> Path:
     """Recompute by monodromy every start system of a bundled robot into ``<name>.npz``, saved
     after each subset; subsets already in that file are kept (delete it to start afresh), or
-    with ``continue_incomplete`` monodromy goes on from those the trace test did not pass, and
+    with ``continue_incomplete`` those the trace test did not pass are completed (msolve's
+    parametrisation, then more monodromy), and
     with ``retrace`` the trace test is run again on the stored roots (seconds a subset)."""
     robot = load_robot(robot_name)
     path = folder / f"{robot_name}.npz"
@@ -58,8 +60,10 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                 stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                          if k.startswith(f"{fp}/")})
             if continue_incomplete and not (stored.degenerate or stored.trace_passed):
-                start = solve_by_monodromy(stored.system, np.random.default_rng(MONODROMY_SEED + 1),
-                                           expected=expected, stall_loops=40, known=stored)
+                rng = np.random.default_rng(MONODROMY_SEED + 1)
+                start = fill_from_msolve(robot, stored, rng) if use_msolve else stored
+                if not start.trace_passed:
+                    start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40, known=start)
                 _store(arrays, fp, start, expected, path,
                        f"{robot_name}: cables {[c + 1 for c in cables]} taut, continued")
             continue

@@ -29,7 +29,7 @@ from .. import model
 from ..cache import cache_root, read_verified, write_verified
 from ..robot import Robot
 from .monodromy import StartSystem, certified, dehomogenise, homogenise, merge_roots, solve_by_monodromy
-from .msolve import MsolveError, msolve_binary, solve_with_msolve
+from .msolve import MsolveError, complex_solutions, msolve_binary, solve_with_msolve
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
 
@@ -80,37 +80,41 @@ def _random_lengths(robot: Robot, rng: np.random.Generator) -> np.ndarray:
     return np.round(model.inverse_kinematics(robot, pose), 3)
 
 
-def fill_from_real_roots(robot: Robot, start: StartSystem, expected: int, rng: np.random.Generator,
-                         attempts: int = 8) -> StartSystem:
-    """Monodromy can stall a few roots short. At random real lengths, msolve's real roots that
-    the homotopy from ``start`` misses are tracked back to the start parameter and added."""
-    system, roots = start.system, start.solutions
+def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator, attempts: int = 3) -> StartSystem:
+    """Monodromy can stall a few roots short (roots far out, reached by few loops). At random
+    real lengths the known roots are tracked there, msolve's rational parametrisation gives the
+    others (:func:`problem.equilibria.msolve.complex_solutions`), and they are tracked back to
+    the start parameter, until the trace test passes: msolve supplies candidates, the trace
+    test decides. Returns ``start`` unchanged without msolve."""
+    system = start.system
     for _ in range(attempts):
-        if len(roots) >= expected:
+        if start.trace_passed or msolve_binary() is None:
             break
         lengths = _random_lengths(robot, rng)
         target = lengths**2
-        ends = track(system, homogenise(roots), start.parameters, target)
-        ours = dehomogenise(ends.points[ends.success])
-        exact = solve_with_msolve(system, lengths, timeout=600.0).real
-        missing = [r for r in exact
-                   if len(ours) == 0 or np.min(np.linalg.norm(ours - r, axis=1)) > 1e-6 * max(1.0, np.linalg.norm(r))]
-        if missing:
-            back = track(system, homogenise(np.array(missing, dtype=complex)), target, start.parameters)
-            roots = merge_roots(roots, dehomogenise(back.points[back.success]))
-    return certified(StartSystem(system, start.parameters, roots, start.degenerate), rng)
+        ends = track(system, homogenise(start.solutions), start.parameters, target)
+        known = merge_roots(np.zeros((0, system.n_unknowns), complex), dehomogenise(ends.points[ends.success]))
+        try:
+            new = complex_solutions(system, lengths, known, timeout=1200.0)
+        except MsolveError:
+            break
+        back = track(system, homogenise(new), target, start.parameters)
+        roots = merge_roots(start.solutions, dehomogenise(back.points[back.success]))
+        start = certified(StartSystem(system, start.parameters, roots, start.degenerate), rng)
+    return start
 
 
 def compute_start_system(robot: Robot, cables: tuple[int, ...],
                          use_msolve: bool = True) -> tuple[StartSystem, int | None]:
-    """Monodromy for ``cables`` (stopped by the trace test, or at msolve's count when known, then
-    completed from msolve's real roots if it stalled short) and that count; ``use_msolve=False``
-    skips msolve (minutes per count for 5 or 6 cables), leaving the trace test alone."""
+    """Monodromy for ``cables`` until the trace test passes (msolve's count, when known, says when
+    to run it), completed from msolve's parametrisation if it stalled short, and that count;
+    ``use_msolve=False`` skips msolve (minutes per count for 5 or 6 cables), leaving
+    monodromy and the trace test alone."""
     rng = np.random.default_rng(MONODROMY_SEED)
     expected = expected_root_count(robot, cables, rng) if use_msolve else None
     start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
-    if expected is not None and len(start.solutions) < expected and not start.trace_passed:
-        start = fill_from_real_roots(robot, start, expected, rng)
+    if use_msolve and not (start.degenerate or start.trace_passed):
+        start = fill_from_msolve(robot, start, rng)
     return start, expected
 
 
