@@ -135,6 +135,18 @@ def _lm(robot: Robot):
     return lambda lengths, z0: least_squares(fun, z0, jac=jac, method="lm", args=(lengths,))
 
 
+def _lm_floor(robot: Robot, lengths: np.ndarray, z0: np.ndarray) -> float:
+    """Median CPU time of ``least_squares(method="lm")`` on the cheapest problem of the same size:
+    the residual z - z*, its Jacobian the identity (numpy, no kernel), solved in one step. What lm
+    costs whatever its residual, so no faster residual or Jacobian can take it below this."""
+    target, identity = z0 + 0.5, np.eye(robot.n_unknowns)
+
+    def solve() -> None:
+        least_squares(lambda z: z - target, z0, jac=lambda z: identity, method="lm")
+
+    return statistics.median(timeit.repeat(solve, number=1, repeat=20 * SIDE_BY_SIDE_REPEATS, timer=time.process_time))
+
+
 def test_side_by_side_with_scipy_lm(benchmark, solver, paper, start):
     """Every case of the standard suite from the deterministic start, solved by the one-call
     newton and by least_squares(method="lm") alternately in this one run: per case the median
@@ -158,6 +170,7 @@ def test_side_by_side_with_scipy_lm(benchmark, solver, paper, start):
     benchmark.extra_info.update(
         figure="newton-vs-lm", cases=len(cases), newton_median=statistics.median(newton_medians),
         lm_median=statistics.median(lm_medians), ratio_median=ratio,
+        lm_floor=_lm_floor(paper, cases[0].lengths, start),
     )
     lengths = np.array([case.lengths for case in cases])
     benchmark.pedantic(solver.solve_many, args=(lengths, start), rounds=20)  # the whole suite as one batch

@@ -11,7 +11,8 @@
 * the harness (bench_harness.py): overhead per run (target <= 1 ms) and the parallel
   efficiency of 2 workers on the quick suite, T1 / (2 T2) (target >= 90 %).
 
-Run ``python3 -m benchmarks.perf.figures FILE.json``; the benchmark suite prints the same lines.
+Run ``python3 -m benchmarks.perf.figures [FILE.json]`` (default: the newest saved baseline,
+``results/benchmarks/<machine>/NNNN_*.json``); the benchmark suite prints the same lines.
 """
 
 from __future__ import annotations
@@ -125,6 +126,12 @@ def _one_call_lines(table: dict) -> list[str]:
             f"  newton one-call vs lm: {side['ratio_median']:.0f}x faster, median over cases "
             f"({_verdict(side['ratio_median'] >= LM_RATIO_TARGET)} the {LM_RATIO_TARGET:g}x target)"
         )
+        if "lm_floor" in side:
+            floor = side["lm_floor"]
+            lines.append(
+                f"  lm's own floor (residual z - z*, identity Jacobian, one step; CPU time): {_us(floor)}, "
+                f"so {LM_RATIO_TARGET:g}x needs newton at {_us(floor / LM_RATIO_TARGET)} on that floor alone"
+            )
         per_case = _us(side["median"] / side["cases"])
         lines.append(f"  the whole suite as one solve_many batch: {per_case} per case (wall clock)")
     batch = table.get(("newton-batch", None, None))
@@ -183,11 +190,28 @@ def _harness_lines(table: dict) -> list[str]:
     return lines
 
 
+#: where ``--benchmark-storage=results/benchmarks --benchmark-save=NAME`` keeps its baselines
+BASELINES = Path(__file__).resolve().parents[2] / "results" / "benchmarks"
+
+
+def newest_baseline(folder: Path = BASELINES) -> Path | None:
+    """The saved baseline with the highest number (``<machine>/NNNN_name.json``), or None."""
+    saved = [path for path in folder.glob("*/[0-9][0-9][0-9][0-9]_*.json") if path.name[:4].isdigit()]
+    return max(saved, key=lambda path: (int(path.name[:4]), path.stat().st_mtime), default=None)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("json", type=Path, help="a pytest-benchmark JSON (--benchmark-json or --benchmark-save)")
+    parser.add_argument(
+        "json", type=Path, nargs="?",
+        help="a pytest-benchmark JSON (--benchmark-json or --benchmark-save; default: the newest saved baseline)",
+    )
     args = parser.parse_args(argv)
-    for line in figure_lines(json.loads(args.json.read_text())):
+    path = args.json or newest_baseline()
+    if path is None:
+        parser.error(f"no saved baseline in {BASELINES}: name a JSON file")
+    print(f"figures of {path}")
+    for line in figure_lines(json.loads(path.read_text())):
         print(line)
     return 0
 
