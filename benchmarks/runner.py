@@ -189,7 +189,8 @@ def method_entries(
     """Entries for the named methods, with the suite's budgets.
 
     Each method is built once here, so unknown methods or bad parameters fail before any run
-    starts.
+    starts. A method runs once per budget variant that fits it (:class:`~benchmarks.suites.MethodBudget`),
+    else once, plain.
 
     Parameters
     ----------
@@ -204,7 +205,7 @@ def method_entries(
     Returns
     -------
     list of MethodEntry
-        One per method, in the order given.
+        One per method and fitting variant, in the order given.
     """
     check_budget_overrides(repeats, time_limit)
     tracking = any(tracks(case) for case in suite.cases)
@@ -226,7 +227,10 @@ def method_entries(
             budget = replace(budget, repeats=int(repeats))
         if time_limit is not None:
             budget = replace(budget, time_limit=float(time_limit))
-        entries.append(MethodEntry(cls.name, cls, budget))
+        fitting = [variant for variant in budget.variants if set(variant) <= set(getattr(cls, "params", {}))]
+        entries += [MethodEntry(cls.name, cls, budget, dict(variant)) for variant in fitting] or [
+            MethodEntry(cls.name, cls, budget)
+        ]
     check_entries(entries)
     return entries
 

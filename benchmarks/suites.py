@@ -36,7 +36,7 @@ GENERATED_SUITES = {"quick": 10, "standard": 100}
 SUITE_SEED = 2026
 BUDGETS_FILE = "budgets.toml"
 FILE_SUITE_BUDGETS = "file"
-_BUDGET_KEYS = {"repeats", "max_iterations", "time_limit", "params"}
+_BUDGET_KEYS = {"repeats", "max_iterations", "time_limit", "params", "variants"}
 
 
 class SuiteError(CdprError):
@@ -45,12 +45,16 @@ class SuiteError(CdprError):
 
 @dataclass(frozen=True)
 class MethodBudget:
-    """How one method runs on a suite: repeats (seeds), iteration cap, wall-time limit, parameters."""
+    """How one method runs on a suite: repeats (seeds), iteration cap, wall-time limit, parameters,
+    and ``variants``: parameter sets the method runs with one after the other, each as an entry of
+    its own (``name[key=value]``, :class:`benchmarks.runner.MethodEntry`); a variant applies to a
+    method that has all its parameters, and a method that no variant fits runs once, plain."""
 
     repeats: int = 1
     max_iterations: int | None = None
     time_limit: float = 60.0
     params: dict[str, Any] = field(default_factory=dict)
+    variants: tuple[dict[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -125,6 +129,7 @@ def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
     cap = table.get("max_iterations", default.max_iterations)
     limit = table.get("time_limit", default.time_limit)
     params = table.get("params", default.params)
+    variants = table.get("variants", list(default.variants))
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise SuiteError(f"{where}: 'repeats' must be an integer >= 1, got {repeats!r}")
     if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
@@ -133,7 +138,9 @@ def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
         raise SuiteError(f"{where}: 'time_limit' must be a positive number of seconds, got {limit!r}")
     if not isinstance(params, dict):
         raise SuiteError(f"{where}: 'params' must be a table")
-    return MethodBudget(repeats, cap, float(limit), dict(params))
+    if not isinstance(variants, list) or not all(isinstance(v, dict) and v for v in variants):
+        raise SuiteError(f"{where}: 'variants' must be a list of non-empty tables of parameters")
+    return MethodBudget(repeats, cap, float(limit), dict(params), tuple(dict(v) for v in variants))
 
 
 def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, MethodBudget], MethodBudget]:

@@ -3,6 +3,7 @@ and correct, any single run reproduces alone, and an existing folder is never ov
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
 import subprocess
@@ -17,6 +18,7 @@ from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.seeds import run_seed
 from benchmarks.storage import ResultsError
+from benchmarks.suites import SuiteError, load_budgets
 from benchmarks.worker import execute
 from problem import model, scoring
 from tests.toy_methods import TIME_LIMIT, Midpoint
@@ -110,3 +112,20 @@ def test_the_report_is_written_with_embedded_figures(broken_run):
         assert f"## {title}" in markdown and html.escape(title) in page
     assert all(f"(figures/{name})" in markdown for name in figures)
     assert "7.4e-05 reported, 7.4e-05 recomputed" in markdown and "2.2e-05 reported, 2.2e-05 recomputed" in markdown
+
+
+def test_budget_variants_give_one_entry_per_fitting_variant(tmp_path, small_suite):
+    budgets = tmp_path / "budgets.toml"
+    budgets.write_text('[s]\nvariants = [{ start = "centre" }, { start = "random" }]\n[s.paper-ga]\nmax_iterations = 5')
+    by_method, default = load_budgets("s", budgets)
+    suite = dataclasses.replace(small_suite, budgets=by_method, default_budget=default)
+    entries = method_entries(suite, ["scipy-lsq", "paper-ga"])
+    # paper-ga has no start parameter: it runs once, plain, with its own table's budget
+    assert [e.label for e in entries] == ["scipy-lsq[start=centre]", "scipy-lsq[start=random]", "paper-ga"]
+    assert [e.params.get("start") for e in entries] == ["centre", "random", None]
+    assert entries[2].budget.max_iterations == 5
+    runs = plan_runs(suite, entries)
+    assert len(runs) == 3 * len(suite.cases) and len({spec.key for spec in runs}) == len(runs)
+    budgets.write_text("[s]\nvariants = [1]\n")
+    with pytest.raises(SuiteError, match="'variants' must be a list of non-empty tables"):
+        load_budgets("s", budgets)
