@@ -135,3 +135,34 @@ def test_a_key_open_to_others_is_replaced_by_a_private_one(private_cache):
     key.chmod(0o644)
     with pytest.warns(CacheWarning, match="key of this process only"):
         assert compiled.signing_key() != b"x" * compiled.KEY_BYTES
+
+
+#: a program with a part compiled only against Python.h: a function that returns a Python object
+PYTHON_PROGRAM = r"""
+#ifdef CDPR_PYTHON
+#include <Python.h>
+PyObject *cache_test_answer(void) { return PyLong_FromLong(42); }
+#endif
+int cache_test_plain(void) { return 7; }
+"""
+
+
+def test_a_build_against_python_h_is_cached_apart_signed_and_reproducible(private_cache):
+    if compiled.python_flags() is None:
+        pytest.skip("Python.h is not installed")
+    with_python = compiled.compile_program("cache_test_python", PYTHON_PROGRAM, "no test", python=True)
+    plain = compiled.compile_program("cache_test_python", PYTHON_PROGRAM, "no test")
+    answer = ctypes.PYFUNCTYPE(ctypes.py_object)(("cache_test_answer", with_python))
+    assert answer() == 42 and plain.cache_test_plain() == 7 and not hasattr(plain, "cache_test_answer")
+    libraries = sorted(compiled.cache_dir().glob("cache_test_python-*.so"))
+    assert len(libraries) == 2  # the flags are part of the name
+    built = []
+    for library in libraries:
+        built.append(library.read_bytes())
+        assert compiled.signature(library.name, built[-1], compiled.signing_key()) == library.with_name(
+            library.name + ".sig").read_text()
+        library.unlink()
+    compiled.compile_program("cache_test_python", PYTHON_PROGRAM, "no test", python=True)
+    compiled.compile_program("cache_test_python", PYTHON_PROGRAM, "no test")
+    # compiled again in other temporary folders, byte for byte the same: no path inside
+    assert [library.read_bytes() for library in libraries] == built
