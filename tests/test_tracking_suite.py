@@ -104,3 +104,9 @@ def test_a_changed_or_foreign_trajectory_is_refused(paper, tmp_path):
     suite_file.write_text(f"{header}\n{row.rsplit(',', 1)[0]},\n")
     with pytest.raises(CaseFileError, match="row 1, column 'trajectory'.*does not start at the lengths and truth"):
         load_suite(str(suite_file))
+
+
+def test_the_bundled_tracking_suite_holds_verified_trajectories_of_two_robots():
+    suite = load_suite("tracking")
+    assert all(isinstance(case, TrackingCase) and len(case.trajectory.t) == 301 for case in suite.cases)
+    assert sorted(suite.robots()) == ["gantry3", "paper"] and set(suite.scenarios.values()) == {"tracking"}
