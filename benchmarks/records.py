@@ -157,7 +157,21 @@ def base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
 
 
 def nominal_errors(spec: RunSpec, z: np.ndarray) -> dict[str, float | None]:
-    """The errors of the answer ``z`` against the noise-free pose of a noisy case (None for another case)."""
+    """The errors of an answer against the noise-free pose of a noisy case.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run; its ``nominal`` is the noise-free pose, None for a case without noise.
+    z : numpy.ndarray
+        The answer (NaN or empty: the run left none).
+
+    Returns
+    -------
+    dict
+        ``nominal_position_error`` (m) and ``nominal_orientation_error`` (rad): None for a case
+        without noise, NaN when there is no answer.
+    """
     if spec.nominal is None:
         return dict(nominal_position_error=None, nominal_orientation_error=None)
     nominal = np.asarray(spec.nominal)

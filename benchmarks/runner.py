@@ -253,7 +253,18 @@ def check_entries(entries: Sequence[MethodEntry]) -> None:
 
 
 def tracks(case: Case) -> bool:
-    """Whether a run of ``case`` tracks a trajectory (the case starts one)."""
+    """Whether a run of ``case`` tracks a trajectory.
+
+    Parameters
+    ----------
+    case
+        A suite's case.
+
+    Returns
+    -------
+    bool
+        True for a case that starts a trajectory (:class:`benchmarks.casefile.TrackingCase`).
+    """
     return getattr(case, "trajectory", None) is not None
 
 

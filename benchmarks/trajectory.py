@@ -162,13 +162,37 @@ Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
 
 
 def can_track(method: type[Method] | Method) -> bool:
-    """Whether a method (class or instance) can track: a local method refines a given start."""
+    """Whether a method can track a trajectory.
+
+    Parameters
+    ----------
+    method
+        A method class or instance.
+
+    Returns
+    -------
+    bool
+        True for a local method (it refines a given start, so each step can start from the
+        previous answer).
+    """
     return issubclass(method if isinstance(method, type) else type(method), LocalMethod)
 
 
 def stepper(method: Method, robot: Robot) -> Stepper:
-    """A function (lengths, previous answer) -> (answer, seconds of the method's own work), with
-    the method's one-off setup for ``robot`` done."""
+    """The function that solves one tracked step, with the method's one-off setup for ``robot`` done.
+
+    Parameters
+    ----------
+    method
+        A local method (:func:`can_track`; else a MethodError).
+    robot
+        The robot of the trajectory.
+
+    Returns
+    -------
+    Stepper
+        (lengths, previous answer) -> (answer, seconds of the method's own work).
+    """
     if isinstance(method, Newton):
         solver = NewtonSolver(robot, method.config["ftol"], method.config["iterations_per_start"])
 
