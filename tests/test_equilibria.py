@@ -74,7 +74,7 @@ def test_generating_pose_is_among_the_roots(name):
         found = all_equilibria(robot, case.lengths, slack=False)
         cert = found.taut_certificate
         assert cert.paths_failed == 0 and not found.degenerate
-        assert found.complete == (cert.paths_tracked == cert.start_roots_verified)  # monodromy shortfall shows
+        assert found.complete and cert.trace_test_passed and cert.paths_tracked == cert.start_roots_verified
         matches = [s for s in found.solutions if _same_pose(s.z, case.truth, 1e-7)]
         assert len(matches) == 1 and matches[0].physical
         assert np.allclose(matches[0].tensions, case.truth[6:], atol=1e-6)
@@ -173,26 +173,29 @@ def test_msolve_flags_symmetric_lengths_positive_dimensional(paper):
     assert solve_with_msolve(quadratic_system(paper), lengths).positive_dimensional
 
 
-#: gantry3's msolve cases take ~80 s each on a loaded 2-core machine: only on request
+#: msolve takes ~10 s a paper case on a loaded 2-core machine, ~20 s a gantry3 one and minutes
+#: for the larger robots: those only on request
 FULL_CROSS_CHECK = os.environ.get("CDPR_BENCH_FULL_CROSS_CHECK") == "1"
+on_request = pytest.mark.skipif(not FULL_CROSS_CHECK, reason="minutes; CDPR_BENCH_FULL_CROSS_CHECK=1")
 
 
 @needs_msolve
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name", ["paper", pytest.param("gantry3", marks=pytest.mark.skipif(not FULL_CROSS_CHECK, reason="~7 min"))]
+    "name", ["paper", *(pytest.param(name, marks=on_request) for name in ("gantry3", "camera4", "lift5", "hall6"))]
 )
 def test_real_roots_equal_msolve_on_5_random_cases(name):
-    """Every real root msolve finds, and no other, on seeded random cases (msolve: 28 s a paper
-    case, 80 s a gantry3 one at load 10; CDPR_BENCH_FULL_CROSS_CHECK=1 adds gantry3)."""
+    """Every real root msolve finds, and no other, on seeded random cases of every bundled robot
+    (camera4 and lift5 have attachments off one plane: the spatial formulation)."""
     robot = load_robot(name)
     system = quadratic_system(robot)
     for case in generate_poses(robot, 5, seed=2026):
         lengths = np.round(case.lengths, 4)
-        exact = solve_with_msolve(system, lengths, timeout=300.0)
+        exact = solve_with_msolve(system, lengths, timeout=900.0)
         found = all_equilibria(robot, lengths, slack=False)
         ours = np.array([unknowns_from_z(system, robot, s.z, lengths) for s in found.solutions])
         assert not exact.positive_dimensional and found.taut_certificate.paths_failed == 0
+        assert found.taut_certificate.trace_test_passed
         assert len(ours) == len(exact.real), case.case_id
         for root in exact.real:
             assert np.min(np.max(np.abs(ours - root), axis=1)) < 1e-8, case.case_id

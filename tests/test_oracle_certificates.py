@@ -1,13 +1,17 @@
 """What the oracle's completeness certificate rests on: the linear trace test passes on complete
-start systems and fails as soon as one root is missing, and the 2-cable root count above the
-published one is explained root by root (the extra roots hang from one cable alone)."""
+start systems and fails as soon as one root is missing, roots removed on purpose are found
+again from msolve, and the 2-cable root count above the published one is explained root by
+root (the extra roots hang from one cable alone)."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from problem.equilibria.monodromy import trace_test
+from problem.equilibria.monodromy import certified, trace_test
+from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import rotation_from_columns
-from problem.equilibria.startdata import degenerate_reason, start_system
+from problem.equilibria.startdata import degenerate_reason, fill_from_msolve, start_system
 from problem.robot import load_robot
 
 #: published complex root count for 2 taut cables of a general geometry (Abbasnejad & Carricato)
@@ -61,3 +65,15 @@ def test_degenerate_subset_says_why(paper):
     assert start_system(paper, (0, 2)).degenerate
     assert "centre of gravity lies on the line through the attachments of cables 1 and 3" in degenerate_reason(
         paper, (0, 2))
+
+
+@pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
+def test_removed_roots_are_found_again_from_msolves_parametrisation():
+    robot = load_robot("gantry3")
+    start = start_system(robot, (0, 1))
+    partial = replace(start, solutions=start.solutions[3:], trace=float("nan"))
+    assert not certified(partial, np.random.default_rng(4)).trace_passed
+    completed = fill_from_msolve(robot, partial, np.random.default_rng(4))
+    assert completed.trace_passed and len(completed.solutions) == len(start.solutions)
+    for root in start.solutions[:3]:
+        assert np.min(np.linalg.norm(completed.solutions - root, axis=1)) < 1e-8

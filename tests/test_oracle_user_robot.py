@@ -43,7 +43,7 @@ def moved(tmp_path, monkeypatch, paper):
     monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
     computed = []
 
-    def translated(robot, cables):
+    def translated(robot, cables, **_):
         computed.append(cables)
         source = startdata.start_system(paper, cables)
         solutions = source.solutions.copy()

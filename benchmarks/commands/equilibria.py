@@ -5,7 +5,8 @@ feasible, in_bounds, stable, taut``, plus ``stability, residual, condition_numbe
 ``complex_count``, ``real_count`` (both of the all-taut system) and the certificate data:
 ``paths_tracked, paths_failed, paths_at_infinity, duplicate_endpoints, max_residual,
 max_condition_number, complete, degenerate, message`` and one entry per taut-cable subset in
-``subsets``. ``taut`` has one flag per cable. Degenerate lengths (equilibria not isolated, e.g.
+``subsets`` (with its start system's trace-test verdict and, for a degenerate subset, why).
+``taut`` has one flag per cable. Degenerate lengths (equilibria not isolated, e.g.
 perfectly symmetric ones) are reported with a message and exit code 1.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from problem.dk import validate_lengths
@@ -22,8 +24,10 @@ from problem.equilibria.startdata import (
     MAX_SLACK,
     cable_subsets,
     cache_dir,
+    degenerate_reason,
     ensure_start_systems,
     has_start_system,
+    start_system,
 )
 from problem.robot import Robot, load_robot
 
@@ -55,7 +59,8 @@ def _solution(root: Equilibrium) -> dict[str, object]:
     }
 
 
-def _subset(cert: Certificate) -> dict[str, object]:
+def _subset(robot: Robot, cert: Certificate) -> dict[str, object]:
+    start = start_system(robot, cert.cables)
     return {
         "taut_cables": [c + 1 for c in cert.cables],
         "paths_tracked": cert.paths_tracked,
@@ -68,10 +73,13 @@ def _subset(cert: Certificate) -> dict[str, object]:
         "degenerate_system": cert.degenerate_system,
         "start_roots_verified": cert.start_roots_verified,
         "trace_test_passed": cert.trace_test_passed,
+        "trace_deviation": start.trace if math.isfinite(start.trace) else None,  # None: not run
+        "trace_escaping_coordinates": list(start.escaping),
+        "degenerate_reason": degenerate_reason(robot, cert.cables) if cert.degenerate_system else "",
     }
 
 
-def record(result: EquilibriumSet) -> dict[str, object]:
+def record(robot: Robot, result: EquilibriumSet) -> dict[str, object]:
     """The JSON object of the public contract (extra keys may be added, never renamed)."""
     taut = result.taut_certificate
     return {
@@ -87,7 +95,7 @@ def record(result: EquilibriumSet) -> dict[str, object]:
         "complete": result.complete,
         "degenerate": result.degenerate,
         "message": result.message,
-        "subsets": [_subset(c) for c in result.certificates],
+        "subsets": [_subset(robot, c) for c in result.certificates],
     }
 
 
@@ -108,10 +116,10 @@ def _table(result: EquilibriumSet) -> str:
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
     lines += [
-        f"cables {[i + 1 for i in c.cables]} taut: only {c.paths_tracked} of msolve's {c.start_roots_verified} start "
-        "roots are stored (monodromy stalled), so roots may be missing"
+        f"cables {[i + 1 for i in c.cables]} taut: the {c.paths_tracked} stored start roots did not pass the trace "
+        "test, so roots may be missing"
         for c in result.certificates
-        if c.paths_tracked < c.start_roots_verified
+        if not c.start_complete
     ]
     return "\n".join(lines)
 
@@ -133,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     lengths = validate_lengths(robot, args.lengths)
     _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)
-    print(json.dumps(record(result)) if args.json else _table(result))
+    print(json.dumps(record(robot, result)) if args.json else _table(result))
     if result.degenerate:
         print(f"cdpr-bench equilibria: {result.message}", file=sys.stderr)
         return 1

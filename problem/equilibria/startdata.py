@@ -5,9 +5,11 @@ centre of gravity (the weight scales out of the equations), so it is filed under
 of those numbers. Lookup order: ``problem/equilibria/data/*.npz`` (shipped), then the cache
 directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``; each
 file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.cache`), and
-failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. When
-msolve is available its exact root count at a random generic instance tells monodromy when it
-is done (and is stored as ``verified_count``); without msolve the count is monodromy's alone.
+failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. The
+linear trace test (:func:`problem.equilibria.monodromy.trace_test`) decides when a start
+system is complete; msolve, when available, completes one that monodromy left short, and for
+the bundled robots its exact root count at a random generic instance is stored too
+(``verified_count``), for the record.
 
 Regenerate the shipped data with ``python3 -m problem.equilibria.regenerate paper gantry3``.
 """
@@ -104,14 +106,14 @@ def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator,
     return start
 
 
-def compute_start_system(robot: Robot, cables: tuple[int, ...],
-                         use_msolve: bool = True) -> tuple[StartSystem, int | None]:
-    """Monodromy for ``cables`` until the trace test passes (msolve's count, when known, says when
-    to run it), completed from msolve's parametrisation if it stalled short, and that count;
-    ``use_msolve=False`` skips msolve (minutes per count for 5 or 6 cables), leaving
-    monodromy and the trace test alone."""
+def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool = True,
+                         count: bool = True) -> tuple[StartSystem, int | None]:
+    """Monodromy for ``cables`` until the trace test passes, completed from msolve's
+    parametrisation if it stalled short, and msolve's root count (``count``: for the record
+    and to say when to run the test; not needed for completeness, so a user's robot skips it);
+    ``use_msolve=False`` leaves monodromy and the trace test alone."""
     rng = np.random.default_rng(MONODROMY_SEED)
-    expected = expected_root_count(robot, cables, rng) if use_msolve else None
+    expected = expected_root_count(robot, cables, rng) if use_msolve and count else None
     start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
     if use_msolve and not (start.degenerate or start.trace_passed):
         start = fill_from_msolve(robot, start, rng)
@@ -213,7 +215,7 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
         return arrays_to_start(robot, cables, _shipped()[fp])
     arrays = _read_cached(robot, cables)
     if arrays is None:
-        start, expected = compute_start_system(robot, cables)
+        start, expected = compute_start_system(robot, cables, count=False)
         arrays = start_arrays(start, expected)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
