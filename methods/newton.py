@@ -18,7 +18,8 @@ fallback without a C compiler. The fast path compiles the same pieces, with the 
 two (:func:`qr_functions`), and a C loop that takes the Newton step by LU where the Jacobian is
 well-conditioned, into one library (:mod:`methods.newton_loop`), so a whole solve, a batch
 (:meth:`NewtonSolver.solve_many`) or a tracked sequence (:meth:`NewtonSolver.track`) is one
-ctypes call.
+call: a solve through the library's Python door where Python.h is installed (a builtin function,
+no ctypes), otherwise, and for batches and sequences, one ctypes call.
 
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the

@@ -6,7 +6,10 @@ CasADi's symbolic QR solve of the Newton system in two halves (factors; step fro
 The hand-written C loop below is compiled with them into one library and runs what
 :meth:`methods.newton.NewtonSolver.descend_reference` runs in Python: the halving line search,
 the stall and iteration-cap tests, the list of starts, and loops over a batch of lengths or a
-tracked sequence. A solve costs one ctypes call, and so does a batch of a million solves.
+tracked sequence. A solve costs one call, and so does a batch of a million solves: one ctypes
+call, or, for a single solve where Python.h is installed, one call of the Python door compiled
+into the same library (``PYTHON_SOURCE``), which reads numpy arrays in place and returns the
+Descent itself.
 
 The Newton step is where the two differ. The reference takes every step by CasADi's QR solve;
 the loop takes it by Gaussian elimination with partial pivoting (a third of the work), and by

@@ -23,6 +23,10 @@ Loading a shared library runs its code (constructors), so the cache trusts nothi
   bytes checked are loaded (from a fresh private copy), so nothing swapped in after the check
   runs. A library that fails the check is never loaded: it is compiled again (with a warning).
 
+:func:`compile_program` with ``python=True`` also compiles against this interpreter's Python.h
+(:func:`python_flags`), so a program may hand Python objects back (methods.newton_loop's door);
+that library goes through the same cache, under a name that holds the flags.
+
 A :class:`Kernel` owns one numpy buffer per input and output; callers write the inputs in
 place, call :meth:`Kernel.call` and read the outputs in place, so nothing is allocated per call.
 Buffers are state, and ctypes releases the GIL during the call, so :func:`thread_kernel` keeps
