@@ -1,5 +1,6 @@
-"""newton's one-call C solve (methods.newton_loop): one solve, a batch, a tracking step, the Python
-loop it replaced, the floor of any ctypes call (an empty C function of the same signature), and
+"""newton's one-call C solve (methods.newton_loop): one solve (through the library's Python door
+where Python.h is installed), a batch, a tracking step, the Python loop it replaced, the floor of
+any ctypes call (an empty C function of cdpr_solve's signature), and
 the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")`` on compiled
 residual and Jacobian kernels over the standard suite (figures.py prints the ratios)."""
 
@@ -74,7 +75,8 @@ def test_one_call_solve(benchmark, solver, paper_problem, start):
 
 def test_ctypes_floor(benchmark, solver):
     """An empty C function called like cdpr_solve (one pointer, argtypes set once): what any
-    ctypes call costs, the part of a solve no C can remove."""
+    ctypes call costs, which the Python door of a single solve does without (solve_many and
+    track pay it once per batch)."""
     library = compile_program("ctypes_floor", FLOOR_SOURCE, "no floor benchmark")
     if library is None:
         pytest.skip("no C compiler")

@@ -108,8 +108,8 @@ def _one_call_lines(table: dict) -> list[str]:
     floor = table.get(("ctypes-floor", None, None))
     if floor:
         lines.append(
-            f"  the floor, an empty C function called the same way through ctypes: {_us(floor['median'])} "
-            f"(CPU time {_us(floor['cpu_median'])})"
+            f"  the floor of a ctypes call (an empty C function; the solve's Python door needs none): "
+            f"{_us(floor['median'])} (CPU time {_us(floor['cpu_median'])})"
         )
         if loop:
             slower = loop["median"] / one["median"]
