@@ -10,8 +10,8 @@ The hand-written C below runs, path after path, the very steps of the numpy trac
 Hermite predictor, two Newton corrections on the moving chart, the same acceptance and step-size
 rules, the final Newton iterations), solving each linear system by Gaussian elimination with
 partial pivoting in complex arithmetic. Rounding differs from numpy's LAPACK solves in the last
-digits only, so a path ends at the same root. A second entry point polishes affine roots by
-complex Newton (:func:`polish`).
+digits only, so a path ends at the same root. Two more entry points polish affine roots by
+complex Newton and evaluate the affine system and its Jacobian.
 
 The library is built and loaded through :func:`problem.compiled.compile_program` (the signed,
 verified kernel cache), one per robot geometry. Without a C compiler :func:`load_tracker`
@@ -113,10 +113,16 @@ typedef struct {{
     double re[W][2], im[W][2];
 }} columns;
 
-/* 1 / (re + i im), scaled so that neither square overflows nor underflows */
+/* 1 / (re + i im): one division where the squares can neither overflow nor underflow, else
+   scaled first */
 static cplx reciprocal(double re, double im) {{
-    double scale = 1.0 / fmax(fabs(re), fabs(im)), a = re * scale, b = im * scale, d = a * a + b * b;
-    return CMPLX(a * scale / d, -b * scale / d);
+    double size = fmax(fabs(re), fabs(im));
+    if (size > 1e-150 && size < 1e150) {{
+        double t = 1.0 / (re * re + im * im);
+        return CMPLX(re * t, -im * t);
+    }}
+    double scale = 1.0 / size, a = re * scale, b = im * scale, t = scale / (a * a + b * b);
+    return CMPLX(a * t, -b * t);
 }}
 
 /* The homotopy's matrix and right-hand sides at (y, s) in the path's order: [dF/dy; chart]
@@ -342,6 +348,30 @@ int equilibria_track(long long count, double *y, const double *p0, const double 
     return 0;
 }}
 
+/* F (count x M complex) and the affine Jacobians dF/dx (count x M x M complex, row-major) at
+   count points x (count x M complex) for the squared lengths p (count x NC complex) with their
+   taut cables (count x NC) */
+int equilibria_evaluate(long long count, const double *x, const double *p, const double *taut, double *values,
+                        double *jacobians) {{
+    FLUSH_SUBNORMALS
+    for (long long b = 0; b < count; ++b) {{
+        path pa;
+        matrix jac;
+        cplx y[W], ds[M], *out = (cplx *)jacobians + b * M * M;
+        double w[HOMOTOPY_WORK + 1], s = 0.0;
+        set_up(&pa, (const cplx *)p + b * NC, NULL, taut + b * NC);
+        memcpy(y, (const cplx *)x + b * M, sizeof(cplx) * M);
+        y[M] = 1.0;
+        const double *arg[5] = {{(const double *)y, &s, (const double *)pa.p0, (const double *)pa.dp, pa.taut}};
+        double *res[4] = {{values + 2 * M * b, &jac.re[0][0], &jac.im[0][0], (double *)ds}};
+        HOMOTOPY(arg, res, 0, w, 0);
+        for (int i = 0; i < M; ++i)
+            for (int j = 0; j < M; ++j) out[i * M + j] = CMPLX(jac.re[i][j], jac.im[i][j]);
+    }}
+    RESTORE_MODE
+    return 0;
+}}
+
 /* Newton on the affine system (h = 1) of count points x (count x M complex, in place) at the
    squared lengths p (count x NC complex) with their taut cables (count x NC) */
 int equilibria_polish(long long count, double *x, const double *p, const double *taut, long long iterations) {{
@@ -388,26 +418,35 @@ def homotopy_function(system: QuadraticSystem, name: str) -> ca.Function:
     complex vectors as interleaved (re, im) pairs. Outputs: F (m complex), the real and the
     imaginary part of dF/dy (m x W, row-major) and dF/ds (m complex). Every subset of the robot
     shares the forms; ``taut`` picks each cable's row, y^T Q_e y - p_i h^2 or t_i, as in
-    :meth:`QuadraticSystem.evaluate`.
+    :meth:`QuadraticSystem.evaluate`. A form's row is y . u and its gradient 2 u with u = Q_e y
+    (Q_e symmetric), which costs half of what differentiating y^T Q_e y again would.
     """
     m, n = system.n_unknowns, system.n_cables
     y, s = ca.SX.sym("y", 2 * (m + 1)), ca.SX.sym("s")
     p0, dp, taut = ca.SX.sym("p0", 2 * n), ca.SX.sym("dp", 2 * n), ca.SX.sym("taut", n)
     yr, yi = _pairs(y)
     (p0r, p0i), (dpr, dpi) = _pairs(p0), _pairs(dp)
-    real, imag = [], []
+    fr, fi, jr, ji = [], [], [], []
     for form in system.forms:
-        q = ca.sparsify(ca.DM(form))  # symmetric: y^T Q y = (yr^T Q yr - yi^T Q yi) + 2i yr^T Q yi
-        real.append(ca.bilin(q, yr, yr) - ca.bilin(q, yi, yi))
-        imag.append(2 * ca.bilin(q, yr, yi))
+        q = ca.sparsify(ca.DM(form))
+        ur, ui = ca.mtimes(q, yr), ca.mtimes(q, yi)  # u = Q y, complex
+        fr.append(ca.dot(yr, ur) - ca.dot(yi, ui))
+        fi.append(ca.dot(yr, ui) + ca.dot(yi, ur))
+        jr.append(2 * ur.T)
+        ji.append(2 * ui.T)
     hr, hi = yr[m], yi[m]
-    h2r, h2i = hr * hr - hi * hi, 2 * hr * hi
     for i, (row, col) in enumerate(zip(system.length_rows, system.tension_columns, strict=True)):
-        pr, pi = p0r[i] + s * dpr[i], p0i[i] + s * dpi[i]
-        real[row] = ca.if_else(taut[i], real[row] - (pr * h2r - pi * h2i), yr[col])
-        imag[row] = ca.if_else(taut[i], imag[row] - (pr * h2i + pi * h2r), yi[col])
-    fr, fi = ca.vertcat(*real), ca.vertcat(*imag)
-    outputs = [_interleaved(fr, fi), _row_major(ca.jacobian(fr, yr)), _row_major(ca.jacobian(fi, yr)),
+        pr, pi = p0r[i] + s * dpr[i], p0i[i] + s * dpi[i]  # the row - p_i h^2, its h-derivative - 2 p_i h
+        dh = ca.SX.zeros(1, m + 1)
+        dh[m] = 1.0
+        unit = ca.DM.zeros(1, m + 1)
+        unit[col] = 1.0
+        fr[row] = ca.if_else(taut[i], fr[row] - (pr * (hr * hr - hi * hi) - pi * 2 * hr * hi), yr[col])
+        fi[row] = ca.if_else(taut[i], fi[row] - (pr * 2 * hr * hi + pi * (hr * hr - hi * hi)), yi[col])
+        jr[row] = ca.if_else(taut[i], jr[row] - 2 * (pr * hr - pi * hi) * dh, unit)
+        ji[row] = ca.if_else(taut[i], ji[row] - 2 * (pr * hi + pi * hr) * dh, ca.DM.zeros(1, m + 1))
+    fr, fi = ca.vertcat(*fr), ca.vertcat(*fi)
+    outputs = [_interleaved(fr, fi), _row_major(ca.vertcat(*jr)), _row_major(ca.vertcat(*ji)),
                _interleaved(ca.jacobian(fr, s), ca.jacobian(fi, s))]
     return ca.Function(name, [y, s, p0, dp, taut], outputs, ["y", "s", "p0", "dp", "taut"],
                        ["F", "F_y_re", "F_y_im", "F_s"])
@@ -446,7 +485,8 @@ class TrackerLibrary:
         pointer, count = ctypes.c_void_p, ctypes.c_longlong
         self.library.equilibria_track.argtypes = [count] + [pointer] * 8
         self.library.equilibria_polish.argtypes = [count, pointer, pointer, pointer, count]
-        for entry in (self.library.equilibria_track, self.library.equilibria_polish):
+        self.library.equilibria_evaluate.argtypes = [count] + [pointer] * 5
+        for entry in (self.library.equilibria_track, self.library.equilibria_polish, self.library.equilibria_evaluate):
             entry.restype = ctypes.c_int
 
     def track(self, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray, settings: TrackSettings,
@@ -478,6 +518,18 @@ class TrackerLibrary:
         taut = np.ascontiguousarray(taut, dtype=float)
         self.library.equilibria_polish(len(out), out.ctypes.data, p.ctypes.data, taut.ctypes.data, iterations)
         return out
+
+
+    def evaluate(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F (B, m) and the affine Jacobians dF/dx (B, m, m) at the points x (B, m)."""
+        x = np.ascontiguousarray(x, dtype=complex)
+        p = np.ascontiguousarray(p, dtype=complex)
+        taut = np.ascontiguousarray(taut, dtype=float)
+        m = self.width - 1
+        values, jacobians = np.empty((len(x), m), dtype=complex), np.empty((len(x), m, m), dtype=complex)
+        self.library.equilibria_evaluate(len(x), x.ctypes.data, p.ctypes.data, taut.ctypes.data, values.ctypes.data,
+                                         jacobians.ctypes.data)
+        return values, jacobians
 
 
 #: system digest -> its loaded library (None: no compiler), once per process

@@ -18,7 +18,7 @@ from functools import cached_property, lru_cache
 from typing import Callable
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from .. import model, scoring
 from ..dk import validate_lengths
@@ -27,7 +27,7 @@ from ..unknowns import UnknownsView
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
-from .tracker import PathEnds, TrackSettings, polish, track
+from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, track
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
@@ -43,6 +43,8 @@ CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e
 SLACK_TOLERANCE = 1e-9
 #: a tension this far below 0 (relative to m g) still counts as >= 0 (a zero tension computed)
 TENSION_TOLERANCE = 1e-9
+#: two equilibria closer than this (position in m, rotation in rad, tensions relative) are one
+SAME_EQUILIBRIUM = 1e-9
 #: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
 #: dropped unrefined: refinement moves a polished root by orders of magnitude less
 UNREFINED_MARGIN = 1e-6
@@ -174,13 +176,12 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
     return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
 
 
-def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray) -> np.ndarray:
-    """Condition numbers of the affine Jacobians at the points x (B, m)."""
+def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Condition numbers of the affine Jacobians at the points x (B, m) at squared lengths p."""
     if len(x) == 0:
         return np.zeros(0)
-    _, jac = system.evaluate(homogenise(x), np.broadcast_to(p, (len(x), system.n_cables)), taut)
     with np.errstate(all="ignore"):
-        return np.linalg.cond(jac[:, :, :-1])
+        return np.linalg.cond(affine_evaluate(system, x, p)[1])
 
 
 def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
@@ -240,13 +241,10 @@ def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: 
     """The refined equilibrium of the real root x of ``system``'s subset; None for a slack-cable
     root that is infeasible or whose slack cables would have to stretch."""
     cables = system.cables
-    z = z_from_unknowns(system, robot, x, lengths)
     slack = len(cables) < robot.n_cables
-    if slack and not _physical_slack(robot, z, lengths, cables, UNREFINED_MARGIN):
-        return None  # far from feasible: no refinement could change the verdict
-    z, residual = _refine(robot, z, lengths, system.taut_mask)
+    z, residual = _refine(robot, z_from_unknowns(system, robot, x, lengths), lengths, system.taut_mask)
     feasible = bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight))
-    if slack and not _physical_slack(robot, z, lengths, cables, 0.0):
+    if slack and not (feasible and _slack_cables_fit(robot, z, lengths, cables)):
         return None
     return Equilibrium(
         z=z,
@@ -259,16 +257,25 @@ def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: 
     )
 
 
-def _physical_slack(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...],
-                    margin: float) -> bool:
-    """A root with slack cables is kept: every tension >= 0 and every slack cable's straight-line
-    distance at most its length, each up to its tolerance plus ``margin`` (relative to m g and
-    in m)."""
-    if not np.all(z[6:] >= -(TENSION_TOLERANCE + margin) * robot.weight):
-        return False
+def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Which real roots x (B, m) of a subset with slack cables miss feasibility by more than
+    UNREFINED_MARGIN: a tension below 0 or a slack cable stretched. Judged on x itself, before
+    the poses are formed and refined (refinement moves a polished root by orders of magnitude
+    less), from t_i l_i = f_i / (m g) and the squared distances |L_i|^2 of the length forms."""
+    scaled_tensions = np.where(system.taut_mask, x[:, system.tension_columns], 0.0) * lengths
+    negative = np.any(scaled_tensions < -(TENSION_TOLERANCE + UNREFINED_MARGIN), axis=1)
+    every_cable = system.with_cables(tuple(range(system.n_cables)))
+    squared, _ = affine_evaluate(every_cable, x, np.zeros(system.n_cables))
+    distances = np.sqrt(np.maximum(squared[:, system.length_rows].real, 0.0))
+    stretched = (distances > lengths + SLACK_TOLERANCE + UNREFINED_MARGIN) & ~system.taut_mask
+    return negative | np.any(stretched, axis=1)
+
+
+def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> bool:
+    """Every slack cable's straight-line distance is at most its length."""
     slack = [i for i in range(robot.n_cables) if i not in cables]
     distance = model.inverse_kinematics(robot, z[:6])
-    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE + margin))
+    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
 
 
 def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[PathEnds]:
@@ -313,16 +320,19 @@ def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
     if start.degenerate:
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
     target = lengths**2
-    taut = system.taut_mask[None]
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = ends.success & ~at_infinity
     x = polish(system, dehomogenise(ends.points[finite]), target)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
-    stuck_cond = _conditions(system, dehomogenise(ends.points[failed]), stuck_params, taut)
-    cond = _conditions(system, x[real].real, target, taut)
-    found = [_equilibrium(robot, system, xi.real, lengths, ci) for xi, ci in zip(x[real], cond, strict=True)]
+    stuck_cond = _conditions(system, dehomogenise(ends.points[failed]), stuck_params)
+    roots = x[real].real
+    cond = _conditions(system, roots, target)
+    judged = np.ones(len(roots), dtype=bool)
+    if len(cables) < robot.n_cables and len(roots):
+        judged = ~_far_from_physical(system, roots, lengths)
+    found = [_equilibrium(robot, system, xi, lengths, ci) for xi, ci in zip(roots[judged], cond[judged], strict=True)]
     certificate = Certificate(
         cables=cables,
         paths_tracked=len(ends.success),
@@ -343,10 +353,20 @@ def _same_root(a: Equilibrium, b: Equilibrium) -> bool:
     """One equilibrium found twice (e.g. a root with a zero tension, also a root of the subset
     without that cable): same position, rotation and tensions."""
     return bool(
-        np.allclose(a.z[:3], b.z[:3], atol=1e-9)
-        and scoring.orientation_error(a.z, b.z) < 1e-9
-        and np.allclose(a.tensions, b.tensions, atol=1e-9 * max(1.0, float(np.max(np.abs(b.tensions)))))
+        np.allclose(a.z[:3], b.z[:3], atol=SAME_EQUILIBRIUM)
+        and scoring.orientation_error(a.z, b.z) < SAME_EQUILIBRIUM
+        and np.allclose(a.tensions, b.tensions, atol=SAME_EQUILIBRIUM * max(1.0, float(np.max(np.abs(b.tensions)))))
     )
+
+
+def _known(root: Equilibrium, solutions: list[Equilibrium]) -> bool:
+    """``root`` is one of ``solutions`` (:func:`_same_root`), checked only against those at its
+    position (the position test of :func:`_same_root`, for all of them at once)."""
+    if not solutions:
+        return False
+    positions = np.array([known.z[:3] for known in solutions])
+    near = np.all(np.isclose(root.z[:3], positions, atol=SAME_EQUILIBRIUM), axis=1)
+    return any(_same_root(root, solutions[k]) for k in np.flatnonzero(near))
 
 
 def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilibrium]) -> str:
@@ -363,6 +383,12 @@ def _degeneracy_message(certificates: list[Certificate], solutions: list[Equilib
     )
 
 
+@lru_cache(maxsize=1)
+def _blas() -> ThreadpoolController:
+    """The process's BLAS libraries, listed once (listing them costs ~0.2 ms a call)."""
+    return ThreadpoolController()
+
+
 def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
                    stop: Callable[[], bool] | None = None) -> EquilibriumSet:
     """Every equilibrium of ``robot`` for ``lengths``: all real roots with every cable taut, and
@@ -372,7 +398,7 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
     :class:`problem.equilibria.polynomial.UnsupportedRobotError` for robots it cannot solve.
     BLAS runs single-threaded: the batched products are too small for its threads, which only
     contend (up to 40x slower measured on a busy 2-core machine)."""
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _blas().limit(limits=1, user_api="blas"):
         return _all_equilibria(robot, lengths, slack, stop)
 
 
@@ -393,7 +419,7 @@ def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool]
     for start, ends in zip(starts, ends_per_subset, strict=True):
         found, certificate = _solve_subset(robot, start, ends, lengths)
         for root in found:
-            if not any(_same_root(root, known) for known in solutions):
+            if not _known(root, solutions):
                 solutions.append(root)
         certificates.append(certificate)
     message = _degeneracy_message(certificates, solutions)

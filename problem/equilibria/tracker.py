@@ -218,19 +218,41 @@ def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.n
     return PathEnds(normalised(y), ~failed, steps, s)
 
 
+def _affine_arguments(system: QuadraticSystem, x: np.ndarray, p: np.ndarray,
+                      taut: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x (B, m) complex and p, taut broadcast to (B, n) (``taut`` default: the system's)."""
+    x = np.asarray(x, complex)
+    params = np.broadcast_to(np.asarray(p, complex), (len(x), system.n_cables))
+    return x, params, np.broadcast_to(system.taut_mask if taut is None else taut, (len(x), system.n_cables))
+
+
+def _homogeneous(x: np.ndarray) -> np.ndarray:
+    return np.concatenate([x, np.ones((len(x), 1), dtype=x.dtype)], axis=1)
+
+
 def polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None,
            iterations: int = 3, compiled: bool = True) -> np.ndarray:
     """``iterations`` complex Newton steps on the affine system (h = 1) from each point x (B, m)
     at squared lengths p ((n,) or (B, n)) with its subset ``taut`` ((n,) or (B, n); default: the
     system's); compiled like :func:`track` where a C compiler is available."""
-    x = np.asarray(x, complex)
-    params = np.broadcast_to(np.asarray(p, complex), (len(x), system.n_cables))
-    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (len(x), system.n_cables))
+    x, params, taut = _affine_arguments(system, x, p, taut)
     library = load_tracker(system) if compiled else None
     if library is not None:
         return library.polish(x, params, taut, iterations)
     with np.errstate(all="ignore"), threadpool_limits(limits=1, user_api="blas"):
         for _ in range(iterations):
-            values, jac = system.evaluate(np.concatenate([x, np.ones((len(x), 1))], axis=1), params, taut)
+            values, jac = system.evaluate(_homogeneous(x), params, taut)
             x = x - batched_solve(jac[:, :, :-1], values[..., None])[..., 0]
     return x
+
+
+def affine_evaluate(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None,
+                    compiled: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """F (B, m) and dF/dx (B, m, m) of the affine system at the points x (B, m), arguments as
+    :func:`polish`."""
+    x, params, taut = _affine_arguments(system, x, p, taut)
+    library = load_tracker(system) if compiled else None
+    if library is not None:
+        return library.evaluate(x, params, taut)
+    values, jac = system.evaluate(_homogeneous(x), params, taut)
+    return values, jac[:, :, :-1]
