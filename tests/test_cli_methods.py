@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
+from benchmarks.commands import _methods_listing
 from methods.registry import available_methods
 from problem import scoring
 from problem.cache import write_verified
@@ -280,38 +281,55 @@ def test_a_damaged_or_foreign_cache_entry_is_rebuilt(listing_env, project, tmp_p
     truth = registry_listing(listing_env, project)
     listing(listing_env, project)
     (entry,) = (tmp_path / "cache" / "listing").glob("*.json")
+    good = entry.read_bytes()
+    context = json.loads(good)["context"]  # the listing process's, so that its verdict is reproduced here
+    assert _methods_listing._cached(entry, context) == truth.decode()
 
     def rewritten(**changes):
-        return lambda: write_verified(entry, json.dumps({**json.loads(entry.read_bytes()), **changes}).encode())
+        return lambda: write_verified(entry, json.dumps({**json.loads(good), **changes}).encode())
 
     damages = {
-        "truncated": lambda: entry.write_bytes(entry.read_bytes()[:-10]),
+        "truncated": lambda: entry.write_bytes(good[:-10]),
         "writable by others": lambda: entry.chmod(0o666),
         "another layout": rewritten(format=0),
+        "another context": rewritten(context={**context, "python": ["2.7"]}),
         "another digest": rewritten(digest="0" * 64),
         "listing not text": rewritten(listing=["scipy-lsq"]),
         "sources not paths": rewritten(sources=[1]),
         "no digest, a source unreadable": rewritten(digest=None, sources=[str(tmp_path / "nowhere.py")]),
     }
     for name, damage in damages.items():
+        write_verified(entry, good)
         damage()
-        done, imports = listing(listing_env, project)
-        assert imports and done.stdout == truth, name
+        assert _methods_listing._cached(entry, context) is None, name
+    rebuilt, imports = listing(listing_env, project)  # after the last damage
+    assert imports and rebuilt.stdout == truth
     done, imports = listing(listing_env, project)
     assert not imports and done.stdout == truth
 
 
 def test_a_package_installed_later_with_an_entry_point_is_listed(listing_env, project, tmp_path):
-    """A distribution appears on the path (its entry point names a test method of tests/)."""
+    """A distribution appears on the path, announcing a method of its module; then that module
+    is edited."""
     site = tmp_path / "site"
     site.mkdir()
-    env = {**listing_env, "PYTHONPATH": os.pathsep.join([str(site), str(REPO)])}
+    (site / "toy_plugin.py").write_text(
+        "from methods.base import Method, Param\n\n\n"
+        "class Plugin(Method):\n"
+        "    name = 'toy-plugin'\n"
+        "    summary = 'a method announced by an entry point'\n"
+        "    params = {'knob': Param(3, 'a parameter')}\n"
+    )
+    env = {**listing_env, "PYTHONPATH": str(site)}
     listing(env, project)
     assert not listing(env, project)[1]
     dist = site / "toy_plugin-1.0.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-plugin\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text("[cdpr_bench.methods]\ntoy-midpoint = tests.toy_methods:Midpoint\n")
+    (dist / "entry_points.txt").write_text("[cdpr_bench.methods]\ntoy-plugin = toy_plugin:Plugin\n")
     installed, imports = listing(env, project)
     assert imports and installed.stdout == registry_listing(env, project)
-    assert b"toy-midpoint" in {line.split()[0] for line in installed.stdout.splitlines()}
+    assert b"toy-plugin     a method announced by an entry point [knob=3]" in installed.stdout.splitlines()
+    edit_keeping_mtime(site / "toy_plugin.py", "Param(3,", "Param(4,")
+    edited, imports = listing(env, project)
+    assert imports and b"[knob=4]" in edited.stdout

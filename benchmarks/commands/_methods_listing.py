@@ -133,7 +133,7 @@ def _digest(context: dict[str, Any], sources: list[str]) -> str | None:
     runs, and reports a method file's problem)."""
     digest = hashlib.sha256(json.dumps(context, sort_keys=True).encode())
     try:
-        for item in _installed():
+        for item in _installed(context["path"]):
             digest.update(item + b"\0")
         if context["packages"]["methods"]:
             names = sorted(os.listdir(Path(context["packages"]["methods"]).parent))
@@ -145,11 +145,11 @@ def _digest(context: dict[str, Any], sources: list[str]) -> str | None:
     return digest.hexdigest()
 
 
-def _installed() -> Iterator[bytes]:
+def _installed(search_path: list[str]) -> Iterator[bytes]:
     """Name (with the version), time of installation (the folder's modification time: a
     reinstalled distribution has a new folder) and entry points of every distribution installed
-    on ``sys.path``."""
-    for entry in _search_path():
+    in the folders of ``search_path``."""
+    for entry in search_path:
         try:
             names = sorted(os.listdir(entry))
         except OSError:  # a zip file, a path hook, a missing folder
