@@ -8,18 +8,19 @@ anew without importing numpy or any method, equals the digest stored with it:
 - the interpreter (version, executable, prefix), ``sys.path`` and the folders the packages
   ``benchmarks``, ``methods`` and ``problem`` load from;
 - the installed distributions: the names of their ``*.dist-info``/``*.egg-info`` folders on
-  ``sys.path`` (which carry their versions) and their ``entry_points.txt`` (where installed
-  packages announce methods);
+  ``sys.path`` (which carry their versions), the folders' times (a reinstall makes new ones) and
+  their ``entry_points.txt`` (where installed packages announce methods);
 - the file names in ``methods/`` (where discovery looks for method modules) and the bytes of every
   module file the process had loaded when the list was built, except those of the standard
-  library and of installed distributions (covered above): the project's own modules, editable
-  plugins;
+  library and of installed distributions (covered above) other than this project: the project's
+  own modules, wherever installed, and editable plugins;
 - the method files: those given with ``--method-file`` and the ``*.toml`` files of the folders
   named by ``CDPR_BENCH_METHODS_PATH``, paths and bytes.
 
 Anything else (no entry, unreadable, altered, another layout, not the user's own file) is a miss:
 the list is built by importing the methods, as without a cache, and stored again atomically
-(mode 0600 in a folder of mode 0700). A list that fails (a bad method file) is never stored.
+(mode 0600 in a folder of mode 0700). A list that fails (a bad method file) is never stored,
+nor one built while a file it was built from was changing (SETTLED_NS).
 A process that has imported the registry already (and may have changed it: an added package
 folder, a patched entry point) builds the list from it and neither reads nor stores the cache.
 """
