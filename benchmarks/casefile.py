@@ -28,7 +28,8 @@ Optional columns of special cases (a row leaves them empty when it is an ordinar
   lengths and truth are the trajectory's step 0. It reads as a :class:`TrackingCase`: one run of
   it tracks every step (:mod:`benchmarks.trajectory`). The trajectory must have its true path, fit
   the row's robot (every step's truth solves the equations at its lengths, as a row's must) and
-  start at the row's case; a trajectory whose bytes changed since is refused.
+  start at the row's case (:func:`benchmarks.trajectory.read_trajectory`); a trajectory whose bytes
+  changed since is refused.
 """
 
 from __future__ import annotations
@@ -545,8 +546,4 @@ def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, w
     )
     if not starts_here:
         raise CaseFileError(f"{where}: trajectory file '{file}' does not start at the lengths and truth of the row")
-    for step, (lengths, truth) in enumerate(zip(trajectory.lengths, trajectory.truth, strict=True)):
-        problem = truth_problem(robot, lengths, truth)
-        if problem:
-            raise CaseFileError(f"{where}: trajectory file '{file}' step {step}, robot '{robot.name}': {problem}")
     return TrackingCase(case.case_id, case.lengths, case.truth, trajectory=trajectory, source=source, digest=digest)

@@ -32,7 +32,7 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
-from benchmarks.casefile import POSE_COLUMNS
+from benchmarks.casefile import POSE_COLUMNS, truth_problem
 from benchmarks.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
 from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError, Progress
 from methods.local import LocalMethod, deterministic_start
@@ -74,7 +74,9 @@ def write_trajectory(path: Path, out: str | FilePath) -> FilePath:
 
 def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
     """Read and validate a trajectory file for ``robot``; a :class:`TrajectoryError` names the
-    file, row and column of the first problem."""
+    file, row and column of the first problem. A true path must solve the equations of ``robot``
+    at every step, as a case file's truth must (:func:`benchmarks.casefile.truth_problem`): a
+    trajectory of another robot with as many cables is refused."""
     source = FilePath(source)
     where = f"trajectory file '{source}'"
     try:
@@ -109,13 +111,16 @@ def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
         raise TrajectoryError(f"{where}: column 'step' must count 0, 1, 2, ...")
     if np.any(np.diff(values[:, 1]) <= 0):
         raise TrajectoryError(f"{where}: column 't' must increase from step to step")
-    lengths = values[:, 2 : 2 + n]
+    lengths, truth = values[:, 2 : 2 + n], values[:, 2 + n :] if with_truth else None
     for number, row_lengths in enumerate(lengths, start=1):
         try:
             validate_lengths(robot, row_lengths)
         except CdprError as exc:
             raise TrajectoryError(f"{where} row {number}: {exc}") from None
-    return Path(values[:, 1], lengths, values[:, 2 + n :] if with_truth else None)
+        problem = truth_problem(robot, row_lengths, truth[number - 1]) if truth is not None else None
+        if problem:
+            raise TrajectoryError(f"{where} row {number}, robot '{robot.name}': {problem}")
+    return Path(values[:, 1], lengths, truth)
 
 
 @dataclass(frozen=True)

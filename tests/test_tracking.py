@@ -128,3 +128,10 @@ def test_cli_trajectory_then_track(tmp_path, capsys):
     assert tuple(result) == SUMMARY_KEYS and result["steps"] == 31 and result["jumps"] == 0
     assert main(["track", "--trajectory", str(tmp_path / "missing.csv")]) == 2
     assert main(["trajectory", "--from-case", "nope", "--to-case", "paper", "--out", str(out)]) == 2
+
+
+def test_a_trajectory_of_another_robot_with_as_many_cables_is_refused(paper, move, tmp_path):
+    heavy = dataclasses.replace(paper, name="heavy", mass=1.5 * paper.mass)  # same geometry, reachable lengths
+    written = write_trajectory(move[0], tmp_path / "paper.csv")
+    with pytest.raises(TrajectoryError, match="row 1, robot 'heavy': the truth is not an equilibrium"):
+        read_trajectory(written, heavy)
