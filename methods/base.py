@@ -244,6 +244,9 @@ class Progress:
         self.stop_reason: str | None = None
         self.paused_time = 0.0
         self._pause_began = 0.0
+        #: seconds of work a method timed itself around its compiled calls (:meth:`add_work`), or
+        #: None while the clock runs from the meter's creation
+        self.work_time: float | None = None
         self.started = time.perf_counter()
         self.deadline = math.inf if time_limit is None else self.started + time_limit
 
@@ -370,9 +373,32 @@ class Progress:
     def __exit__(self, *exc: object) -> None:
         self.paused_time += time.perf_counter() - self._pause_began
 
+    def add_work(self, seconds: float) -> None:
+        """Count ``seconds`` of the method's own work, timed by the method right around a compiled
+        call. From the first call on, :meth:`elapsed` is the sum of these alone: for a solve of a
+        few microseconds, the Python around it (the starts loop, the meter, its pauses) would
+        otherwise be a third of the recorded time.
+
+        Parameters
+        ----------
+        seconds : float
+            The duration of one timed call.
+        """
+        self.work_time = (self.work_time or 0.0) + seconds
+
     def elapsed(self) -> float:
-        """Seconds of the method's own work since the meter was made."""
+        """Seconds of the method's own work since the meter was made (or the sum of
+        :meth:`add_work` once the method times its work itself)."""
+        if self.work_time is not None:
+            return self.work_time
         return time.perf_counter() - self.started - self.paused_time
+
+    def bookkeeping_time(self) -> float:
+        """Seconds of the run so far that were not the method's work: its paused bookkeeping or,
+        once the method times its work itself, everything around that work."""
+        if self.work_time is not None:
+            return time.perf_counter() - self.started - self.work_time
+        return self.paused_time
 
     def close(self) -> None:
         """End the history with the final state if it changed after the last point."""
@@ -585,7 +611,7 @@ class Method:
         problem.reset_counts()
         progress = Progress(problem, self.max_iterations(budget), budget.time_limit)
         outcome = self.run(problem, rng, progress)
-        wall = progress.elapsed()
+        wall, bookkeeping = progress.elapsed(), progress.bookkeeping_time()
         judging = time.perf_counter()
         progress.close()
         z = np.asarray(outcome.z if outcome.z is not None else math.nan, dtype=float).reshape(-1)
@@ -608,7 +634,7 @@ class Method:
             history=[float(h) for h in progress.history],
             history_nfev=[int(h) for h in progress.history_nfev],
             verdict=judged,
-            overhead_time=progress.paused_time + time.perf_counter() - judging,
+            overhead_time=bookkeeping + time.perf_counter() - judging,
         )
 
     def _checked_claim(self, outcome: Outcome, judged: Verdict) -> tuple[str, str]:
