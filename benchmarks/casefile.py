@@ -497,7 +497,15 @@ def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot
     problem = truth_problem(robot, lengths, truth)
     if problem:
         raise CaseFileError(f"{where} (case {case_id!r}): {problem}")
-    return Case(case_id, lengths, truth)
+    return Case(case_id, lengths, truth, ambiguous=_ambiguity(cell.get(AMBIGUOUS_COLUMN, ""), where))
+
+
+def _ambiguity(text: str, where: str) -> bool | None:
+    """The ``ambiguous`` cell: true / false, or None when not checked (empty or ``none``)."""
+    flags = {"true": True, "false": False, "none": None, "": None}
+    if text.lower() not in flags:
+        raise CaseFileError(f"{where}, column '{AMBIGUOUS_COLUMN}': {text!r} is not true, false or none")
+    return flags[text.lower()]
 
 
 def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
@@ -511,7 +519,8 @@ def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
     values = [_parse_float(cell[name], f"{where}, column '{name}'") for name in names]
     if values[-1] < 0:
         raise CaseFileError(f"{where}, column '{NOISE_SIGMA_COLUMN}': {values[-1]!r} is not a standard deviation")
-    return NoisyCase(case.case_id, case.lengths, case.truth, nominal=np.array(values[:-1]), sigma=values[-1])
+    return NoisyCase(case.case_id, case.lengths, case.truth, case.ambiguous, nominal=np.array(values[:-1]),
+                     sigma=values[-1])
 
 
 def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, where: str) -> Case:
@@ -546,4 +555,5 @@ def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, w
     )
     if not starts_here:
         raise CaseFileError(f"{where}: trajectory file '{file}' does not start at the lengths and truth of the row")
-    return TrackingCase(case.case_id, case.lengths, case.truth, trajectory=trajectory, source=source, digest=digest)
+    return TrackingCase(case.case_id, case.lengths, case.truth, case.ambiguous, trajectory=trajectory, source=source,
+                        digest=digest)

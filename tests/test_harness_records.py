@@ -171,3 +171,13 @@ def test_an_older_results_folder_resumes_and_reads_back_with_the_new_columns(tmp
     pd.testing.assert_frame_equal(after.iloc[:2], before, check_dtype=False)  # the old rows, widened, unchanged
     with open(folder / "runs.csv", newline="") as handle:
         assert {len(row) for row in csv.reader(handle)} == {len(RECORD_COLUMNS)}
+
+
+def test_the_ambiguity_flag_reads_back_and_a_bad_one_is_refused(tmp_path, paper):
+    first, second, third = generate_poses(paper, 3, seed=1)
+    cases = [dataclasses.replace(first, ambiguous=True), dataclasses.replace(second, ambiguous=False), third]
+    path = write_cases(cases, tmp_path / "flags.csv", paper, "paper")
+    assert [case.ambiguous for case in read_suite_cases(path, paper)] == [True, False, None]
+    path.write_text(path.read_text().replace(",true\n", ",maybe\n"))
+    with pytest.raises(CaseFileError, match="row 1, column 'ambiguous': 'maybe' is not true, false or none"):
+        read_suite_cases(path, paper)
