@@ -177,7 +177,7 @@ def test_the_ambiguity_flag_reads_back_and_a_bad_one_is_refused(tmp_path, paper)
     first, second, third = generate_poses(paper, 3, seed=1)
     cases = [dataclasses.replace(first, ambiguous=True), dataclasses.replace(second, ambiguous=False), third]
     path = write_cases(cases, tmp_path / "flags.csv", paper, "paper")
-    assert [case.ambiguous for case in read_suite_cases(path, paper)] == [True, False, None]
+    assert [entry.case.ambiguous for entry in read_suite_cases(path, paper)] == [True, False, None]
     path.write_text(path.read_text().replace(",true\n", ",maybe\n"))
     with pytest.raises(CaseFileError, match="row 1, column 'ambiguous': 'maybe' is not true, false or none"):
         read_suite_cases(path, paper)
