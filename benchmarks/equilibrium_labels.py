@@ -31,7 +31,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -41,10 +41,12 @@ from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.equilibria.startdata import cable_subsets, has_start_system
 from problem.errors import CdprError
-from problem.poses import Case
 from problem.robot import Robot
 
 from .lifeline import die_with_parent
+
+if TYPE_CHECKING:  # problem.poses pulls in cvxpy (~1 s), which a helper process never needs
+    from problem.poses import Case
 
 UNLABELLED = "unlabelled"
 #: the label of rows without one (the name the runner and the report use)
@@ -148,7 +150,7 @@ def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None,
     cases
         The suite's cases.
     jobs
-        Helper processes (default: one per core, at most one per case).
+        Helper processes (default: one per core this process may run on, at most one per case).
     cache
         Read and write the on-disk cache.
 
@@ -173,11 +175,20 @@ def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None,
     return path if cache else None
 
 
+def _usable_cores() -> int:
+    """Cores this process may run on (its affinity, e.g. under ``taskset``; helpers beyond
+    that would only queue for the same core, each paying its start-up)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def _compute_in_parallel(robot: Robot, lengths: list[tuple[float, ...]], jobs: int | None) -> list[RootTable | None]:
     """The tables of every case, cases dealt round-robin to the helper processes."""
     if not lengths:
         return []
-    workers = max(1, min(jobs or os.cpu_count() or 1, len(lengths)))
+    workers = max(1, min(jobs or _usable_cores(), len(lengths)))
     chunks = [lengths[k::workers] for k in range(workers)]
     with _pool(workers) as pool:
         parts = list(pool.map(_many_roots, [robot] * workers, chunks))

@@ -8,10 +8,11 @@ in y is the one in Re y (F is holomorphic: dF/dy = d Re F / d Re y + i d Im F / 
 
 The hand-written C below runs, path after path, the very steps of the numpy tracker (the
 Hermite predictor, two Newton corrections on the moving chart, the same acceptance and step-size
-rules, the final Newton iterations), solving each linear system by Gaussian elimination with
-partial pivoting in complex arithmetic. Rounding differs from numpy's LAPACK solves in the last
-digits only, so a path ends at the same root. Two more entry points polish affine roots by
-complex Newton and evaluate the affine system and its Jacobian.
+rules, the final Newton iterations, here stopped at a correction of rounding size), solving each
+linear system by Gaussian elimination with partial pivoting in complex arithmetic. Rounding
+differs from numpy's LAPACK solves in the last digits only, so a path ends at the same root.
+Two more entry points polish affine roots by complex Newton (stopped the same way) and
+evaluate the affine system and its Jacobian.
 
 The library is built and loaded through :func:`problem.compiled.compile_program` (the signed,
 verified kernel cache), one per robot geometry. Without a C compiler :func:`load_tracker`
@@ -35,6 +36,9 @@ from .polynomial import QuadraticSystem
 if TYPE_CHECKING:
     from .tracker import TrackSettings
 
+#: a final Newton correction (and a polishing one) below this, relative to the point's size,
+#: ends those iterations: the next would change the point by rounding only
+CONVERGED = 1e-14
 #: paths per C call when the caller may stop the tracking (``stop()`` is asked between calls)
 STOPPABLE_CHUNK = 16
 
@@ -51,6 +55,9 @@ LOOP_SOURCE = r"""
 #define FIRST_TENSION {first_tension} /* column of cable 0's tension */
 #define HOMOTOPY {homotopy}
 #define HOMOTOPY_WORK {homotopy_work}
+/* a Newton correction below this (relative to |y|) leaves nothing but rounding for the next:
+   the final iterations and the polish stop there */
+#define CONVERGED {converged}
 
 typedef double complex cplx;
 
@@ -324,6 +331,7 @@ static void track_path(const settings *st, const path *pa, cplx *y, double *reac
             conjugate(patch, y);
             newton(pa, y, 1.0, patch, delta, NULL);
             for (int u = 0; u < W; ++u) y[u] -= delta[u];
+            if (norm(delta) < CONVERGED * norm(y)) break;
         }}
     normalise(y);
     *reached = s;
@@ -387,7 +395,14 @@ int equilibria_polish(long long count, double *x, const double *p, const double 
             y[M] = 1.0;
             assemble(&pa, y, 0.0, NULL, &a, &rhs);
             solve(M, pa.slack, &a, &rhs, 1);
-            for (int j = 0; j < M; ++j) xb[pa.col[j]] -= CMPLX(rhs.re[j][0], rhs.im[j][0]);
+            double step = 0.0, size = 1.0;
+            for (int j = 0; j < M; ++j) {{
+                cplx d = CMPLX(rhs.re[j][0], rhs.im[j][0]);
+                xb[pa.col[j]] -= d;
+                step += creal(d) * creal(d) + cimag(d) * cimag(d);
+                size += creal(xb[pa.col[j]]) * creal(xb[pa.col[j]]) + cimag(xb[pa.col[j]]) * cimag(xb[pa.col[j]]);
+            }}
+            if (sqrt(step) < CONVERGED * sqrt(size)) break;
         }}
     }}
     RESTORE_MODE
@@ -462,7 +477,8 @@ def program_source(system: QuadraticSystem, name: str) -> str:
     """CasADi's C code of the homotopy function and the tracking loop above."""
     function = homotopy_function(system, name)
     loop = LOOP_SOURCE.format(m=system.n_unknowns, n_cables=system.n_cables, first_length=system.length_rows[0],
-                              first_tension=system.first_tension, homotopy=name, homotopy_work=function.sz_w())
+                              first_tension=system.first_tension, homotopy=name, homotopy_work=function.sz_w(),
+                              converged=repr(CONVERGED))
     return generate_source(function) + loop
 
 
