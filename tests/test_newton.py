@@ -146,7 +146,7 @@ def _compare(found, reference, robot):
 def test_one_call_gives_the_reference_answers_on_the_standard_suite(paper):
     solver = NewtonSolver(paper)
     assert solver.loop is not None
-    cases = read_cases(suites_folder() / "standard.csv", paper)
+    cases = read_cases(suites_folder() / "standard-v1.csv", paper)
     start = deterministic_start(DKProblem(paper, cases[0].lengths))
     roots = 0
     for case in cases:
@@ -161,7 +161,7 @@ def test_the_singular_first_step_is_the_reference_step_bit_for_bit(paper):
     """From the centre start (an exactly singular Jacobian, where the step is decided by rounding)
     the C loop takes CasADi's QR step, not an LU one: one iteration lands on the reference's point."""
     solver = NewtonSolver(paper)
-    for case in read_cases(suites_folder() / "standard.csv", paper)[:10]:
+    for case in read_cases(suites_folder() / "standard-v1.csv", paper)[:10]:
         start = deterministic_start(DKProblem(paper, case.lengths))
         once = solver.descend(start, case.lengths, max_iterations=1)
         np.testing.assert_array_equal(once.z, solver.descend_reference(start, case.lengths, 1).z)
@@ -332,7 +332,7 @@ def test_the_python_door_gives_the_ctypes_answers_and_hands_other_inputs_on(pape
     Python path, and bad ones the same errors."""
     solver = NewtonSolver(paper)
     assert (solver._door is not None) == (compiled.python_flags() is not None)
-    cases = read_cases(suites_folder() / "standard.csv", paper)[:20]
+    cases = read_cases(suites_folder() / "standard-v1.csv", paper)[:20]
     start = deterministic_start(DKProblem(paper, cases[0].lengths))
     rows = np.vstack([start, start + 0.1])
     for case in cases:

@@ -2,7 +2,8 @@
 where Python.h is installed), a batch, a tracking step, the Python loop it replaced, the floor of
 any ctypes call (an empty C function of cdpr_solve's signature), and
 the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")`` on compiled
-residual and Jacobian kernels over the standard suite (figures.py prints the ratios)."""
+residual and Jacobian kernels over the first standard suite, standard-v1.csv (the paper case and
+100 random paper poses; figures.py prints the ratios)."""
 
 from __future__ import annotations
 
@@ -150,12 +151,12 @@ def _lm_floor(robot: Robot, lengths: np.ndarray, z0: np.ndarray) -> float:
 
 
 def test_side_by_side_with_scipy_lm(benchmark, solver, paper, start):
-    """Every case of the standard suite from the deterministic start, solved by the one-call
+    """Every case of the standard suite v1 from the deterministic start, solved by the one-call
     newton and by least_squares(method="lm") alternately in this one run: per case the median
     of SIDE_BY_SIDE_REPEATS timings of each, then the median over cases of both and of their ratio.
     Both are timed in process CPU time, so the slices other processes take on a loaded machine
     (which hit a 300 us lm solve far more often than a 7 us newton solve) count for neither."""
-    cases = read_cases(suites_folder() / "standard.csv", paper)
+    cases = read_cases(suites_folder() / "standard-v1.csv", paper)
     lm = _lm(paper)
     rows = []
     for case in cases:
