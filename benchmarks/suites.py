@@ -1,17 +1,21 @@
 """Benchmark suites: which cases, and what budget each method gets on them.
 
 The named suites are versioned files in ``benchmarks/suites/``: ``quick.csv`` (the paper case and
-10 random poses) and ``standard.csv`` (the paper case and 100 random poses, the first 10 being
-quick's), in the case-file format of :mod:`benchmarks.casefile`; any other CSV put in that folder
-is a named suite too. Per-method budgets live in ``benchmarks/suites/budgets.toml`` (a table per
-suite; suites without one, and any file written by ``cdpr-bench poses`` given as
-``--suite FILE.csv``, get the ``[file]`` budgets: per-run caps sized like the quick suite's, so a
-GA's generation cap, not its 20000-generation default or the time limit, decides a row). A suite
+10 random poses), ``standard.csv`` (the paper case and, for every bundled robot, five cases of each
+scenario: :mod:`benchmarks.standard_suite`) and ``standard-v1.csv`` (the first standard suite: the
+paper case and 100 random poses, the first 10 being quick's), in the case-file format of
+:mod:`benchmarks.casefile`; any other CSV put in that folder is a named suite too. Per-method
+budgets live in ``benchmarks/suites/budgets.toml`` (a table per suite; suites without one, and any
+file written by ``cdpr-bench poses`` given as ``--suite FILE.csv``, get the ``[file]`` budgets:
+per-run caps sized like the quick suite's, so a GA's generation cap, not its 20000-generation
+default or the time limit, decides a row). A suite
 names the robot of each case (the ``robot`` column of :mod:`benchmarks.casefile`; the named
 suites do), and may mix robots; a ``--robot`` that differs from a case's robot is refused naming
-both. Regenerate quick and standard with::
+both. Regenerate quick and standard-v1 with::
 
     python3 -m benchmarks.suites
+
+and standard with ``python3 -m benchmarks.standard_suite``.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from problem.robot import Robot, load_robot
 from .casefile import SuiteCase, read_suite_cases, robot_digest, write_cases
 
 #: generated suite -> number of random poses after the paper case
-GENERATED_SUITES = {"quick": 10, "standard": 100}
+GENERATED_SUITES = {"quick": 10, "standard-v1": 100}
 #: the seed of the random poses of the named suites
 SUITE_SEED = 2026
 BUDGETS_FILE = "budgets.toml"
@@ -211,7 +215,7 @@ def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) ->
 
 
 def regenerate_named_suites(folder: Path | None = None) -> list[Path]:
-    """Rewrite the GENERATED_SUITES (quick.csv, standard.csv) for the paper robot from SUITE_SEED."""
+    """Rewrite the GENERATED_SUITES (quick.csv, standard-v1.csv) for the paper robot from SUITE_SEED."""
     folder = folder or suites_folder()
     robot = load_robot("paper")
     written = []

@@ -132,3 +132,58 @@ def test_bad_robot_cells_of_a_mixed_file_are_refused_naming_row_and_column(capsy
         writer.writerows(rows)
     err = _fail(_run(suite, tmp_path / "out"), capsys)
     assert "row 3" in err and expected in err
+
+
+def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a_physical_equilibrium():
+    from collections import Counter
+
+    from benchmarks.standard_suite import CASES_PER_CELL, CELLS, ROBOTS
+    from benchmarks.suites import load_suite
+    from problem import scoring
+
+    suite = load_suite("standard")  # reading checks every truth against its lengths and its robot's hash
+    assert list(suite.robots()) == list(ROBOTS)
+    cells = Counter((suite.robot_of(case.case_id).name, suite.scenarios[case.case_id]) for case in suite.cases)
+    assert cells == Counter({("paper", "paper"): 1, **{cell: CASES_PER_CELL for cell in CELLS}})
+    for case in suite.cases:
+        robot = suite.robot_of(case.case_id)
+        assert robot.bounds.contains(case.truth) and scoring.stability(robot, case.truth).stable, case.case_id
+
+
+@pytest.mark.parametrize("robot, scenario", [("gantry3", "random"), ("hall6", "noisy"), ("camera4", "slack")])
+def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario):
+    from benchmarks.standard_suite import CASES_PER_CELL, STANDARD_SEED
+    from benchmarks.suites import suites_folder
+
+    out = tmp_path / "cell.csv"
+    argv = ["poses", "--robot", robot, "--scenario", scenario, "--count", str(CASES_PER_CELL),
+            "--seed", str(STANDARD_SEED), "--out", str(out)]
+    assert main(argv) == 0
+    written = {row["case_id"]: row for row in csv.DictReader(out.open())}
+    shipped = [row for row in csv.DictReader((suites_folder() / "standard.csv").open()) if row["case_id"] in written]
+    assert len(shipped) == CASES_PER_CELL
+    for row in shipped:
+        assert {key: row[key] for key in written[row["case_id"]]} == written[row["case_id"]]
+
+
+def test_the_standard_suite_runs_every_local_method_from_both_start_policies():
+    from benchmarks.runner import method_entries
+    from benchmarks.suites import load_suite
+    from methods.registry import available_methods, method_class
+
+    labels = {entry.label for entry in method_entries(load_suite("standard"))}
+    for name in available_methods():
+        if "start" in method_class(name).params:
+            assert {f"{name}[start=centre]", f"{name}[start=random]"} <= labels and name not in labels
+        else:
+            assert name in labels
+
+
+def test_the_first_standard_suite_is_kept_for_the_committed_reference_results():
+    from pathlib import Path
+
+    from benchmarks.suites import load_suite
+
+    meta = json.loads((Path(__file__).parents[1] / "results" / "standard" / "meta.json").read_text())
+    first = load_suite("standard-v1")
+    assert first.digest == meta["suite"]["hash"] and len(first.cases) == meta["suite"]["cases"]

@@ -1,0 +1,81 @@
+"""The standard suite, second version: several robots x the scenarios of :mod:`problem.scenarios`.
+
+``benchmarks/suites/standard.csv`` holds the paper's own case and then, for every bundled robot
+and every scenario, CASES_PER_CELL cases from STANDARD_SEED, exactly the rows that::
+
+    cdpr-bench poses --robot ROBOT --scenario SCENARIO --count CASES_PER_CELL --seed STANDARD_SEED --out FILE
+
+writes, in the order of :data:`CELLS`. Cells a robot cannot have are left out and named in
+:data:`SKIPPED` (3 cables cannot hold a pose with one slack cable; no ambiguous lengths were
+found for the robots, see :mod:`problem.scenarios`). Both start policies of the local methods
+come from the budgets (``benchmarks/suites/budgets.toml``, table ``[standard]``), not from the
+cases. The first version (the paper case and 100 random poses of the paper robot) stays as
+``standard-v1.csv``, since committed results refer to it. Rewrite the file with::
+
+    python3 -m benchmarks.standard_suite
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from problem.poses import Case, paper_case
+from problem.robot import Robot, load_robot
+from problem.scenarios import generate_scenario
+
+from .casefile import write_cases
+from .suites import suites_folder
+
+#: the robots of the suite, in file order (every bundled robot)
+ROBOTS = ("paper", "gantry3", "hall6", "camera4", "lift5")
+#: the scenarios of each robot, in file order
+SCENARIOS = ("random", "edge", "ill-conditioned", "slack", "noisy")
+#: cases per (robot, scenario) cell
+CASES_PER_CELL = 5
+#: the seed of every cell (the seed of the first version's random poses)
+STANDARD_SEED = 2026
+#: cells left out, and why
+SKIPPED = {("gantry3", "slack"): "3 cables cannot hold a pose with one cable slack"}
+#: the (robot, scenario) cells, in file order
+CELLS = tuple((robot, scenario) for robot in ROBOTS for scenario in SCENARIOS if (robot, scenario) not in SKIPPED)
+
+
+def standard_cases() -> tuple[list[Case], list[Robot], list[str], list[str]]:
+    """Every case of the suite with its robot, robot source and scenario.
+
+    Returns
+    -------
+    tuple
+        (cases, their robots, the robots' names as the file writes them, their scenarios), in
+        file order: the paper case, then the cells of :data:`CELLS`.
+    """
+    robots = {name: load_robot(name) for name in ROBOTS}
+    cases, owners, sources, scenarios = [paper_case(robots["paper"])], [robots["paper"]], ["paper"], ["paper"]
+    for name, scenario in CELLS:
+        cell = generate_scenario(robots[name], scenario, CASES_PER_CELL, STANDARD_SEED)
+        cases += cell
+        owners += [robots[name]] * len(cell)
+        sources += [name] * len(cell)
+        scenarios += [scenario] * len(cell)
+    return cases, owners, sources, scenarios
+
+
+def write_standard_suite(path: Path | None = None) -> Path:
+    """Write the suite (default: ``benchmarks/suites/standard.csv``).
+
+    Parameters
+    ----------
+    path
+        Where to write it.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    cases, owners, sources, scenarios = standard_cases()
+    return write_cases(cases, path or suites_folder() / "standard.csv", owners, sources, scenario=scenarios)
+
+
+if __name__ == "__main__":
+    print(f"wrote {write_standard_suite()}")
