@@ -17,6 +17,7 @@ import pytest
 from benchmarks.casefile import CaseFileError, read_suite_cases, write_cases
 from benchmarks.executors.local import LocalExecutor
 from benchmarks.records import ERROR, NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS, failure_row, solution_row
+from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.storage import load_runs
 from benchmarks.suites import load_suite
@@ -132,6 +133,8 @@ def test_a_noisy_case_row_records_its_errors_against_the_noise_free_pose(tmp_pat
         # the answer is the noisy lengths' equilibrium: the noise alone moved it from the noise-free pose
         assert row["position_error"] < 1e-6 < row["nominal_position_error"]
     assert runs.set_index("case_id").loc[plain[0].case_id, list(NOISY_COLUMNS)].isna().all()
+    table = build_report(folder)["markdown"].read_text().split("## Sensitivity to encoder noise", 1)[1]
+    assert re.search(r"\| scipy-lsq \| 0\.1 \| 1 \| 100% \|", table) and "| scipy-lsq | 1 | 1 | 100% |" in table
 
 
 @pytest.mark.parametrize(

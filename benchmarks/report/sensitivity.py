@@ -16,18 +16,20 @@ from .base import Section, median_iqr, method_order
 TEXT = (
     "Cases whose lengths carry encoder noise of standard deviation sigma (`cdpr-bench poses --scenario noisy`). "
     "`vs truth`: the answer's error against the equilibrium of the noisy lengths (did the method solve what it "
-    "was given); `vs noise-free`: against the pose before the noise (what the noise alone does to the answer, "
-    "the sensitivity). Median [IQR] over the runs that left an answer."
+    "was given), over every run that left an answer; `vs noise-free`: against the pose before the noise, over "
+    "the successful runs (what the noise alone does to a correct answer: the sensitivity). Median [IQR]."
 )
 
 
 def sensitivity_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per method and sigma over the noisy runs: success and the errors vs truth and vs noise-free."""
+    """One row per method and sigma over the noisy runs: success, the errors vs truth (every answer) and vs
+    noise-free (the successful answers)."""
     rows = []
     for method in method_order(runs):
         mine = runs[runs["method"] == method]
         for sigma in sorted(mine["noise_sigma"].unique()):
             these = mine[mine["noise_sigma"] == sigma]
+            solved = these[these["success"].astype(bool)]
             rows.append(
                 {
                     "method": method,
@@ -35,9 +37,9 @@ def sensitivity_table(runs: pd.DataFrame) -> pd.DataFrame:
                     "runs": len(these),
                     "success": f"{these['success'].astype(bool).mean():.0%}",
                     "position vs truth (m)": median_iqr(these["position_error"], "{:.2g}"),
-                    "position vs noise-free (m)": median_iqr(these["nominal_position_error"], "{:.2g}"),
+                    "position vs noise-free (m)": median_iqr(solved["nominal_position_error"], "{:.2g}"),
                     "orientation vs truth (rad)": median_iqr(these["orientation_error"], "{:.2g}"),
-                    "orientation vs noise-free (rad)": median_iqr(these["nominal_orientation_error"], "{:.2g}"),
+                    "orientation vs noise-free (rad)": median_iqr(solved["nominal_orientation_error"], "{:.2g}"),
                 }
             )
     return pd.DataFrame(rows)
