@@ -175,7 +175,7 @@ def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None,
     return path if cache else None
 
 
-def _usable_cores() -> int:
+def usable_cores() -> int:
     """Cores this process may run on (its affinity, e.g. under ``taskset``; helpers beyond
     that would only queue for the same core, each paying its start-up)."""
     try:
@@ -188,7 +188,7 @@ def _compute_in_parallel(robot: Robot, lengths: list[tuple[float, ...]], jobs: i
     """The tables of every case, cases dealt round-robin to the helper processes."""
     if not lengths:
         return []
-    workers = max(1, min(jobs or _usable_cores(), len(lengths)))
+    workers = max(1, min(jobs or usable_cores(), len(lengths)))
     chunks = [lengths[k::workers] for k in range(workers)]
     with _pool(workers) as pool:
         parts = list(pool.map(_many_roots, [robot] * workers, chunks))

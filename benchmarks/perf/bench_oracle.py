@@ -1,15 +1,19 @@
 """Cost of the all-equilibria oracle (problem.equilibria) side by side with msolve on the same
-cases: every equilibrium of the paper case (all-taut only, and with the slack subsets), the
-same all-taut system solved exactly by msolve, and labelling the quick suite from scratch."""
+cases: every equilibrium of the paper case (all-taut only, and with the slack subsets) with the
+compiled path tracker and with the numpy one it replaces, the same all-taut system solved
+exactly by msolve, and labelling the quick suite from scratch (fresh helper processes) and from
+its cache. Besides the wall clock, each oracle figure records its median CPU time over the cases
+(``cpu_median``), which a loaded machine inflates less."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from benchmarks.equilibrium_labels import prepare_labels
+from benchmarks.equilibrium_labels import prepare_labels, usable_cores
+from benchmarks.perf.bench_newton import cpu_median
 from benchmarks.suites import load_suite
-from problem.equilibria import all_equilibria
+from problem.equilibria import all_equilibria, tracker
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system
 from problem.poses import PAPER_LENGTHS, generate_poses
@@ -17,6 +21,9 @@ from problem.poses import PAPER_LENGTHS, generate_poses
 #: cases per figure besides the paper's: seeded random poses of the paper robot, lengths rounded
 #: to 4 decimals so that msolve takes them exactly
 CASES = 4
+#: targets per case (s): all-taut, with the slack subsets; and for labelling the quick suite
+TARGETS = {False: 0.020, True: 0.050}
+LABEL_TARGET = 1.0
 
 
 @pytest.fixture(scope="module")
@@ -24,13 +31,20 @@ def cases(paper) -> list[np.ndarray]:
     return [np.asarray(PAPER_LENGTHS)] + [np.round(c.lengths, 4) for c in generate_poses(paper, CASES, seed=2026)]
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy-tracker"])
 @pytest.mark.parametrize("slack", [False, True], ids=["all-taut", "with-slack"])
-def test_oracle_case(benchmark, paper, cases, slack):
+def test_oracle_case(benchmark, paper, cases, slack, compiled, monkeypatch):
     """Every equilibrium of one case (the paper's and seeded random ones, one after the other)."""
+    if not compiled:
+        monkeypatch.setattr(tracker, "load_tracker", lambda system: None)
     all_equilibria(paper, cases[0], slack=slack)  # start systems and kernels loaded once
     counter = iter(range(10**9))
-    benchmark.extra_info.update(figure="oracle", slack=slack, cases=len(cases))
+    benchmark.extra_info.update(figure="oracle", slack=slack, tracker="compiled" if compiled else "numpy",
+                                cases=len(cases), target=TARGETS[slack])
     benchmark(lambda: all_equilibria(paper, cases[next(counter) % len(cases)], slack=slack))
+    benchmark.extra_info["cpu_median"] = float(np.median(
+        [cpu_median(lambda lengths=lengths: all_equilibria(paper, lengths, slack=slack)) for lengths in cases]
+    ))
 
 
 @pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed")
@@ -42,8 +56,14 @@ def test_msolve_case(benchmark, paper, cases):
     benchmark.pedantic(lambda: solve_with_msolve(system, cases[next(counter) % len(cases)]), rounds=10, iterations=1)
 
 
-def test_label_quick_suite(benchmark):
-    """Root tables of the quick suite's 11 cases, computed (no cache) in fresh helper processes."""
+@pytest.mark.parametrize("cached", [False, True], ids=["first-run", "from-cache"])
+def test_label_quick_suite(benchmark, cached):
+    """Root tables of the quick suite's 11 cases: computed in fresh helper processes (one per
+    usable core; compiled kernels come from their cache), or read from the suite's labels cache."""
     suite = load_suite("quick")
-    benchmark.extra_info.update(figure="labels", cases=len(suite.cases))
-    benchmark.pedantic(prepare_labels, args=(suite.robot, suite.cases), kwargs={"cache": False}, rounds=2, iterations=1)
+    if cached:
+        prepare_labels(suite.robot, suite.cases)
+    benchmark.extra_info.update(figure="labels", cached=cached, cases=len(suite.cases), helpers=usable_cores(),
+                                target=LABEL_TARGET)
+    benchmark.pedantic(prepare_labels, args=(suite.robot, suite.cases), kwargs={"cache": cached}, rounds=3,
+                       iterations=1)

@@ -187,7 +187,9 @@ def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.nda
 def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
             iterations: int = 4) -> tuple[np.ndarray, float]:
     """Newton on the taut cables' rows of problem.model's residual (compiled single-point
-    kernels), over the pose and the taut tensions (the slack ones stay 0); returns z and max |r|."""
+    kernels), over the pose and the taut tensions (the slack ones stay 0); returns the z of the
+    smallest max |r| seen and that max |r|. It stops below 1e-14 or at a step that does not
+    reduce max |r| (the residual's rounding floor: more steps only move z by rounding)."""
     rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
     cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
     w = z
@@ -202,8 +204,9 @@ def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
         w[cols] -= step
         r = model.residual_at(robot, w, lengths)[rows]
         size = float(np.max(np.abs(r)))
-        if np.isfinite(size) and size < best[1]:
-            best = w, size
+        if not (np.isfinite(size) and size < best[1]):
+            break
+        best = w, size
         if size < 1e-14:
             break
     return best[0], float(best[1])
