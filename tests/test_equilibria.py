@@ -207,6 +207,6 @@ def test_poses_mark_ambiguous_writes_a_readable_column(tmp_path, paper):
     header, *rows = out.read_text().splitlines()
     assert header.split(",")[-1] == "ambiguous" and all(r.split(",")[-1] in ("true", "false") for r in rows)
     cases = read_cases(out, paper)
-    assert len(cases) == 1 and cases[0].ambiguous is None  # the extra column is ignored on reading
+    assert len(cases) == 1 and cases[0].ambiguous == (rows[0].split(",")[-1] == "true")  # read back
     (marked,) = mark_ambiguity(paper, cases)
     assert rows[0].split(",")[-1] == str(marked.ambiguous).lower()

@@ -22,11 +22,11 @@ PUBLISHED_TWO_CABLE_COUNT = 24
 def test_trace_test_passes_on_complete_roots_and_fails_with_one_removed(name, cables):
     start = start_system(load_robot(name), cables)
     verdict = trace_test(start.system, start.solutions, start.parameters, np.random.default_rng(1))
-    assert verdict.passed, verdict
+    assert verdict.passed_where_finite and start.trace_passed, verdict
     rng = np.random.default_rng(2)
     for k in rng.choice(len(start.solutions), size=2, replace=False):
         partial = np.delete(start.solutions, k, axis=0)
-        assert not trace_test(start.system, partial, start.parameters, np.random.default_rng(1)).passed
+        assert not trace_test(start.system, partial, start.parameters, np.random.default_rng(1)).passed_where_finite
 
 
 def test_trace_test_leaves_out_the_paper_robots_escaping_coordinates(paper):
@@ -35,9 +35,22 @@ def test_trace_test_leaves_out_the_paper_robots_escaping_coordinates(paper):
     (r1x, r2y), so those traces have poles; every other coordinate's trace is affine."""
     start = start_system(paper, (0, 1, 2, 3))
     verdict = trace_test(start.system, start.solutions, start.parameters, np.random.default_rng(3))
-    assert verdict.passed and verdict.escaping == (0, 1, 3, 7)
+    assert verdict.passed_where_finite and not verdict.passed and verdict.escaping == (0, 1, 3, 7)
+    assert start.verified_count == len(start.solutions)  # so the verdict stands, with msolve's count
     hall = start_system(load_robot("hall6"), (1, 3, 4, 5))
-    assert trace_test(hall.system, hall.solutions, hall.parameters, np.random.default_rng(3)).escaping == ()
+    assert trace_test(hall.system, hall.solutions, hall.parameters, np.random.default_rng(3)).passed
+
+
+def test_a_count_that_disagrees_overrules_the_trace_test():
+    """Roots of a whole component missing (the 8 of one hanging cable of a 2-cable subset) leave
+    every trace affine; msolve's count shows them missing."""
+    start = start_system(load_robot("gantry3"), (0, 1))
+    system = start.system
+    hanging_from_2 = np.abs(start.solutions[:, system.tension_columns[0]]) < 1e-9
+    assert np.sum(hanging_from_2) == 8
+    partial = replace(start, solutions=start.solutions[~hanging_from_2], verified_count=-1)
+    assert certified(partial, np.random.default_rng(5)).trace_passed  # no trace test sees a whole component
+    assert not certified(replace(partial, verified_count=40), np.random.default_rng(5)).trace_passed
 
 
 @pytest.mark.parametrize("name", ["paper", "gantry3"])

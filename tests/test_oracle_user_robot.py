@@ -3,6 +3,7 @@ digest, reused, recomputed when the cache file is damaged. The start systems of 
 moved by a vector d are the paper's with X + d (same rotations, tensions and lengths), which
 gives an exact, independent stand-in for the minutes of monodromy."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,8 +11,10 @@ import pytest
 
 from benchmarks.cli import main
 from problem.equilibria import all_equilibria, startdata
-from problem.equilibria.monodromy import StartSystem
+from problem.equilibria.monodromy import StartSystem, dehomogenise, homogenise
 from problem.equilibria.polynomial import quadratic_system
+from problem.equilibria.tracker import track
+from problem.robot import load_robot
 from tests.paper_reference import PAPER_LENGTHS
 
 SHIFT = np.array([1.0, -0.5, 2.0])
@@ -79,4 +82,28 @@ def test_user_robot_start_systems_are_computed_cached_and_reused(moved, capsys, 
     cached.write_bytes(cached.read_bytes()[:-4])  # truncated: its digest no longer matches
     startdata.start_system.cache_clear()
     assert _equilibria(path, capsys)["complex_count"] == first["complex_count"] and len(computed) == 2
+    startdata.start_system.cache_clear()
+
+
+def test_a_real_monodromy_run_is_cached_and_reused(tmp_path, monkeypatch):
+    """No stand-in: a 2-cable subset of gantry3 moved by SHIFT (not shipped, so computed by
+    monodromy, seconds),
+    certified by the trace test, cached, then reused; its roots are gantry3's own (shipped) with
+    X + SHIFT at the same squared lengths."""
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
+    gantry = load_robot("gantry3")
+    robot = dataclasses.replace(gantry, name="moved-gantry3", anchors=gantry.anchors + SHIFT)
+    startdata.start_system.cache_clear()
+    assert startdata.ensure_start_systems(robot, [(0, 1)], progress=False) == [(0, 1)]
+    assert len(list((tmp_path / "cache" / "equilibria").glob("*.npz.sha256"))) == 1
+    startdata.start_system.cache_clear()
+    assert startdata.ensure_start_systems(robot, [(0, 1)], progress=False) == []  # reused
+    computed = startdata.start_system(robot, (0, 1))
+    assert computed.trace_passed
+    shipped = startdata.start_system(gantry, (0, 1))
+    ends = track(shipped.system, homogenise(shipped.solutions), shipped.parameters, computed.parameters)
+    truth = dehomogenise(ends.points)
+    truth[:, :3] += SHIFT
+    assert ends.success.all() and len(truth) == len(computed.solutions) == 40
+    assert np.max(np.min(np.linalg.norm(truth[:, None] - computed.solutions[None], axis=2), axis=1)) < 1e-8
     startdata.start_system.cache_clear()

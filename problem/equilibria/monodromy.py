@@ -61,7 +61,13 @@ class StartSystem:
 
     @property
     def trace_passed(self) -> bool:
-        return bool(self.trace < TRACE_TOLERANCE)
+        """Complete: the trace test passed in every coordinate, or in those that do not escape
+        with msolve's count equal to the number of roots (see :class:`TraceTest`), and no known
+        count disagrees."""
+        verdict = TraceTest(self.trace, self.escaping)
+        if self.verified_count >= 0 and self.verified_count != len(self.solutions):
+            return False  # a count that disagrees proves roots missing (a whole component, which no trace sees)
+        return verdict.passed or (verdict.passed_where_finite and self.verified_count == len(self.solutions))
 
 
 def homogenise(points: np.ndarray) -> np.ndarray:
@@ -143,6 +149,14 @@ class TraceTest:
 
     @property
     def passed(self) -> bool:
+        """Every coordinate's trace is affine: the set is complete (see :func:`trace_test`)."""
+        return bool(self.deviation < TRACE_TOLERANCE) and not self.escaping
+
+    @property
+    def passed_where_finite(self) -> bool:
+        """The traces of the coordinates that do not escape are affine. Alone this does not
+        exclude a missing component whose roots are affine in those coordinates (seen on a
+        2-cable subset of camera4), so a root count must agree too."""
         return bool(self.deviation < TRACE_TOLERANCE)
 
 
@@ -208,7 +222,8 @@ def trace_test(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: 
       coordinates cannot notice a missing root, and a partial set of a symmetric robot may be
       affine in those alone);
 
-    the others are reported as escaping. As with every trace test, the roots must meet each
+    the others are reported as escaping, and the verdict needs a root count besides
+    (:attr:`TraceTest.passed_where_finite`). As with every trace test, the roots must meet each
     component of the system (monodromy's fresh seed points each loop meet every component); a
     component missed entirely is not seen.
     """
@@ -228,6 +243,19 @@ def trace_test(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: 
     return TraceTest(float(np.max(worst[affine])), escaping)
 
 
+def _fresh_seeds(system: QuadraticSystem, rng: np.random.Generator, loop: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The seed points of one monodromy loop: a random one, and one with the tension of one taut
+    cable (in turn) 0. With two taut cables the roots with a zero tension (the platform hanging
+    from the other cable alone, the idle one exactly as long as its span) form components of
+    their own, which random seed points practically never meet."""
+    seeds = [seed_point(system, rng)]
+    if len(system.cables) >= 2:
+        idle = system.cables[loop % len(system.cables)]
+        x, _ = seed_point(system.with_cables(tuple(c for c in system.cables if c != idle)), rng)
+        seeds.append((x, system.length_parameters(x)))
+    return seeds
+
+
 def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expected: int | None = None,
                        stall_loops: int = 15, max_loops: int = 400, known: StartSystem | None = None) -> StartSystem:
     """All roots of ``system`` at a random generic parameter (see the module docstring); with
@@ -242,18 +270,20 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         p0, roots = known.parameters, known.solutions
     stalled = 0
     verdict = TraceTest(float("nan"))
-    for _ in range(max_loops):
+    for loop in range(max_loops):
         before = len(roots)
-        x_new, p_new = seed_point(system, rng)
-        fresh = track(system, homogenise(x_new[None]), p_new, p0)
-        roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
+        for x_new, p_new in _fresh_seeds(system, rng, loop):
+            fresh = track(system, homogenise(x_new[None]), p_new, p0)
+            roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
         if stalled == 1 or len(roots) == expected:  # the set stopped growing: is it complete?
             verdict = trace_test(system, roots, p0, rng)
-        if verdict.passed or stalled >= (stall_loops if expected is None else 4 * stall_loops):
+        if verdict.passed or (verdict.passed_where_finite and len(roots) == expected):
             break
-    return certified(StartSystem(system, p0, roots), rng)
+        if stalled >= (stall_loops if expected is None else 4 * stall_loops):
+            break
+    return certified(StartSystem(system, p0, roots, verified_count=-1 if expected is None else expected), rng)
 
 
 def certified(start: StartSystem, rng: np.random.Generator) -> StartSystem:

@@ -13,7 +13,9 @@ them (:func:`problem.equilibria.startdata.ensure_start_systems`).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -29,8 +31,10 @@ from .startdata import (
     cache_dir,
     compute_start_system,
     ensure_start_systems,
+    expected_root_count,
     fill_from_msolve,
     fingerprint,
+    read_cached,
     start_arrays,
 )
 
@@ -38,7 +42,9 @@ from .startdata import (
 def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_incomplete: bool = False,
                retrace: bool = False) -> Path:
     """Recompute by monodromy every start system of a bundled robot into ``<name>.npz``, saved
-    after each subset; subsets already in that file are kept (delete it to start afresh), or
+    after each subset (one already in the user's cache, e.g. computed for a copy of the robot
+    file, is taken from there); subsets already in that file are kept (delete it to start
+    afresh), or
     with ``continue_incomplete`` those the trace test did not pass are completed (msolve's
     parametrisation, then more monodromy), and
     with ``retrace`` the trace test is run again on the stored roots (seconds a subset)."""
@@ -53,6 +59,9 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
         if f"{fp}/solutions" in arrays:
             stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                      if k.startswith(f"{fp}/")})
+            if continue_incomplete and use_msolve and stored.verified_count < 0 and not stored.degenerate:
+                count = expected_root_count(robot, cables, np.random.default_rng(MONODROMY_SEED))
+                stored = replace(stored, verified_count=-1 if count is None else count)
             expected = None if stored.verified_count < 0 else stored.verified_count
             if retrace and not stored.degenerate:
                 _store(arrays, fp, certified(stored, np.random.default_rng(MONODROMY_SEED)), expected, path,
@@ -66,6 +75,12 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                     start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40, known=start)
                 _store(arrays, fp, start, expected, path,
                        f"{robot_name}: cables {[c + 1 for c in cables]} taut, continued")
+            continue
+        cached = read_cached(robot, cables)
+        if cached is not None:  # computed for a robot file of the same geometry
+            start, expected = arrays_to_start(robot, cables, cached), int(cached["verified_count"])
+            _store(arrays, fp, start, None if expected < 0 else expected, path,
+                   f"{robot_name}: cables {[c + 1 for c in cables]} taut, from {cache_dir()}")
             continue
         start, expected = compute_start_system(robot, cables, use_msolve)
         _store(arrays, fp, start, expected, path, f"{robot_name}: cables {[c + 1 for c in cables]} taut")
@@ -81,7 +96,9 @@ def _store(arrays: dict[str, np.ndarray], fp: str, start: StartSystem, expected:
                                                    f"{list(start.escaping)})")
     print(f"{what}: {state}", flush=True)
     arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
-    np.savez_compressed(path, **arrays)
+    partial = path.with_name(path.name + ".partial.npz")
+    np.savez_compressed(partial, **arrays)
+    os.replace(partial, path)  # a run stopped while writing leaves the previous file whole
 
 
 def main(argv: list[str] | None = None) -> None:

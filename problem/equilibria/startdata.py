@@ -20,6 +20,7 @@ import hashlib
 import io
 import itertools
 import sys
+from dataclasses import replace
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -102,7 +103,8 @@ def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator,
             break
         back = track(system, homogenise(new), target, start.parameters)
         roots = merge_roots(start.solutions, dehomogenise(back.points[back.success]))
-        start = certified(StartSystem(system, start.parameters, roots, start.degenerate), rng)
+        # the degree of msolve's eliminating polynomial is the number of roots
+        start = certified(replace(start, solutions=roots, verified_count=len(known) + len(new)), rng)
     return start
 
 
@@ -163,9 +165,10 @@ def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarr
     system = start.system
     return {
         "parameters": start.parameters[list(system.cables)],
-        "solutions": start.solutions[:, _stored_columns(system)],
+        # a coordinate that is 0 may come out subnormal (~1e-323), which compiled code flushes
+        "solutions": np.where(np.abs(start.solutions) < 1e-300, 0.0, start.solutions)[:, _stored_columns(system)],
         "degenerate": np.array(start.degenerate),
-        "verified_count": np.array(-1 if expected is None else expected),
+        "verified_count": np.array(start.verified_count if expected is None else expected),
         "trace": np.array(start.trace),
         "trace_escaping": np.array(start.escaping, dtype=int),
     }
@@ -189,7 +192,7 @@ def _cache_path(robot: Robot, cables: tuple[int, ...]) -> Path:
     return cache_dir() / f"{fingerprint(robot, cables)}.npz"
 
 
-def _read_cached(robot: Robot, cables: tuple[int, ...]) -> dict[str, np.ndarray] | None:
+def read_cached(robot: Robot, cables: tuple[int, ...]) -> dict[str, np.ndarray] | None:
     """The cached arrays of a start system, or None when missing or failing their digest."""
     data = read_verified(_cache_path(robot, cables))
     if data is None:
@@ -203,7 +206,7 @@ def _read_cached(robot: Robot, cables: tuple[int, ...]) -> dict[str, np.ndarray]
 
 def has_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
     """True when the start system is shipped or cached intact (so no monodromy run is needed)."""
-    return fingerprint(robot, cables) in _shipped() or _read_cached(robot, cables) is not None
+    return fingerprint(robot, cables) in _shipped() or read_cached(robot, cables) is not None
 
 
 @lru_cache(maxsize=256)
@@ -213,7 +216,7 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     fp = fingerprint(robot, cables)
     if fp in _shipped():
         return arrays_to_start(robot, cables, _shipped()[fp])
-    arrays = _read_cached(robot, cables)
+    arrays = read_cached(robot, cables)
     if arrays is None:
         start, expected = compute_start_system(robot, cables, count=False)
         arrays = start_arrays(start, expected)
