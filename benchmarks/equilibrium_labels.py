@@ -198,15 +198,27 @@ def _compute_in_parallel(robot: Robot, lengths: list[tuple[float, ...]], jobs: i
     return tables
 
 
-def equilibrium_label(robot: Robot, lengths: tuple[float, ...], answer: np.ndarray, truth: tuple[float, ...]) -> str:
-    """The label of ``answer`` for the case (robot, lengths, truth), or ``unlabelled``."""
+def _table(robot: Robot, lengths: tuple[float, ...]) -> RootTable | None:
+    """The case's prepared root table, computed now in the helper process if nobody prepared it."""
     key = (robot, tuple(float(v) for v in lengths))
     if key not in _tables:
         _tables[key] = _on_demand_process().submit(case_roots, *key).result() if _judgeable(robot) else None
-    table = _tables[key]
+    return _tables[key]
+
+
+def equilibrium_label(robot: Robot, lengths: tuple[float, ...], answer: np.ndarray, truth: tuple[float, ...]) -> str:
+    """The label of ``answer`` for the case (robot, lengths, truth), or ``unlabelled``."""
+    table = _table(robot, lengths)
     if table is None:
         return UNLABELLED
     return classify_answer(table, np.asarray(answer, dtype=float), np.asarray(truth, dtype=float))
+
+
+def physical_poses(robot: Robot, lengths: tuple[float, ...]) -> np.ndarray | None:
+    """The poses (k, 6) of the case's stable, feasible, in-bounds equilibria (e.g. to score an
+    answer of an ambiguous case against any of them), or None when the oracle cannot judge it."""
+    table = _table(robot, lengths)
+    return None if table is None else table.root_poses[table.root_physical]
 
 
 def with_equilibrium(row: dict[str, Any], robot: Robot, case: Case) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """The harness's ``equilibrium`` column and its report table (benchmarks.equilibrium_labels)."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -37,12 +38,18 @@ def test_rows_are_labelled_against_every_equilibrium(paper):
     assert with_equilibrium({"case_id": "paper", "z": "[]"}, paper, PAPER_CASE)["equilibrium"] == NONE
 
 
-def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch):
-    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # empty cache: camera4 ships no start roots
-    camera4 = load_robot("camera4")
-    case = Case("c", np.full(4, 4.0), np.zeros(10))
+def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch, paper):
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))  # an empty cache, and nothing shipped for this robot
+    moved = dataclasses.replace(paper, name="paper-moved", anchors=paper.anchors + 0.01)
+    case = Case("c", np.full(4, 2.5), np.zeros(10))
     row = {"case_id": "c", "z": json.dumps([0.0] * 10)}
-    assert with_equilibrium(row, camera4, case)["equilibrium"] == NOT_AVAILABLE
+    assert with_equilibrium(row, moved, case)["equilibrium"] == NOT_AVAILABLE
+    assert labels.physical_poses(moved, tuple(case.lengths)) is None
+
+
+def test_physical_poses_are_the_stable_feasible_in_bounds_roots(paper):
+    poses = labels.physical_poses(paper, tuple(PAPER_LENGTHS))
+    assert poses.shape == (1, 6) and np.allclose(poses[0], EXACT_EQUILIBRIUM[:6], atol=1e-6)
 
 
 def test_report_table_shares_per_method():

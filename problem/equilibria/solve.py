@@ -102,8 +102,9 @@ class Certificate:
 
     @property
     def start_complete(self) -> bool:
-        """The start roots are all the system's: msolve's count matches or the trace test passed."""
-        return self.degenerate_system or self.trace_test_passed or self.start_roots_verified == self.paths_tracked
+        """The start roots are all the system's: the trace test passed (a matching msolve count
+        alone does not certify them: it trusts a count), or the system is degenerate."""
+        return self.degenerate_system or self.trace_test_passed
 
 
 @dataclass(frozen=True)
