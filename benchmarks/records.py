@@ -19,7 +19,9 @@ lengths) they show how far the noise alone moves the answer. A tracking run (one
 trajectory, :func:`tracking_row`) records the figures of ``cdpr-bench track --json``: ``steps,
 median_step_s, p99_step_s, within_budget`` (the share of steps within ``step_budget_s``) and
 ``jumps``, with ``position_error`` and ``orientation_error`` the largest over its steps. These
-columns are empty in the rows of other runs.
+columns are empty in the rows of other runs. A case flagged ambiguous (more than one stable,
+feasible, in-bounds equilibrium) counts as solved when the answer reached any of them
+(:func:`any_equilibrium_reached`); its ``equilibrium`` label says which.
 """
 
 from __future__ import annotations
@@ -215,6 +217,33 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
         # reported none; for an in-process method there is no other clock than wall_time
         solve_time=getattr(solution, "solve_time", solution.wall_time),
     )
+
+
+def any_equilibrium_reached(row: dict[str, Any], poses: np.ndarray | None) -> dict[str, Any]:
+    """The row of an ambiguous case, successful when its answer reached any of the case's equilibria.
+
+    Parameters
+    ----------
+    row : dict
+        A run's row (its ``z`` and ``feasible``).
+    poses : numpy.ndarray or None
+        The poses (k, 6) of the case's stable, feasible, in-bounds equilibria; None when unknown.
+
+    Returns
+    -------
+    dict
+        ``row``, with ``success`` true when the answer is feasible and within the success
+        tolerances of one of ``poses`` (:func:`problem.scoring.true_pose_reached`).
+    """
+    z = np.asarray(json.loads(row["z"]) if row.get("z") else [], dtype=float)
+    if poses is None or z.size < 6 or not np.all(np.isfinite(z)):
+        return row
+    reached = any(
+        scoring.true_pose_reached(scoring.position_error(z, pose), scoring.orientation_error(z, pose),
+                                  bool(row["feasible"]))
+        for pose in poses
+    )
+    return row | {"success": bool(row["success"]) or reached}
 
 
 def failure_row(spec: RunSpec, status: str, message: str, wall_time: float) -> dict[str, Any]:

@@ -42,16 +42,18 @@ from methods.registry import available_methods, method_class
 from problem.poses import Case
 
 from .environment import environment
-from .equilibrium_labels import NOT_AVAILABLE, prepare_labels, with_equilibrium
+from .equilibrium_labels import NOT_AVAILABLE, physical_poses, prepare_labels, with_equilibrium
 from .executors import Executor
 from .executors.local import LocalExecutor
-from .records import UNKNOWN_SCENARIO, MethodFactory, RunSpec
+from .records import UNKNOWN_SCENARIO, MethodFactory, RunSpec, any_equilibrium_reached
 from .seeds import run_seed
 from .storage import ResultsError, RunStore, read_meta, write_meta
 from .suites import MethodBudget, Suite, load_suite
 from .trajectory import can_track
 
 RESULTS_FOLDER = Path("results")
+#: the scenario whose cases have several valid answers (``cdpr-bench poses --scenario ambiguous``)
+AMBIGUOUS_SCENARIO = "ambiguous"
 #: the largest benchmark planned: more runs (e.g. a mistyped --repeats) are refused before any is built
 MAX_PLANNED_RUNS = 1_000_000
 
@@ -492,7 +494,9 @@ def run_benchmark(
     label_equilibria
         Fill the ``equilibrium`` column: which equilibrium of the case each answer reached
         (:mod:`benchmarks.equilibrium_labels`, computed for every case before the runs and
-        cached); ``unlabelled`` when off.
+        cached); ``unlabelled`` when off. A case flagged ambiguous (or of the ambiguous scenario)
+        then also counts as solved when its answer reached any of its stable, feasible,
+        in-bounds equilibria (:func:`benchmarks.records.any_equilibrium_reached`).
 
     Returns
     -------
@@ -535,8 +539,12 @@ def run_benchmark(
         with tqdm(total=len(pending), unit="run", desc=f"{suite.name}", disable=not progress, file=sys.stderr) as bar:
             for row in rows:
                 case_id = row["case_id"]
-                if label_equilibria and not tracks(cases[case_id]):
-                    store.append(with_equilibrium(row, suite.robot_of(case_id), cases[case_id]))
+                case, robot = cases[case_id], suite.robot_of(case_id)
+                if label_equilibria and not tracks(case):
+                    row = with_equilibrium(row, robot, case)
+                    if case.ambiguous or suite.scenarios.get(case_id) == AMBIGUOUS_SCENARIO:
+                        row = any_equilibrium_reached(row, physical_poses(robot, tuple(case.lengths)))
+                    store.append(row)
                 else:
                     store.append(row | {"equilibrium": NOT_AVAILABLE})
                 stored += 1

@@ -16,7 +16,15 @@ import pytest
 
 from benchmarks.casefile import CaseFileError, read_suite_cases, write_cases
 from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import ERROR, NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS, failure_row, solution_row
+from benchmarks.records import (
+    ERROR,
+    NOISY_COLUMNS,
+    RECORD_COLUMNS,
+    TRACKING_COLUMNS,
+    any_equilibrium_reached,
+    failure_row,
+    solution_row,
+)
 from benchmarks.report import build_report
 from benchmarks.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.storage import load_runs
@@ -184,3 +192,15 @@ def test_the_ambiguity_flag_reads_back_and_a_bad_one_is_refused(tmp_path, paper)
     path.write_text(path.read_text().replace(",true\n", ",maybe\n"))
     with pytest.raises(CaseFileError, match="row 1, column 'ambiguous': 'maybe' is not true, false or none"):
         read_suite_cases(path, paper)
+
+
+def test_an_ambiguous_case_is_solved_by_any_of_its_equilibria():
+    spec = _spec()
+    _, row = _row(spec, spec.truth)
+    other = np.asarray(spec.truth[:6]) + np.r_[0.2, 0, 0, 0, 0, 0]
+    wrong = row | {"success": False, "z": json.dumps([*other, *spec.truth[6:]])}
+    # the answer sits at the second equilibrium: solved; with only the first listed, not
+    assert any_equilibrium_reached(wrong, np.array([spec.truth[:6], other]))["success"]
+    assert not any_equilibrium_reached(wrong, np.array([spec.truth[:6]]))["success"]
+    assert not any_equilibrium_reached(wrong | {"feasible": False}, np.array([other]))["success"]
+    assert any_equilibrium_reached(wrong, None) == wrong  # the oracle cannot judge: scored against the truth
