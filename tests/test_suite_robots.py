@@ -187,3 +187,22 @@ def test_the_first_standard_suite_is_kept_for_the_committed_reference_results():
     meta = json.loads((Path(__file__).parents[1] / "results" / "standard" / "meta.json").read_text())
     first = load_suite("standard-v1")
     assert first.digest == meta["suite"]["hash"] and len(first.cases) == meta["suite"]["cases"]
+
+
+def test_the_slack_section_reads_the_rows_of_runs_that_left_no_answer():
+    # the standard suite has slack cases of lift5, where homotopy is refused: its rows hold z = []
+    import pandas as pd
+
+    from benchmarks.report import slack
+
+    def row(method, status, z):
+        ok = status == "converged"
+        return dict(method=method, case_id="lift5-slack2-s2026-0001", success=ok, converged=ok, status=status,
+                    position_error=0.0 if ok else float("nan"), tension_error=0.0, delta=0.0, z=json.dumps(z))
+
+    answer = [3.5, 3.5, 2.0, 0.0, 0.0, 0.0, 80.0, 0.25, 90.0, 100.0, 110.0]  # cable 2 slack, 0.25 N reported
+    runs = pd.DataFrame([row("homotopy", "error", []), row("energy-ipopt", "converged", answer)])
+    table = slack.build(runs, {}).table.set_index("method")
+    assert table.loc["homotopy", "statuses"] == "error 1"
+    assert table.loc["homotopy", "slack f (N)"] == "-"  # no answer, no tension
+    assert table.loc["energy-ipopt", "slack f (N)"].startswith("0.25")

@@ -27,16 +27,20 @@ TEXT = (
 )
 
 
+def _slack_tension(z: object, cable: int) -> float:
+    """The tension an answer ``z`` (the row's JSON) gives the slack cable; NaN for a run that left
+    no answer (``[]``: an error, a timeout or a crash)."""
+    answer = json.loads(z) if isinstance(z, str) and z else []
+    return float(answer[6 + cable]) if len(answer) > 6 + cable else np.nan
+
+
 def slack_table(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per method over the slack cases: success, convergence, errors, slack tension."""
     rows = []
     for method in method_order(runs):
         mine = runs[runs["method"] == method]
         slack_f = pd.Series(
-            [
-                json.loads(z)[6 + slack_cable_of(case)] if isinstance(z, str) and z else np.nan
-                for z, case in zip(mine["z"], mine["case_id"], strict=True)
-            ],
+            [_slack_tension(z, slack_cable_of(case)) for z, case in zip(mine["z"], mine["case_id"], strict=True)],
             dtype=float,
         )
         rows.append(
