@@ -19,7 +19,8 @@ from benchmarks.records import NOISY_COLUMNS, STEP_BUDGET_S
 from benchmarks.report import build_report
 from benchmarks.runner import method_entries, run_benchmark
 from benchmarks.storage import ResultsError, load_runs
-from benchmarks.suites import load_suite
+from benchmarks.suites import load_suite, suites_folder
+from benchmarks.tracking_suite import regenerate_tracking_suite
 from benchmarks.trajectory import summary, track, write_trajectory
 from methods.registry import make_method
 from problem.poses import generate_poses
@@ -110,3 +111,11 @@ def test_the_bundled_tracking_suite_holds_verified_trajectories_of_two_robots():
     suite = load_suite("tracking")
     assert all(isinstance(case, TrackingCase) and len(case.trajectory.t) == 301 for case in suite.cases)
     assert sorted(suite.robots()) == ["gantry3", "paper"] and set(suite.scenarios.values()) == {"tracking"}
+
+
+def test_the_bundled_tracking_suite_regenerates_byte_for_byte(tmp_path):
+    written = regenerate_tracking_suite(tmp_path)
+    bundled = suites_folder()
+    for relative in ["tracking.csv", *(f"tracking/{p.name}" for p in sorted((bundled / "tracking").glob("*.csv")))]:
+        assert (tmp_path / relative).read_bytes() == (bundled / relative).read_bytes(), relative
+    assert written == tmp_path / "tracking.csv"
