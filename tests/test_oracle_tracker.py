@@ -22,10 +22,12 @@ SAME_END = 1e-8
 
 
 def _assert_same_ends(system, starts, p0, p1, taut=None):
-    """Both trackers follow every path to the same end (finite ends compared affinely)."""
+    """Both trackers follow every path to the same end (finite ends compared affinely), with
+    the same number of accepted steps: the same algorithm, rounded differently."""
     ours = tracker.track(system, starts, p0, p1, taut=taut)
     reference = tracker.track(system, starts, p0, p1, taut=taut, compiled=False)
     assert np.array_equal(ours.success, reference.success)
+    assert np.array_equal(ours.steps, reference.steps)
     assert np.allclose(ours.reached, reference.reached)
     finite = reference.success & (np.abs(reference.points[:, -1]) > 1e-3)
     assert np.array_equal(finite, ours.success & (np.abs(ours.points[:, -1]) > 1e-3))

@@ -3,9 +3,12 @@ cases: every equilibrium of the paper case (all-taut only, and with the slack su
 compiled path tracker and with the numpy one it replaces, the same all-taut system solved
 exactly by msolve, and labelling the quick suite from scratch (fresh helper processes) and from
 its cache. Besides the wall clock, each oracle figure records its median CPU time over the cases
-(``cpu_median``), which a loaded machine inflates less."""
+(``cpu_median``) and the first labelling its CPU time with its helper processes' (``cpu``): a
+loaded machine inflates those less."""
 
 from __future__ import annotations
+
+import resource
 
 import numpy as np
 import pytest
@@ -67,3 +70,13 @@ def test_label_quick_suite(benchmark, cached):
                                 target=LABEL_TARGET)
     benchmark.pedantic(prepare_labels, args=(suite.robot, suite.cases), kwargs={"cache": cached}, rounds=3,
                        iterations=1)
+    if not cached:  # the CPU time of one labelling in this process and its (reaped) helpers
+        began = _cpu_with_children()
+        prepare_labels(suite.robot, suite.cases, cache=False)
+        benchmark.extra_info["cpu"] = _cpu_with_children() - began
+
+
+def _cpu_with_children() -> float:
+    """CPU seconds of this process and of its finished child processes."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
