@@ -195,13 +195,16 @@ static void solve(int size, int unit, matrix *a, columns *b, int r) {{
         }}
         inverse[k] = k < unit ? 1.0 : reciprocal(a->re[k][k], a->im[k][k]);
         double ir = creal(inverse[k]), ii = cimag(inverse[k]);
-        const double *top_re = a->re[k], *top_im = a->im[k];
+        /* rows i and k differ: restrict (and ivdep, for the loop) let the compiler vectorize
+           the update without run-time overlap checks */
+        const double *restrict top_re = a->re[k], *restrict top_im = a->im[k];
         for (int i = k + 1; i < size; ++i) {{
             double xr = a->re[i][k], xi = a->im[i][k];
             if (xr == 0.0 && xi == 0.0) continue;
             double fr = xr * ir - xi * ii, fi = xr * ii + xi * ir;
             if (k >= unit) {{ /* a unit row has nothing right of its pivot */
-                double *row_re = a->re[i], *row_im = a->im[i];
+                double *restrict row_re = a->re[i], *restrict row_im = a->im[i];
+#pragma GCC ivdep
                 for (int j = k + 1; j < size; ++j) {{
                     double tr = top_re[j], ti = top_im[j];
                     row_re[j] -= fr * tr - fi * ti;
