@@ -11,7 +11,7 @@ import pytest
 
 from benchmarks.cli import main
 from problem.equilibria import all_equilibria, startdata
-from problem.equilibria.monodromy import StartSystem, dehomogenise, homogenise
+from problem.equilibria.monodromy import dehomogenise, homogenise
 from problem.equilibria.polynomial import quadratic_system
 from problem.equilibria.tracker import track
 from problem.robot import load_robot
@@ -51,7 +51,8 @@ def moved(tmp_path, monkeypatch, paper):
         source = startdata.start_system(paper, cables)
         solutions = source.solutions.copy()
         solutions[:, :3] += SHIFT  # roots at h = 1: X moves with the anchors
-        return StartSystem(quadratic_system(robot, cables), source.parameters, solutions), source.verified_count
+        # the same roots moved: the trace verdict carries over
+        return dataclasses.replace(source, system=quadratic_system(robot, cables), solutions=solutions), None
 
     monkeypatch.setattr(startdata, "compute_start_system", translated)
     path = tmp_path / "moved.toml"

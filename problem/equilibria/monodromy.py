@@ -21,15 +21,16 @@ import numpy as np
 from scipy.linalg import expm
 
 from .polynomial import QuadraticSystem, UnsupportedRobotError
-from .tracker import TrackSettings, track
+from .tracker import TrackSettings, polish, track
 
 #: affine points closer than this (relative) are the same root
 SAME_ROOT = 1e-6
 #: tracker settings of the trace test, whose sums need every path exact
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: a trace deviation below this (relative to the coordinate's sum of magnitudes over the roots)
-#: is affine: complete sets measure 1e-15 to 2e-12, sets missing 1 to 4 roots 4e-8 to 1e-4
-TRACE_TOLERANCE = 1e-10
+#: is affine: complete sets measure 1e-15 to 3e-12, up to 2e-10 with roots of size 1e3 (lift5),
+#: sets missing 1 to 8 roots 5e-9 to 1e-3
+TRACE_TOLERANCE = 1e-9
 #: slices of each trace-test line besides p0 (on a circle around it; the affine fit has
 #: TRACE_SLICES - 1 degrees of freedom left to fail)
 TRACE_SLICES = 4
@@ -178,12 +179,12 @@ def _line_traces(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray,
     direction = np.where(taut, rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size), 0.0)
     direction *= 0.3 * np.abs(p0[taut]).mean() / np.linalg.norm(direction)
     times = np.r_[0.0, np.exp(2j * np.pi * (np.arange(TRACE_SLICES) / TRACE_SLICES + rng.uniform()))]
-    points = [roots]
+    points = [polish(system, roots, p0)]
     for t in times[1:]:
         ends = track(system, homogenise(roots), p0, p0 + t * direction, CAREFUL)
         if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < 1e-8):
             return None
-        points.append(dehomogenise(ends.points))
+        points.append(polish(system, dehomogenise(ends.points), p0 + t * direction))  # affine Newton: big roots too
     points = np.array(points)
     scale = np.abs(roots).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -287,6 +288,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
 
 
 def certified(start: StartSystem, rng: np.random.Generator) -> StartSystem:
-    """``start`` with the verdict of a fresh trace test on its roots."""
-    verdict = trace_test(start.system, start.solutions, start.parameters, rng)
-    return replace(start, trace=verdict.deviation, escaping=verdict.escaping)
+    """``start`` with its roots polished by Newton's method and the verdict of a fresh trace test."""
+    roots = polish(start.system, start.solutions, start.parameters) if len(start.solutions) else start.solutions
+    verdict = trace_test(start.system, roots, start.parameters, rng)
+    return replace(start, solutions=roots, trace=verdict.deviation, escaping=verdict.escaping)
