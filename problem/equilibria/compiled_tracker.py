@@ -384,7 +384,8 @@ int equilibria_evaluate(long long count, const double *x, const double *p, const
 }}
 
 /* Newton on the affine system (h = 1) of count points x (count x M complex, in place) at the
-   squared lengths p (count x NC complex) with their taut cables (count x NC) */
+   squared lengths p (count x NC complex) with their taut cables (count x NC): iterations steps,
+   or fewer once a correction is below CONVERGED relative to max(1, |x|) */
 int equilibria_polish(long long count, double *x, const double *p, const double *taut, long long iterations) {{
     FLUSH_SUBNORMALS
     for (long long b = 0; b < count; ++b) {{
@@ -498,7 +499,6 @@ class TrackerLibrary:
 
     library: ctypes.CDLL
     width: int
-    n_cables: int
 
     def __post_init__(self) -> None:
         pointer, count = ctypes.c_void_p, ctypes.c_longlong
@@ -531,13 +531,13 @@ class TrackerLibrary:
         return y, success.astype(bool), steps, reached
 
     def polish(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray, iterations: int) -> np.ndarray:
-        """``iterations`` complex Newton steps on the affine system of each point x (B, m)."""
+        """Up to ``iterations`` complex Newton steps on the affine system of each point x (B, m),
+        fewer once a correction is below CONVERGED."""
         out = np.array(x, dtype=complex, order="C")
         p = np.ascontiguousarray(p, dtype=complex)
         taut = np.ascontiguousarray(taut, dtype=float)
         self.library.equilibria_polish(len(out), out.ctypes.data, p.ctypes.data, taut.ctypes.data, iterations)
         return out
-
 
     def evaluate(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """F (B, m) and the affine Jacobians dF/dx (B, m, m) at the points x (B, m)."""
@@ -563,6 +563,5 @@ def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
         name = c_name("equilibria_homotopy", key)
         purpose = "the all-equilibria oracle tracks its paths in numpy (several times slower)"
         library = compile_program(name, program_source(system, name), purpose)
-        _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1,
-                                                                     system.n_cables)
+        _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1)
     return _libraries[key]

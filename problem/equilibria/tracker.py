@@ -234,7 +234,8 @@ def polish(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarr
            iterations: int = 3, compiled: bool = True) -> np.ndarray:
     """``iterations`` complex Newton steps on the affine system (h = 1) from each point x (B, m)
     at squared lengths p ((n,) or (B, n)) with its subset ``taut`` ((n,) or (B, n); default: the
-    system's); compiled like :func:`track` where a C compiler is available."""
+    system's); compiled like :func:`track` where a C compiler is available (there the steps stop
+    once a correction is of rounding size)."""
     x, params, taut = _affine_arguments(system, x, p, taut)
     library = load_tracker(system) if compiled else None
     if library is not None:
