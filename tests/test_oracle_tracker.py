@@ -85,6 +85,16 @@ def test_polish_equals_numpy_polish(paper):
     assert np.max(np.abs(ours - start.solutions)) < 1e-9
 
 
+def test_affine_evaluation_equals_the_polynomial_system(paper):
+    system = quadratic_system(paper, (0, 2, 3))
+    rng = np.random.default_rng(6)
+    x = rng.normal(size=(5, system.n_unknowns)) + 1j * rng.normal(size=(5, system.n_unknowns))
+    p = rng.normal(size=(5, 4)) + 1j * rng.normal(size=(5, 4))
+    values, jacobians = tracker.affine_evaluate(system, x, p)
+    reference_values, reference_jacobians = tracker.affine_evaluate(system, x, p, compiled=False)
+    assert np.allclose(values, reference_values, atol=1e-12) and np.allclose(jacobians, reference_jacobians, atol=1e-12)
+
+
 def test_paper_case_through_the_oracle_with_either_tracker(paper, monkeypatch):
     """140 finite roots, 12 real, 3 feasible, 1 in bounds (the paper's numbers) with the
     compiled tracker, and the same equilibria as with the numpy tracker."""
