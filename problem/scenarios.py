@@ -16,8 +16,32 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
   clearly loaded (:func:`clearly_ambiguous`). Random poses of the whole
   bounds box give the lengths, each length scaled by a factor in [0.8, 1.2] (so the lengths need
   not come from any one pose); the truth is the equilibrium of lowest potential energy (its slack
-  cables, if any, with tension 0). Robots the oracle does not cover raise its
-  ``UnsupportedRobotError``.
+  cables, if any, with tension 0). Robots the oracle does not cover, or without stored start
+  roots (computing them takes minutes), are refused at once.
+
+  No bundled robot the oracle covers had such lengths in a seeded search, so the scenario
+  refuses them at once (:data:`NO_AMBIGUOUS_CASES`) and searches only other robots. The search
+  (15 Dec 2026, about half an hour of CPU) asked the oracle about 3,300 candidate lengths:
+  lengths of random equilibria of the whole box scaled by [0.8, 1.2] (paper 300, gantry3 150,
+  camera4 120, hall6 50) or lengthened at random (gantry3 150); lengths drawn between the reach
+  limits, with long (slack) cables (gantry3 150, camera4 120) or with two cables at the distances
+  of a random point and the others as long as reachable (gantry3 150); inverse kinematics of
+  poses of any yaw (gantry3 150); equilibria with two or three cables taut, any yaw, the other
+  cables a little longer than needed (gantry3 350); poses within about a metre of an anchor,
+  where the cables are as short as the platform is wide (paper 600, gantry3 600, hall6 170,
+  camera4 120); perturbations of the paper robot's symmetric level poses (72) and random
+  equilibria of its whole box (60). Besides the oracle: multi-start minimisation of the
+  potential energy under the cable constraints (paper 300 length sets, gantry3 740, 12-30
+  starts each), and the equilibrium followed forward and back along 240 paths of lengths
+  (paper 140, gantry3 100), where a fold between two stable branches would show as hysteresis.
+  Every candidate with two physical equilibria was of one kind: the platform hanging from one
+  cable (or the paper lamina from one diagonal, its centre of gravity on it), a continuum of
+  rotations about it listed twice, which :func:`clearly_ambiguous` rejects. The physics agrees:
+  the platforms are small against the anchor spread (0.3-0.65 m against 3-8 m), so their
+  reachable poses are nearly those of a point mass, whose reachable set (an intersection of
+  balls) is convex with one lowest point; a second stable pose needs the orientation to matter
+  (cables about as short as the platform, or crossed), and none such was stable, feasible and
+  in the bounds.
 * ``slack``: :func:`problem.slack.generate_slack_cases` (one slack cable per case).
 * ``noisy``: a random case whose lengths get encoder noise, normal with sigma 0.1 mm or 1 mm
   (alternating); the truth is the equilibrium of the noisy lengths reached from the noise-free pose
@@ -38,9 +62,11 @@ from . import model, scoring
 from .dk import validate_lengths
 from .energy import potential_energy
 from .equilibria import Equilibrium, EquilibriumSet, all_equilibria
+from .equilibria.polynomial import check_supported
+from .equilibria.startdata import cable_subsets, has_start_system
 from .errors import CdprError, PoseGenerationError
 from .poses import Case, generate_poses
-from .robot import Robot
+from .robot import Robot, bundled_robot_names, load_robot
 from .slack import generate_slack_cases
 
 #: scenario names, in the order ``cdpr-bench poses --scenario`` lists them
@@ -57,6 +83,8 @@ AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
 #: candidates the ambiguous scenario tries per requested case before giving up (about a second
 #: of the oracle each)
 AMBIGUOUS_CANDIDATES_PER_CASE = 100
+#: bundled robots for which the seeded search of the module docstring found no ambiguous lengths
+NO_AMBIGUOUS_CASES = ("paper", "gantry3", "hall6", "camera4")
 #: pools of the edge scenario are this many times the count; edge and noisy draw at most
 #: POOL_ROUNDS pools
 EDGE_BATCH_FACTOR = 4
@@ -159,11 +187,39 @@ def clearly_ambiguous(robot: Robot, found: EquilibriumSet) -> list[Equilibrium]:
     return physical if len(physical) >= 2 and loaded and not twins and not found.degenerate else []
 
 
+def _is_bundled(robot: Robot, names: tuple[str, ...]) -> bool:
+    """``robot`` is one of the bundled robots ``names``, unchanged (same geometry, weight and bounds)."""
+    if robot.name not in names or robot.name not in bundled_robot_names():
+        return False
+    bundled = load_robot(robot.name)
+    pairs = [(robot.anchors, bundled.anchors), (robot.attachments, bundled.attachments),
+             (robot.center_of_gravity, bundled.center_of_gravity), (robot.weight, bundled.weight),
+             (robot.bounds.lower, bundled.bounds.lower), (robot.bounds.upper, bundled.bounds.upper)]
+    return all(np.array_equal(a, b) for a, b in pairs)
+
+
+def _check_ambiguous_search(robot: Robot) -> None:
+    """Refuse at once a robot whose search is known to find nothing or cannot run quickly."""
+    if _is_bundled(robot, NO_AMBIGUOUS_CASES):
+        raise PoseGenerationError(
+            f"robot '{robot.name}' has no ambiguous cases: a seeded search of about 3300 candidate lengths found "
+            "no two distinct, loaded, stable, feasible, in-bounds equilibria (see problem/scenarios.py)"
+        )
+    check_supported(robot)
+    if not all(has_start_system(robot, cables) for cables in cable_subsets(robot)):
+        raise PoseGenerationError(
+            f"robot '{robot.name}' has no stored start roots for the all-equilibria oracle; compute them first "
+            "with: python3 -m problem.equilibria.regenerate ROBOT.toml"
+        )
+
+
 def ambiguous_cases(
     robot: Robot, count: int, seed: int, candidates_per_case: int = AMBIGUOUS_CANDIDATES_PER_CASE
 ) -> list[Case]:
     """``count`` cases with two or more physical equilibria (see the module docstring); the oracle
-    takes about a second per candidate, and a few percent of candidates qualify."""
+    takes about a second per candidate. A bundled robot of :data:`NO_AMBIGUOUS_CASES`, and a robot
+    without stored start roots, are refused at once (PoseGenerationError, one line)."""
+    _check_ambiguous_search(robot)
     rng = np.random.default_rng(seed)
     cases: list[Case] = []
     for _ in range(candidates_per_case * count):

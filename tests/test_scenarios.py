@@ -15,8 +15,10 @@ from problem.poses import generate_poses, paper_case
 from problem.robot import load_robot
 from problem.scenarios import (
     EDGE_TENSION_FRACTION,
+    NO_AMBIGUOUS_CASES,
     NOISE_SIGMAS,
     NoisyCase,
+    ambiguous_cases,
     clearly_ambiguous,
     dk_condition,
     generate_scenario,
@@ -96,6 +98,25 @@ def test_clearly_ambiguous_needs_two_isolated_loaded_equilibria(paper, paper_equ
     # a cable counted as taut with (almost) no tension is a slack cable, not a clear second answer
     barely = dataclasses.replace(moved, z=np.r_[moved.z[:6], 1e-4, moved.z[7:]])
     assert clearly_ambiguous(paper, dataclasses.replace(paper_equilibria, solutions=[unique, barely])) == []
+
+
+@pytest.mark.parametrize("name", NO_AMBIGUOUS_CASES)
+def test_ambiguous_refuses_at_once_the_robots_searched_without_a_find(name, capsys, tmp_path):
+    with pytest.raises(PoseGenerationError, match=f"robot '{name}' has no ambiguous cases"):
+        generate_scenario(load_robot(name), "ambiguous", 1, seed=0)
+    from benchmarks.cli import main
+
+    assert main(["poses", "--robot", name, "--scenario", "ambiguous", "--count", "1", "--seed", "0",
+                 "--out", str(tmp_path / "a.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no ambiguous cases" in err and not (tmp_path / "a.csv").exists()
+
+
+def test_ambiguous_searches_a_changed_copy_of_a_searched_robot(paper):
+    # a heavier paper robot is another robot: searched (two candidates here), not refused by its name
+    heavier = dataclasses.replace(paper, mass=2 * paper.mass)
+    with pytest.raises(PoseGenerationError, match="found only 0 of 1 ambiguous cases of robot 'paper' in 2"):
+        ambiguous_cases(heavier, 1, seed=0, candidates_per_case=2)
 
 
 def test_noisy_cases_follow_the_noise_model(paper):
