@@ -163,72 +163,78 @@ static void assemble(const path *pa, const cplx *y, double s, const cplx *chart,
     }}
 }}
 
-/* Solve the leading size x size block of a for the first r columns of b, in place, by Gaussian
+/* Solve the leading size x size block of a for both columns of b, in place, by Gaussian
    elimination with partial pivoting (by |re| + |im|, as LAPACK); the first ``unit`` rows are
-   unit rows e_k, eliminated as they stand. An exactly zero pivot (a singular matrix) fills b
-   with NaN, as the numpy tracker's solve does. */
-static void solve(int size, int unit, matrix *a, columns *b, int r) {{
+   unit rows e_k, eliminated as they stand. Pivoting swaps row pointers, not rows. Both columns
+   are always solved: they sit side by side, so their updates pair up (the second costs little
+   when only the first is wanted). An exactly zero pivot (a singular matrix) fills b with NaN,
+   as the numpy tracker's solve does. */
+static void solve(int size, int unit, matrix *a, columns *b) {{
+    double *row_re[W], *row_im[W], x_re[W][2], x_im[W][2];
+    int rhs[W]; /* the right-hand side row of the pivot row k */
     cplx inverse[W];
+    for (int i = 0; i < size; ++i) row_re[i] = a->re[i], row_im[i] = a->im[i], rhs[i] = i;
     for (int k = 0; k < size; ++k) {{
         if (k >= unit) {{
             int pivot = k;
-            double largest = fabs(a->re[k][k]) + fabs(a->im[k][k]);
+            double largest = fabs(row_re[k][k]) + fabs(row_im[k][k]);
             for (int i = k + 1; i < size; ++i) {{
-                double candidate = fabs(a->re[i][k]) + fabs(a->im[i][k]);
+                double candidate = fabs(row_re[i][k]) + fabs(row_im[i][k]);
                 if (candidate > largest) pivot = i, largest = candidate;
             }}
             if (largest == 0.0) {{
                 for (int i = 0; i < size; ++i)
-                    for (int q = 0; q < r; ++q) b->re[i][q] = b->im[i][q] = NAN;
+                    for (int q = 0; q < 2; ++q) b->re[i][q] = b->im[i][q] = NAN;
                 return;
             }}
-            if (pivot != k) {{
-                for (int j = k; j < size; ++j) {{
-                    double t = a->re[k][j]; a->re[k][j] = a->re[pivot][j]; a->re[pivot][j] = t;
-                    t = a->im[k][j]; a->im[k][j] = a->im[pivot][j]; a->im[pivot][j] = t;
-                }}
-                for (int q = 0; q < r; ++q) {{
-                    double t = b->re[k][q]; b->re[k][q] = b->re[pivot][q]; b->re[pivot][q] = t;
-                    t = b->im[k][q]; b->im[k][q] = b->im[pivot][q]; b->im[pivot][q] = t;
-                }}
-            }}
+            double *t = row_re[k]; row_re[k] = row_re[pivot]; row_re[pivot] = t;
+            t = row_im[k]; row_im[k] = row_im[pivot]; row_im[pivot] = t;
+            int swap = rhs[k]; rhs[k] = rhs[pivot]; rhs[pivot] = swap;
         }}
-        inverse[k] = k < unit ? 1.0 : reciprocal(a->re[k][k], a->im[k][k]);
+        inverse[k] = k < unit ? 1.0 : reciprocal(row_re[k][k], row_im[k][k]);
         double ir = creal(inverse[k]), ii = cimag(inverse[k]);
         /* rows i and k differ: restrict (and ivdep, for the loop) let the compiler vectorize
            the update without run-time overlap checks */
-        const double *restrict top_re = a->re[k], *restrict top_im = a->im[k];
+        const double *restrict top_re = row_re[k], *restrict top_im = row_im[k];
+        const double *top_b_re = b->re[rhs[k]], *top_b_im = b->im[rhs[k]];
         for (int i = k + 1; i < size; ++i) {{
-            double xr = a->re[i][k], xi = a->im[i][k];
+            double xr = row_re[i][k], xi = row_im[i][k];
             if (xr == 0.0 && xi == 0.0) continue;
             double fr = xr * ir - xi * ii, fi = xr * ii + xi * ir;
             if (k >= unit) {{ /* a unit row has nothing right of its pivot */
-                double *restrict row_re = a->re[i], *restrict row_im = a->im[i];
+                double *restrict update_re = row_re[i], *restrict update_im = row_im[i];
 #pragma GCC ivdep
                 for (int j = k + 1; j < size; ++j) {{
                     double tr = top_re[j], ti = top_im[j];
-                    row_re[j] -= fr * tr - fi * ti;
-                    row_im[j] -= fr * ti + fi * tr;
+                    update_re[j] -= fr * tr - fi * ti;
+                    update_im[j] -= fr * ti + fi * tr;
                 }}
             }}
-            for (int q = 0; q < r; ++q) {{
-                double tr = b->re[k][q], ti = b->im[k][q];
-                b->re[i][q] -= fr * tr - fi * ti;
-                b->im[i][q] -= fr * ti + fi * tr;
+            for (int q = 0; q < 2; ++q) {{
+                double tr = top_b_re[q], ti = top_b_im[q];
+                b->re[rhs[i]][q] -= fr * tr - fi * ti;
+                b->im[rhs[i]][q] -= fr * ti + fi * tr;
             }}
         }}
     }}
-    for (int i = size - 1; i >= unit; --i)
-        for (int q = 0; q < r; ++q) {{
-            double tr = b->re[i][q], ti = b->im[i][q];
-            for (int j = i + 1; j < size; ++j) {{
-                tr -= a->re[i][j] * b->re[j][q] - a->im[i][j] * b->im[j][q];
-                ti -= a->re[i][j] * b->im[j][q] + a->im[i][j] * b->re[j][q];
-            }}
-            double ir = creal(inverse[i]), ii = cimag(inverse[i]);
-            b->re[i][q] = tr * ir - ti * ii;
-            b->im[i][q] = tr * ii + ti * ir;
+    for (int i = size - 1; i >= 0; --i) {{
+        double tr[2] = {{b->re[rhs[i]][0], b->re[rhs[i]][1]}}, ti[2] = {{b->im[rhs[i]][0], b->im[rhs[i]][1]}};
+        if (i >= unit) {{
+            const double *ar = row_re[i], *ai = row_im[i];
+            for (int j = i + 1; j < size; ++j)
+                for (int q = 0; q < 2; ++q) {{
+                    tr[q] -= ar[j] * x_re[j][q] - ai[j] * x_im[j][q];
+                    ti[q] -= ar[j] * x_im[j][q] + ai[j] * x_re[j][q];
+                }}
         }}
+        double ir = creal(inverse[i]), ii = cimag(inverse[i]);
+        for (int q = 0; q < 2; ++q) {{
+            x_re[i][q] = tr[q] * ir - ti[q] * ii;
+            x_im[i][q] = tr[q] * ii + ti[q] * ir;
+        }}
+    }}
+    memcpy(b->re, x_re, sizeof(double) * 2 * size);
+    memcpy(b->im, x_im, sizeof(double) * 2 * size);
 }}
 
 /* The Newton correction delta at (y, s) of H(y, s) = [F(y; p(s)); chart . y - 1] and, when
@@ -237,7 +243,7 @@ static void newton(const path *pa, const cplx *y, double s, const cplx *chart, c
     matrix a;
     columns b;
     assemble(pa, y, s, chart, &a, &b);
-    solve(W, pa->slack, &a, &b, tangent ? 2 : 1);
+    solve(W, pa->slack, &a, &b);
     for (int j = 0; j < W; ++j) {{
         delta[pa->col[j]] = CMPLX(b.re[j][0], b.im[j][0]);
         if (tangent) tangent[pa->col[j]] = -CMPLX(b.re[j][1], b.im[j][1]);
@@ -398,7 +404,7 @@ int equilibria_polish(long long count, double *x, const double *p, const double 
             memcpy(y, xb, sizeof(cplx) * M);
             y[M] = 1.0;
             assemble(&pa, y, 0.0, NULL, &a, &rhs);
-            solve(M, pa.slack, &a, &rhs, 1);
+            solve(M, pa.slack, &a, &rhs);
             double step = 0.0, size = 1.0;
             for (int j = 0; j < M; ++j) {{
                 cplx d = CMPLX(rhs.re[j][0], rhs.im[j][0]);
