@@ -6,8 +6,9 @@ and every scenario, CASES_PER_CELL cases from STANDARD_SEED, exactly the rows th
     cdpr-bench poses --robot ROBOT --scenario SCENARIO --count CASES_PER_CELL --seed STANDARD_SEED --out FILE
 
 writes, in the order of :data:`CELLS`. Cells a robot cannot have are left out and named in
-:data:`SKIPPED` (3 cables cannot hold a pose with one slack cable; no ambiguous lengths were
-found for the robots, see :mod:`problem.scenarios`). Both start policies of the local methods
+:data:`SKIPPED` (3 cables cannot hold a pose with one slack cable). The ``ambiguous`` scenario
+has no cells: a seeded search found no ambiguous lengths for the bundled robots (see
+:mod:`problem.scenarios`). Both start policies of the local methods
 come from the budgets (``benchmarks/suites/budgets.toml``, table ``[standard]``), not from the
 cases. The first version (the paper case and 100 random poses of the paper robot) stays as
 ``standard-v1.csv``, since committed results refer to it. Rewrite the file with::
