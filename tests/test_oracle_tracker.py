@@ -118,7 +118,7 @@ def test_stop_leaves_the_remaining_paths_failed(paper):
                          stop=lambda: next(calls) >= 2)
     done = 2 * compiled_tracker.STOPPABLE_CHUNK
     assert ends.success[:done].all() and not ends.success[done:].any()
-    assert np.all(ends.reached[done:] == 0.0)
+    assert np.all(ends.reached[done:] == 0.0) and np.allclose(np.linalg.norm(ends.points, axis=1), 1.0)
 
 
 def test_without_a_compiler_it_warns_and_tracks_in_numpy(paper, monkeypatch):

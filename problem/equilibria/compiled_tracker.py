@@ -531,6 +531,7 @@ class TrackerLibrary:
         chunk = count if stop is None else STOPPABLE_CHUNK
         for first in range(0, count, max(chunk, 1)):
             if stop is not None and stop():
+                y[first:] /= np.linalg.norm(y[first:], axis=1, keepdims=True)  # unfinished: their starts
                 break
             at = [address + first * array.strides[0] for address, array in zip(addresses, arrays, strict=True)]
             self.library.equilibria_track(min(chunk, count - first), *at[:4], config.ctypes.data, *at[4:])
