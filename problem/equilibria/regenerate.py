@@ -69,7 +69,7 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                 stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                          if k.startswith(f"{fp}/")})
             if continue_incomplete and not (stored.degenerate or stored.trace_passed):
-                rng = np.random.default_rng(MONODROMY_SEED + 1)
+                rng = np.random.default_rng(MONODROMY_SEED + 1 + len(stored.solutions))  # each rerun tries anew
                 start = fill_from_msolve(robot, stored, rng) if use_msolve else stored
                 if not start.trace_passed:
                     start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40, known=start)
@@ -96,8 +96,9 @@ def _store(arrays: dict[str, np.ndarray], fp: str, start: StartSystem, expected:
                                                    f"{list(start.escaping)})")
     print(f"{what}: {state}", flush=True)
     arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
-    partial = path.with_name(path.name + ".partial.npz")
-    np.savez_compressed(partial, **arrays)
+    partial = path.with_name(path.name + ".partial")  # not *.npz: readers of the folder skip it
+    with partial.open("wb") as handle:
+        np.savez_compressed(handle, **arrays)
     os.replace(partial, path)  # a run stopped while writing leaves the previous file whole
 
 
