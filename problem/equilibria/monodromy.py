@@ -129,7 +129,9 @@ def _finite_roots(points: np.ndarray, success: np.ndarray) -> np.ndarray:
 
 def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Track ``roots`` around a random triangle based at p0; return the finite endpoints."""
-    size = np.abs(p0[system.taut_mask]).mean()
+    # loops of every size from a tenth to ten times the parameters: the branch points that
+    # permute the roots far out lie far from p0
+    size = np.abs(p0[system.taut_mask]).mean() * 10.0 ** rng.uniform(-1.0, 1.0)
     corners = [p0 + size * (rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size)) for _ in range(2)]
     points, success = homogenise(roots), np.ones(len(roots), dtype=bool)
     for start, end in zip([p0, *corners], [*corners, p0], strict=True):

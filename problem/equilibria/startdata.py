@@ -38,6 +38,9 @@ from .tracker import track
 
 #: seed of every monodromy run, so that regenerated data are the same
 MONODROMY_SEED = 20260613
+#: seconds msolve may take to complete a start system of a robot file on first use (a 2-cable
+#: subset takes seconds, a 4-cable one of a spatial robot far longer than the minutes allowed)
+USER_MSOLVE_TIMEOUT = 20.0
 #: at most this many slack cables are considered (equilibria with 1 or 2 slack cables)
 MAX_SLACK = 2
 
@@ -83,12 +86,14 @@ def _random_lengths(robot: Robot, rng: np.random.Generator) -> np.ndarray:
     return np.round(model.inverse_kinematics(robot, pose), 3)
 
 
-def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator, attempts: int = 3) -> StartSystem:
+def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator, attempts: int = 3,
+                     timeout: float = 1200.0) -> StartSystem:
     """Monodromy can stall a few roots short (roots far out, reached by few loops). At random
     real lengths the known roots are tracked there, msolve's rational parametrisation gives the
     others (:func:`problem.equilibria.msolve.complex_solutions`), and they are tracked back to
     the start parameter, until the trace test passes: msolve supplies candidates, the trace
-    test decides. Returns ``start`` unchanged without msolve."""
+    test decides. Returns ``start`` unchanged without msolve or when msolve takes longer than
+    ``timeout`` seconds."""
     system = start.system
     for _ in range(attempts):
         if start.trace_passed or msolve_binary() is None:
@@ -98,7 +103,7 @@ def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator,
         ends = track(system, homogenise(start.solutions), start.parameters, target)
         known = merge_roots(np.zeros((0, system.n_unknowns), complex), dehomogenise(ends.points[ends.success]))
         try:
-            new = complex_solutions(system, lengths, known, timeout=1200.0)
+            new = complex_solutions(system, lengths, known, timeout=timeout)
         except MsolveError:
             break
         back = track(system, homogenise(new), target, start.parameters)
@@ -118,7 +123,8 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool
     expected = expected_root_count(robot, cables, rng) if use_msolve and count else None
     start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
     if use_msolve and not (start.degenerate or start.trace_passed):
-        start = fill_from_msolve(robot, start, rng)
+        # a robot file's first use waits for msolve only as long as a small subset takes
+        start = fill_from_msolve(robot, start, rng, timeout=1200.0 if count else USER_MSOLVE_TIMEOUT)
     return start, expected
 
 
