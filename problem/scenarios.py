@@ -19,17 +19,18 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
   cables, if any, with tension 0). Robots the oracle does not cover, or without stored start
   roots (computing them takes minutes), are refused at once.
 
-  No bundled robot the oracle covers had such lengths in a seeded search, so the scenario
-  refuses them at once (:data:`NO_AMBIGUOUS_CASES`) and searches only other robots. The search
-  (15 Dec 2026, about half an hour of CPU) asked the oracle about 3,300 candidate lengths:
-  lengths of random equilibria of the whole box scaled by [0.8, 1.2] (paper 300, gantry3 150,
-  camera4 120, hall6 50) or lengthened at random (gantry3 150); lengths drawn between the reach
-  limits, with long (slack) cables (gantry3 150, camera4 120) or with two cables at the distances
+  No bundled robot had such lengths in a seeded search, so the scenario refuses them at once
+  (:data:`NO_AMBIGUOUS_CASES`) and searches only other robots. The search (15 Dec 2026, about
+  half an hour of CPU; camera4 and lift5 with the start roots computed that day) asked the
+  oracle about 3,900 candidate lengths: lengths of random equilibria of the whole box scaled by
+  [0.8, 1.2] (paper 300, gantry3 150, camera4 120, hall6 50, lift5 260) or lengthened at random
+  (gantry3 150); lengths drawn between the reach limits, with long (slack) cables (gantry3 150,
+  camera4 120, lift5 60) or with two cables at the distances
   of a random point and the others as long as reachable (gantry3 150); inverse kinematics of
   poses of any yaw (gantry3 150); equilibria with two or three cables taut, any yaw, the other
   cables a little longer than needed (gantry3 350); poses within about a metre of an anchor,
   where the cables are as short as the platform is wide (paper 600, gantry3 600, hall6 170,
-  camera4 120); perturbations of the paper robot's symmetric level poses (72) and random
+  camera4 120, lift5 260); perturbations of the paper robot's symmetric level poses (72) and random
   equilibria of its whole box (60). Besides the oracle: multi-start minimisation of the
   potential energy under the cable constraints (paper 300 length sets, gantry3 740, 12-30
   starts each), and the equilibrium followed forward and back along 240 paths of lengths
@@ -84,7 +85,7 @@ AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
 #: of the oracle each)
 AMBIGUOUS_CANDIDATES_PER_CASE = 100
 #: bundled robots for which the seeded search of the module docstring found no ambiguous lengths
-NO_AMBIGUOUS_CASES = ("paper", "gantry3", "hall6", "camera4")
+NO_AMBIGUOUS_CASES = ("paper", "gantry3", "hall6", "camera4", "lift5")
 #: pools of the edge scenario are this many times the count; edge and noisy draw at most
 #: POOL_ROUNDS pools
 EDGE_BATCH_FACTOR = 4
@@ -202,7 +203,7 @@ def _check_ambiguous_search(robot: Robot) -> None:
     """Refuse at once a robot whose search is known to find nothing or cannot run quickly."""
     if _is_bundled(robot, NO_AMBIGUOUS_CASES):
         raise PoseGenerationError(
-            f"robot '{robot.name}' has no ambiguous cases: a seeded search of about 3300 candidate lengths found "
+            f"robot '{robot.name}' has no ambiguous cases: a seeded search of about 3900 candidate lengths found "
             "no two distinct, loaded, stable, feasible, in-bounds equilibria (see problem/scenarios.py)"
         )
     check_supported(robot)
