@@ -1,7 +1,8 @@
 """How the harness scales: end-to-end wall time of one benchmark against the number of cases
 and the number of workers, on the local and the Dask executor.
 
-Each measurement runs the first N cases of the standard suite with one fixed-cost method
+Each measurement runs the first N cases of the first standard suite (``standard-v1``, 101 cases
+of the paper robot, so every run has the same robot) with one fixed-cost method
 (default paper-ga capped at 100 generations, so every run costs about the same), start-up and
 storage included, into a scratch folder. The table is stored under the key ``scaling`` of a
 results folder's meta.json, where the report's scaling section finds it.
@@ -35,9 +36,9 @@ def measure_scaling(
     executors: Sequence[str] = DEFAULT_EXECUTORS,
 ) -> list[dict[str, Any]]:
     """One row per (executor, workers, cases): runs and end-to-end wall time in seconds."""
-    suite = load_suite("standard")
+    suite = load_suite("standard-v1")
     if max(cases) > len(suite.cases):
-        raise ResultsError(f"the standard suite has {len(suite.cases)} cases, fewer than {max(cases)}")
+        raise ResultsError(f"the standard-v1 suite has {len(suite.cases)} cases, fewer than {max(cases)}")
     rows = []
     for kind in executors:
         for count in workers:
