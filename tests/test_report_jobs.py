@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from benchmarks.report import profile
-from benchmarks.report.groups import parse_case_id, with_groups
+from benchmarks.report.groups import parse_case_id, start_label, with_groups
 from benchmarks.report.intervals import bootstrap_median_interval, wilson_interval
 from benchmarks.report.jobs import jobs_table
 from benchmarks.report.statuses import ALL_STATUSES, status_counts
@@ -135,3 +135,10 @@ def test_performance_profile_names_the_methods_that_never_solve_a_case():
     runs = _job_runs().assign(success=lambda r: r["success"] & ~r["method"].eq("often-fails"))
     section = profile.build(runs, {})
     assert section.text.endswith("Never solved a case (their curves lie on 0): often-fails.")
+
+
+def test_start_label_names_a_random_start_once():
+    assert start_label("scipy-lsq", '{"start": "random"}') == "scipy-lsq (start=random)"
+    assert start_label("scipy-lsq[start=random]", '{"start": "random"}') == "scipy-lsq[start=random]"
+    assert start_label("scipy-lsq", '{"start": "centre"}') == "scipy-lsq"
+    assert start_label("paper-ga", "") == "paper-ga"

@@ -48,9 +48,12 @@ def parse_case_id(case_id: str) -> tuple[str | None, str]:
 
 def start_label(method: str, params: str) -> str:
     """The method's name, with ``(start=random)`` when its run started from a seeded random point
-    rather than the default centre of the bounds (the start policy of the local methods)."""
+    rather than the default centre of the bounds (the start policy of the local methods), unless
+    the name already says it (a suite's variant label, ``name[start=random]``)."""
     start = json.loads(params).get("start") if params else None
-    return f"{method} (start={start})" if start not in (None, "centre") else method
+    if start in (None, "centre") or f"start={start}" in method:
+        return method
+    return f"{method} (start={start})"
 
 
 def with_groups(runs: pd.DataFrame, meta: dict) -> pd.DataFrame:
