@@ -47,15 +47,17 @@ def test_a_study_runs_every_setting_case_and_seed_and_reproduces(tmp_path):
 
 
 def test_a_committed_study_row_is_reproduced():
-    """The mutation study's pm = 0.3 run on the paper case with seed 7 (results/studies)."""
-    with open(COMMITTED / "mutation-runs.csv", newline="") as handle:
+    """The mutation study's pm = 0.3 run on the paper case with seed 7 (results/studies/mutation)."""
+    with open(COMMITTED / "mutation" / "runs.csv", newline="") as handle:
         committed = next(
-            r for r in csv.DictReader(handle) if (r["value"], r["case_id"], r["seed"]) == ("0.3", "paper", "7")
+            r
+            for r in csv.DictReader(handle)
+            if (r["method"], r["case_id"], r["seed"]) == ("paper-ga[pm=0.3]", "paper", "7")
         )
     entries = [e for e in study_entries(STUDIES["mutation"], 8, 6000, 60.0, 4000) if e.variant == {"pm": 0.3}]
     spec = next(s for s in plan_runs(study_suite(load_robot("paper"), 0), entries) if s.repeat == 7)
     row = execute(spec)
-    assert (row["status"], row["iterations"]) == (committed["status"], int(committed["generations"]))
+    assert (row["status"], row["iterations"]) == (committed["status"], int(committed["iterations"]))
     assert row["delta"] == pytest.approx(float(committed["delta"]), rel=1e-9)
     assert row["position_error"] == pytest.approx(float(committed["position_error"]), rel=1e-9)
 
