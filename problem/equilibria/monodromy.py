@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.linalg import expm
 
 from .polynomial import QuadraticSystem, UnsupportedRobotError
 from .tracker import TrackSettings, polish, track
@@ -96,6 +95,10 @@ def seed_point(system: QuadraticSystem, rng: np.random.Generator, attempts: int 
     n = system.n_cables
     free = np.setdiff1d(np.arange(m), _length_rows(system))
     columns = 3 if system.spatial else 2
+    # imported here: scipy.linalg costs ~0.2 s, and the label workers that import this module
+    # only track stored start systems
+    from scipy.linalg import expm
+
     for _ in range(attempts):
         skew = rng.normal(size=(3, 3)) + 1j * rng.normal(size=(3, 3))
         rot = expm((skew - skew.T) / 2)
