@@ -207,8 +207,9 @@ def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, known: np.nd
     accurate roots ``known`` (default: none, so every root), read off msolve's
     rational parametrisation: the roots theta of the eliminating polynomial (:func:`_roots`)
     and x_v = -P_v(theta) / (c_v P'(theta)). They are starting
-    points for Newton's method (clustered or huge roots come out rough), not certified values.
-    Raises MsolveError when msolve fails or the system is positive-dimensional."""
+    points for Newton's method (clustered or huge roots come out rough; roots with a coordinate
+    beyond double range are left out), not certified values. Raises MsolveError when msolve fails
+    or the system is positive-dimensional."""
     binary = msolve_binary()
     if binary is None:
         raise MsolveError("msolve not found (see problem/equilibria/msolve.py)")
@@ -234,13 +235,19 @@ def complex_solutions(system: QuadraticSystem, lengths: np.ndarray, known: np.nd
     known = np.zeros((0, system.n_unknowns)) if known is None else np.asarray(known)
     roots = _roots(coefficients, bits, known[:, order] @ form)
     out = np.zeros((len(roots), system.n_unknowns), complex)
+    finite = np.ones(len(roots), bool)
     for k, theta in enumerate(roots):
         denominator = _horner(derivative[1], theta, bits)[0]
-        for name, ((_, numerator), scale) in zip(names[:-1], parameters, strict=True):
-            out[k, int(name[1:])] = -_ratio(_horner(numerator, theta, bits)[0], denominator) / scale
+        try:
+            for name, ((_, numerator), scale) in zip(names[:-1], parameters, strict=True):
+                out[k, int(name[1:])] = -_ratio(_horner(numerator, theta, bits)[0], denominator) / scale
+        except OverflowError:
+            # a coordinate beyond double range: no starting point for Newton's method
+            finite[k] = False
+            continue
         # the last variable follows from the linear form theta = form . x
         out[k, order[-1]] = (_ratio(theta, (2**bits, 0)) - out[k, order[:-1]] @ form[:-1]) / form[-1]
-    return out
+    return out[finite]
 
 
 def solve_with_msolve(system: QuadraticSystem, lengths: np.ndarray, *, count: bool = False,
