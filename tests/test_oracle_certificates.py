@@ -3,11 +3,13 @@ start systems and fails as soon as one root is missing, roots removed on purpose
 again from msolve, and the 2-cable root count above the published one is explained root by
 root (the extra roots hang from one cable alone)."""
 
+import sys
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from problem.equilibria import msolve
 from problem.equilibria.monodromy import certified, trace_test
 from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import rotation_from_columns
@@ -90,3 +92,17 @@ def test_removed_roots_are_found_again_from_msolves_parametrisation():
     assert completed.trace_passed and len(completed.solutions) == len(start.solutions)
     for root in start.solutions[:3]:
         assert np.min(np.linalg.norm(completed.solutions - root, axis=1)) < 1e-8
+
+
+def test_msolve_output_with_integers_of_thousands_of_digits_is_read_exactly():
+    # msolve's parametrisation of a large system prints coefficients beyond Python's default
+    # 4300-digit limit on decimal conversion
+    big = 7 * 10**5000 + 3
+    with_limit = sys.get_int_max_str_digits()
+    sys.set_int_max_str_digits(0)
+    text = f"[0, [1, 2, ['x', 'y'], [[1, [{big}, -{big}]]], 1 / 2^3]]:"
+    sys.set_int_max_str_digits(with_limit)
+    data = msolve._read(text)
+    assert data[1][3][0][1] == [big, -big]
+    assert data[1][4] == 0.125
+    assert sys.get_int_max_str_digits() == with_limit
