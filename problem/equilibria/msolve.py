@@ -29,6 +29,7 @@ import tempfile
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -134,16 +135,17 @@ def _long_integers():
         sys.set_int_max_str_digits(limit)
 
 
-def _read(text: str, rational: str | None = None) -> list:
+def _dyadic_float(match: re.Match) -> str:
+    """msolve's dyadic number ``a / 2^b`` as the text of its float."""
+    return repr(float(Fraction(int(match[1]), 2 ** int(match[2]))))
+
+
+def _read(text: str, rational: str | Callable[[re.Match], str] = _dyadic_float) -> list:
     """msolve's output as nested lists: JSON once its quotes are made double (ast.literal_eval
     takes minutes on the parametrisation of a few hundred roots); ``rational`` replaces msolve's
-    dyadic numbers ``a / 2^b`` (their float when None)."""
+    dyadic numbers ``a / 2^b`` (a replacement for ``re.sub``: their float by default)."""
     with _long_integers():
-        if rational is None:
-            text = _RATIONAL.sub(lambda mt: repr(float(Fraction(int(mt[1]), 2 ** int(mt[2])))), text)
-        else:
-            text = _RATIONAL.sub(rational, text)
-        return json.loads(text.strip().rstrip(":").replace("'", '"'))
+        return json.loads(_RATIONAL.sub(rational, text).strip().rstrip(":").replace("'", '"'))
 
 
 def parse_output(text: str, n_unknowns: int, counted: bool) -> MsolveResult:
