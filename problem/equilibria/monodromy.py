@@ -125,22 +125,32 @@ def merge_roots(known: np.ndarray, found: np.ndarray) -> np.ndarray:
     return known
 
 
-def _finite_roots(points: np.ndarray, success: np.ndarray) -> np.ndarray:
-    keep = success & (np.abs(points[:, -1]) > 1e-8)
-    return dehomogenise(points[keep])
+def _finite_roots(system: QuadraticSystem, points: np.ndarray, success: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The endpoints of the successful paths that are nonsingular roots at ``p``: finite, and
+    moved by less than SAME_ROOT (relative) by an affine Newton step. A path that ends near a
+    solution at infinity (seen after loops of a thousand times the parameters: points of size
+    1e13 with Jacobians of condition 1e19) passes the first test but not the second."""
+    finite = dehomogenise(points[success & (np.abs(points[:, -1]) > 1e-8)])
+    if len(finite) == 0:
+        return finite
+    with np.errstate(all="ignore"):
+        step = np.linalg.norm(polish(system, finite, p, iterations=1) - finite, axis=1)
+    return finite[step < SAME_ROOT * np.maximum(1.0, np.linalg.norm(finite, axis=1))]
 
 
 def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Track ``roots`` around a random triangle based at p0; return the finite endpoints."""
-    # loops of every size from a tenth to ten times the parameters: the branch points that
-    # permute the roots far out lie far from p0
-    size = np.abs(p0[system.taut_mask]).mean() * 10.0 ** rng.uniform(-1.0, 1.0)
+    # loops of every size from a tenth to a thousand times the parameters: the branch points that
+    # permute the roots far out lie far from p0 (camera4's last roots, of size 1e3, came only
+    # from loops of 100 to 1000 times; on such loops many paths fail, which costs that loop
+    # only the roots it loses, never the known ones)
+    size = np.abs(p0[system.taut_mask]).mean() * 10.0 ** rng.uniform(-1.0, 3.0)
     corners = [p0 + size * (rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size)) for _ in range(2)]
     points, success = homogenise(roots), np.ones(len(roots), dtype=bool)
     for start, end in zip([p0, *corners], [*corners, p0], strict=True):
         ends = track(system, points, start, end)
         points, success = ends.points, success & ends.success
-    return _finite_roots(points, success)
+    return _finite_roots(system, points, success, p0)
 
 
 @dataclass(frozen=True)
@@ -280,7 +290,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         before = len(roots)
         for x_new, p_new in _fresh_seeds(system, rng, loop):
             fresh = track(system, homogenise(x_new[None]), p_new, p0)
-            roots = merge_roots(roots, _finite_roots(fresh.points, fresh.success))
+            roots = merge_roots(roots, _finite_roots(system, fresh.points, fresh.success, p0))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
         if stalled == 1 or len(roots) == expected:  # the set stopped growing: is it complete?
