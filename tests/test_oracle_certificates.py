@@ -9,11 +9,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from problem import model
 from problem.equilibria import msolve
-from problem.equilibria.monodromy import certified, trace_test
+from problem.equilibria.monodromy import _finite_roots, certified, homogenise, trace_test
 from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import rotation_from_columns
 from problem.equilibria.startdata import degenerate_reason, fill_from_msolve, start_system
+from problem.equilibria.tracker import normalised
 from problem.robot import load_robot
 
 #: published complex root count for 2 taut cables of a general geometry (Abbasnejad & Carricato)
@@ -106,3 +108,39 @@ def test_msolve_output_with_integers_of_thousands_of_digits_is_read_exactly():
     assert data[1][3][0][1] == [big, -big]
     assert data[1][4] == 0.125
     assert sys.get_int_max_str_digits() == with_limit
+
+
+def test_standard_monomials_of_a_leading_ideal_are_counted():
+    # <x^2, y^2>: 1, x, y, xy; <x^2, xy, y^3>: 1, x, y, y^2; no pure power of y: infinitely many
+    assert msolve.standard_monomial_count([(2, 0), (0, 2)], 2) == 4
+    assert msolve.standard_monomial_count([(2, 0), (1, 1), (0, 3)], 2) == 4
+    assert msolve.standard_monomial_count([(2, 0), (1, 1)], 2) is None
+    assert msolve.standard_monomial_count([(0, 0)], 2) == 0  # the ideal (1): no root
+
+
+@pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
+@pytest.mark.parametrize(("name", "cables"), [("gantry3", (0, 1)), ("paper", (0, 1, 2))])
+def test_modular_root_count_equals_the_rational_parametrisations_degree(name, cables):
+    """Over the prime field (seconds) and over the rationals (msolve's parametrisation, whose
+    degree is the number of roots) the count is the same; a positive-dimensional system has none."""
+    robot = load_robot(name)
+    system = start_system(robot, cables).system
+    lengths = np.round(model.inverse_kinematics(robot, np.array([1.3, 1.6, 1.2, 0.1, -0.2, 0.3])), 3)
+    exact = msolve.solve_with_msolve(system, lengths, count=True, timeout=300.0)
+    assert msolve.root_count(system, lengths) == exact.complex_count > 0
+    paper = load_robot("paper")
+    diagonal = start_system(paper, (0, 2)).system  # the centre of gravity on the attachment line
+    level = np.round(model.inverse_kinematics(paper, np.r_[1.5, 1.5, 1.5, 0, 0, 0]), 3)
+    assert msolve.root_count(diagonal, level) is None
+
+
+def test_loop_endpoints_near_infinity_are_not_taken_for_roots():
+    """A path that ends near a solution at infinity has a finite h but is no root: one affine
+    Newton step throws it far; the true roots stay."""
+    start = start_system(load_robot("gantry3"), (0, 1, 2))
+    roots = start.solutions[:5]
+    far = homogenise(roots[:1] * 1e7)  # a point of size 1e7, no root
+    points = normalised(np.vstack([homogenise(roots), far]))
+    kept = _finite_roots(start.system, points, np.ones(len(points), bool), start.parameters)
+    assert len(kept) == len(roots)
+    assert np.allclose(kept, roots, rtol=1e-9, atol=1e-9)

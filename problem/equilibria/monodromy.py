@@ -33,6 +33,9 @@ TRACE_TOLERANCE = 1e-9
 #: slices of each trace-test line besides p0 (on a circle around it; the affine fit has
 #: TRACE_SLICES - 1 degrees of freedom left to fail)
 TRACE_SLICES = 4
+#: random lines the trace test may draw to find two on which every path succeeds (a path can
+#: fail near a branch point that happens to lie close to one line: lift5's roots of size 1e5)
+TRACE_LINE_ATTEMPTS = 6
 
 
 #: condition number of the Jacobian at a generic seed above which the system has no isolated roots
@@ -245,8 +248,14 @@ def trace_test(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: 
     """
     if len(roots) == 0:
         return TraceTest(0.0)
-    lines = [_line_traces(system, roots, p0, rng) for _ in range(2)]
-    if any(line is None for line in lines):
+    lines = []
+    for _ in range(TRACE_LINE_ATTEMPTS):
+        line = _line_traces(system, roots, p0, rng)
+        if line is not None:
+            lines.append(line)
+        if len(lines) == 2:
+            break
+    else:
         return TraceTest(float("inf"))
     worst = np.fmax(lines[0][0], lines[1][0])  # NaN only where the coordinate is 0 on every root
     moving = np.fmax(lines[0][1], lines[1][1]) > 1e-6

@@ -59,8 +59,7 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
         if f"{fp}/solutions" in arrays:
             stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                      if k.startswith(f"{fp}/")})
-            if continue_incomplete and use_msolve and stored.verified_count < 0 and not (stored.degenerate
-                                                                                        or stored.trace_passed):
+            if use_msolve and stored.verified_count < 0 and not stored.degenerate:  # seconds (msolve.root_count)
                 count = expected_root_count(robot, cables, np.random.default_rng(MONODROMY_SEED))
                 stored = replace(stored, verified_count=-1 if count is None else count)
             expected = None if stored.verified_count < 0 else stored.verified_count

@@ -32,7 +32,7 @@ from .. import model
 from ..cache import cache_root, read_verified, write_verified
 from ..robot import Robot
 from .monodromy import StartSystem, certified, dehomogenise, homogenise, merge_roots, solve_by_monodromy
-from .msolve import MsolveError, complex_solutions, msolve_binary, solve_with_msolve
+from .msolve import MsolveError, complex_solutions, msolve_binary, root_count
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
 
@@ -67,16 +67,15 @@ def cache_dir() -> Path:
 
 
 def expected_root_count(robot: Robot, cables: tuple[int, ...], rng: np.random.Generator) -> int | None:
-    """msolve's exact number of complex roots at the lengths of a random pose (rounded to
-    3 decimals, so generic), or None without msolve or for a positive-dimensional system."""
+    """msolve's exact number of complex roots (:func:`problem.equilibria.msolve.root_count`,
+    seconds) at the lengths of a random pose (rounded to 3 decimals, so generic), or None
+    without msolve or for a positive-dimensional system."""
     if msolve_binary() is None:
         return None
     try:
-        system = quadratic_system(robot, cables)
-        answer = solve_with_msolve(system, _random_lengths(robot, rng), count=True, timeout=600.0)
+        return root_count(quadratic_system(robot, cables), _random_lengths(robot, rng), timeout=600.0)
     except MsolveError:
         return None
-    return None if answer.positive_dimensional else answer.complex_count
 
 
 def _random_lengths(robot: Robot, rng: np.random.Generator) -> np.ndarray:
@@ -114,17 +113,17 @@ def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator,
 
 
 def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool = True,
-                         count: bool = True) -> tuple[StartSystem, int | None]:
+                         fill_timeout: float = 1200.0) -> tuple[StartSystem, int | None]:
     """Monodromy for ``cables`` until the trace test passes, completed from msolve's
-    parametrisation if it stalled short, and msolve's root count (``count``: for the record
-    and to say when to run the test; not needed for completeness, so a user's robot skips it);
-    ``use_msolve=False`` leaves monodromy and the trace test alone."""
+    parametrisation (for at most ``fill_timeout`` seconds) if it stalled short, and msolve's
+    root count (for the record, to say when to run the test and to back a trace test that had
+    to leave escaping coordinates out); ``use_msolve=False`` leaves monodromy and the trace
+    test alone."""
     rng = np.random.default_rng(MONODROMY_SEED)
-    expected = expected_root_count(robot, cables, rng) if use_msolve and count else None
+    expected = expected_root_count(robot, cables, rng) if use_msolve else None
     start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
     if use_msolve and not (start.degenerate or start.trace_passed):
-        # a robot file's first use waits for msolve only as long as a small subset takes
-        start = fill_from_msolve(robot, start, rng, timeout=1200.0 if count else USER_MSOLVE_TIMEOUT)
+        start = fill_from_msolve(robot, start, rng, timeout=fill_timeout)
     return start, expected
 
 
@@ -224,7 +223,8 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
         return arrays_to_start(robot, cables, _shipped()[fp])
     arrays = read_cached(robot, cables)
     if arrays is None:
-        start, expected = compute_start_system(robot, cables, count=False)
+        # a robot file's first use waits for msolve's parametrisation only as long as a small subset takes
+        start, expected = compute_start_system(robot, cables, fill_timeout=USER_MSOLVE_TIMEOUT)
         arrays = start_arrays(start, expected)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
