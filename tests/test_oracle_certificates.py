@@ -11,11 +11,17 @@ import pytest
 
 from problem import model
 from problem.equilibria import msolve
-from problem.equilibria.monodromy import _finite_roots, certified, homogenise, trace_test
+from problem.equilibria.monodromy import certified, dehomogenise, homogenise, nonsingular_roots, trace_test
 from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import rotation_from_columns
-from problem.equilibria.startdata import degenerate_reason, fill_from_msolve, start_system
-from problem.equilibria.tracker import normalised
+from problem.equilibria.startdata import (
+    deformation_source,
+    deformed_start_system,
+    degenerate_reason,
+    fill_from_msolve,
+    start_system,
+)
+from problem.equilibria.tracker import normalised, track
 from problem.robot import load_robot
 
 #: published complex root count for 2 taut cables of a general geometry (Abbasnejad & Carricato)
@@ -141,6 +147,24 @@ def test_loop_endpoints_near_infinity_are_not_taken_for_roots():
     roots = start.solutions[:5]
     far = homogenise(roots[:1] * 1e7)  # a point of size 1e7, no root
     points = normalised(np.vstack([homogenise(roots), far]))
-    kept = _finite_roots(start.system, points, np.ones(len(points), bool), start.parameters)
+    kept = nonsingular_roots(start.system, points, np.ones(len(points), bool), start.parameters)
     assert len(kept) == len(roots)
     assert np.allclose(kept, roots, rtol=1e-9, atol=1e-9)
+
+
+def test_a_deformation_from_another_robot_finds_every_root_of_a_certified_start_system():
+    """camera4's start system of cables {1, 2, 3} (certified by the trace test and msolve's count)
+    found again by carrying another robot's certified 3-cable roots along paths of geometry."""
+    robot = load_robot("camera4")
+    stored = start_system(robot, (0, 1, 2))
+    placed, source = deformation_source(robot, (0, 1, 2))
+    assert source.trace_passed and len(source.solutions) == len(stored.solutions) == 156
+    assert not np.allclose(placed.anchors[:3], robot.anchors[:3])  # another geometry
+    deformed = deformed_start_system(robot, (0, 1, 2), np.random.default_rng(6))
+    assert len(deformed.solutions) == len(stored.solutions)
+    ends = track(stored.system, homogenise(stored.solutions), stored.parameters, deformed.parameters)
+    assert ends.success.all()
+    moved = dehomogenise(ends.points)
+    for root in moved:
+        scale = max(1.0, float(np.linalg.norm(root)))
+        assert np.min(np.linalg.norm(deformed.solutions - root, axis=1)) < 1e-6 * scale

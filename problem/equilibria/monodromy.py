@@ -24,8 +24,10 @@ from .tracker import TrackSettings, polish, track
 
 #: affine points closer than this (relative) are the same root
 SAME_ROOT = 1e-6
-#: tracker settings of the trace test, whose sums need every path exact
-CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
+#: tracker settings of the trace test, whose sums need every path exact (the endpoints are
+#: polished by Newton's method; a corrector tolerance of 1e-7 lets the paths of roots of size
+#: 1e4, whose Jacobians have condition numbers of 1e10, converge: camera4's)
+CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5, corrector_tolerance=1e-7)
 #: a trace deviation below this (relative to the coordinate's sum of magnitudes over the roots)
 #: is affine: complete sets measure 1e-15 to 3e-12, up to 2e-10 with roots of size 1e3 (lift5),
 #: sets missing 1 to 8 roots 5e-9 to 1e-3
@@ -128,7 +130,7 @@ def merge_roots(known: np.ndarray, found: np.ndarray) -> np.ndarray:
     return known
 
 
-def _finite_roots(system: QuadraticSystem, points: np.ndarray, success: np.ndarray, p: np.ndarray) -> np.ndarray:
+def nonsingular_roots(system: QuadraticSystem, points: np.ndarray, success: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The endpoints of the successful paths that are nonsingular roots at ``p``: finite, and
     moved by less than SAME_ROOT (relative) by an affine Newton step. A path that ends near a
     solution at infinity (seen after loops of a thousand times the parameters: points of size
@@ -153,7 +155,7 @@ def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.ra
     for start, end in zip([p0, *corners], [*corners, p0], strict=True):
         ends = track(system, points, start, end)
         points, success = ends.points, success & ends.success
-    return _finite_roots(system, points, success, p0)
+    return nonsingular_roots(system, points, success, p0)
 
 
 @dataclass(frozen=True)
@@ -299,7 +301,7 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
         before = len(roots)
         for x_new, p_new in _fresh_seeds(system, rng, loop):
             fresh = track(system, homogenise(x_new[None]), p_new, p0)
-            roots = merge_roots(roots, _finite_roots(system, fresh.points, fresh.success, p0))
+            roots = merge_roots(roots, nonsingular_roots(system, fresh.points, fresh.success, p0))
         roots = merge_roots(roots, _loop(system, roots, p0, rng))
         stalled = stalled + 1 if len(roots) == before else 0
         if stalled == 1 or len(roots) == expected:  # the set stopped growing: is it complete?

@@ -30,6 +30,7 @@ from .startdata import (
     cable_subsets,
     cache_dir,
     compute_start_system,
+    deformed_start_system,
     ensure_start_systems,
     expected_root_count,
     fill_from_msolve,
@@ -45,8 +46,9 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
     after each subset (one already in the user's cache, e.g. computed for a copy of the robot
     file, is taken from there); subsets already in that file are kept (delete it to start
     afresh), or
-    with ``continue_incomplete`` those the trace test did not pass are completed (msolve's
-    parametrisation, then more monodromy), and
+    with ``continue_incomplete`` those the trace test did not pass are completed (a deformation
+    from another robot's certified start system, msolve's parametrisation, then more
+    monodromy), and
     with ``retrace`` the trace test is run again on the stored roots (seconds a subset)."""
     robot = load_robot(robot_name)
     path = folder / f"{robot_name}.npz"
@@ -70,7 +72,9 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                                                          if k.startswith(f"{fp}/")})
             if continue_incomplete and not (stored.degenerate or stored.trace_passed):
                 rng = np.random.default_rng(MONODROMY_SEED + 1 + len(stored.solutions))  # each rerun tries anew
-                start = fill_from_msolve(robot, stored, rng) if use_msolve else stored
+                start = deformed_start_system(robot, cables, rng, known=stored) or stored
+                if use_msolve:
+                    start = fill_from_msolve(robot, start, rng)
                 if not start.trace_passed:
                     start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40, known=start)
                 _store(arrays, fp, start, expected, path,

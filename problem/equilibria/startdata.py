@@ -30,8 +30,17 @@ from tqdm import tqdm
 
 from .. import model
 from ..cache import cache_root, read_verified, write_verified
-from ..robot import Robot
-from .monodromy import StartSystem, certified, dehomogenise, homogenise, merge_roots, solve_by_monodromy
+from ..robot import Robot, bundled_robot_names, load_robot
+from .deformation import deform
+from .monodromy import (
+    StartSystem,
+    certified,
+    dehomogenise,
+    homogenise,
+    merge_roots,
+    nonsingular_roots,
+    solve_by_monodromy,
+)
 from .msolve import MsolveError, complex_solutions, msolve_binary, root_count
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
@@ -43,6 +52,11 @@ MONODROMY_SEED = 20260613
 USER_MSOLVE_TIMEOUT = 20.0
 #: at most this many slack cables are considered (equilibria with 1 or 2 slack cables)
 MAX_SLACK = 2
+#: random paths of geometry a deformation tries, merging their roots, before monodromy takes over
+DEFORMATION_ARCS = 6
+#: how far (relative to each part's size) the complex control point of a deformation's path is
+#: drawn from the midpoint of the source's and the target's geometry
+GEOMETRY_DETOUR = 0.3
 
 
 def fingerprint(robot: Robot, cables: tuple[int, ...]) -> str:
@@ -107,9 +121,94 @@ def fill_from_msolve(robot: Robot, start: StartSystem, rng: np.random.Generator,
             break
         back = track(system, homogenise(new), target, start.parameters)
         roots = merge_roots(start.solutions, dehomogenise(back.points[back.success]))
-        # the degree of msolve's eliminating polynomial is the number of roots
-        start = certified(replace(start, solutions=roots, verified_count=len(known) + len(new)), rng)
+        start = certified(replace(start, solutions=roots), rng)
     return start
+
+
+def _with_geometry(robot: Robot, cables: tuple[int, ...], anchors: np.ndarray, attachments: np.ndarray,
+                   center_of_gravity: np.ndarray) -> Robot:
+    """``robot`` with the anchors and attachments of ``cables`` and its centre of gravity replaced."""
+    idx = list(cables)
+    new_anchors = robot.anchors.astype(np.result_type(robot.anchors, anchors))  # complex on a deformation's path
+    new_attachments = robot.attachments.astype(np.result_type(robot.attachments, attachments))
+    new_anchors[idx], new_attachments[idx] = anchors, attachments
+    return replace(robot, anchors=new_anchors, attachments=new_attachments,
+                   center_of_gravity=np.array(center_of_gravity))
+
+
+def deformation_source(robot: Robot, cables: tuple[int, ...]) -> tuple[Robot, StartSystem] | None:
+    """The certified shipped start system with as many taut cables as ``cables`` and the same
+    layout of unknowns that has the most roots (a generic member of the family, see
+    :mod:`problem.equilibria.deformation`), put on ``robot``'s cables: the robot with that
+    geometry on ``cables``, and its start system; None when there is none."""
+    best: tuple[Robot, StartSystem] | None = None
+    own = fingerprint(robot, cables)
+    for name in bundled_robot_names():
+        other = load_robot(name)
+        for source_cables in cable_subsets(other):
+            if len(source_cables) != len(cables):
+                continue
+            idx = list(source_cables)
+            placed = _with_geometry(robot, cables, other.anchors[idx], other.attachments[idx], other.center_of_gravity)
+            fp = fingerprint(placed, cables)
+            if fp == own or fp not in _shipped() or is_spatial(placed) != is_spatial(robot):
+                continue
+            start = arrays_to_start(placed, cables, _shipped()[fp])
+            better = best is None or len(start.solutions) > len(best[1].solutions)
+            if better and start.trace_passed and not start.degenerate:
+                best = (placed, start)
+    return best
+
+
+def deformed_start_system(robot: Robot, cables: tuple[int, ...], rng: np.random.Generator,
+                          known: StartSystem | None = None) -> StartSystem | None:
+    """The start system of ``cables`` carried from :func:`deformation_source` (see
+    :mod:`problem.equilibria.deformation`) along up to DEFORMATION_ARCS random paths of
+    geometry, their roots merged (a path that fails on one ends well on another), certified;
+    with ``known``, the source's roots are first moved to the known parameters and the result
+    merged with the known roots. None when no source exists."""
+    found = deformation_source(robot, cables)
+    if found is None:
+        return None
+    placed, source = found
+    if known is not None:
+        ends = track(source.system, homogenise(source.solutions), source.parameters, known.parameters)
+        source = StartSystem(source.system, known.parameters,
+                             nonsingular_roots(source.system, ends.points, ends.success, known.parameters))
+    idx = list(cables)
+    ends_of_path = [(placed.anchors[idx], robot.anchors[idx]), (placed.attachments[idx], robot.attachments[idx]),
+                    (placed.center_of_gravity, robot.center_of_gravity)]
+    system = quadratic_system(robot, cables)
+    roots = np.zeros((0, system.n_unknowns), complex)
+    for _ in range(DEFORMATION_ARCS):
+        # a quadratic Bezier curve of geometries through a random complex control point, so the
+        # path misses the real geometries where roots collide or run off to infinity
+        controls = [(a + b) / 2 + GEOMETRY_DETOUR * _spread(a, b) * _complex_normal(rng, a.shape)
+                    for a, b in ends_of_path]
+        if not is_spatial(robot):
+            controls[1][:, 2] = 0.0  # coplanar attachments stay coplanar
+
+        def system_at(sigma: float, controls=controls) -> QuadraticSystem:
+            anchors, attachments, cog = ((1 - sigma) ** 2 * a + 2 * sigma * (1 - sigma) * c + sigma**2 * b
+                                         for (a, b), c in zip(ends_of_path, controls, strict=True))
+            return quadratic_system(_with_geometry(robot, cables, anchors, attachments, cog), cables)
+
+        roots = merge_roots(roots, deform(source, system, system_at).solutions)
+        if len(roots) >= len(source.solutions):
+            break
+    start = StartSystem(system, source.parameters, roots)
+    if known is not None:
+        start = replace(known, solutions=merge_roots(known.solutions, roots))
+    return certified(start, rng)
+
+
+def _complex_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    return rng.normal(size=shape) + 1j * rng.normal(size=shape)
+
+
+def _spread(a: np.ndarray, b: np.ndarray) -> float:
+    """The size of a geometry's part: its largest coordinate at either end of the path (at least 0.1 m)."""
+    return max(0.1, float(np.max(np.abs(a))), float(np.max(np.abs(b))))
 
 
 def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool = True,
@@ -121,7 +220,13 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool
     test alone."""
     rng = np.random.default_rng(MONODROMY_SEED)
     expected = expected_root_count(robot, cables, rng) if use_msolve else None
-    start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected)
+    count = -1 if expected is None else expected
+    start = deformed_start_system(robot, cables, rng)
+    if start is not None:
+        start = replace(start, verified_count=count)
+    if start is None or not start.trace_passed:
+        known = start if start is not None and len(start.solutions) else None
+        start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected, known=known)
     if use_msolve and not (start.degenerate or start.trace_passed):
         start = fill_from_msolve(robot, start, rng, timeout=fill_timeout)
     return start, expected

@@ -102,24 +102,41 @@ def _hermite(y0, v0, y1, v1, d, h):
     return (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * dd * v0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * dd * v1
 
 
-class _Homotopy:
-    """H(y, s) = [F(y; p(s)); a . y - 1] for a batch of paths with their own parameters and subsets."""
+class Homotopy:
+    """H(y, s) = [G(y, s); a . y - 1] for a batch of paths: a subclass gives G and dG/ds, the
+    Newton step on the patch a . y = 1 is shared."""
 
-    def __init__(self, system: QuadraticSystem, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray):
-        self.system, self.p0, self.dp, self.taut = system, p0, p1 - p0, taut
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G (B, m) and dG/dy (B, m, m + 1) of paths ``idx`` at (y, s)."""
+        raise NotImplementedError
+
+    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """dG/ds (B, m) of paths ``idx`` at (y, s)."""
+        raise NotImplementedError
 
     def newton(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray, patch: np.ndarray,
                tangent: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """The Newton correction at (y, s) for paths ``idx`` (and the tangent dy/ds there)."""
-        taut = self.taut[idx]
-        values, jac = self.system.evaluate(y, self.p0[idx] + s[:, None] * self.dp[idx], taut)
+        values, jac = self.evaluate(idx, y, s)
         full = np.concatenate([jac, patch[:, None, :]], axis=1)
         rhs = [np.concatenate([values, (np.einsum("bu,bu->b", y, patch) - 1.0)[:, None]], axis=1)]
         if tangent:
-            ds = self.system.parameter_derivative(y, self.dp[idx], taut)
-            rhs.append(np.concatenate([ds, np.zeros((len(y), 1))], axis=1))
+            rhs.append(np.concatenate([self.s_derivative(idx, y, s), np.zeros((len(y), 1))], axis=1))
         out = batched_solve(full, np.stack(rhs, axis=-1))
         return out[..., 0], (-out[..., 1] if tangent else None)
+
+
+class _ParameterHomotopy(Homotopy):
+    """G(y, s) = F(y; p0 + s (p1 - p0)) for paths with their own parameters and subsets."""
+
+    def __init__(self, system: QuadraticSystem, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray):
+        self.system, self.p0, self.dp, self.taut = system, p0, p1 - p0, taut
+
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.system.evaluate(y, self.p0[idx] + s[:, None] * self.dp[idx], self.taut[idx])
+
+    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
+        return self.system.parameter_derivative(y, self.dp[idx], self.taut[idx])
 
 
 def track(
@@ -146,17 +163,20 @@ def track(
     library = load_tracker(system) if compiled else None
     if library is not None:
         return PathEnds(*library.track(starts, p0, p1, taut, settings, stop))
+    return track_homotopy(_ParameterHomotopy(system, p0, p1, taut), starts, settings, stop)
+
+
+def track_homotopy(hom: Homotopy, starts: np.ndarray, settings: TrackSettings = TrackSettings(),
+                   stop: Callable[[], bool] | None = None) -> PathEnds:
+    """The numpy tracker, for any :class:`Homotopy`: every path from s = 0 to 1, one step per
+    iteration for all paths at once (BLAS single-threaded); arguments and result as :func:`track`."""
     with threadpool_limits(limits=1, user_api="blas"):
-        return _track(system, starts, p0, p1, settings, taut, stop)
+        return _track(hom, starts, settings, stop)
 
 
-def _track(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-           settings: TrackSettings, taut: np.ndarray, stop: Callable[[], bool] | None) -> PathEnds:
-    """The numpy tracker: every path advances one step per iteration, batched; ``p0``, ``p1``
-    and ``taut`` per path (B, n)."""
+def _track(hom: Homotopy, starts: np.ndarray, settings: TrackSettings, stop: Callable[[], bool] | None) -> PathEnds:
     y = normalised(np.asarray(starts, complex))
     count = len(y)
-    hom = _Homotopy(system, p0, p1, taut)
     every = np.arange(count)
     s = np.zeros(count)
     with np.errstate(all="ignore"):

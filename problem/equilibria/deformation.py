@@ -1,0 +1,84 @@
+"""Start systems by deformation: a certified start system of one geometry carried to another.
+
+The forms of the quadratic system (:mod:`problem.equilibria.polynomial`) are polynomials of
+degree two in the geometry (anchors, attachments, centre of gravity). Along the straight path
+of geometries G(sigma) = (1 - sigma) G_source + sigma G_target they are therefore
+
+    Q(sigma) = Q0 + sigma Qa + sigma^2 Qb,
+
+found exactly from the systems of three real geometries (sigma = 0, 1/2, 1). With sigma on a
+random complex arc from 0 to 1 and the squared lengths held at the source's start parameters,
+the path from each root of the source ends at a root of the target. When the source is a
+generic member of the family of robots (its root count the largest known for its number of
+taut cables, e.g. the published 216 for four), the endpoints include every isolated root of
+the target (coefficient-parameter homotopy, Morgan & Sommese 1989); a target of special
+geometry has fewer roots, and the other paths go to infinity. Seconds, where monodromy can
+stall minutes a few roots short (roots of size 1e3 to 1e5, or a component its loops never
+reach). The result is certified like any start system: trace test and msolve's count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .monodromy import StartSystem, homogenise, merge_roots, nonsingular_roots
+from .polynomial import QuadraticSystem
+from .tracker import Homotopy, TrackSettings, track_homotopy
+
+#: degree in sigma of the forms along a path of geometries that is quadratic in sigma (the forms
+#: are quadratic in the geometry)
+PATH_DEGREE = 4
+
+#: tracker settings of a deformation: short steps, and a corrector tolerance that lets the paths
+#: of roots of size 1e4 (Jacobians of condition 1e10) converge; the endpoints are polished
+DEFORMATION_SETTINGS = TrackSettings(initial_step=0.01, max_step=0.1, predictor_tolerance=1e-4,
+                                     corrector_tolerance=1e-7, max_steps=20000, max_iterations=40000)
+
+
+class _FormsHomotopy(Homotopy):
+    """G(y, s) = F(y; p) with the forms Q(s) = sum_k s^k Q_k: ``first`` holds Q_0 with the length
+    and slack rows of F, ``plain`` the Q_k (k >= 1) as plain forms."""
+
+    def __init__(self, first: QuadraticSystem, plain: list[QuadraticSystem], p: np.ndarray):
+        self.first, self.plain, self.p = first, plain, p
+        self.every = np.ones(first.n_cables, dtype=bool)  # plain forms: no slack or length rows
+
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        values, jac = self.first.evaluate(y, np.broadcast_to(self.p, (len(y), self.p.size)))
+        zeros = np.zeros((len(y), self.p.size))
+        for k, system in enumerate(self.plain, start=1):
+            extra, extra_jac = system.evaluate(y, zeros, self.every)
+            values, jac = values + (s**k)[:, None] * extra, jac + (s**k)[:, None, None] * extra_jac
+        return values, jac
+
+    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
+        zeros = np.zeros((len(y), self.p.size))
+        out = np.zeros((len(y), self.first.n_unknowns), complex)
+        for k, system in enumerate(self.plain, start=1):
+            out += (k * s ** (k - 1))[:, None] * system.evaluate(y, zeros, self.every)[0]
+        return out
+
+
+def _plain_forms(forms: np.ndarray, system: QuadraticSystem) -> QuadraticSystem:
+    """``forms`` as a system whose rows are all plain forms: the rows of slack cables zero."""
+    forms = forms.copy()
+    forms[system.length_rows[~system.taut_mask]] = 0.0
+    return QuadraticSystem(forms, system.cables, system.n_cables, system.spatial)
+
+
+def deform(source: StartSystem, target: QuadraticSystem, system_at: Callable[[float], QuadraticSystem]) -> StartSystem:
+    """The roots of ``target`` at the source's parameters, from the roots of ``source`` along
+    the path of geometries ``system_at(sigma)`` from the source's (sigma = 0) to the target's
+    (sigma = 1), whose forms must be polynomials of degree at most PATH_DEGREE in sigma (they
+    are found by interpolation). Returns the target's start system, not yet certified."""
+    nodes = np.linspace(0.0, 1.0, PATH_DEGREE + 1)
+    values = np.array([system_at(float(sigma)).forms for sigma in nodes])
+    coefficients = np.linalg.solve(np.vander(nodes, increasing=True), values.reshape(len(nodes), -1))
+    coefficients = coefficients.reshape(values.shape)
+    first = QuadraticSystem(coefficients[0], target.cables, target.n_cables, target.spatial)
+    homotopy = _FormsHomotopy(first, [_plain_forms(q, target) for q in coefficients[1:]], source.parameters)
+    ends = track_homotopy(homotopy, homogenise(source.solutions), DEFORMATION_SETTINGS)
+    found = nonsingular_roots(target, ends.points, ends.success, source.parameters)
+    return StartSystem(target, source.parameters, merge_roots(np.zeros((0, target.n_unknowns), complex), found))
