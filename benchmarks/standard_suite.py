@@ -5,10 +5,15 @@ and every scenario, CASES_PER_CELL cases from STANDARD_SEED, exactly the rows th
 
     cdpr-bench poses --robot ROBOT --scenario SCENARIO --count CASES_PER_CELL --seed STANDARD_SEED --out FILE
 
-writes, in the order of :data:`CELLS`. Cells a robot cannot have are left out and named in
-:data:`SKIPPED` (3 cables cannot hold a pose with one slack cable). The ``ambiguous`` scenario
-has no cells: a seeded search found no ambiguous lengths for the bundled robots (see
-:mod:`problem.scenarios`). Both start policies of the local methods
+writes, in the order of :data:`CELLS` (an ambiguous cell without that command's ``ambiguous``
+column: its ``scenario`` column already tells the harness to accept any of the case's stable,
+feasible, in-bounds equilibria, and the column would have changed every earlier row). Cells a
+robot cannot have are left out and named in :data:`SKIPPED`: 3 cables cannot hold a pose with
+one slack cable; only pallet4, whose centre of gravity lies above its attachments, has ambiguous
+lengths (a seeded search found none for the others, see :mod:`problem.scenarios`); and
+pallet4's edge and slack cases often have a second stable equilibrium that the file could not
+flag. pallet4 comes last, so the rows of the five robots before it stay as they were. Both
+start policies of the local methods
 come from the budgets (``benchmarks/suites/budgets.toml``, table ``[standard]``), not from the
 cases. The first version (the paper case and 100 random poses of the paper robot) stays as
 ``standard-v1.csv``, since committed results refer to it. Rewrite the file with::
@@ -18,6 +23,7 @@ cases. The first version (the paper case and 100 random poses of the paper robot
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from problem.poses import Case, paper_case
@@ -28,15 +34,21 @@ from .casefile import write_cases
 from .suites import suites_folder
 
 #: the robots of the suite, in file order (every bundled robot)
-ROBOTS = ("paper", "gantry3", "hall6", "camera4", "lift5")
+ROBOTS = ("paper", "gantry3", "hall6", "camera4", "lift5", "pallet4")
 #: the scenarios of each robot, in file order
-SCENARIOS = ("random", "edge", "ill-conditioned", "slack", "noisy")
+SCENARIOS = ("random", "edge", "ill-conditioned", "ambiguous", "slack", "noisy")
 #: cases per (robot, scenario) cell
 CASES_PER_CELL = 5
 #: the seed of every cell (the seed of the first version's random poses)
 STANDARD_SEED = 2026
 #: cells left out, and why
-SKIPPED = {("gantry3", "slack"): "3 cables cannot hold a pose with one cable slack"}
+NO_AMBIGUITY = "no lengths with two stable, feasible, in-bounds equilibria were found (problem/scenarios.py)"
+SKIPPED = {
+    ("gantry3", "slack"): "3 cables cannot hold a pose with one cable slack",
+    **{(robot, "ambiguous"): NO_AMBIGUITY for robot in ("paper", "gantry3", "hall6", "camera4", "lift5")},
+    ("pallet4", "edge"): "2 of its 5 cases have a second stable equilibrium, which the file cannot flag",
+    ("pallet4", "slack"): "2 of its 5 cases have a second stable equilibrium, which the file cannot flag",
+}
 #: the (robot, scenario) cells, in file order
 CELLS = tuple((robot, scenario) for robot in ROBOTS for scenario in SCENARIOS if (robot, scenario) not in SKIPPED)
 
@@ -53,7 +65,8 @@ def standard_cases() -> tuple[list[Case], list[Robot], list[str], list[str]]:
     robots = {name: load_robot(name) for name in ROBOTS}
     cases, owners, sources, scenarios = [paper_case(robots["paper"])], [robots["paper"]], ["paper"], ["paper"]
     for name, scenario in CELLS:
-        cell = generate_scenario(robots[name], scenario, CASES_PER_CELL, STANDARD_SEED)
+        cell = [dataclasses.replace(case, ambiguous=None) if scenario == "ambiguous" else case
+                for case in generate_scenario(robots[name], scenario, CASES_PER_CELL, STANDARD_SEED)]
         cases += cell
         owners += [robots[name]] * len(cell)
         sources += [name] * len(cell)

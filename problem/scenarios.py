@@ -19,10 +19,19 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
   cables, if any, with tension 0). Robots the oracle does not cover, or without stored start
   roots (computing them takes minutes), are refused at once.
 
-  No bundled robot had such lengths in a seeded search, so the scenario refuses them at once
-  (:data:`NO_AMBIGUOUS_CASES`) and searches only other robots. The search (15 Dec 2026, about
-  half an hour of CPU; camera4 and lift5 with the start roots computed that day) asked the
-  oracle about 3,900 candidate lengths: lengths of random equilibria of the whole box scaled by
+  Of the bundled robots only pallet4 has such lengths: about one candidate in eight (35 of 299
+  candidates from seed 11, 9 of 60 from seed 5, about 0.15 s of the oracle each; five cases take
+  about 3 s). Its pallet is hung by the corners of its deck and its centre of gravity is 0.2 m
+  above them, so the platform can lean to one side or to another under the same lengths; a
+  multi-start minimisation of the potential energy under the cable constraints (20 starts each)
+  agrees: 22 of 148 candidates with two or more isolated, loaded minima in the bounds, and none
+  of the same 148 once the centre of gravity is moved down into the deck plane. Its other
+  scenarios still mostly have one equilibrium (the oracle flags 3 of 100 random poses of seed 7),
+  but its edge and slack cases, near the edges of its workspace, more often have two.
+
+  The other bundled robots (:data:`NO_AMBIGUOUS_CASES`) are refused at once: a seeded search
+  (15 Dec 2026, about half an hour of CPU) asked the oracle about 3,900 candidate lengths:
+  lengths of random equilibria of the whole box scaled by
   [0.8, 1.2] (paper 300, gantry3 150, camera4 120, hall6 50, lift5 260) or lengthened at random
   (gantry3 150); lengths drawn between the reach limits, with long (slack) cables (gantry3 150,
   camera4 120, lift5 60) or with two cables at the distances
@@ -37,12 +46,10 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
   (paper 140, gantry3 100), where a fold between two stable branches would show as hysteresis.
   Every candidate with two physical equilibria was of one kind: the platform hanging from one
   cable (or the paper lamina from one diagonal, its centre of gravity on it), a continuum of
-  rotations about it listed twice, which :func:`clearly_ambiguous` rejects. The physics agrees:
-  the platforms are small against the anchor spread (0.3-0.65 m against 3-8 m), so their
-  reachable poses are nearly those of a point mass, whose reachable set (an intersection of
-  balls) is convex with one lowest point; a second stable pose needs the orientation to matter
-  (cables about as short as the platform, or crossed), and none such was stable, feasible and
-  in the bounds.
+  rotations about it listed twice, which :func:`clearly_ambiguous` rejects. Their platforms are
+  small against the anchor spread (0.3-0.65 m against 3-8 m) and their centres of gravity lie
+  in or below the attachments' plane, so their reachable poses behave nearly as a point mass
+  does, whose reachable set (an intersection of balls) is convex with one lowest point.
 * ``slack``: :func:`problem.slack.generate_slack_cases` (one slack cable per case).
 * ``noisy``: a random case whose lengths get encoder noise, normal with sigma 0.1 mm or 1 mm
   (alternating); the truth is the equilibrium of the noisy lengths reached from the noise-free pose
