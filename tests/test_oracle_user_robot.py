@@ -11,7 +11,8 @@ import pytest
 
 from benchmarks.cli import main
 from problem.equilibria import all_equilibria, startdata
-from problem.equilibria.monodromy import dehomogenise, homogenise
+from problem.equilibria.monodromy import dehomogenise, homogenise, merge_roots, nonsingular_roots
+from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import quadratic_system
 from problem.equilibria.tracker import track
 from problem.robot import load_robot
@@ -107,4 +108,26 @@ def test_a_real_monodromy_run_is_cached_and_reused(tmp_path, monkeypatch):
     truth[:, :3] += SHIFT
     assert ends.success.all() and len(truth) == len(computed.solutions) == 40
     assert np.max(np.min(np.linalg.norm(truth[:, None] - computed.solutions[None], axis=2), axis=1)) < 1e-8
+    startdata.start_system.cache_clear()
+
+
+@pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
+def test_a_four_cable_spatial_robot_is_computed_by_deformation_and_certified(tmp_path, monkeypatch):
+    """No stand-in, the case of a user's 4-cable robot with attachments off one plane: camera4
+    moved by SHIFT, its all-taut start system carried from another robot's (seconds, where
+    monodromy stalled minutes short) and certified complete; moved back by -SHIFT its 216 roots
+    are distinct nonsingular roots of camera4's own equations, as many as msolve counts there."""
+    monkeypatch.setenv("CDPR_BENCH_MSOLVE", str(msolve_binary()))  # found before its cache folder moves
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
+    camera = load_robot("camera4")
+    robot = dataclasses.replace(camera, name="moved-camera4", anchors=camera.anchors + SHIFT)
+    startdata.start_system.cache_clear()
+    computed = startdata.start_system(robot, (0, 1, 2, 3))
+    assert computed.trace_passed and computed.verified_count == len(computed.solutions) == 216
+    back = computed.solutions.copy()
+    back[:, :3] -= SHIFT
+    own = quadratic_system(camera, (0, 1, 2, 3))
+    assert len(nonsingular_roots(own, homogenise(back), np.ones(len(back), bool), computed.parameters)) == 216
+    assert len(merge_roots(np.zeros((0, own.n_unknowns), complex), back)) == 216
+    assert startdata.start_system(camera, (0, 1, 2, 3)).verified_count == 216
     startdata.start_system.cache_clear()

@@ -72,7 +72,7 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                                                          if k.startswith(f"{fp}/")})
             if continue_incomplete and not (stored.degenerate or stored.trace_passed):
                 rng = np.random.default_rng(MONODROMY_SEED + 1 + len(stored.solutions))  # each rerun tries anew
-                start = deformed_start_system(robot, cables, rng, known=stored) or stored
+                start = deformed_start_system(robot, cables, rng, known=stored, expected=expected) or stored
                 if use_msolve:
                     start = fill_from_msolve(robot, start, rng)
                 if not start.trace_passed:

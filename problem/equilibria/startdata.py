@@ -161,12 +161,13 @@ def deformation_source(robot: Robot, cables: tuple[int, ...]) -> tuple[Robot, St
 
 
 def deformed_start_system(robot: Robot, cables: tuple[int, ...], rng: np.random.Generator,
-                          known: StartSystem | None = None) -> StartSystem | None:
+                          known: StartSystem | None = None, expected: int | None = None) -> StartSystem | None:
     """The start system of ``cables`` carried from :func:`deformation_source` (see
-    :mod:`problem.equilibria.deformation`) along up to DEFORMATION_ARCS random paths of
-    geometry, their roots merged (a path that fails on one ends well on another), certified;
-    with ``known``, the source's roots are first moved to the known parameters and the result
-    merged with the known roots. None when no source exists."""
+    :mod:`problem.equilibria.deformation`) along random paths of geometry, their roots merged
+    (a path that fails on one ends well on another) until there are ``expected`` of them
+    (default: the source's number) or DEFORMATION_ARCS paths were tried, certified; with
+    ``known``, the source's roots are first moved to the known parameters and the result merged
+    with the known roots. None when no source exists."""
     found = deformation_source(robot, cables)
     if found is None:
         return None
@@ -194,7 +195,7 @@ def deformed_start_system(robot: Robot, cables: tuple[int, ...], rng: np.random.
             return quadratic_system(_with_geometry(robot, cables, anchors, attachments, cog), cables)
 
         roots = merge_roots(roots, deform(source, system, system_at).solutions)
-        if len(roots) >= len(source.solutions):
+        if len(roots) >= (len(source.solutions) if expected is None else expected):
             break
     start = StartSystem(system, source.parameters, roots)
     if known is not None:
@@ -221,12 +222,13 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool
     rng = np.random.default_rng(MONODROMY_SEED)
     expected = expected_root_count(robot, cables, rng) if use_msolve else None
     count = -1 if expected is None else expected
-    start = deformed_start_system(robot, cables, rng)
-    if start is not None:
+    start = deformed_start_system(robot, cables, rng, expected=expected)
+    if start is not None and len(start.solutions):
         start = replace(start, verified_count=count)
+    else:
+        start = None  # no source, or no isolated root reached (a degenerate subset: monodromy says so)
     if start is None or not start.trace_passed:
-        known = start if start is not None and len(start.solutions) else None
-        start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected, known=known)
+        start = solve_by_monodromy(quadratic_system(robot, cables), rng, expected=expected, known=start)
     if use_msolve and not (start.degenerate or start.trace_passed):
         start = fill_from_msolve(robot, start, rng, timeout=fill_timeout)
     return start, expected
