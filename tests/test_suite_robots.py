@@ -150,7 +150,9 @@ def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a
         assert robot.bounds.contains(case.truth) and scoring.stability(robot, case.truth).stable, case.case_id
 
 
-@pytest.mark.parametrize("robot, scenario", [("gantry3", "random"), ("hall6", "noisy"), ("camera4", "slack")])
+@pytest.mark.parametrize(
+    "robot, scenario", [("gantry3", "random"), ("hall6", "noisy"), ("camera4", "slack"), ("pallet4", "ambiguous")]
+)
 def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario):
     from benchmarks.standard_suite import CASES_PER_CELL, STANDARD_SEED
     from benchmarks.suites import suites_folder
@@ -162,8 +164,9 @@ def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tm
     written = {row["case_id"]: row for row in csv.DictReader(out.open())}
     shipped = [row for row in csv.DictReader((suites_folder() / "standard.csv").open()) if row["case_id"] in written]
     assert len(shipped) == CASES_PER_CELL
-    for row in shipped:
-        assert {key: row[key] for key in written[row["case_id"]]} == written[row["case_id"]]
+    for row in shipped:  # the suite leaves out the ambiguous column: its scenario column says as much
+        mine = {key: value for key, value in written[row["case_id"]].items() if key != "ambiguous"}
+        assert {key: row[key] for key in mine} == mine and written[row["case_id"]].get("ambiguous", "true") == "true"
 
 
 def test_the_standard_suite_runs_every_local_method_from_both_start_policies():

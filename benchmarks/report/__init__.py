@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..storage import load_runs, read_meta
 from . import (
+    ambiguous,
     boxplots,
     by_robot,
     by_scenario,
@@ -54,6 +55,7 @@ SECTIONS = (
     sensitivity,
     tracking,
     equilibria,
+    ambiguous,
     profile,
     ecdf,
     targets,
