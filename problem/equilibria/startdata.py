@@ -4,12 +4,13 @@ A start system depends only on the geometry of its taut cables (anchors, attachm
 centre of gravity (the weight scales out of the equations), so it is filed under a fingerprint
 of those numbers. Lookup order: ``problem/equilibria/data/*.npz`` (shipped), then the cache
 directory (``$CDPR_BENCH_CACHE`` or ``~/.cache/cdpr-bench``, sub-folder ``equilibria``; each
-file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.cache`), and
-failing both a fresh monodromy run (seeded, so reproducible) whose result is cached. The
-linear trace test (:func:`problem.equilibria.monodromy.trace_test`) decides when a start
-system is complete; msolve, when available, completes one that monodromy left short, and for
-the bundled robots its exact root count at a random generic instance is stored too
-(``verified_count``), for the record.
+file with its SHA-256 beside it, folder mode 0700, see :mod:`problem.cache`), and failing both
+a fresh computation (seeded, so reproducible) whose result is cached: a deformation from the
+shipped start system that suits it best (:func:`deformed_start_system`), then monodromy from
+what that found, then msolve's parametrisation for what is still missing. The linear trace
+test (:func:`problem.equilibria.monodromy.trace_test`) decides when a start system is
+complete, backed by msolve's root count (:func:`expected_root_count`, seconds) where it has to
+leave escaping coordinates out.
 
 Regenerate the shipped data with ``python3 -m problem.equilibria.regenerate paper gantry3``.
 """
