@@ -527,7 +527,6 @@ def run_benchmark(
     if resume and not pending:
         print(f"nothing left to do: all {len(plan)} planned runs are already recorded in {folder}", file=sys.stderr)
     cases = {case.case_id: case for case in suite.cases}
-    stored = len(plan) - len(pending)
     rows = executor.run(pending)
     try:
         if label_equilibria and pending:  # every case's equilibria, in parallel helper processes (cached per suite)
@@ -547,11 +546,12 @@ def run_benchmark(
                     store.append(row)
                 else:
                     store.append(row | {"equilibrium": NOT_AVAILABLE})
-                stored += 1
                 bar.set_postfix_str(f"{row['method']} {row['status']}", refresh=False)
                 bar.update()
     except KeyboardInterrupt:
         rows.close()
+        # counted from the file: Ctrl-C may land between a row's append and any counter's update
+        stored = len(store.completed_keys() & {spec.key for spec in plan})
         raise BenchmarkInterrupted(folder, stored, len(plan)) from None
     store.write_parquet()
     meta["finished"] = _now()
