@@ -253,11 +253,11 @@ def _verified_bytes(target: Path, key: bytes) -> bytes | None:
         return None
     try:
         data = _read_private(target, MAX_LIBRARY_BYTES)
-        recorded = _read_private(target.with_name(target.name + ".sig"), 64).decode("ascii", "replace")
+        recorded = _read_private(target.with_name(target.name + ".sig"), 64)
     except OSError as exc:
         problem = str(exc)
-    else:
-        if hmac.compare_digest(recorded, signature(target.name, data, key)):
+    else:  # compared as bytes: a damaged signature file (any byte at all) is merely not a match
+        if hmac.compare_digest(recorded, signature(target.name, data, key).encode()):
             return data
         problem = "does not match its signature"
     message = f"cached kernel {target.name} is not trusted ({problem}): compiling it again"

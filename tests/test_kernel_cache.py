@@ -166,3 +166,18 @@ def test_a_build_against_python_h_is_cached_apart_signed_and_reproducible(privat
     compiled.compile_program("cache_test_python", PYTHON_PROGRAM, "no test")
     # compiled again in other temporary folders, byte for byte the same: no path inside
     assert [library.read_bytes() for library in libraries] == built
+
+
+def test_a_signature_file_with_a_non_ascii_byte_is_not_trusted_and_the_library_rebuilt(private_cache):
+    Kernel(_doubler())
+    (library,) = compiled.cache_dir().glob("cache_test_double-*.so")
+    sig = library.with_name(library.name + ".sig")
+    genuine = sig.read_bytes()
+    sig.write_bytes(b"\xe9" + genuine[1:])  # a damaged signature, not even ASCII
+    compiled._per_thread.__dict__.clear()
+    with pytest.warns(CacheWarning, match="does not match its signature"):
+        kernel = Kernel(_doubler())
+    assert kernel.compiled and sig.read_bytes() == genuine
+    kernel.inputs[0][:] = [0.5, 3.0]
+    kernel.call()
+    np.testing.assert_array_equal(kernel.outputs[0], [1.0, 6.0])
