@@ -277,6 +277,9 @@ def _compile(source: str, compiler: str, target: Path, key: bytes, flags: tuple[
         subprocess.run(command, check=True, capture_output=True, text=True, cwd=tmp)
         data = lib.read_bytes()
         sig.write_text(signature(target.name, data, key))
+        # private modes whatever the umask: the reader (_read_private) refuses group/other write
+        os.chmod(lib, 0o700)
+        os.chmod(sig, 0o600)
         os.replace(sig, target.with_name(target.name + ".sig"))
         os.replace(lib, target)
     return data

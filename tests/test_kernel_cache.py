@@ -181,3 +181,19 @@ def test_a_signature_file_with_a_non_ascii_byte_is_not_trusted_and_the_library_r
     kernel.inputs[0][:] = [0.5, 3.0]
     kernel.call()
     np.testing.assert_array_equal(kernel.outputs[0], [1.0, 6.0])
+
+
+def test_under_a_group_writable_umask_the_cached_library_is_private_and_trusted_again(private_cache, recwarn):
+    old = os.umask(0o002)
+    try:
+        Kernel(_doubler())
+        (library,) = compiled.cache_dir().glob("cache_test_double-*.so")
+        stamp = library.stat().st_mtime_ns
+        compiled._per_thread.__dict__.clear()  # as a new process would: from the disk cache
+        assert Kernel(_doubler()).compiled
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(library.stat().st_mode) == 0o700
+    assert stat.S_IMODE(library.with_name(library.name + ".sig").stat().st_mode) == 0o600
+    assert library.stat().st_mtime_ns == stamp  # loaded, not compiled again
+    assert not [w for w in recwarn if issubclass(w.category, CacheWarning)]
