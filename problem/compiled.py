@@ -36,12 +36,14 @@ one kernel per thread (threaded Dask workers must not share buffers).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import ctypes
 import hashlib
 import hmac
 import os
 import re
 import shutil
+import signal
 import stat
 import subprocess
 import sysconfig
@@ -67,6 +69,9 @@ COMPILER_ENV = "CC"
 #: nothing measurable to this scalar code, a shared cache may serve other CPUs, and it would let
 #: the compiler fuse multiply-adds, which rounds differently from the answers the tests pin.
 COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition")
+#: seconds a compiler may run before it counts as hung (a kernel takes a few seconds; a build
+#: that fails this way falls back like a failed build, see :func:`compile_program`)
+COMPILE_TIMEOUT = 300.0
 #: defined when a program is compiled against this Python's C API (:func:`python_flags`)
 PYTHON_MACRO = "CDPR_PYTHON"
 
@@ -265,6 +270,26 @@ def _verified_bytes(target: Path, key: bytes) -> bytes | None:
     return None
 
 
+def _run_compiler(command: list[str], folder: str) -> None:
+    """Run ``command`` in ``folder``: CalledProcessError (with its stderr) if it fails,
+    TimeoutExpired if it runs longer than :data:`COMPILE_TIMEOUT`. The compiler runs in a
+    session of its own, killed as a whole on timeout (or interrupt), so that none of its children
+    (cc1, as) is left running."""
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          cwd=folder, start_new_session=True) as process:
+        try:
+            output, errors = process.communicate(timeout=COMPILE_TIMEOUT)
+        except BaseException as exc:
+            with contextlib.suppress(ProcessLookupError):  # the whole group ended meanwhile
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+            if isinstance(exc, subprocess.TimeoutExpired):
+                raise subprocess.TimeoutExpired(command, COMPILE_TIMEOUT) from None
+            raise
+    if process.returncode:
+        raise subprocess.CalledProcessError(process.returncode, command, output, errors)
+
+
 def _compile(source: str, compiler: str, target: Path, key: bytes, flags: tuple[str, ...]) -> bytes:
     """Compile ``source`` with ``flags`` in a private temporary folder beside ``target``, sign it
     and rename library and signature into place (atomic: concurrent builders each leave a
@@ -273,8 +298,7 @@ def _compile(source: str, compiler: str, target: Path, key: bytes, flags: tuple[
         src, lib, sig = Path(tmp) / "kernel.c", Path(tmp) / "kernel.so", Path(tmp) / "kernel.sig"
         src.write_text(source)
         # relative names, so that no temporary path ends up in the library (__FILE__ in assertions)
-        command = [compiler, *flags, src.name, "-o", lib.name, "-lm"]
-        subprocess.run(command, check=True, capture_output=True, text=True, cwd=tmp)
+        _run_compiler([compiler, *flags, src.name, "-o", lib.name, "-lm"], tmp)
         data = lib.read_bytes()
         sig.write_text(signature(target.name, data, key))
         # private modes whatever the umask: the reader (_read_private) refuses group/other write
@@ -321,7 +345,7 @@ def load_library(source: str, name: str, compiler: str, flags: tuple[str, ...] =
 def compile_program(name: str, source: str, purpose: str, python: bool = False) -> ctypes.CDLL | None:
     """The verified library of the C ``source`` (cached under ``name``), or None with a
     :class:`CompilerWarning` naming ``purpose``'s fallback when there is no C compiler or the
-    build fails.
+    build fails (an error, or no result within :data:`COMPILE_TIMEOUT`).
 
     ``python=True`` compiles the source against this interpreter's C API as well (with
     :func:`python_flags`; the source's ``#ifdef CDPR_PYTHON`` parts may then create Python
@@ -336,7 +360,7 @@ def compile_program(name: str, source: str, purpose: str, python: bool = False) 
     for flags in builds:
         try:
             return load_library(source, name, compiler, flags)
-        except (OSError, subprocess.CalledProcessError) as exc:
+        except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
             detail = (getattr(exc, "stderr", "") or str(exc)).strip()[:200]
             failure = f"compiling '{name}' failed ({detail})"
     warnings.warn(f"{failure}: {purpose}", CompilerWarning, stacklevel=3)

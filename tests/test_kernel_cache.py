@@ -197,3 +197,17 @@ def test_under_a_group_writable_umask_the_cached_library_is_private_and_trusted_
     assert stat.S_IMODE(library.with_name(library.name + ".sig").stat().st_mode) == 0o600
     assert library.stat().st_mtime_ns == stamp  # loaded, not compiled again
     assert not [w for w in recwarn if issubclass(w.category, CacheWarning)]
+
+
+def test_a_hung_compiler_is_stopped_and_the_kernel_falls_back_to_the_virtual_machine(private_cache, monkeypatch):
+    hung = private_cache / "hung-cc"
+    hung.write_text("#!/bin/sh\nsleep 600\n")  # sleep is a child: the whole process group must go
+    hung.chmod(0o700)
+    monkeypatch.setenv(compiled.COMPILER_ENV, str(hung))
+    monkeypatch.setattr(compiled, "COMPILE_TIMEOUT", 0.5)
+    with pytest.warns(compiled.CompilerWarning, match="timed out"):
+        kernel = Kernel(_doubler())
+    assert not kernel.compiled and not list(compiled.cache_dir().glob("cache_test_double-*"))
+    kernel.inputs[0][:] = [4.0, -1.0]
+    kernel.call()
+    np.testing.assert_array_equal(kernel.outputs[0], [8.0, -2.0])
