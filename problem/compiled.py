@@ -225,8 +225,11 @@ def find_compiler() -> str | None:
 
 
 def c_name(*parts: str) -> str:
-    """A C identifier made of ``parts`` (robot names may hold characters C forbids)."""
-    return re.sub(r"\W", "_", "_".join(parts))
+    """A C identifier made of ``parts`` (robot names may hold characters C forbids): every
+    character but an ASCII letter, digit or underscore becomes an underscore (``\\W`` would keep
+    non-ASCII letters), and runs of underscores become one, as CasADi's Function names require.
+    The first part is one of our fixed prefixes, so the name never starts with a digit."""
+    return re.sub(r"_+", "_", re.sub(r"[^0-9A-Za-z_]", "_", "_".join(parts)))
 
 
 def generate_source(*functions: ca.Function) -> str:

@@ -1,6 +1,7 @@
 """The compiled Newton method against independent truth: the paper's exact equilibrium and the
 generated equilibria of every bundled robot (problem.poses), bounds kept, bad input refused."""
 
+import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -360,3 +361,13 @@ def test_without_python_h_the_ctypes_call_serves(paper, monkeypatch):
     solver = NewtonSolver(paper)
     assert solver.loop is not None and solver._door is None
     _same_descent(solver.solve(PAPER_LENGTHS, start), expected)
+
+
+def test_a_robot_named_with_non_ascii_letters_and_spaces_solves(paper):
+    # C identifiers are ASCII and CasADi refuses consecutive underscores in a Function name
+    robot = dataclasses.replace(paper, name="café  2")
+    solution = make_method("newton").solve(DKProblem(robot, PAPER_LENGTHS), seed=0)
+    assert solution.converged and solution.in_bounds
+    np.testing.assert_allclose(solution.z, EXACT_EQUILIBRIUM, atol=5e-8)
+    assert NewtonSolver(robot).loop is not None  # the compiled one-call loop, under that name
+    assert compiled.c_name("newton_step", robot.name) == "newton_step_caf_2"
