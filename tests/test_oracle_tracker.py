@@ -132,3 +132,26 @@ def test_without_a_compiler_it_warns_and_tracks_in_numpy(paper, monkeypatch):
         warnings.simplefilter("error")
         reference = tracker.track(*args, compiled=False)
     assert np.array_equal(ends.points, reference.points)
+
+
+def test_arrays_of_the_wrong_shape_are_refused_before_the_c_call(paper):
+    start = start_system(paper, (0, 1, 2, 3))
+    library = compiled_tracker.load_tracker(start.system)
+    starts = homogenise(start.solutions[:3])
+    count, width = starts.shape
+    p, taut = np.broadcast_to(start.parameters, (count, 4)), np.ones((count, 4))
+    x = starts[:, :-1]
+    wider, more_cables = np.ones((count, width + 1), complex), np.ones((count, 5))
+    calls = [
+        lambda: library.track(wider, p, p, taut, tracker.TrackSettings(), None),
+        lambda: library.track(starts, more_cables, p, taut, tracker.TrackSettings(), None),
+        lambda: library.track(starts, p, p, taut[:-1], tracker.TrackSettings(), None),
+        lambda: library.polish(wider[:, :-1], p, taut, 3),
+        lambda: library.polish(x, p, more_cables, 3),
+        lambda: library.evaluate(x, more_cables, taut),
+        lambda: library.evaluate(x[:, :-1], p, taut),
+        lambda: library.evaluate(x, p[:-1], taut),
+    ]
+    for call in calls:
+        with pytest.raises(ValueError, match="compiled tracker"):
+            call()

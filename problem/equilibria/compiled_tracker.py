@@ -499,12 +499,22 @@ def _settings_array(settings: TrackSettings) -> np.ndarray:
                      settings.max_iterations, settings.max_steps], dtype=float)
 
 
+def _check_shapes(*arrays: tuple[str, np.ndarray, tuple[int, int]]) -> None:
+    """ValueError unless each (name, array, shape) has exactly that shape: the C code reads and
+    writes count x columns entries of each, whatever numpy holds."""
+    for name, array, shape in arrays:
+        if array.shape != shape:
+            raise ValueError(f"compiled tracker: {name} has shape {array.shape}, expected {shape}")
+
+
 @dataclass(frozen=True)
 class TrackerLibrary:
-    """The loaded tracker of one robot geometry, its entry points typed for ctypes."""
+    """The loaded tracker of one robot geometry, its entry points typed for ctypes: ``width``
+    complex entries per homogeneous point (the unknowns and h), ``n_cables`` per length vector."""
 
     library: ctypes.CDLL
     width: int
+    n_cables: int
 
     def __post_init__(self) -> None:
         pointer, count = ctypes.c_void_p, ctypes.c_longlong
@@ -524,6 +534,8 @@ class TrackerLibrary:
         p1 = np.ascontiguousarray(p1, dtype=complex)
         taut = np.ascontiguousarray(taut, dtype=float)
         count = len(y)
+        rows = (count, self.n_cables)
+        _check_shapes(("starts", y, (count, self.width)), ("p0", p0, rows), ("p1", p1, rows), ("taut", taut, rows))
         reached, steps, success = np.zeros(count), np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.uint8)
         arrays = (y, p0, p1, taut, reached, steps, success)
         addresses = [array.ctypes.data for array in arrays]
@@ -543,6 +555,8 @@ class TrackerLibrary:
         out = np.array(x, dtype=complex, order="C")
         p = np.ascontiguousarray(p, dtype=complex)
         taut = np.ascontiguousarray(taut, dtype=float)
+        rows = (len(out), self.n_cables)
+        _check_shapes(("x", out, (len(out), self.width - 1)), ("p", p, rows), ("taut", taut, rows))
         self.library.equilibria_polish(len(out), out.ctypes.data, p.ctypes.data, taut.ctypes.data, iterations)
         return out
 
@@ -552,6 +566,8 @@ class TrackerLibrary:
         p = np.ascontiguousarray(p, dtype=complex)
         taut = np.ascontiguousarray(taut, dtype=float)
         m = self.width - 1
+        rows = (len(x), self.n_cables)
+        _check_shapes(("x", x, (len(x), m)), ("p", p, rows), ("taut", taut, rows))
         values, jacobians = np.empty((len(x), m), dtype=complex), np.empty((len(x), m, m), dtype=complex)
         self.library.equilibria_evaluate(len(x), x.ctypes.data, p.ctypes.data, taut.ctypes.data, values.ctypes.data,
                                          jacobians.ctypes.data)
@@ -570,5 +586,5 @@ def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
         name = c_name("equilibria_homotopy", key)
         purpose = "the all-equilibria oracle tracks its paths in numpy (several times slower)"
         library = compile_program(name, program_source(system, name), purpose)
-        _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1)
+        _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1, system.n_cables)
     return _libraries[key]
