@@ -355,8 +355,8 @@ class NewtonSolver:
         ----------
         lengths_sequence : ndarray, shape (T, n)
             The lengths of each step.
-        start : ndarray
-            The pose (its first 6 entries) the first step starts from.
+        start : ndarray, shape (>= 6,)
+            The pose (its first 6 entries) the first step starts from; ValueError otherwise.
 
         Returns
         -------
@@ -375,6 +375,8 @@ class NewtonSolver:
         fold where J is singular, misses it by more. The first step is flagged only without a root."""
         sequence = self._rows(lengths_sequence, "T")
         pose = np.ascontiguousarray(np.asarray(start, dtype=float)[:6])
+        if pose.shape != (6,):  # the C loop reads 6 doubles from it
+            raise ValueError(f"start must be a pose of at least 6 entries, got shape {np.shape(start)}")
         if self.loop is None:
             return self._track_reference(sequence, pose)
         results = np.empty((len(sequence), result_width(self.robot)))

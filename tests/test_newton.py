@@ -294,6 +294,8 @@ def test_bad_batches_are_refused(paper):
         solver.solve_many(PAPER_LENGTHS, np.zeros(6))
     with pytest.raises(LengthsError, match=r"\(T, 4\)"):
         solver.track(np.ones((3, 3)), np.zeros(6))
+    with pytest.raises(ValueError, match="start must be a pose"):  # the C loop reads 6 entries
+        solver.track(np.ones((3, 4)), np.zeros(5))
     with pytest.raises(ValueError, match="starts"):
         solver.solve_many(np.ones((3, 4)), np.zeros((2, 1, 6)))
     with pytest.raises(ValueError, match="no start"):
