@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import casadi as ca
-import numpy as np
 
 from problem.compiled import PYTHON_MACRO, c_name, compile_program, generate_source
 from problem.robot import Robot
@@ -478,8 +477,3 @@ def load_loop(robot: Robot, build: Callable[[], Functions], min_step: float) -> 
 def result_width(robot: Robot) -> int:
     """Doubles per solve in an output block: z (6 + n) and the RESULT_FIELDS after it."""
     return robot.n_unknowns + RESULT_FIELDS
-
-
-def empty_results(robot: Robot, count: int) -> np.ndarray:
-    """An output block for ``count`` solves."""
-    return np.zeros((count, result_width(robot)))

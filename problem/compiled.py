@@ -58,7 +58,6 @@ import numpy as np
 
 from .cache import cache_root
 
-#: environment variable naming the cache directory of compiled kernels
 #: environment variable naming the file of the per-user key that signs compiled kernels
 KEY_ENV = "CDPR_BENCH_KEY"
 KEY_BYTES = 32
