@@ -391,7 +391,7 @@ int equilibria_evaluate(long long count, const double *x, const double *p, const
 
 /* Newton on the affine system (h = 1) of count points x (count x M complex, in place) at the
    squared lengths p (count x NC complex) with their taut cables (count x NC): iterations steps,
-   or fewer once a correction is below CONVERGED relative to max(1, |x|) */
+   or fewer once a correction is below CONVERGED relative to sqrt(1 + |x|^2) */
 int equilibria_polish(long long count, double *x, const double *p, const double *taut, long long iterations) {{
     FLUSH_SUBNORMALS
     for (long long b = 0; b < count; ++b) {{
@@ -551,7 +551,7 @@ class TrackerLibrary:
 
     def polish(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray, iterations: int) -> np.ndarray:
         """Up to ``iterations`` complex Newton steps on the affine system of each point x (B, m),
-        fewer once a correction is below CONVERGED."""
+        fewer once a correction is below CONVERGED times sqrt(1 + |x|^2)."""
         out = np.array(x, dtype=complex, order="C")
         p = np.ascontiguousarray(p, dtype=complex)
         taut = np.ascontiguousarray(taut, dtype=float)

@@ -21,9 +21,11 @@ A step is accepted only when the first Newton correction is below ``predictor_to
 the step size follows the first correction.
 
 :func:`track` runs these steps in one compiled C call for the whole batch
-(:mod:`problem.equilibria.compiled_tracker`, path after path, the same rules); the numpy code
-here is the fallback without a C compiler and the reference the compiled tracker is tested
-against.
+(:mod:`problem.equilibria.compiled_tracker`, path after path, the same rules, except that its
+final Newton iterations at s = 1 stop early once a correction is below
+``compiled_tracker.CONVERGED`` (1e-14) times |y|, where the numpy code always runs all
+``final_iterations``); the numpy code here is the fallback without a C compiler and the reference
+the compiled tracker is tested against.
 """
 
 from __future__ import annotations
@@ -53,7 +55,9 @@ class TrackSettings:
     contraction: float = 0.05
     final_iterations: int = 3
     max_iterations: int = 5000
-    #: accepted steps after which a path counts as failed (it is crawling near a singularity)
+    #: a path that has taken this many accepted steps fails at its next rejected step (it is
+    #: crawling near a singularity); the count is checked only when a step is rejected, so a path
+    #: whose steps keep being accepted goes on (within ``max_iterations``)
     max_steps: int = 2000
 
 
