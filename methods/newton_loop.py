@@ -109,8 +109,9 @@ static void evaluate(point *p, const double *q, const double *d, double t, const
    tensions first: the length rows have zeros there, so the tension columns are eliminated
    within the 6 balance rows, and only the last 6 unknowns (the step in q) are substituted back.
    The loops have compile-time bounds and are unrolled; rows are swapped by pointer; the largest
-   entry is found by one running maximum per row (a single chain of 100 maxima was a third of the
-   solve); -r rides along as column NZ. Every row sees the same operations as in textbook order,
+   entry is found by one running maximum per row, independent of each other so that the unrolled
+   loop updates them in parallel (a single running maximum would make all NZ * NZ comparisons
+   wait on one another); -r rides along as column NZ. Every row sees the same operations as in textbook order,
    so the step has the same bits. */
 #define UNROLL _Pragma("GCC unroll 16")
 static int lu_step(double *step, const double *jacobian, const double *r) {{

@@ -64,9 +64,11 @@ KEY_BYTES = 32
 #: environment variable naming the C compiler (default: ``cc``, then ``gcc``)
 COMPILER_ENV = "CC"
 #: -fno-semantic-interposition lets a library's own calls into its generated functions be inlined
-#: (-fPIC alone sends them through the symbol table: 10 % of a solve). No -march=native: it brings
-#: nothing measurable to this scalar code, a shared cache may serve other CPUs, and it would let
-#: the compiler fuse multiply-adds, which rounds differently from the answers the tests pin.
+#: (with -fPIC alone another library could interpose them, so each call goes through the symbol
+#: table and none is inlined, a large overhead for functions this small). No -march=native: this
+#: scalar code has little to gain from wider instructions, a shared cache may serve other CPUs,
+#: and it would let the compiler fuse multiply-adds, which rounds differently from the answers
+#: the tests pin.
 COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition")
 #: seconds a compiler may run before it counts as hung (a kernel takes a few seconds; a build
 #: that fails this way falls back like a failed build, see :func:`compile_program`)
