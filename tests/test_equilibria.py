@@ -173,16 +173,19 @@ def test_msolve_flags_symmetric_lengths_positive_dimensional(paper):
     assert solve_with_msolve(quadratic_system(paper), lengths).positive_dimensional
 
 
-#: msolve takes ~10 s a paper case on a loaded 2-core machine, ~20 s a gantry3 one and minutes
-#: for the larger robots: those only on request
+#: msolve's real roots of 5 cases took 36 s on the paper robot, 100 s gantry3, 139 s hall6, 391 s
+#: camera4 and more than 600 s lift5 (15 Dec 2026, 2-core machine at load 3 to 4): all but the
+#: paper robot only on request, each with an hour's timeout
 FULL_CROSS_CHECK = os.environ.get("CDPR_BENCH_FULL_CROSS_CHECK") == "1"
-on_request = pytest.mark.skipif(not FULL_CROSS_CHECK, reason="minutes; CDPR_BENCH_FULL_CROSS_CHECK=1")
+on_request = [pytest.mark.skipif(not FULL_CROSS_CHECK, reason="minutes; CDPR_BENCH_FULL_CROSS_CHECK=1"),
+              pytest.mark.timeout(3600)]
 
 
 @needs_msolve
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name", ["paper", *(pytest.param(name, marks=on_request) for name in ("gantry3", "camera4", "lift5", "hall6"))]
+    "name",
+    ["paper", *(pytest.param(name, marks=on_request) for name in ("gantry3", "camera4", "lift5", "hall6", "pallet4"))],
 )
 def test_real_roots_equal_msolve_on_5_random_cases(name):
     """Every real root msolve finds, and no other, on seeded random cases of every bundled robot
