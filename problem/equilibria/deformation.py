@@ -1,20 +1,22 @@
 """Start systems by deformation: a certified start system of one geometry carried to another.
 
 The forms of the quadratic system (:mod:`problem.equilibria.polynomial`) are polynomials of
-degree two in the geometry (anchors, attachments, centre of gravity). Along the straight path
-of geometries G(sigma) = (1 - sigma) G_source + sigma G_target they are therefore
+degree two in the geometry (anchors, attachments, centre of gravity). Along a path of
+geometries that is quadratic in its parameter sigma, e.g. the Bezier curve
+G(sigma) = (1 - sigma)^2 G_source + 2 sigma (1 - sigma) C + sigma^2 G_target through a random
+complex control point C (so the path misses the real geometries where roots collide or run off
+to infinity), they are therefore polynomials of degree PATH_DEGREE in sigma,
 
-    Q(sigma) = Q0 + sigma Qa + sigma^2 Qb,
+    Q(sigma) = Q0 + sigma Q1 + ... + sigma^4 Q4,
 
-found exactly from the systems of three real geometries (sigma = 0, 1/2, 1). With sigma on a
-random complex arc from 0 to 1 and the squared lengths held at the source's start parameters,
-the path from each root of the source ends at a root of the target. When the source is a
-generic member of the family of robots (its root count the largest known for its number of
-taut cables, e.g. the published 216 for four), the endpoints include every isolated root of
-the target (coefficient-parameter homotopy, Morgan & Sommese 1989); a target of special
-geometry has fewer roots, and the other paths go to infinity. Seconds, where monodromy can
-stall minutes a few roots short (roots of size 1e3 to 1e5, or a component its loops never
-reach). The result is certified like any start system: trace test and msolve's count.
+found exactly from the systems at five points of the path. With the squared lengths held at
+the source's start parameters, the path from each root of the source ends at a root of the
+target. When the source is a generic member of the family of robots (its root count the
+largest known for its number of taut cables, e.g. the published 216 for four), the endpoints
+include every isolated root of the target (coefficient-parameter homotopy, Morgan & Sommese
+1989); a target of special geometry has fewer roots, and the other paths go to infinity.
+Seconds, where monodromy can stall minutes a few roots short (roots of size 1e4 that its paths
+fail on). The result is certified like any start system: trace test and msolve's count.
 """
 
 from __future__ import annotations
