@@ -315,11 +315,39 @@ def _compile(source: str, compiler: str, target: Path, key: bytes, flags: tuple[
 
 #: paths this process has dlopen-ed (the loader would hand back the old library for a reused name)
 _loaded_paths: set[str] = set()
+#: the in-memory files of the libraries loaded from memory, kept open for the life of the process:
+#: a closed descriptor's number would be reused, and the loader hands back the library it already
+#: mapped under that /proc/self/fd name
+_memory_files: list[int] = []
+
+
+def _load_from_memory(data: bytes) -> ctypes.CDLL | None:
+    """dlopen ``data`` from an anonymous in-memory file (Linux memfd): no other process can reach
+    it, so nothing can swap the bytes between their check and the load, whatever the folders
+    above the cache; None where the system has no memfd, no /proc or refuses to map it."""
+    if not hasattr(os, "memfd_create") or not os.path.isdir("/proc/self/fd"):
+        return None
+    fd = os.memfd_create("cdpr-bench-kernel", os.MFD_CLOEXEC)
+    try:
+        with memoryview(data) as view:
+            written = 0
+            while written < len(view):
+                written += os.write(fd, view[written:])
+        library = ctypes.CDLL(f"/proc/self/fd/{fd}")
+    except OSError:
+        os.close(fd)
+        return None
+    _memory_files.append(fd)
+    return library
 
 
 def _load_bytes(data: bytes, folder: Path) -> ctypes.CDLL:
-    """dlopen exactly ``data``, from a fresh private file in ``folder`` removed once mapped (a
-    folder of ours rather than /tmp, which may be mounted noexec)."""
+    """dlopen exactly ``data``: from memory (:func:`_load_from_memory`) where possible, else from a
+    fresh private file in ``folder`` removed once mapped (a folder of ours rather than /tmp, which
+    may be mounted noexec)."""
+    library = _load_from_memory(data)
+    if library is not None:
+        return library
     while True:
         fd, path = tempfile.mkstemp(suffix=".so", dir=folder)
         if path not in _loaded_paths:

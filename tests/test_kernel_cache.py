@@ -211,3 +211,22 @@ def test_a_hung_compiler_is_stopped_and_the_kernel_falls_back_to_the_virtual_mac
     kernel.inputs[0][:] = [4.0, -1.0]
     kernel.call()
     np.testing.assert_array_equal(kernel.outputs[0], [8.0, -2.0])
+
+
+#: two programs with one function name and different answers
+SEVEN, EIGHT = "int cache_test_value(void) { return 7; }\n", "int cache_test_value(void) { return 8; }\n"
+
+
+@pytest.mark.skipif(not hasattr(os, "memfd_create"), reason="no in-memory files on this system")
+def test_verified_libraries_are_loaded_from_memory_never_from_a_file_another_process_could_swap(
+        private_cache, monkeypatch):
+    def no_file(*_args, **_kwargs):
+        raise AssertionError("a library was written to a file to be loaded")
+
+    monkeypatch.setattr(compiled.tempfile, "mkstemp", no_file)
+    seven = compiled.compile_program("cache_test_seven", SEVEN, "no test")
+    eight = compiled.compile_program("cache_test_eight", EIGHT, "no test")
+    # each load is its own library (no descriptor number reused under a name the loader knows)
+    assert (seven.cache_test_value(), eight.cache_test_value()) == (7, 8)
+    again = compiled.compile_program("cache_test_seven", SEVEN, "no test")  # from the cache, verified
+    assert again.cache_test_value() == 7
