@@ -362,15 +362,26 @@ def _load_bytes(data: bytes, folder: Path) -> ctypes.CDLL:
         os.unlink(path)
 
 
+#: one lock per library file, so that threads of one process needing the same kernel compile it once
+_library_locks: dict[Path, threading.Lock] = {}
+_library_locks_guard = threading.Lock()
+
+
+def _library_lock(target: Path) -> threading.Lock:
+    with _library_locks_guard:
+        return _library_locks.setdefault(target, threading.Lock())
+
+
 def load_library(source: str, name: str, compiler: str, flags: tuple[str, ...] = COMPILE_FLAGS) -> ctypes.CDLL:
     """The shared library of the C ``source`` compiled with ``flags``, cached under ``name`` and
     the hash of source and flags: the cached one if its signature verifies, else compiled now;
     loaded only after the check."""
     target = library_path(name, source, flags)
     key = signing_key()
-    data = _verified_bytes(target, key)
-    if data is None:
-        data = _compile(source, compiler, target, key, flags)
+    with _library_lock(target):
+        data = _verified_bytes(target, key)
+        if data is None:
+            data = _compile(source, compiler, target, key, flags)
     return _load_bytes(data, target.parent)
 
 

@@ -4,6 +4,7 @@ folder is the user's alone (problem.compiled): planted libraries, foreign or ope
 import ctypes
 import os
 import stat
+from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
 import numpy as np
@@ -230,3 +231,18 @@ def test_verified_libraries_are_loaded_from_memory_never_from_a_file_another_pro
     assert (seven.cache_test_value(), eight.cache_test_value()) == (7, 8)
     again = compiled.compile_program("cache_test_seven", SEVEN, "no test")  # from the cache, verified
     assert again.cache_test_value() == 7
+
+
+def test_threads_that_need_one_new_kernel_compile_it_once(private_cache, monkeypatch):
+    builds = []
+    real = compiled._run_compiler
+
+    def counted(*args, **kwargs):
+        builds.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(compiled, "_run_compiler", counted)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        libraries = list(pool.map(lambda _: compiled.compile_program("cache_test_threads", SEVEN, "no test"), range(4)))
+    assert [library.cache_test_value() for library in libraries] == [7] * 4
+    assert len(builds) == 1
