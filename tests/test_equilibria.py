@@ -11,8 +11,9 @@ import pytest
 
 from benchmarks.casefile import read_cases
 from benchmarks.cli import main
+from benchmarks.commands.equilibria import _incomplete_reason
 from problem import model
-from problem.equilibria import all_equilibria, classify_answer
+from problem.equilibria import Certificate, all_equilibria, classify_answer
 from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, OTHER_STABLE_FEASIBLE
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system, unknowns_from_z
@@ -156,6 +157,18 @@ def test_cli_json_contract(capsys):
     keys = {"position", "euler", "tensions", "feasible", "in_bounds", "stable", "taut"}
     assert all(keys <= set(s) for s in out["solutions"])
     assert sum(s["in_bounds"] for s in out["solutions"]) == 1
+
+
+def test_a_subset_not_certified_says_why(capsys):
+    """A start system missing roots (monodromy stopped short of msolve's count) makes its subset's
+    JSON say how many may be missing; a certified one says nothing."""
+    full = Certificate((0, 1, 2, 3), 216, 0, 0, 0, 216, 10, 1.0, start_roots_verified=216, trace_test_passed=True)
+    short = dataclasses.replace(full, paths_tracked=212, trace_test_passed=False)
+    assert _incomplete_reason(full) == ""
+    assert "216 start roots and 212 are known: up to 4 roots" in _incomplete_reason(short)
+    assert "trace test" in _incomplete_reason(dataclasses.replace(short, start_roots_verified=-1))
+    main(["equilibria", "--lengths", *map(str, PAPER_LENGTHS), "--json"])
+    assert all(subset["incomplete_reason"] == "" for subset in json.loads(capsys.readouterr().out)["subsets"])
 
 
 def test_cli_reports_degenerate_and_bad_input(capsys, paper):

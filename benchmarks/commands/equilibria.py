@@ -5,7 +5,8 @@ feasible, in_bounds, stable, taut``, plus ``stability, residual, condition_numbe
 ``complex_count``, ``real_count`` (both of the all-taut system) and the certificate data:
 ``paths_tracked, paths_failed, paths_at_infinity, duplicate_endpoints, max_residual,
 max_condition_number, complete, degenerate, message`` and one entry per taut-cable subset in
-``subsets`` (with its start system's trace-test verdict and, for a degenerate subset, why).
+``subsets`` (with its start system's trace-test verdict and, for a degenerate subset or one not
+certified complete, why: ``degenerate_reason``, ``incomplete_reason``).
 ``taut`` has one flag per cable. Degenerate lengths (equilibria not isolated, e.g.
 perfectly symmetric ones) are reported with a message and exit code 1.
 """
@@ -76,7 +77,19 @@ def _subset(robot: Robot, cert: Certificate) -> dict[str, object]:
         "trace_deviation": start.trace if math.isfinite(start.trace) else None,  # None: not run
         "trace_escaping_coordinates": list(start.escaping),
         "degenerate_reason": degenerate_reason(robot, cert.cables) if cert.degenerate_system else "",
+        "incomplete_reason": _incomplete_reason(cert),
     }
+
+
+def _incomplete_reason(cert: Certificate) -> str:
+    """Why a subset's start system is not certified complete, in words ("" when it is)."""
+    if cert.start_complete:
+        return ""
+    known, counted = cert.paths_tracked, cert.start_roots_verified
+    if counted > known:
+        return (f"msolve counts {counted} start roots and {known} are known: up to {counted - known} "
+                "roots of these lengths may be missing")
+    return "the start roots did not pass the trace test, so some may be missing"
 
 
 def record(robot: Robot, result: EquilibriumSet) -> dict[str, object]:
