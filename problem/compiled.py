@@ -68,8 +68,9 @@ COMPILER_ENV = "CC"
 #: table and none is inlined, a large overhead for functions this small). No -march=native: this
 #: scalar code has little to gain from wider instructions, a shared cache may serve other CPUs,
 #: and it would let the compiler fuse multiply-adds, which rounds differently from the answers
-#: the tests pin.
-COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition")
+#: the tests pin. -ffp-contract=off forbids that fusion where the baseline instruction set has
+#: it (aarch64, for one), so a kernel rounds as numpy does on every machine.
+COMPILE_FLAGS = ("-O3", "-shared", "-fPIC", "-fno-semantic-interposition", "-ffp-contract=off")
 #: seconds a compiler may run before it counts as hung (a kernel takes a few seconds; a build
 #: that fails this way falls back like a failed build, see :func:`compile_program`)
 COMPILE_TIMEOUT = 300.0
@@ -403,7 +404,9 @@ def compile_program(name: str, source: str, purpose: str, python: bool = False) 
     for flags in builds:
         try:
             return load_library(source, name, compiler, flags)
-        except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+        except subprocess.TimeoutExpired:
+            failure = f"compiling '{name}' timed out after {COMPILE_TIMEOUT:g} s"
+        except (OSError, subprocess.CalledProcessError) as exc:
             detail = (getattr(exc, "stderr", "") or str(exc)).strip()[:200]
             failure = f"compiling '{name}' failed ({detail})"
     warnings.warn(f"{failure}: {purpose}", CompilerWarning, stacklevel=3)
