@@ -47,20 +47,17 @@ class _FormsHomotopy(Homotopy):
         self.first, self.plain, self.p = first, plain, p
         self.every = np.ones(first.n_cables, dtype=bool)  # plain forms: no slack or length rows
 
-    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray,
+                 derivative: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         values, jac = self.first.evaluate(y, np.broadcast_to(self.p, (len(y), self.p.size)))
         zeros = np.zeros((len(y), self.p.size))
+        ds = np.zeros_like(values) if derivative else None
         for k, system in enumerate(self.plain, start=1):
             extra, extra_jac = system.evaluate(y, zeros, self.every)
             values, jac = values + (s**k)[:, None] * extra, jac + (s**k)[:, None, None] * extra_jac
-        return values, jac
-
-    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-        zeros = np.zeros((len(y), self.p.size))
-        out = np.zeros((len(y), self.first.n_unknowns), complex)
-        for k, system in enumerate(self.plain, start=1):
-            out += (k * s ** (k - 1))[:, None] * system.evaluate(y, zeros, self.every)[0]
-        return out
+            if derivative:
+                ds += (k * s ** (k - 1))[:, None] * extra
+        return values, jac, ds
 
 
 def _plain_forms(forms: np.ndarray, system: QuadraticSystem) -> QuadraticSystem:

@@ -107,25 +107,23 @@ def _hermite(y0, v0, y1, v1, d, h):
 
 
 class Homotopy:
-    """H(y, s) = [G(y, s); a . y - 1] for a batch of paths: a subclass gives G and dG/ds, the
-    Newton step on the patch a . y = 1 is shared."""
+    """H(y, s) = [G(y, s); a . y - 1] for a batch of paths: a subclass gives G, dG/dy and dG/ds,
+    the Newton step on the patch a . y = 1 is shared."""
 
-    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """G (B, m) and dG/dy (B, m, m + 1) of paths ``idx`` at (y, s)."""
-        raise NotImplementedError
-
-    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """dG/ds (B, m) of paths ``idx`` at (y, s)."""
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray,
+                 derivative: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """G (B, m), dG/dy (B, m, m + 1) and, with ``derivative``, dG/ds (B, m) of paths ``idx``
+        at (y, s) (one call, so a subclass computes what they share once)."""
         raise NotImplementedError
 
     def newton(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray, patch: np.ndarray,
                tangent: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """The Newton correction at (y, s) for paths ``idx`` (and the tangent dy/ds there)."""
-        values, jac = self.evaluate(idx, y, s)
+        values, jac, ds = self.evaluate(idx, y, s, tangent)
         full = np.concatenate([jac, patch[:, None, :]], axis=1)
         rhs = [np.concatenate([values, (np.einsum("bu,bu->b", y, patch) - 1.0)[:, None]], axis=1)]
         if tangent:
-            rhs.append(np.concatenate([self.s_derivative(idx, y, s), np.zeros((len(y), 1))], axis=1))
+            rhs.append(np.concatenate([ds, np.zeros((len(y), 1))], axis=1))
         out = batched_solve(full, np.stack(rhs, axis=-1))
         return out[..., 0], (-out[..., 1] if tangent else None)
 
@@ -136,11 +134,11 @@ class _ParameterHomotopy(Homotopy):
     def __init__(self, system: QuadraticSystem, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray):
         self.system, self.p0, self.dp, self.taut = system, p0, p1 - p0, taut
 
-    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.system.evaluate(y, self.p0[idx] + s[:, None] * self.dp[idx], self.taut[idx])
-
-    def s_derivative(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-        return self.system.parameter_derivative(y, self.dp[idx], self.taut[idx])
+    def evaluate(self, idx: np.ndarray, y: np.ndarray, s: np.ndarray,
+                 derivative: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        values, jac = self.system.evaluate(y, self.p0[idx] + s[:, None] * self.dp[idx], self.taut[idx])
+        ds = self.system.parameter_derivative(y, self.dp[idx], self.taut[idx]) if derivative else None
+        return values, jac, ds
 
 
 def track(
