@@ -146,9 +146,9 @@ def nonsingular_roots(system: QuadraticSystem, points: np.ndarray, success: np.n
 def _loop(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Track ``roots`` around a random triangle based at p0; return the finite endpoints."""
     # loops of every size from a tenth to a thousand times the parameters: the branch points that
-    # permute the roots far out lie far from p0 (camera4's last roots, of size 1e3, came only
-    # from loops of 100 to 1000 times; on such loops many paths fail, which costs that loop
-    # only the roots it loses, never the known ones)
+    # permute the roots far out lie far from p0 (hall6's last root and four of lift5's are reached
+    # only by loops of 30 to 300 times); on big loops many paths fail, which costs that loop only
+    # the roots it loses, never the known ones
     size = np.abs(p0[system.taut_mask]).mean() * 10.0 ** rng.uniform(-1.0, 3.0)
     corners = [p0 + size * (rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size)) for _ in range(2)]
     points, success = homogenise(roots), np.ones(len(roots), dtype=bool)
