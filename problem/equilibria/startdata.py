@@ -198,10 +198,9 @@ def deformed_start_system(robot: Robot, cables: tuple[int, ...], rng: np.random.
         roots = merge_roots(roots, deform(source, system, system_at).solutions)
         if len(roots) >= (len(source.solutions) if expected is None else expected):
             break
-    start = StartSystem(system, source.parameters, roots)
-    if known is not None:
-        start = replace(known, solutions=merge_roots(known.solutions, roots))
-    return certified(start, rng)
+    if known is None:
+        return certified(StartSystem(system, source.parameters, roots), rng)
+    return certified(replace(known, solutions=merge_roots(known.solutions, roots)), rng)
 
 
 def _complex_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
