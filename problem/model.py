@@ -154,6 +154,16 @@ def wrench(robot: Robot, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([c[0] for c in cols]), np.array([np.ravel(w)[0] for w in w_g])
 
 
+def _dense_function(name: str, inputs: list[ca.SX], output: ca.SX) -> ca.Function:
+    """A Function of one output stored dense.
+
+    ``ca.jacobian`` and ``ca.hessian`` leave out the entries that are zero whatever z is (dl_i/dpsi
+    of an attachment on the platform's z axis, which psi does not move), and a kernel hands out
+    only the stored entries; dense outputs keep every Function the shape its callers reshape to.
+    """
+    return ca.Function(name, inputs, [ca.densify(output)])
+
+
 class CasadiModel:
     """The same equations as CasADi SX expressions and compiled Functions, built once per robot.
 
@@ -169,8 +179,8 @@ class CasadiModel:
         pose = [self.z[k] for k in range(6)]
         tensions = self.z[6:].T
         self.residual_expr = equations.residual(CasadiOps, robot, pose, tensions, self.lengths.T)
-        self.residual = ca.Function("residual", [self.z, self.lengths], [self.residual_expr])
-        self.jacobian = ca.Function("jacobian", [self.z], [equations.jacobian(CasadiOps, robot, pose, tensions)])
+        self.residual = _dense_function("residual", [self.z, self.lengths], self.residual_expr)
+        self.jacobian = _dense_function("jacobian", [self.z], equations.jacobian(CasadiOps, robot, pose, tensions))
         self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
         self.squared_lengths_expr = equations.squared_cable_lengths(CasadiOps, robot, pose).T
         # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)
@@ -179,9 +189,9 @@ class CasadiModel:
         cog_height = self.z[2] + sum(cog[k] * float(robot.center_of_gravity[k]) for k in range(3))
         lagrangian = robot.weight * cog_height + ca.dot(f, self.cable_lengths_expr)
         q = self.z[:6]
-        self.length_jacobian = ca.Function("length_jacobian", [self.z], [ca.jacobian(self.cable_lengths_expr, q)])
-        self.lagrangian_hessian = ca.Function("lagrangian_hessian", [self.z, f], [ca.hessian(lagrangian, q)[0]])
-        self.cog_height = ca.Function("cog_height", [self.z], [cog_height])
+        self.length_jacobian = _dense_function("length_jacobian", [self.z], ca.jacobian(self.cable_lengths_expr, q))
+        self.lagrangian_hessian = _dense_function("lagrangian_hessian", [self.z, f], ca.hessian(lagrangian, q)[0])
+        self.cog_height = _dense_function("cog_height", [self.z], cog_height)
 
 
 @lru_cache(maxsize=32)

@@ -7,6 +7,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from problem import model, scoring
 from problem.errors import RobotFileError
 from problem.robot import bundled_robot_names, load_robot, robot_from_dict
 
@@ -131,3 +132,34 @@ def test_unreadable_paths_are_clean_errors(tmp_path):
         load_robot(tmp_path)  # a folder
     with pytest.raises(RobotFileError, match="does not exist"):
         load_robot("robot\x00.toml")
+
+
+def test_an_attachment_on_the_platform_z_axis_gives_full_jacobians_and_a_stability_verdict():
+    """psi does not move an attachment on the platform's z axis, so dl_4/dpsi is zero whatever z is:
+    CasADi leaves that entry out of the symbolic Jacobian, and the compiled Functions must still
+    hand out full (n, 6) and (6, 6) matrices (this crashed 'poses', 'solve' and 'equilibria')."""
+    data = _paper_data()
+    data["attachments"][3] = [0.0, 0.0, 0.05]
+    robot = robot_from_dict(data)
+    pose = np.array([1.4, 1.6, 2.0, 0.2, -0.1, 0.3])
+    z = np.concatenate([pose, np.full(4, robot.weight / 4)])
+    (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
+    step, lengths = 1e-6, model.inverse_kinematics
+    numeric = np.column_stack([
+        (lengths(robot, pose + step * e) - lengths(robot, pose - step * e)) / (2 * step) for e in np.eye(6)
+    ])
+    np.testing.assert_allclose(dl_dq, numeric, atol=1e-8)
+    assert dl_dq[3, 5] == 0.0
+    (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
+
+    def potential(q):  # m g Z + sum f_i l_i(q), the centre of gravity at the platform origin
+        return robot.weight * q[2] + z[6:] @ model.inverse_kinematics(robot, q)
+
+    h, eye = 1e-4, np.eye(6)
+    numeric_hess = np.array([
+        [(potential(pose + h * a + h * b) - potential(pose + h * a - h * b) - potential(pose - h * a + h * b)
+          + potential(pose - h * a - h * b)) / (4 * h * h) for b in eye]
+        for a in eye
+    ])
+    np.testing.assert_allclose(hess, numeric_hess, atol=1e-5)
+    assert scoring.stability(robot, z).classification in (scoring.STABLE, scoring.UNSTABLE, scoring.DEGENERATE)
