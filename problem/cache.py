@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -38,11 +39,34 @@ def read_verified(path: Path) -> bytes | None:
     """The content of ``path`` if it matches the digest written beside it, else None (missing,
     truncated or altered: the caller recomputes it)."""
     try:
-        data = path.read_bytes()
-        expected = _digest_path(path).read_text().strip()
+        data = read_regular(path)
+        expected = read_regular(_digest_path(path)).decode(errors="replace").strip()
     except OSError:
         return None
     return data if hashlib.sha256(data).hexdigest() == expected else None
+
+
+def open_regular(path: Path) -> int:
+    """A read-only descriptor of ``path`` if it is a regular file (OSError otherwise). A FIFO
+    or device under a cached file's name would block ``open`` or ``read`` for ever, and a
+    symbolic link could point anywhere: the name is checked with ``lstat`` before opening, the
+    open neither follows links nor waits for a writer, and the opened file is checked again
+    (the name may have been replaced in between)."""
+    if not stat.S_ISREG(os.lstat(path).st_mode):
+        raise OSError(f"{path} is not a regular file")
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    fd = os.open(path, flags)
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OSError(f"{path} is not a regular file")
+    return fd
+
+
+def read_regular(path: Path, limit: int = -1) -> bytes:
+    """The bytes of the regular file ``path`` (at most ``limit``; all when negative), opened by
+    :func:`open_regular`."""
+    with os.fdopen(open_regular(path), "rb") as stream:
+        return stream.read(limit)
 
 
 def _digest_path(path: Path) -> Path:

@@ -56,7 +56,7 @@ from typing import Callable, Hashable
 import casadi as ca
 import numpy as np
 
-from .cache import cache_root
+from .cache import cache_root, open_regular
 
 #: environment variable naming the file of the per-user key that signs compiled kernels
 KEY_ENV = "CDPR_BENCH_KEY"
@@ -160,7 +160,7 @@ def _read_private(path: Path, limit: int, mask: int = 0o022) -> bytes:
     """At most ``limit`` bytes of ``path``, read through one descriptor that refuses symbolic
     links, if the file is the user's regular file without the permission bits ``mask``
     (OSError otherwise)."""
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0))
+    fd = open_regular(path)  # never blocks: a FIFO under the name would hang a plain open
     try:
         problem = _not_private(os.fstat(fd), "file", mask)
         if problem:
