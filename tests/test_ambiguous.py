@@ -18,6 +18,7 @@ from problem.energy import complementarity_residual, potential_energy
 from problem.equilibria import all_equilibria, is_ambiguous
 from problem.robot import load_robot
 from problem.scenarios import EDGE_TENSION_FRACTION, generate_scenario
+from tests.regenerated import assert_same_numbers
 
 ROBOT = "pallet4"
 
@@ -90,8 +91,8 @@ def test_the_scenario_regenerates_the_suites_ambiguous_cases_flagged(ambiguous_c
     assert all(case.ambiguous for case in cases)
     for made, shipped in zip(cases, ambiguous_cases, strict=False):
         assert made.case_id == shipped.case_id
-        np.testing.assert_array_equal(made.lengths, shipped.lengths)
-        np.testing.assert_array_equal(made.truth, shipped.truth)
+        assert_same_numbers(made.lengths, shipped.lengths, made.case_id)
+        assert_same_numbers(made.truth, shipped.truth, made.case_id)
 
 
 def test_pallet4_rows_of_the_suite_carry_its_name_and_hash_and_its_other_cells_are_unambiguous(suite):

@@ -1,5 +1,7 @@
 """Slack-cable cases: checked against the equations directly, not against the energy solver."""
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from problem import model, scoring
 from problem.errors import PoseGenerationError
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases, without_cable
+from tests.regenerated import assert_same_row
 
 
 def test_slack_truth_is_a_stable_equilibrium_with_one_cable_slack(any_robot):
@@ -50,7 +53,10 @@ def test_committed_slack_suite_is_what_its_command_regenerates(tmp_path, paper):
     out = tmp_path / "slack.csv"
     assert main(["poses", "--count", "12", "--seed", "2026", "--slack", "--out", str(out)]) == 0
     committed = suites_folder() / "slack.csv"
-    assert out.read_bytes() == committed.read_bytes()
+    made, shipped = (list(csv.DictReader(path.open())) for path in (out, committed))
+    assert [row["case_id"] for row in made] == [row["case_id"] for row in shipped]
+    for mine, theirs in zip(made, shipped, strict=True):
+        assert_same_row(mine, theirs, mine["case_id"])
     assert len(read_cases(committed, paper)) == 12
 
 

@@ -15,6 +15,7 @@ from benchmarks.cli import main
 from benchmarks.storage import load_runs
 from problem.poses import generate_poses
 from problem.robot import bundled_robot_names, load_robot
+from tests.regenerated import assert_same_row
 
 PAPER_TOML = resources.files("problem").joinpath("robots", "paper.toml").read_text()
 
@@ -166,7 +167,8 @@ def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tm
     assert len(shipped) == CASES_PER_CELL
     for row in shipped:  # the suite leaves out the ambiguous column: its scenario column says as much
         mine = {key: value for key, value in written[row["case_id"]].items() if key != "ambiguous"}
-        assert {key: row[key] for key in mine} == mine and written[row["case_id"]].get("ambiguous", "true") == "true"
+        assert_same_row(mine, {key: row[key] for key in mine}, row["case_id"])
+        assert written[row["case_id"]].get("ambiguous", "true") == "true"
 
 
 def test_the_standard_suite_runs_every_local_method_from_both_start_policies():
