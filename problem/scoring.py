@@ -256,11 +256,16 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
     Returns
     -------
     Stability
-        Stable, unstable, or degenerate (also when dl/dq loses rank).
+        Stable, unstable, or degenerate (also when dl/dq loses rank, or when the derivatives at
+        ``z`` are not finite: a pose so far out, e.g. 1e308, that they overflow, where no
+        stability can be judged and LAPACK's SVD would not converge).
     """
     z = np.asarray(z, dtype=float)
-    (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
-    (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
+    with np.errstate(all="ignore"):
+        (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
+        (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
+    if not (np.all(np.isfinite(dl_dq)) and np.all(np.isfinite(hess))):
+        return Stability(float("nan"), DEGENERATE, np.zeros((6, 0)))
     _, sing, vt = np.linalg.svd(dl_dq)
     rank_tol = 1e-9 * max(1.0, sing[0])
     rank = int(np.sum(sing > rank_tol))
