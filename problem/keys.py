@@ -34,10 +34,16 @@ def nearest(name: str, known: Iterable[str]) -> str | None:
     return matches[0] if matches else None
 
 
+def shown(name: object) -> str:
+    """A name for a one-line message: quoted, escaped (a key may hold a newline) and cut to 60 characters."""
+    text = repr(str(name))
+    return text if len(text) <= 60 else text[:56] + "...'"
+
+
 def did_you_mean(name: str, known: Iterable[str]) -> str:
     """`` (did you mean 'x'?)`` for the nearest known name, or an empty string when none is close."""
     match = nearest(name, known)
-    return f" (did you mean '{match}'?)" if match is not None else ""
+    return f" (did you mean {shown(match)}?)" if match is not None else ""
 
 
 def unknown_keys(data: Mapping, known: Iterable[str]) -> list[str]:
@@ -72,20 +78,21 @@ def check_keys(data: Mapping, known: Iterable[str], where: str, error: type[Exce
         return
     key = unknown[0]
     hint = did_you_mean(key, known) or f" (known keys: {', '.join(known)})"
-    raise error(f"{where}: unknown key '{key}'{hint}")
+    raise error(f"{where}: unknown key {shown(key)}{hint}")
 
 
-def missing_key_message(key: str, data: Mapping, known: Iterable[str], where: str) -> str:
+def missing_key_message(key: str, data: Mapping, known: Iterable[str], where: str, kind: str = "field") -> str:
     """The message for a required ``key`` that is missing, naming any unknown keys beside it.
 
     ``mas = 5.0`` then reads ``field 'mass' is missing (unknown key 'mas' beside it: did you mean
-    'mass'?)`` rather than only that ``mass`` is missing.
+    'mass' for 'mas'?)`` rather than only that ``mass`` is missing. ``kind`` is what the key holds
+    ("field", or "table" for a sub-table such as a robot's ``[bounds]``).
     """
-    message = f"{where}: field '{key}' is missing"
+    message = f"{where}: {kind} '{key}' is missing"
     unknown = unknown_keys(data, known)
     if unknown:
-        shown = ", ".join(f"'{k}'" for k in unknown)
+        listed = ", ".join(shown(k) for k in unknown[:5]) + (", ..." if len(unknown) > 5 else "")
         close = nearest(key, unknown)
-        hint = f": did you mean '{key}' for '{close}'?" if close is not None else ""
-        message += f" (unknown key{'s' if len(unknown) > 1 else ''} {shown} beside it{hint})"
+        hint = f": did you mean '{key}' for {shown(close)}?" if close is not None else ""
+        message += f" (unknown key{'s' if len(unknown) > 1 else ''} {listed} beside it{hint})"
     return message

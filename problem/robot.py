@@ -29,7 +29,9 @@ n distinct points (no two closer than ``MIN_SEPARATION``, 1e-6 m), and so are th
 attachments, and neither set lies on one line (every point within ``MIN_SEPARATION`` of a
 common line), because a platform hung from collinear attachments, or from collinear anchors,
 is free to turn about that line. Coplanar points (the bundled robots' attachments) are fine.
-A file must be UTF-8 text of at most ``MAX_FILE_BYTES`` (1 MiB).
+A file must be UTF-8 text of at most ``MAX_FILE_BYTES`` (1 MiB). A key the schema does not name
+(``centre_of_gravity``, ``psi_mn``) is refused, naming the nearest known key, never ignored: the
+default it would leave in place changes the physics.
 
 The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, f_1 .. f_n]``;
 ``Bounds.lower``/``Bounds.upper`` are its box.
@@ -47,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RobotFileError
+from .keys import check_keys, missing_key_message
 
 MIN_CABLES = 3
 MAX_CABLES = 6
@@ -60,6 +63,12 @@ MIN_MASS_OR_GRAVITY = 1e-6
 MIN_SEPARATION = 1e-6
 #: largest robot file read (bytes)
 MAX_FILE_BYTES = 1 << 20
+#: the keys of each table of a robot file (schema: module docstring), the required ones first
+TOP_REQUIRED = ("name", "mass", "anchors", "attachments", "bounds")
+TOP_KEYS = (*TOP_REQUIRED, "description", "gravity", "center_of_gravity", "sampling")
+BOUNDS_KEYS = ("position_min", "position_max", "angle_min", "angle_max", "tension_max", "tension_min")
+BOUNDS_REQUIRED = BOUNDS_KEYS[:5]
+SAMPLING_KEYS = ("position_min", "position_max", *(f"{a}_{end}" for a in ANGLE_NAMES for end in ("min", "max")))
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,20 +171,15 @@ class Robot:
 
 def _field_vector(data: dict, key: str, where: str, length: int = 3, default: Any = None) -> np.ndarray:
     value = data.get(key, default)
-    if value is None:
-        raise RobotFileError(f"{where}: field '{key}' is missing")
     if not isinstance(value, (list, tuple, np.ndarray)) or len(value) != length:
         raise RobotFileError(f"{where}: field '{key}' must be a list of {length} numbers, got {_shown(value)}")
     return np.array([_checked(v, f"{where}: field '{key}': each entry") for v in value])
 
 
 def _field_number(data: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
-    value = data.get(key, default)
-    if value is None:
-        raise RobotFileError(f"{where}: field '{key}' is missing")
-    number = _checked(value, f"{where}: field '{key}'")
+    number = _checked(data.get(key, default), f"{where}: field '{key}'")
     if positive and number <= 0:
-        raise RobotFileError(f"{where}: field '{key}' must be > 0, got {_shown(value)}")
+        raise RobotFileError(f"{where}: field '{key}' must be > 0, got {_shown(data.get(key, default))}")
     return number
 
 
@@ -201,8 +205,6 @@ def _checked(value: Any, what: str) -> float:
 
 def _field_rows(data: dict, key: str, where: str) -> np.ndarray:
     value = data.get(key)
-    if value is None:
-        raise RobotFileError(f"{where}: field '{key}' is missing")
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
         raise RobotFileError(f"{where}: field '{key}' must be a list of [x, y, z] rows")
     if not MIN_CABLES <= len(value) <= MAX_CABLES:
@@ -237,6 +239,16 @@ def _check_points(points: np.ndarray, key: str, where: str) -> None:
         raise RobotFileError(f"{where}: field '{key}' has all its points on one line; the platform could turn about it")
 
 
+def _check_table(data: dict, known: tuple[str, ...], required: tuple[str, ...], where: str) -> None:
+    """Refuse a table that lacks a required key (naming the unknown keys beside it) or holds a key
+    ``known`` does not name (naming the nearest known one)."""
+    for key in required:
+        if key not in data:
+            kind = "table" if key == "bounds" else "field"
+            raise RobotFileError(missing_key_message(key, data, known, where, kind))
+    check_keys(data, known, where, RobotFileError)
+
+
 def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     """Build and validate a :class:`Robot` from parsed TOML data (schema: module docstring).
 
@@ -255,10 +267,11 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     Raises
     ------
     RobotFileError
-        Naming the first bad field.
+        Naming the first bad field, or a missing or unknown key (with the nearest known one).
     """
     if not isinstance(data, dict):
         raise RobotFileError(f"{where}: expected a table of fields")
+    _check_table(data, TOP_KEYS, TOP_REQUIRED, where)
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise RobotFileError(f"{where}: field 'name' must be a non-empty string")
@@ -275,10 +288,11 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
             raise RobotFileError(f"{where}: field '{key}' must be at least {MIN_MASS_OR_GRAVITY:g}, got {value!r}")
     cog = _field_vector(data, "center_of_gravity", where, default=[0.0, 0.0, 0.0])
 
-    bounds_data = data.get("bounds")
+    bounds_data = data["bounds"]
     if not isinstance(bounds_data, dict):
-        raise RobotFileError(f"{where}: table 'bounds' is missing")
+        raise RobotFileError(f"{where}: 'bounds' must be a table")
     bw = f"{where} [bounds]"
+    _check_table(bounds_data, BOUNDS_KEYS, BOUNDS_REQUIRED, bw)
     pmin = _field_vector(bounds_data, "position_min", bw)
     pmax = _field_vector(bounds_data, "position_max", bw)
     amin = _field_vector(bounds_data, "angle_min", bw)
@@ -304,6 +318,7 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     if not isinstance(sampling, dict):
         raise RobotFileError(f"{where}: 'sampling' must be a table")
     sw = f"{where} [sampling]"
+    _check_table(sampling, SAMPLING_KEYS, (), sw)
     centre, half = (pmin + pmax) / 2, (pmax - pmin) / 2
     smin = _field_vector(sampling, "position_min", sw, default=centre - 0.6 * half)
     smax = _field_vector(sampling, "position_max", sw, default=centre + 0.6 * half)

@@ -1,7 +1,8 @@
 """Property: mutations of the bundled robot files (of the parsed document and of the raw bytes)
 load as a usable robot or are refused with a RobotFileError; an accepted robot is never
 degenerate (repeated or collinear anchors or attachments, non-finite m g) and the lengths of a
-pose inside its box are accepted and give finite residuals."""
+pose inside its box are accepted and give finite residuals. A misspelled key in any table is
+never ignored: the file is refused, naming it."""
 
 from __future__ import annotations
 
@@ -12,12 +13,13 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from problem import model
 from problem.dk import validate_lengths
-from problem.robot import Robot, bundled_robot_names, load_robot
+from problem.keys import shown
+from problem.robot import BOUNDS_KEYS, SAMPLING_KEYS, TOP_KEYS, Robot, bundled_robot_names, load_robot
 from tests.property_kit import bounded, examples, outcome
 
 ROBOT_FILES = resources.files("problem").joinpath("robots")
@@ -130,6 +132,30 @@ def mutated_bytes(draw) -> bytes:
     return data
 
 
+@st.composite
+def misspelled_document(draw) -> tuple[str, str]:
+    """A bundled robot's document with one key of one table misspelled: a letter dropped, doubled,
+    swapped with the next or changed, and the misspelled key."""
+    document = tomllib.loads(TEXTS[draw(st.sampled_from(sorted(TEXTS)))])
+    table, known = draw(st.sampled_from([("top", TOP_KEYS), ("bounds", BOUNDS_KEYS), ("sampling", SAMPLING_KEYS)]))
+    target = document if table == "top" else document.get(table, {})
+    assume(target)
+    key = draw(st.sampled_from(sorted(target)))
+    at = draw(st.integers(0, len(key) - 1))
+    edit = draw(st.sampled_from(["drop", "double", "swap", "change"]))
+    if edit == "drop":
+        typo = key[:at] + key[at + 1 :]
+    elif edit == "double":
+        typo = key[:at] + key[at] + key[at:]
+    elif edit == "swap":
+        typo = key[:at] + key[at + 1 : at + 2] + key[at] + key[at + 2 :]
+    else:
+        typo = key[:at] + draw(st.sampled_from("aeiourst_")) + key[at + 1 :]
+    assume(typo and typo not in known and typo not in target)
+    target[typo] = target.pop(key)
+    return to_toml(document), typo
+
+
 def _check_usable(robot: Robot) -> None:
     """An accepted robot: finite positive m g, distinct non-collinear points, a pose whose
     lengths are accepted and whose residual is finite."""
@@ -167,3 +193,12 @@ def test_mutated_robot_bytes_load_or_are_refused_cleanly(data):
     robot = _load(data, "bytes.toml")
     if isinstance(robot, Robot):
         _check_usable(robot)
+
+
+@settings(max_examples=examples(60))
+@given(misspelled_document())
+def test_a_misspelled_key_of_any_table_is_refused_naming_it(document):
+    text, typo = document
+    refused = _load(text.encode(), "misspelled.toml")
+    assert not isinstance(refused, Robot), f"'{typo}' was ignored"
+    assert shown(typo) in str(refused)
