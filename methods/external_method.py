@@ -42,17 +42,15 @@ from .base import (
     CONVERGED,
     FAILED,
     MAX_ITERATIONS,
-    MAX_TOLERANCE,
     TIME_LIMIT,
     Budget,
     Outcome,
-    Param,
     Progress,
     Solution,
 )
 from .external_protocol import ERROR, ExternalProgram, ProgramFailure
 from .local import START_PARAMS, LocalMethod, deterministic_start
-from .method_files import MethodFile
+from .method_files import MethodFile, file_param
 
 #: statuses an answer may claim
 ANSWER_STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED)
@@ -264,12 +262,6 @@ class _ExternalMeta(type):
     as their file's content (see :func:`_pickled_as_file`)."""
 
 
-def _file_param(key: str, default: Any) -> Param:
-    if key == "tol":  # Method.tol: the Delta below which the answer counts as solved
-        return Param(default, "passed to the program; an answer is solved below it", low=0.0, high=MAX_TOLERANCE)
-    return Param(default, "passed to the program")
-
-
 _classes: dict[MethodFile, type[ExternalMethod]] = {}
 
 
@@ -292,7 +284,7 @@ def method_class(declaration: MethodFile) -> type[ExternalMethod]:
             "name": declaration.name,
             "summary": declaration.summary,
             "iteration_meaning": declaration.iteration_meaning,
-            "params": {**START_PARAMS, **{key: _file_param(key, value) for key, value in declaration.params}},
+            "params": {**START_PARAMS, **{key: file_param(key, value) for key, value in declaration.params}},
             "method_file": declaration,
             "__module__": __name__,
             "__doc__": f"External method '{declaration.name}' declared by {declaration.path}.",

@@ -9,6 +9,12 @@ Schema (see ``methods/external/octave_lm.toml``)::
     [params]                                # optional: defaults, overridable by --param
     tol = 1e-10                             # a number, boolean or string each
 
+A default is checked as a ``--param`` value would be (:func:`file_param`): a finite number, an
+integer of at most 64 bits, and ``tol`` (the Delta below which an answer counts as solved) a
+number in [0, ``MAX_TOLERANCE``], the range the bundled methods accept, so that no file loosens
+the judge. A key the schema does not name is refused with the nearest known one, and a file
+larger than 1 MiB is refused (:mod:`problem.input_files`).
+
 An element of ``command`` that names an existing file or folder relative to the method file's
 folder is replaced by its absolute path, the rest (``octave-cli``: found on PATH) is kept; the
 program runs in the method file's folder. Every problem is a :class:`MethodError` naming the
@@ -24,7 +30,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .base import MethodError
+from problem.input_files import read_text
+from problem.keys import check_keys, missing_key_message
+
+from .base import MAX_TOLERANCE, MethodError, Param
 
 #: environment variable naming folders whose method files are registered too
 METHODS_PATH_VARIABLE = "CDPR_BENCH_METHODS_PATH"
@@ -83,6 +92,36 @@ def _resolved(argument: str, folder: Path) -> str:
     return str((folder / argument).resolve()) if local else argument
 
 
+def file_param(key: str, default: Any) -> Param:
+    """The :class:`~methods.base.Param` of one ``[params]`` default, the default checked by it.
+
+    Parameters
+    ----------
+    key
+        The parameter's name; ``tol`` is :attr:`Method.tol`, the Delta below which the judge
+        counts an answer solved.
+    default
+        The file's value.
+
+    Returns
+    -------
+    Param
+        ``tol``: a float in [0, MAX_TOLERANCE], as the bundled methods' tolerances; any other: of
+        its default's type, passed to the program.
+
+    Raises
+    ------
+    MethodError
+        The default is not what a ``--param`` value for it may be (``tol = 1e10``, ``inf``,
+        ``true`` or ``"abc"``; a number that is not finite).
+    """
+    if key == "tol":
+        spec = Param(MAX_TOLERANCE, "passed to the program; an answer is solved below it", low=0.0, high=MAX_TOLERANCE)
+    else:
+        spec = Param(default, "passed to the program")
+    return Param(spec.convert(key, default), spec.help, spec.choices, spec.low, spec.high)
+
+
 def _params(data: dict[str, Any], where: str, reserved: tuple[str, ...]) -> tuple[tuple[str, Any], ...]:
     table = data.get("params", {})
     if not isinstance(table, dict):
@@ -92,7 +131,10 @@ def _params(data: dict[str, Any], where: str, reserved: tuple[str, ...]) -> tupl
             raise MethodError(f"{where}: field 'params.{key}' is reserved (every external method has it)")
         if not isinstance(value, (bool, int, float, str)):
             raise MethodError(f"{where}: field 'params.{key}' must be a number, boolean or string, got {value!r}")
-    return tuple(table.items())
+    try:
+        return tuple((key, file_param(key, value).default) for key, value in table.items())
+    except MethodError as exc:
+        raise MethodError(f"{where}: [params] {exc}") from None
 
 
 def read_method_file(path: str | Path, reserved: tuple[str, ...] = ()) -> MethodFile:
@@ -113,22 +155,20 @@ def read_method_file(path: str | Path, reserved: tuple[str, ...] = ()) -> Method
     Raises
     ------
     MethodError
-        Naming the file and the field: unreadable, not TOML, a missing, unknown or ill-typed field.
+        Naming the file and the field: unreadable, larger than 1 MiB, not TOML, a missing field
+        (with the unknown keys beside it), an unknown key (with the nearest known one), an
+        ill-typed field or a default no ``--param`` could give.
     """
     path = Path(path).expanduser().resolve()
     where = f"method file {path}"
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MethodError(f"{where}: cannot be read ({exc.strerror or exc})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(read_text(path, where, MethodError))
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise MethodError(f"{where}: not valid TOML ({exc})") from None
-    unknown = sorted(set(data) - set(FIELDS))
-    if unknown:
-        raise MethodError(f"{where}: field '{unknown[0]}' is unknown (known: {', '.join(FIELDS)})")
-    missing = [key for key in REQUIRED if key not in data]
-    if missing:
-        raise MethodError(f"{where}: field '{missing[0]}' is missing")
+    for key in REQUIRED:
+        if key not in data:
+            raise MethodError(missing_key_message(key, data, FIELDS, where))
+    check_keys(data, FIELDS, where, MethodError)
     name = _text(data, "name", where)
     if not NAME_PATTERN.fullmatch(name):
         raise MethodError(f"{where}: field 'name' may hold only letters, digits, '-', '_' and '.', got {name!r}")

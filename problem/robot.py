@@ -29,7 +29,7 @@ n distinct points (no two closer than ``MIN_SEPARATION``, 1e-6 m), and so are th
 attachments, and neither set lies on one line (every point within ``MIN_SEPARATION`` of a
 common line), because a platform hung from collinear attachments, or from collinear anchors,
 is free to turn about that line. Coplanar points (the bundled robots' attachments) are fine.
-A file must be UTF-8 text of at most ``MAX_FILE_BYTES`` (1 MiB). A key the schema does not name
+A file must be UTF-8 text of at most 1 MiB (:mod:`problem.input_files`). A key the schema does not name
 (``centre_of_gravity``, ``psi_mn``) is refused, naming the nearest known key, never ignored: the
 default it would leave in place changes the physics.
 
@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RobotFileError
+from .input_files import read_text
 from .keys import check_keys, missing_key_message
 
 MIN_CABLES = 3
@@ -61,8 +62,6 @@ MIN_MASS_OR_GRAVITY = 1e-6
 #: two anchors (or attachments) closer than this (m) are one point; points this close to a
 #: common line are collinear
 MIN_SEPARATION = 1e-6
-#: largest robot file read (bytes)
-MAX_FILE_BYTES = 1 << 20
 #: the keys of each table of a robot file (schema: module docstring), the required ones first
 TOP_REQUIRED = ("name", "mass", "anchors", "attachments", "bounds")
 TOP_KEYS = (*TOP_REQUIRED, "description", "gravity", "center_of_gravity", "sampling")
@@ -368,7 +367,7 @@ def load_robot(source: str | Path | None = None) -> Robot:
     Raises
     ------
     RobotFileError
-        The file is missing, unreadable, not UTF-8, larger than MAX_FILE_BYTES, not TOML, or
+        The file is missing, unreadable, not UTF-8, larger than 1 MiB, not TOML, or
         breaks a rule of the schema; the message names the field.
     """
     if source is None:
@@ -398,17 +397,7 @@ def _read_robot_file(source: str) -> str:
     if not exists:
         bundled = ", ".join(bundled_robot_names())
         raise RobotFileError(f"robot file '{source}' does not exist (bundled robots: {bundled})")
-    try:
-        with path.open("rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise RobotFileError(f"robot file '{source}' cannot be read: {exc.strerror or exc}") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise RobotFileError(f"robot file '{source}' is larger than {MAX_FILE_BYTES} bytes; is it a robot file?")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise RobotFileError(f"robot file '{source}' is not UTF-8 text (byte {exc.start}); is it a robot?") from None
+    return read_text(path, f"robot file '{source}'", RobotFileError, "; is it a robot file?")
 
 
 def bundled_robot_names() -> list[str]:

@@ -108,7 +108,7 @@ def test_the_bundled_method_files_declare_their_programs():
         ('name = "a"\nsummary = ""\niteration_meaning = "i"\ncommand = ["x"]', "'summary' must be a non-empty string"),
         (f'name = "a"\n{HEAD}\ncommand = []', "'command' must be a non-empty list"),
         (f'name = "a"\n{HEAD}\ncommand = "x"', "'command' must be a non-empty list"),
-        (f'name = "a"\n{HEAD}\ncomand = ["x"]', "'comand' is unknown"),
+        (f'name = "a"\n{HEAD}\ncomand = ["x"]', "'command' is missing \\(unknown key 'comand' beside it"),
         (f'name = "a"\n{HEAD}\ncommand = ["x"]\nparams = 3', "'params' must be a table"),
         (f'name = "a"\n{HEAD}\ncommand = ["x"]\n[params]\nw = [1]', "'params.w' must be"),
         (f'name = "a"\n{HEAD}\ncommand = ["x"]\n[params]\nrestarts = 2', "'params.restarts' is reserved"),

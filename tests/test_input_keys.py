@@ -13,6 +13,9 @@ from pathlib import Path
 
 import pytest
 
+from methods import external_method
+from methods.base import Method, MethodError
+from methods.method_files import read_method_file
 from problem.errors import RobotFileError
 from problem.robot import load_robot, robot_from_dict
 
@@ -94,4 +97,81 @@ def test_the_cli_prints_one_line_and_exits_2_for_a_misspelled_robot_key(tmp_path
     assert done.stderr.strip().splitlines() == [
         f"cdpr-bench poses: error: robot file '{path}': unknown key 'centre_of_gravity' "
         "(did you mean 'center_of_gravity'?)"
+    ]
+
+
+METHOD_FILE = """name = "mine"
+summary = "a test method"
+iteration_meaning = "steps"
+command = ["python3", "mine.py"]
+"""
+
+
+def _method_file(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_misspelled_method_file_key_is_refused_with_the_nearest_known_key(tmp_path):
+    path = _method_file(tmp_path, METHOD_FILE + "[parms]\ntol = 1e-10\n")
+    with pytest.raises(MethodError) as caught:
+        read_method_file(path)
+    assert str(caught.value) == f"method file {path.resolve()}: unknown key 'parms' (did you mean 'params'?)"
+    path = _method_file(tmp_path, METHOD_FILE.replace("summary", "sumary"))
+    with pytest.raises(MethodError) as caught:
+        read_method_file(path)
+    assert str(caught.value).endswith(
+        "field 'summary' is missing (unknown key 'sumary' beside it: did you mean 'summary' for 'sumary'?)"
+    )
+
+
+def test_an_oversized_method_file_is_refused(tmp_path):
+    """A 20 MB summary was read whole and accepted."""
+    path = _method_file(tmp_path, METHOD_FILE.replace('"a test method"', '"' + "x" * (2 << 20) + '"'))
+    with pytest.raises(MethodError, match=f"method file {re.escape(str(path.resolve()))} is larger than 1048576 bytes"):
+        read_method_file(path)
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("1e10", "must lie in [0, 0.0001], got 10000000000.0"),  # claimed convergence at Delta 3.89
+        ("1e-3", "must lie in [0, 0.0001], got 0.001"),  # claimed success 4.7 mm off
+        ("-843", "must lie in [0, 0.0001], got -843"),
+        ("inf", "must be finite, got inf"),
+        ("true", "must be of type float, got True"),
+        ('"abc"', "must be of type float, got 'abc'"),  # a ValueError traceback at the first run
+    ],
+)
+def test_a_method_file_tolerance_no_param_could_give_is_refused(tmp_path, value, message):
+    path = _method_file(tmp_path, METHOD_FILE + f"[params]\ntol = {value}\n")
+    with pytest.raises(MethodError) as caught:
+        read_method_file(path)
+    assert str(caught.value) == f"method file {path.resolve()}: [params] parameter 'tol' {message}"
+
+
+def test_every_method_file_default_is_checked_like_a_param_value(tmp_path):
+    refused = (("big = 9223372036854775808", "'big' must fit in 64 bits"), ("x = nan", "'x' must be finite"))
+    for line, message in refused:
+        with pytest.raises(MethodError, match=message):
+            read_method_file(_method_file(tmp_path, METHOD_FILE + f"[params]\n{line}\n"))
+    declaration = read_method_file(_method_file(tmp_path, METHOD_FILE + "[params]\ntol = 0\nmode = 'fast'\n"))
+    params = external_method.method_class(declaration).params
+    assert params["tol"].default == 0.0 and type(params["tol"].default) is float
+    assert params["tol"].high == Method.tolerance, "no method file may judge more loosely than the bundled methods"
+    assert params["mode"].default == "fast"
+
+
+def test_solve_refuses_a_loose_method_file_tolerance_in_one_line(tmp_path):
+    path = _method_file(tmp_path, METHOD_FILE + "[params]\ntol = 1e10\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "benchmarks.cli", "solve", "--method-file", str(path), "--method", "mine", "--json",
+         "--lengths", "2.3523", "3.4806", "2.9890", "1.6611"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == [
+        f"cdpr-bench solve: error: method file {path.resolve()}: [params] parameter 'tol' must lie in [0, 0.0001], "
+        "got 10000000000.0"
     ]
