@@ -48,7 +48,7 @@ from .base import (
     Progress,
     Solution,
 )
-from .external_protocol import ERROR, ExternalProgram, ProgramFailure
+from .external_protocol import ERROR, ExternalProgram, ProgramFailure, one_line
 from .local import START_PARAMS, LocalMethod, deterministic_start
 from .method_files import MethodFile, file_param
 
@@ -57,8 +57,17 @@ ANSWER_STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED)
 #: seconds an answer may arrive after the run's time limit before the program is killed
 #: (less than the benchmark's own kill grace, so the run is recorded as this method's timeout)
 ANSWER_GRACE = 1.0
-#: seconds the program may take to start and answer the warm-up request
+#: seconds the program may take to start and answer the warm-up request without a time limit
 STARTUP_TIMEOUT = 120.0
+#: seconds a start-up and warm-up may take beyond the run's time limit (with the answer grace,
+#: still less than the benchmark's kill grace of 5 s)
+STARTUP_GRACE = 3.0
+#: characters of an answer's message kept (the rest is trimmed, with a note saying how much)
+MAX_MESSAGE_CHARS = 1000
+#: the most function evaluations one answer may report (the run's counts stay within int64)
+MAX_NFEV = 10**12
+#: characters of a malformed value quoted in a protocol error
+SHOWN_CHARS = 200
 
 
 @dataclass
@@ -99,14 +108,35 @@ def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _count(answer: dict[str, Any], key: str, default: int | None = None) -> int:
+def _shown(value: Any) -> str:
+    """The start of ``value``'s repr for an error message, also for a value nested too deeply to print."""
+    try:
+        return repr(value)[:SHOWN_CHARS]
+    except RecursionError:
+        return "a value nested too deeply to print"
+
+
+def _count(answer: dict[str, Any], key: str, cap: int, default: int | None = None) -> int:
+    """The counter ``key`` of an answer: a finite, non-negative integer (3.0 counts as 3) at
+    most ``cap``; anything else (Infinity, NaN, 1e999, a count beyond the cap) is a protocol
+    error rather than a number the run would store."""
     value = answer.get(key, default)
-    if not _number(value) or value < 0 or value != int(value):
-        raise ProgramFailure(ERROR, f"answer field '{key}' must be a non-negative integer, got {value!r}")
+    if not (_number(value) and math.isfinite(value) and 0 <= value <= cap and value == int(value)):
+        what = f"answer field '{key}' must be an integer from 0 to at most {cap}, got {_shown(value)}"
+        raise ProgramFailure(ERROR, what)
     return int(value)
 
 
-def parse_answer(answer: dict[str, Any], n_unknowns: int) -> dict[str, Any]:
+def _message(value: Any) -> str:
+    """An answer's message on one line, trimmed to MAX_MESSAGE_CHARS (a non-string is shown)."""
+    text = value if isinstance(value, str) else _shown(value)
+    line = one_line(text[:MAX_MESSAGE_CHARS])  # escaping may lengthen it
+    if len(text) <= MAX_MESSAGE_CHARS and len(line) <= MAX_MESSAGE_CHARS:
+        return line
+    return f"{line[:MAX_MESSAGE_CHARS]} ... (trimmed: the message had {len(text)} characters)"
+
+
+def parse_answer(answer: dict[str, Any], n_unknowns: int, max_iterations: int) -> dict[str, Any]:
     """Check an answer object and return its fields with their defaults.
 
     Parameters
@@ -115,13 +145,17 @@ def parse_answer(answer: dict[str, Any], n_unknowns: int) -> dict[str, Any]:
         The decoded answer line.
     n_unknowns
         Length z must have (6 + n).
+    max_iterations
+        The request's iteration cap: ``iterations`` may not exceed it (``nfev`` may not exceed
+        MAX_NFEV).
 
     Returns
     -------
     dict
         ``z`` (float array; JSON null, e.g. Octave's NaN, becomes NaN), ``iterations``,
-        ``status``, ``message``, ``nfev`` (0 if absent), ``history`` (list), ``solve_time``
-        (NaN if absent).
+        ``status``, ``message`` (one line, at most MAX_MESSAGE_CHARS and a note), ``nfev`` (0
+        if absent), ``history`` (list of its first ``iterations`` Deltas), ``solve_time`` (NaN
+        if absent).
 
     Raises
     ------
@@ -130,25 +164,26 @@ def parse_answer(answer: dict[str, Any], n_unknowns: int) -> dict[str, Any]:
     """
     z = answer.get("z")
     if not isinstance(z, list) or len(z) != n_unknowns or not all(v is None or _number(v) for v in z):
-        raise ProgramFailure(ERROR, f"answer field 'z' must be a list of {n_unknowns} numbers, got {str(z)[:200]}")
+        raise ProgramFailure(ERROR, f"answer field 'z' must be a list of {n_unknowns} numbers, got {_shown(z)}")
     status = answer.get("status")
     if status not in ANSWER_STATUSES:
         known = ", ".join(ANSWER_STATUSES)
-        raise ProgramFailure(ERROR, f"answer field 'status' must be one of {known}, got {status!r}")
-    message = answer.get("message", "")
+        raise ProgramFailure(ERROR, f"answer field 'status' must be one of {known}, got {_shown(status)}")
+    iterations = _count(answer, "iterations", max_iterations)
     history = answer.get("history", [])
-    if not isinstance(history, list) or not all(_number(v) for v in history):
-        raise ProgramFailure(ERROR, f"answer field 'history' must be a list of numbers, got {str(history)[:200]}")
+    if not isinstance(history, list) or not all(_number(v) and v >= 0 for v in history):  # NaN fails v >= 0
+        raise ProgramFailure(ERROR, f"answer field 'history' must be a list of Deltas (>= 0), got {_shown(history)}")
     solve_time = answer.get("solve_time", math.nan)
-    if not _number(solve_time) or solve_time < 0:
-        raise ProgramFailure(ERROR, f"answer field 'solve_time' must be a non-negative number, got {solve_time!r}")
+    if "solve_time" in answer and not (_number(solve_time) and 0 <= solve_time < math.inf):
+        what = f"answer field 'solve_time' must be a finite, non-negative number, got {_shown(solve_time)}"
+        raise ProgramFailure(ERROR, what)
     return {
         "z": np.array([math.nan if v is None else v for v in z], dtype=float),
-        "iterations": _count(answer, "iterations"),
+        "iterations": iterations,
         "status": status,
-        "message": message if isinstance(message, str) else str(message),
-        "nfev": _count(answer, "nfev", 0),
-        "history": [float(v) for v in history],
+        "message": _message(answer.get("message", "")),
+        "nfev": _count(answer, "nfev", MAX_NFEV, 0),
+        "history": [float(v) for v in history[:iterations]],
         "solve_time": float(solve_time),
     }
 
@@ -190,7 +225,7 @@ class ExternalMethod(LocalMethod):
         restart = 0.0
         if not self._program.running:
             began = time.perf_counter()
-            self._warm_up(problem)
+            self._warm_up(problem, budget)
             restart = time.perf_counter() - began
         self._solve_times = []
         solution = super().solve(problem, seed=seed, budget=budget)
@@ -198,13 +233,16 @@ class ExternalMethod(LocalMethod):
         values["setup_time"] += restart
         return ExternalSolution(**values, solve_time=math.fsum(self._solve_times) if self._solve_times else math.nan)
 
-    def _warm_up(self, problem: DKProblem) -> None:
+    def _warm_up(self, problem: DKProblem, budget: Budget | None) -> None:
         """Start the program and make it answer one request of one iteration from the centre
-        start, so that it has loaded its libraries before the first run is timed."""
+        start, so that it has loaded its libraries before the first run is timed. It may take
+        the run's time limit and STARTUP_GRACE (STARTUP_TIMEOUT without a limit)."""
         self._program.start()
         start = deterministic_start(problem)
         request = self._request(problem, start, max_iterations=1, time_limit=None)
-        parse_answer(self._program.ask(request, STARTUP_TIMEOUT), problem.n_unknowns)
+        limit = budget.time_limit if budget is not None else None
+        wait = STARTUP_TIMEOUT if limit is None else min(STARTUP_TIMEOUT, limit + STARTUP_GRACE)
+        parse_answer(self._program.ask(request, wait), problem.n_unknowns, max_iterations=1)
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         self._seed = int(rng.integers(2**31 - 1))  # the seed the program gets (the same for every start)
@@ -229,7 +267,7 @@ class ExternalMethod(LocalMethod):
         left = None if math.isinf(progress.deadline) else max(progress.deadline - time.perf_counter(), 0.0)
         request = self._request(problem, z0, progress.left, left)
         wait = math.inf if left is None else left + ANSWER_GRACE
-        answer = parse_answer(self._program.ask(request, wait), problem.n_unknowns)
+        answer = parse_answer(self._program.ask(request, wait), problem.n_unknowns, progress.left)
         with progress.paused():
             self._count(problem, progress, answer)
         message = answer["message"]
@@ -243,7 +281,7 @@ class ExternalMethod(LocalMethod):
         per reported one (the best Delta it reports; the rest, if it reported fewer, at once),
         its evaluations spread over them, its answer offered with the Delta recomputed here."""
         since = len(progress.history)
-        z, history = answer["z"], answer["history"][: answer["iterations"]]
+        z, history = answer["z"], answer["history"]
         for delta in history:
             progress.offer(z, delta)
             progress.iteration_done()

@@ -5,30 +5,36 @@ its stdin and reads one answer line from its stdout, waiting at most a given num
 (``select`` on the pipe, so a silent program cannot block the caller). What can go wrong is
 raised as :class:`ProgramFailure` with the status the benchmark records:
 
-* ``crashed``: the program exited (or closed its stdout) before answering;
+* ``crashed``: the program exited, or closed its stdout, before answering (an exit is noticed
+  within EXIT_POLL seconds even while a child of the program still holds its stdout);
 * ``timeout``: no answer in time; the program is killed;
-* ``error``: the answer line is not a JSON object.
+* ``error``: the answer line is not a JSON object, is nested too deeply to decode, or is longer
+  than MAX_ANSWER_BYTES (the program is then killed: it may be writing without end).
 
 A program that crashed or was killed is started again by the next :meth:`ExternalProgram.ask`
 (or explicitly by :meth:`ExternalProgram.start`). Its stderr goes to a temporary file, never to
 a pipe nobody reads (a chatty program would fill the pipe and stall), emptied at each request
 (so it holds what the last request made the program write, and does not grow over a long
-benchmark); that is quoted in a failure's message. The program runs in its own session (so
-Ctrl-C in a terminal reaches the benchmark, which decides) and, on Linux, is killed by the
-kernel when the process that started it dies. POSIX only (``select`` on pipes, process groups).
+benchmark); its last STDERR_TAIL characters, on one line (control characters escaped), are
+quoted in a failure's message.
+
+The program and whatever it starts live in a process group of their own, led by a guard (a
+``/bin/sh`` that waits for the end of its stdin, a pipe only this process writes, then kills its
+group): Ctrl-C in a terminal reaches the benchmark, which decides, not the program; and the whole
+group ends when the program is stopped, when it crashes or hangs, and when the process that
+started it dies, however it dies (the pipe closes with it). POSIX only (``select`` on pipes,
+process groups).
 """
 
 from __future__ import annotations
 
-import ctypes
 import fcntl
 import json
 import math
 import os
+import re
 import select
-import signal
 import subprocess
-import sys
 import tempfile
 import time
 import weakref
@@ -42,8 +48,18 @@ TIMEOUT = "timeout"
 ERROR = "error"
 #: characters of the program's stderr quoted in a failure message (the last ones)
 STDERR_TAIL = 800
-#: prctl option number of PR_SET_PDEATHSIG (linux/prctl.h)
-_PR_SET_PDEATHSIG = 1
+#: bytes an answer line may have (an answer of 10^5 iterations' history is about 2.5 MB)
+MAX_ANSWER_BYTES = 16 << 20
+#: seconds between two checks that the program still runs while its answer is awaited
+EXIT_POLL = 0.1
+#: seconds a program that closed its stdout gets to exit (for its exit code) before it is killed
+EXIT_WAIT = 0.5
+#: seconds a program gets to exit by itself once its stdin is closed, before its group is killed
+STOP_WAIT = 1.0
+#: the guard that leads the program's process group: it waits for the end of its stdin (the
+#: pipe closes when it is stopped or when the process that started it dies), then kills the group
+GUARD = ("/bin/sh", "-c", "read line; kill -KILL 0")
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 class ProgramFailure(MethodError):
@@ -62,35 +78,44 @@ class ProgramFailure(MethodError):
         self.status = status
 
 
-def _parent_death_hook() -> Any:
-    """A function for the child to run before exec that asks Linux to SIGKILL it when its
-    parent dies (a benchmark worker killed for overrunning its time limit must not leave the
-    program running); None elsewhere. libc is loaded here, in the parent: the child runs only
-    the prepared call."""
-    if not sys.platform.startswith("linux"):
-        return None
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
-    return lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+def one_line(text: str) -> str:
+    """``text`` with its control characters (newlines, tabs, escape sequences) escaped as in a
+    Python string literal, so that a quoted stderr or message stays one line of a report."""
+    return _CONTROL.sub(lambda match: repr(match.group())[1:-1], text)
 
 
-def _kill(process: subprocess.Popen) -> None:
-    """SIGKILL the process group of ``process`` (the program and whatever it started)."""
-    try:
-        os.killpg(process.pid, signal.SIGKILL)
-    except ProcessLookupError:  # it has just ended by itself
-        pass
+def _guard() -> subprocess.Popen:
+    """Start the guard of a new process group (see :data:`GUARD`); the program joins its group."""
+    return subprocess.Popen(
+        GUARD, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, process_group=0
+    )
+
+
+def _release(guard: subprocess.Popen) -> None:
+    """Close the guard's stdin, so that it kills its process group, and reap it."""
+    guard.stdin.close()
+    guard.wait()
+
+
+def _kill(process: subprocess.Popen, guard: subprocess.Popen) -> None:
+    """Kill the program's process group (the program and whatever it started) and reap both;
+    the program is also killed by pid, in case it left the group."""
+    _release(guard)
+    if process.poll() is None:
+        process.kill()
     process.wait()
 
 
-def _stop(process: subprocess.Popen, stderr: IO[bytes]) -> None:
-    """End ``process``: close its stdin (a well-behaved program exits on EOF), then SIGKILL its
-    process group if it is still running after a moment."""
+def _stop(process: subprocess.Popen, guard: subprocess.Popen, stderr: IO[bytes]) -> None:
+    """End ``process``: close its stdin (a well-behaved program exits on EOF) and give it
+    STOP_WAIT seconds, then kill its process group (what it started too)."""
     if process.poll() is None:
         try:
             process.stdin.close()
-            process.wait(timeout=1.0)
+            process.wait(timeout=STOP_WAIT)
         except (OSError, subprocess.TimeoutExpired):
-            _kill(process)
+            pass
+    _kill(process, guard)
     for pipe in (process.stdin, process.stdout):
         try:
             pipe.close()
@@ -114,6 +139,7 @@ class ExternalProgram:
         self.command = list(command)
         self.cwd = Path(cwd)
         self._process: subprocess.Popen | None = None
+        self._guard: subprocess.Popen | None = None
         self._stderr: IO[bytes] | None = None
         self._buffer = b""
         self._finalizer: weakref.finalize | None = None
@@ -136,24 +162,29 @@ class ExternalProgram:
         fd = self._stderr.fileno()
         fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) | os.O_APPEND)
         try:
-            self._process = subprocess.Popen(
-                self.command, cwd=self.cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
-                bufsize=0, start_new_session=True, preexec_fn=_parent_death_hook(),
-            )
+            guard = _guard()
         except OSError as exc:
             self._stderr.close()
+            raise MethodError(f"cannot start the process-group guard {GUARD[0]}: {exc.strerror or exc}") from None
+        try:  # the guard first: the group exists before the program joins it
+            self._process = subprocess.Popen(
+                self.command, cwd=self.cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
+                bufsize=0, process_group=guard.pid,
+            )
+        except OSError as exc:
+            _release(guard)
+            self._stderr.close()
             raise MethodError(f"cannot start {self.command[0]!r} (from {self.cwd}): {exc.strerror or exc}") from None
-        self._buffer = b""
-        self._finalizer = weakref.finalize(self, _stop, self._process, self._stderr)
+        self._guard, self._buffer = guard, b""
+        self._finalizer = weakref.finalize(self, _stop, self._process, guard, self._stderr)
 
     def stop(self, kill: bool = False) -> None:
-        """End the program if it runs (see :func:`_stop`); ``kill``: SIGKILL it right away."""
-        if kill and self.running:  # not yet reaped, so its pid cannot belong to another group
-            assert self._process is not None
-            _kill(self._process)
+        """End the program and its process group (see :func:`_stop`); ``kill``: kill them right away."""
+        if kill and self._process is not None:
+            _kill(self._process, self._guard)
         if self._finalizer is not None:
             self._finalizer()
-        self._process, self._stderr, self._finalizer = None, None, None
+        self._process, self._guard, self._stderr, self._finalizer = None, None, None, None
 
     def ask(self, request: dict[str, Any], timeout: float = math.inf) -> dict[str, Any]:
         """Send one request, return the answer object.
@@ -192,22 +223,27 @@ class ExternalProgram:
             answer = json.loads(line)
         except ValueError:
             self._fail(ERROR, f"the answer is not JSON: {line[:200]!r}", stop=False)
+        except RecursionError:
+            self._fail(ERROR, f"the answer is nested too deeply to decode: {line[:200]!r}", stop=False)
         if not isinstance(answer, dict):
             self._fail(ERROR, f"the answer is not a JSON object: {line[:200]!r}", stop=False)
         return answer
 
     def last_stderr(self) -> str:
-        """The last STDERR_TAIL characters the program wrote to stderr since the last request."""
+        """The last STDERR_TAIL characters the program wrote to stderr since the last request,
+        on one line (:func:`one_line`); only the end of the file is read."""
         if self._stderr is None:
             return ""
-        self._stderr.seek(0)
-        return self._stderr.read().decode(errors="replace").strip()[-STDERR_TAIL:]
+        size = os.fstat(self._stderr.fileno()).st_size
+        self._stderr.seek(max(0, size - 4 * STDERR_TAIL))  # 4: the longest UTF-8 character
+        return one_line(self._stderr.read().decode(errors="replace").strip()[-STDERR_TAIL:])
 
     def _pending(self) -> bytes:
-        """Whatever the program has written to stdout and nobody has read yet (no waiting)."""
+        """Whatever the program has written to stdout and nobody has read yet (no waiting; at
+        most about MAX_ANSWER_BYTES of it)."""
         assert self._process is not None
         fd, pending = self._process.stdout.fileno(), b""
-        while select.select([fd], [], [], 0)[0]:
+        while len(pending) <= MAX_ANSWER_BYTES and select.select([fd], [], [], 0)[0]:
             chunk = os.read(fd, 1 << 16)
             if not chunk:
                 break
@@ -215,28 +251,41 @@ class ExternalProgram:
         return pending
 
     def _read_line(self, deadline: float) -> str:
-        """The next line of stdout, waiting until ``deadline`` (``time.monotonic()``)."""
+        """The next line of stdout, waiting until ``deadline`` (``time.monotonic()``), checking
+        every EXIT_POLL seconds that the program still runs."""
         assert self._process is not None
         fd = self._process.stdout.fileno()
         while b"\n" not in self._buffer:
+            if len(self._buffer) > MAX_ANSWER_BYTES:
+                what = f"the answer is longer than {MAX_ANSWER_BYTES} bytes; the program was killed"
+                self._fail(ERROR, what, kill=True)
             left = deadline - time.monotonic()
             if left <= 0:
-                self._fail(TIMEOUT, "no answer in time; the program was killed")
-            ready, _, _ = select.select([fd], [], [], min(left, 3600.0))
-            if not ready:
-                continue
-            chunk = os.read(fd, 1 << 16)
-            if not chunk:
-                code = self._process.wait()
-                self._fail(CRASHED, f"the program exited with code {code} before answering")
-            self._buffer += chunk
+                self._fail(TIMEOUT, "no answer in time; the program was killed", kill=True)
+            if select.select([fd], [], [], min(left, EXIT_POLL))[0]:
+                self._read_chunk(fd)
+            elif self._process.poll() is not None and not select.select([fd], [], [], 0)[0]:
+                # it exited, and nothing it wrote before is left to read: a child holds stdout
+                self._fail(CRASHED, f"the program exited with code {self._process.returncode} before answering")
         line, _, self._buffer = self._buffer.partition(b"\n")
         return line.decode(errors="replace")
 
-    def _fail(self, status: str, what: str, stop: bool = True) -> None:
+    def _read_chunk(self, fd: int) -> None:
+        """Read what the program wrote; at the end of its stdout, fail as ``crashed``."""
+        chunk = os.read(fd, 1 << 16)
+        if chunk:
+            self._buffer += chunk
+            return
+        try:
+            code = self._process.wait(timeout=EXIT_WAIT)
+        except subprocess.TimeoutExpired:
+            self._fail(CRASHED, "the program closed its stdout before answering; it was killed", kill=True)
+        self._fail(CRASHED, f"the program exited with code {code} before answering")
+
+    def _fail(self, status: str, what: str, stop: bool = True, kill: bool = False) -> None:
         """Raise ProgramFailure quoting the stderr of the request; ``stop`` ends the program
-        first (the next request starts a fresh one)."""
+        first (the next request starts a fresh one), ``kill`` at once."""
         stderr = self.last_stderr()
-        if stop:
-            self.stop(kill=status == TIMEOUT)
+        if stop or kill:
+            self.stop(kill=kill)
         raise ProgramFailure(status, f"{what}" + (f"; stderr: {stderr}" if stderr else ""))

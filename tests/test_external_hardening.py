@@ -1,0 +1,288 @@
+"""External programs that misbehave at the protocol boundary: counters that are not finite
+integers within the cap, answers nested too deeply or too long, a stdout closed by a program that
+stays alive, a warm-up that never comes, multi-line stderr, and the program's own children, which
+must end with it. Each program is a few lines of Python written to a temporary folder; every wait
+is bounded by a small time limit."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from benchmarks.cli import main
+from methods import registry
+from methods.base import Budget
+from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer
+from methods.external_protocol import CRASHED, ERROR, MAX_ANSWER_BYTES, TIMEOUT, ExternalProgram, ProgramFailure
+from methods.method_files import METHODS_PATH_VARIABLE
+from problem.dk import DKProblem
+from tests.paper_reference import PAPER_LENGTHS
+
+ROOT = Path(__file__).resolve().parents[1]
+N_UNKNOWNS = 10  # the paper robot's 6 + 4
+#: a valid answer for the paper robot, but for the field a test replaces
+ANSWER = {"z": [1.5] * N_UNKNOWNS, "iterations": 3, "status": "failed", "nfev": 4, "history": [1.0, 0.5, 0.25]}
+#: answers every request with ANSWER_LINE (a JSON text, so it may spell Infinity or 1e999),
+#: the warm-up (iteration cap 1) with a valid answer of one iteration
+ANSWERING = """
+import json, sys
+for line in sys.stdin:
+    if json.loads(line)["max_iterations"] == 1:
+        print(json.dumps({{"z": [1.5] * {n}, "iterations": 1, "status": "failed"}}), flush=True)
+    else:
+        print({line!r}, flush=True)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_until(condition, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def _kill_group(group: int) -> None:
+    try:
+        os.killpg(group, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def _program(tmp_path: Path, code: str) -> ExternalProgram:
+    script = tmp_path / "program.py"
+    script.write_text(textwrap.dedent(code), encoding="utf-8")
+    return ExternalProgram([sys.executable, str(script)], tmp_path)
+
+
+@pytest.fixture
+def method_file(tmp_path, monkeypatch):
+    """Write a program and its method file (name ``misfit``), register it for this test only;
+    returns the method file's path."""
+    monkeypatch.setattr(registry, "_from_files", {})
+    monkeypatch.delenv(METHODS_PATH_VARIABLE, raising=False)
+    registry.available_methods.cache_clear()
+
+    def write(code: str) -> Path:
+        (tmp_path / "misfit.py").write_text(textwrap.dedent(code), encoding="utf-8")
+        path = tmp_path / "misfit.toml"
+        command = json.dumps([sys.executable, "misfit.py"])
+        path.write_text(f'name = "misfit"\nsummary = "s"\niteration_meaning = "i"\ncommand = {command}\n')
+        registry.register_method_files([path])
+        return path
+
+    yield write
+    registry.available_methods.cache_clear()
+
+
+def _answering(answer_line: str) -> str:
+    return ANSWERING.format(n=N_UNKNOWNS, line=answer_line)
+
+
+def _with(**fields) -> str:
+    return json.dumps({**ANSWER, **fields})
+
+
+@pytest.mark.parametrize(
+    "line, field",
+    [
+        (_with(iterations=None).replace("null", "Infinity"), "iterations"),
+        (_with(iterations=None).replace("null", "1e999"), "iterations"),
+        (_with(iterations=None).replace("null", "NaN"), "iterations"),
+        (_with(nfev=None).replace("null", "Infinity"), "nfev"),
+        (_with(iterations=None).replace("null", "1" + "0" * 300), "iterations"),
+        (_with(iterations=10**6), "iterations"),
+        (_with(iterations=-1), "iterations"),
+        (_with(iterations=2.5), "iterations"),
+        (_with(iterations=True), "iterations"),
+        (_with(nfev=MAX_NFEV + 1), "nfev"),
+        (_with(solve_time=None).replace("null", "Infinity"), "solve_time"),
+        (_with(solve_time=None).replace("null", "NaN"), "solve_time"),
+        (_with(history=None).replace("null", "[1.0, NaN]"), "history"),
+    ],
+    ids=["inf", "1e999", "nan", "nfev-inf", "1e300-int", "above-the-cap", "negative", "fraction", "bool",
+         "nfev-above-its-cap", "solve-time-inf", "solve-time-nan", "history-nan"],
+)
+def test_a_counter_that_is_not_a_finite_integer_within_its_cap_is_a_protocol_error(line, field):
+    with pytest.raises(ProgramFailure, match=f"answer field '{field}'") as caught:
+        parse_answer(json.loads(line), N_UNKNOWNS, max_iterations=60)
+    assert caught.value.status == ERROR
+
+
+def test_counters_at_their_caps_are_accepted():
+    parsed = parse_answer({**ANSWER, "iterations": 60.0, "nfev": MAX_NFEV}, N_UNKNOWNS, max_iterations=60)
+    assert (parsed["iterations"], parsed["nfev"]) == (60, MAX_NFEV)
+    assert type(parsed["iterations"]) is int and parsed["history"] == ANSWER["history"]
+
+
+def test_an_infinite_iteration_count_is_one_line_from_solve(method_file, capsys):
+    path = method_file(_answering(_with(iterations=None).replace("null", "Infinity")))
+    argv = ["solve", "--method-file", str(path), "--method", "misfit", "--max-iterations", "60", "--lengths"]
+    assert main([*argv, *(str(v) for v in PAPER_LENGTHS)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "answer field 'iterations' must be" in err, err
+
+
+def test_iterations_above_the_requests_cap_fail_the_run(method_file, paper):
+    method_file(_answering(_with(iterations=10**6)))
+    method = registry.make_method("misfit")
+    with pytest.raises(ProgramFailure, match="'iterations' must be .* at most 60, got 1000000") as caught:
+        method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=60))
+    assert caught.value.status == ERROR
+    method._program.stop()
+
+
+def test_a_long_message_is_trimmed_to_its_cap_on_one_line(method_file, paper):
+    method_file(_answering(_with(message="word\n" * 1_000_000)))
+    method = registry.make_method("misfit")
+    solution = method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=60))
+    method._program.stop()
+    assert len(solution.message) <= MAX_MESSAGE_CHARS + 200  # the cap, and the verdict's own words
+    assert "\n" not in solution.message and "trimmed: the message had 5000000 characters" in solution.message
+
+
+@pytest.mark.parametrize("depth", [200_000, 900])
+def test_a_deeply_nested_answer_is_a_protocol_error(tmp_path, depth):
+    z = "[" * depth + "]" * depth
+    line = json.dumps({**ANSWER, "z": None}).replace("null", z)
+    program = _program(tmp_path, f"import sys\nfor _ in sys.stdin:\n    print({line!r}, flush=True)\n")
+    try:
+        with pytest.raises(ProgramFailure) as caught:
+            parse_answer(program.ask({}, timeout=30), N_UNKNOWNS, max_iterations=60)
+    finally:
+        program.stop()
+    assert caught.value.status == ERROR and ("nested" in str(caught.value) or "'z'" in str(caught.value))
+
+
+def test_an_answer_longer_than_the_cap_is_refused_and_the_program_stopped(tmp_path):
+    program = _program(tmp_path, f"""
+        import sys
+        sys.stdin.readline()
+        sys.stdout.write("x" * {MAX_ANSWER_BYTES + 1})
+        sys.stdout.flush()
+        sys.stdin.readline()
+    """)
+    with pytest.raises(ProgramFailure, match="longer than") as caught:
+        program.ask({}, timeout=30)
+    assert caught.value.status == ERROR and not program.running
+
+
+def test_a_program_that_closes_stdout_and_stays_alive_is_a_crash_not_a_hang(tmp_path):
+    program = _program(tmp_path, """
+        import os, sys, time
+        sys.stdin.readline()
+        os.close(1)
+        time.sleep(60)
+    """)
+    began = time.monotonic()
+    with pytest.raises(ProgramFailure, match="closed its stdout") as caught:
+        program.ask({}, timeout=30)
+    assert caught.value.status == CRASHED and not program.running
+    assert time.monotonic() - began < 10
+
+
+def test_a_warm_up_that_never_comes_ends_at_the_time_limit_plus_the_startup_grace(method_file, paper):
+    method_file("import time\ntime.sleep(60)\n")
+    method = registry.make_method("misfit")
+    began = time.monotonic()
+    with pytest.raises(ProgramFailure, match="no answer in time") as caught:
+        method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(time_limit=0.2))
+    assert caught.value.status == TIMEOUT and not method._program.running
+    assert time.monotonic() - began < 0.2 + STARTUP_GRACE + 5
+
+
+def test_stderr_is_quoted_on_one_line(tmp_path):
+    program = _program(tmp_path, """
+        import sys
+        sys.stdin.readline()
+        sys.stderr.write("Traceback:\\n  line 1\\n\\tboom\\x1b[0m\\n")
+        sys.exit(3)
+    """)
+    with pytest.raises(ProgramFailure) as caught:
+        program.ask({}, timeout=30)
+    message = str(caught.value)
+    assert "\n" not in message and "\x1b" not in message
+    assert message.endswith("stderr: Traceback:\\n  line 1\\n\\tboom\\x1b[0m"), message
+
+
+#: starts a child that sleeps (its pid written to child.pid) and shares the program's stdout,
+#: then answers each request, or exits with code 5 when the request is {"exit": true}
+PARENT = """
+    import json, subprocess, sys
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    open("child.pid", "w").write(str(child.pid))
+    for line in sys.stdin:
+        if json.loads(line).get("exit"):
+            sys.exit(5)
+        print("{}", flush=True)
+"""
+
+
+def _child(tmp_path: Path) -> int:
+    assert _wait_until(lambda: (tmp_path / "child.pid").exists() and (tmp_path / "child.pid").read_text(), 30)
+    return int((tmp_path / "child.pid").read_text())
+
+
+def test_the_programs_own_child_ends_with_it_after_a_normal_stop(tmp_path):
+    program = _program(tmp_path, PARENT)
+    assert program.ask({}, timeout=30) == {}
+    child = _child(tmp_path)
+    assert _alive(child)
+    program.stop()
+    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived it"
+
+
+def test_a_program_that_exits_while_its_child_holds_stdout_is_a_crash_and_the_child_ends(tmp_path):
+    program = _program(tmp_path, PARENT)
+    assert program.ask({}, timeout=30) == {}
+    child = _child(tmp_path)
+    began = time.monotonic()
+    with pytest.raises(ProgramFailure, match="exited with code 5") as caught:
+        program.ask({"exit": True}, timeout=20)
+    assert caught.value.status == CRASHED and time.monotonic() - began < 10
+    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived it"
+
+
+def test_sigkill_of_solve_ends_the_program_and_its_child(method_file, tmp_path):
+    """The program answers its warm-up, then, asked to solve, starts a child and hangs."""
+    path = method_file("""
+        import json, subprocess, sys, time
+        for line in sys.stdin:
+            if json.loads(line)["max_iterations"] == 1:
+                print(json.dumps({"z": [1.5] * 10, "iterations": 1, "status": "failed"}), flush=True)
+                continue
+            child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+            open("child.pid", "w").write(str(child.pid))
+            time.sleep(60)
+    """)
+    argv = [sys.executable, "-m", "benchmarks.cli", "solve", "--method-file", str(path), "--method", "misfit",
+            "--lengths", *(str(v) for v in PAPER_LENGTHS)]
+    solve = subprocess.Popen(argv, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    child = _child(tmp_path)
+    try:
+        solve.kill()
+        solve.wait(timeout=10)
+        assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived the killed command"
+    finally:  # whatever survived must not outlive the test
+        _kill_group(solve.pid)
+        if _alive(child):
+            _kill_group(os.getpgid(child))
+
