@@ -8,7 +8,8 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
 * ``edge``: near the boundary of the static workspace, where a cable is about to go slack: the
   smallest tension is at most 5 % of the even share m g / n. Pools of random poses with no
   tension margin are drawn alternately from the robot's ``[sampling]`` box and from its whole
-  position box (where some robots have all their edge poses), keeping the poses that qualify.
+  position box (where some robots have all their edge poses), keeping the poses that qualify,
+  until enough qualify or :data:`EDGE_CANDIDATES_PER_CASE` poses per case were drawn.
 * ``ill-conditioned``: the condition number of the DK Jacobian (of the residual with respect to
   z, at the truth, in SI units) in the top decile of a pool of ten times as many random poses.
 * ``ambiguous``: lengths with at least two stable, feasible, in-bounds equilibria (slack ones
@@ -93,9 +94,16 @@ AMBIGUOUS_LENGTH_SCALE = (0.8, 1.2)
 AMBIGUOUS_CANDIDATES_PER_CASE = 100
 #: bundled robots for which the seeded search of the module docstring found no ambiguous lengths
 NO_AMBIGUOUS_CASES = ("paper", "gantry3", "hall6", "camera4", "lift5")
-#: pools of the edge scenario are this many times the count; edge and noisy draw at most
-#: POOL_ROUNDS pools
+#: pools of the edge scenario are this many times the count
 EDGE_BATCH_FACTOR = 4
+#: random poses the edge scenario draws per requested case before giving up. The rarest edge
+#: poses among the bundled robots are gantry3's (none of 200 in its sampling box, 11 of 200 in
+#: its whole box, so about 1 in 36 drawn alternately) and pallet4's (2 of 100 and 3 of 100):
+#: about 1 pose in 40 qualifies, so 500 per case miss a lone case with probability (39/40)^500,
+#: about 3e-6. The former budget, ten pools (40 per case), refused 4 of the seeds 0-9 at count 2
+#: for gantry3 and 2 for pallet4; 20 pools (160 poses) were the most any of them needed.
+EDGE_CANDIDATES_PER_CASE = 500
+#: the noisy scenario draws at most this many pools
 POOL_ROUNDS = 10
 #: a noisy truth must solve its lengths to this residual (m and N)
 NOISY_RESIDUAL = 1e-10
@@ -144,17 +152,22 @@ def _renamed(cases: list[Case], robot: Robot, tag: str, seed: int) -> list[Case]
 
 
 def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
-    """``count`` cases whose smallest tension is at most EDGE_TENSION_FRACTION of m g / n."""
-    boxes, found = (robot, whole_box(robot)), []
-    for round_ in range(POOL_ROUNDS):
-        if len(found) >= count:
-            break
-        box = boxes[round_ % 2]
-        pool = generate_poses(box, EDGE_BATCH_FACTOR * count, subseed(seed, round_), tension_margin=0.0)
+    """``count`` cases whose smallest tension is at most EDGE_TENSION_FRACTION of m g / n.
+
+    Pool k (of EDGE_BATCH_FACTOR * ``count`` poses, seed ``subseed(seed, k)``) is drawn until
+    enough cases qualify or EDGE_CANDIDATES_PER_CASE * ``count`` poses were drawn; the cases
+    are the first that qualify, so a larger budget never changes the cases of a seed that a
+    smaller one found.
+    """
+    boxes, found, drawn, round_ = (robot, whole_box(robot)), [], 0, 0
+    while len(found) < count and drawn < EDGE_CANDIDATES_PER_CASE * count:
+        pool = generate_poses(boxes[round_ % 2], EDGE_BATCH_FACTOR * count, subseed(seed, round_), tension_margin=0.0)
         found += [c for c in pool if smallest_tension_share(robot, c.truth) <= EDGE_TENSION_FRACTION]
+        drawn, round_ = drawn + len(pool), round_ + 1
     if len(found) < count:
         raise PoseGenerationError(
-            f"found only {len(found)} of {count} edge cases of robot '{robot.name}' in {POOL_ROUNDS} pools"
+            f"found only {len(found)} of {count} edge cases of robot '{robot.name}' in {drawn} random poses "
+            f"({round_} pools): its poses seldom have a tension below {EDGE_TENSION_FRACTION:g} of m g / n"
         )
     return _renamed(found[:count], robot, "edge", seed)
 

@@ -3,11 +3,14 @@ against the definition of its scenario, from the model, the oracle or the noise 
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 
 import numpy as np
 import pytest
 
+from benchmarks.cli import main
+from benchmarks.suites import suites_folder
 from problem import model, scoring
 from problem.equilibria import all_equilibria
 from problem.errors import PoseGenerationError
@@ -24,6 +27,7 @@ from problem.scenarios import (
     generate_scenario,
     smallest_tension_share,
 )
+from tests.regenerated import assert_same_row
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +68,33 @@ def test_edge_cases_exist_for_a_robot_whose_sampling_box_has_none():
     for case in generate_scenario(robot, "edge", 2, seed=1):
         assert_physical_equilibrium(robot, case)
         assert smallest_tension_share(robot, case.truth) <= EDGE_TENSION_FRACTION
+
+
+def test_edge_cases_are_found_for_a_seed_whose_first_ten_pools_hold_too_few():
+    # gantry3's pools of 8 from seed 4 hold fewer than 2 edge poses in the first ten (2 by the
+    # twelfth): this seed, as 6, 7 and 9 and pallet4's 2 and 8, was refused after ten pools
+    robot = load_robot("gantry3")
+    cases = generate_scenario(robot, "edge", 2, seed=4)
+    assert [c.case_id for c in cases] == ["gantry3-edge-s4-0000", "gantry3-edge-s4-0001"]
+    for case in cases:
+        assert_physical_equilibrium(robot, case)
+        assert np.allclose(model.inverse_kinematics(robot, case.truth[:6]), case.lengths, atol=1e-12)
+        assert smallest_tension_share(robot, case.truth) <= EDGE_TENSION_FRACTION
+
+
+def test_the_standard_suites_edge_cases_regenerate_unchanged(tmp_path):
+    # the longer search only continues after the old one: a seed it served keeps its cases
+    from benchmarks.standard_suite import CASES_PER_CELL, STANDARD_SEED
+
+    out = tmp_path / "edge.csv"
+    argv = ["poses", "--robot", "gantry3", "--scenario", "edge", "--count", str(CASES_PER_CELL),
+            "--seed", str(STANDARD_SEED), "--out", str(out)]
+    assert main(argv) == 0
+    written = list(csv.DictReader(out.open()))
+    shipped = {row["case_id"]: row for row in csv.DictReader((suites_folder() / "standard.csv").open())}
+    assert len(written) == CASES_PER_CELL
+    for row in written:
+        assert_same_row(row, {key: shipped[row["case_id"]][key] for key in row}, row["case_id"])
 
 
 def test_ill_conditioned_cases_lie_in_the_top_decile_of_independent_random_poses(paper):
