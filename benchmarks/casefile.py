@@ -3,12 +3,14 @@
 Columns: ``case_id, l1..ln, x, y, z, theta, phi, psi, f1..fn`` (SI units, radians); extra
 columns are allowed and ignored. Floats are written in Python's shortest round-trip form so a
 file reproduces byte for byte and reads back to the same doubles. Reading validates everything
-before any run starts: errors name the file, row and column. A file must be UTF-8 text, its
-column names distinct, no field longer than the csv module's limit (128 KiB), and every row's
-truth must solve the equations at its own lengths to ``TRUTH_TOLERANCE``: each cable's distance
-at the true pose matches its length within 1e-6 m (a cable with zero true tension may be slack:
-its distance at most its length plus 1e-6 m), and the force and moment balance holds within
-1e-6 m g (N, N m). Files written by ``cdpr-bench poses`` meet this to rounding error.
+before any run starts: errors name the file, row and column. A number is written in ASCII
+decimal or scientific notation (:func:`parse_number`; not ``1_0`` nor digits of other scripts).
+A file must be UTF-8 text, its column names distinct, no field longer than the csv module's
+limit (128 KiB), and every row's truth must solve the equations at its own lengths to
+``TRUTH_TOLERANCE``: each cable's distance at the true pose matches its length within 1e-6 m (a
+cable with zero true tension may be slack: its distance at most its length plus 1e-6 m), and the
+force and moment balance holds within 1e-6 m g (N, N m). Files written by ``cdpr-bench poses``
+meet this to rounding error.
 
 A file names the robot of its cases in an optional ``robot`` column: a bundled robot's name or
 the path of a robot TOML file (relative to the case file's folder, or absolute), with its content
@@ -73,6 +75,8 @@ TRAJECTORY_HASH_COLUMN = "trajectory_hash"
 #: how far a row's truth may be from solving the equations at its lengths (m; times m g for the
 #: balance, in N and N m)
 TRUTH_TOLERANCE = 1e-6
+#: a number cell: ASCII decimal or scientific notation, or inf / nan (refused as not finite)
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
 
 
 class CaseFileError(CdprError):
@@ -269,13 +273,38 @@ def _extra_cell(value: float | str | None) -> str:
     return value if isinstance(value, str) else repr(float(value))
 
 
-def _parse_float(text: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise CaseFileError(f"{where}: {text!r} is not a number") from None
+def parse_number(text: str, where: str, error: type[CdprError] = CaseFileError) -> float:
+    """A finite number cell of a case or trajectory file, in the notation the writers use.
+
+    Only ASCII decimal or scientific notation is a number (``-1.5``, ``.5``, ``2e-3``; spaces
+    around it allowed): Python's :func:`float` also takes ``1_0`` and digits of other scripts,
+    which no writer emits and which are a typo or another tool's file far more often than a
+    value. ``inf`` and ``nan`` are read only to be refused as not finite.
+
+    Parameters
+    ----------
+    text
+        The cell.
+    where
+        How the message names the cell (file, row and column).
+    error
+        The exception type raised (the reader's own).
+
+    Returns
+    -------
+    float
+        Its value.
+
+    Raises
+    ------
+    error
+        ``<where>: '1_0' is not a number``, or ``... is not a finite number``.
+    """
+    if not _NUMBER.fullmatch(text.strip()):
+        raise error(f"{where}: {text!r} is not a number (ASCII decimal or scientific notation)")
+    value = float(text)
     if not math.isfinite(value):
-        raise CaseFileError(f"{where}: {text!r} is not a finite number")
+        raise error(f"{where}: {text!r} is not a finite number")
     return value
 
 
@@ -370,32 +399,113 @@ def read_cases(path: str | Path, robot: Robot) -> list[Case]:
     return [entry.case for entry in read_suite_cases(path, robot)]
 
 
-def _row_robot(path: Path, source: str, known: dict[str, tuple[Robot, str]], where: str) -> tuple[Robot, str]:
-    """The robot a ``robot`` cell names (a bundled name, or a TOML path relative to the case file), and its hash."""
+def robot_target(path: Path, source: str) -> str:
+    """What :func:`~problem.robot.load_robot` is given for a ``robot`` cell of the file at ``path``:
+    a bundled name as it is, a TOML path joined to the file's folder (an absolute one unchanged)."""
+    return source if source in bundled_robot_names() else str(path.parent / source)
+
+
+def robot_source(path: str | Path, case_id: str) -> str | None:
+    """Where a case file, already validated, loads the robot of one case from.
+
+    Parameters
+    ----------
+    path
+        The case file.
+    case_id
+        One of its cases.
+
+    Returns
+    -------
+    str or None
+        :func:`robot_target` of the case's ``robot`` cell (a bundled name or a TOML path that
+        opens from here), None when the file names no robot or holds no such case.
+    """
+    path = Path(path)
+    rows = _read_rows(path)
+    header = [h.strip() for h in rows[0]] if rows else []
+    if ROBOT_COLUMN not in header or "case_id" not in header:
+        return None
+    at, id_at = header.index(ROBOT_COLUMN), header.index("case_id")
+    for row in rows[1:]:
+        if len(row) == len(header) and row[id_at].strip() == case_id:
+            return robot_target(path, row[at].strip())
+    return None
+
+
+def named_robot(
+    path: Path, source: str, known: dict[str, tuple[Robot, str]], where: str, error: type[CdprError] = CaseFileError
+) -> tuple[Robot, str]:
+    """The robot a ``robot`` cell of the file at ``path`` names, and its content hash.
+
+    Parameters
+    ----------
+    path
+        The case or trajectory file (a TOML path in the cell is relative to its folder).
+    source
+        The cell: a bundled robot's name or a TOML path.
+    known
+        Robots already loaded for this file, by cell; the robot is added.
+    where
+        How a message names the cell's row.
+    error
+        The exception type raised (the reader's own).
+
+    Returns
+    -------
+    tuple of Robot and str
+        The robot and :func:`robot_digest` of it.
+    """
     if source not in known:
         if not source:
-            raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': empty")
-        target = source if source in bundled_robot_names() else str(path.parent / source)
+            raise error(f"{where}, column '{ROBOT_COLUMN}': empty")
         try:
-            robot = load_robot(target)
+            robot = load_robot(robot_target(path, source))
         except CdprError as exc:
-            raise CaseFileError(f"{where}, column '{ROBOT_COLUMN}': {exc}") from None
+            raise error(f"{where}, column '{ROBOT_COLUMN}': {exc}") from None
         known[source] = robot, robot_digest(robot)
     return known[source]
 
 
-def _check_robot(row_robot: Robot, digest: str, cell_hash: str | None, given: Robot | None, where: str) -> None:
-    """Refuse a row whose robot changed since the file was written, or differs from the one the reader is given."""
+def check_robot(
+    named: Robot, digest: str, cell_hash: str | None, given: Robot | None, where: str,
+    error: type[CdprError] = CaseFileError, subject: str = "the case",
+) -> None:
+    """Refuse a file's robot that changed since the file was written, or differs from the one the reader is given.
+
+    Parameters
+    ----------
+    named
+        The robot the file's ``robot`` cell names, as loaded now, and ``digest`` its content hash.
+    digest
+        Its :func:`robot_digest`.
+    cell_hash
+        The ``robot_hash`` cell (the hash when the file was written), or None / "" when absent.
+    given
+        The robot the user asked for (``--robot``), or None.
+    where
+        How a message names the row.
+    error
+        The exception type raised (the reader's own).
+    subject
+        What the file holds, as the message names it ("the case", "the trajectory").
+
+    Raises
+    ------
+    error
+        Naming both robots (and their content hashes) of a mismatch.
+    """
     if cell_hash and cell_hash != digest:
-        raise CaseFileError(
-            f"{where}: robot '{row_robot.name}' is not the robot the cases were written for "
+        raise error(
+            f"{where}: robot '{named.name}' is not the robot {subject} was written for "
             f"(content hash {digest[:12]}, the file records {cell_hash[:12]})"
         )
     if given is not None and robot_digest(given) != digest:
-        raise CaseFileError(
-            f"{where}: the case is for robot '{row_robot.name}' (content hash {digest[:12]}), "
+        raise error(
+            f"{where}: {subject} is for robot '{named.name}' (content hash {digest[:12]}), "
             f"not robot '{given.name}' (content hash {robot_digest(given)[:12]})"
         )
+
 
 
 def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[SuiteCase]:
@@ -450,8 +560,8 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
             raise CaseFileError(f"{where}: {len(row)} fields, header has {len(header)}")
         cell = {name: row[i].strip() for name, i in column.items()}
         if named:
-            case_robot, digest = _row_robot(path, cell[ROBOT_COLUMN], known, where)
-            _check_robot(case_robot, digest, cell.get(ROBOT_HASH_COLUMN), robot, where)
+            case_robot, digest = named_robot(path, cell[ROBOT_COLUMN], known, where)
+            check_robot(case_robot, digest, cell.get(ROBOT_HASH_COLUMN), robot, where)
             if names.setdefault(case_robot.name, digest) != digest:
                 raise CaseFileError(f"{where}: two different robots are named '{case_robot.name}'")
         else:
@@ -487,7 +597,7 @@ def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot
     if case_id in seen:
         raise CaseFileError(f"{where}, column 'case_id': duplicate id {case_id!r}")
     seen.add(case_id)
-    values = {c: _parse_float(cell[c], f"{where}, column '{c}'") for c in required[1:]}
+    values = {c: parse_number(cell[c], f"{where}, column '{c}'") for c in required[1:]}
     lengths = np.array([values[f"l{i}"] for i in range(1, robot.n_cables + 1)])
     try:
         validate_lengths(robot, lengths)
@@ -516,7 +626,7 @@ def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
     empty = [name for name in names if not cell[name]]
     if empty:
         raise CaseFileError(f"{where}, column '{empty[0]}': empty (a noisy case fills {', '.join(names)})")
-    values = [_parse_float(cell[name], f"{where}, column '{name}'") for name in names]
+    values = [parse_number(cell[name], f"{where}, column '{name}'") for name in names]
     if values[-1] < 0:
         raise CaseFileError(f"{where}, column '{NOISE_SIGMA_COLUMN}': {values[-1]!r} is not a standard deviation")
     return NoisyCase(case.case_id, case.lengths, case.truth, case.ambiguous, nominal=np.array(values[:-1]),

@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
+import shutil
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.trajectory import SUMMARY_KEYS, read_trajectory, summary, track, write_trajectory
+from benchmarks.trajectory import SUMMARY_KEYS, load_trajectory, read_trajectory, summary, track, write_trajectory
 from methods.base import MethodError
 from methods.newton import NewtonSolver
 from methods.registry import make_method
@@ -135,3 +139,122 @@ def test_a_trajectory_of_another_robot_with_as_many_cables_is_refused(paper, mov
     written = write_trajectory(move[0], tmp_path / "paper.csv")
     with pytest.raises(TrajectoryError, match="row 1, robot 'heavy': the truth is not an equilibrium"):
         read_trajectory(written, heavy)
+
+
+def _user_robot(folder: Path) -> Path:
+    """A robot TOML file 'shop4': the paper robot's geometry with a 1 kg platform (not 0.3 kg)."""
+    text = resources.files("problem").joinpath("robots", "paper.toml").read_text()
+    text = re.sub(r"(?m)^mass = [0-9.]+", "mass = 1.0", re.sub(r'(?m)^name = ".*"', 'name = "shop4"', text))
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "shop4.toml").write_text(text)
+    return folder / "shop4.toml"
+
+
+@pytest.fixture(scope="module")
+def shop_move(tmp_path_factory):
+    """(folder, robot file, trajectory file) of an 11-step move of robot 'shop4', written by the CLI
+    from a case file of its cases: folder/robots/shop4.toml, folder/cases/shop4.csv, folder/out/move.csv."""
+    folder = tmp_path_factory.mktemp("shop")
+    robot_file, cases = _user_robot(folder / "robots"), folder / "cases" / "shop4.csv"
+    move = folder / "out" / "move.csv"
+    assert main(["poses", "--robot", str(robot_file), "--count", "2", "--seed", "3", "--out", str(cases)]) == 0
+    argv = ["trajectory", "--cases", str(cases), "--from-case", "shop4-s3-0000", "--to-case", "shop4-s3-0001",
+            "--rate", "50", "--seconds", "0.2", "--out", str(move)]
+    assert main(argv) == 0
+    return folder, robot_file, move
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+def test_track_reads_the_robot_the_trajectory_file_names(shop_move, capsys):
+    _, robot_file, move = shop_move
+    capsys.readouterr()
+    for extra in ([], ["--robot", str(robot_file)]):
+        assert main(["track", "--trajectory", str(move), "--method", "newton", "--json", *extra]) == 0
+        result = json.loads(capsys.readouterr().out.splitlines()[-1])
+        # answers on the true path of robot 'shop4', which the paper robot's equations do not have
+        assert result["steps"] == 11 and result["jumps"] == 0 and result["max_position_error"] < 1e-8
+    robot, path = load_trajectory(move)
+    assert robot.name == "shop4" and robot.mass == 1.0 and path.truth.shape == (11, 10)
+
+
+def test_track_refuses_another_robot_than_the_file_names_naming_both(shop_move, capsys):
+    _, _, move = shop_move
+    assert main(["track", "--trajectory", str(move), "--robot", "paper"]) == 2
+    err = _one_line_error(capsys)
+    assert "the trajectory is for robot 'shop4'" in err and "not robot 'paper'" in err
+    with pytest.raises(TrajectoryError, match="for robot 'shop4'.*not robot 'paper'"):  # as a suite row's reader
+        read_trajectory(move, load_robot("paper"))
+
+
+def test_a_trajectory_whose_robot_file_changed_since_is_refused(shop_move, tmp_path, capsys):
+    copy = shutil.copytree(shop_move[0], tmp_path / "copy")
+    robot_file = copy / "robots" / "shop4.toml"
+    robot_file.write_text(robot_file.read_text().replace("mass = 1.0", "mass = 1.1"))
+    assert main(["track", "--trajectory", str(copy / "out" / "move.csv")]) == 2
+    assert "robot 'shop4' is not the robot the trajectory was written for" in _one_line_error(capsys)
+
+
+def test_a_trajectory_without_its_robot_suggests_robot(shop_move, tmp_path, capsys):
+    unnamed = tmp_path / "old.csv"  # as written before trajectory files named their robot
+    rows = [line.rsplit(",", 2)[0] for line in shop_move[2].read_text().splitlines()]
+    unnamed.write_text("\n".join(rows) + "\n")
+    assert main(["track", "--trajectory", str(unnamed)]) == 2
+    err = _one_line_error(capsys)
+    assert "robot 'paper'" in err and "the file names no robot" in err and "--robot" in err
+    assert main(["track", "--trajectory", str(unnamed), "--robot", str(shop_move[1])]) == 0
+
+
+def _unwritable(tmp_path: Path, kind: str) -> Path:
+    """An output path that cannot be written, of one kind."""
+    if kind == "below a file":
+        (tmp_path / "file").write_text("x")
+        return tmp_path / "file" / "out.csv"
+    target = {"folder": tmp_path, "device": Path("/dev/full"), "proc": Path("/proc/x.csv")}[kind]
+    if not target.parent.is_dir():
+        pytest.skip(f"no {target.parent} here")
+    return target
+
+
+@pytest.mark.parametrize("kind", ["folder", "below a file", "device", "proc"])
+def test_unwritable_outputs_of_trajectory_and_track_are_one_line_exit_2(shop_move, tmp_path, capsys, kind):
+    out = str(_unwritable(tmp_path, kind))
+    move_argv = ["trajectory", "--from-case", "paper-s2026-0000", "--to-case", "paper-s2026-0001",
+                 "--rate", "50", "--seconds", "0.1", "--out", out]
+    for argv in (move_argv, ["track", "--trajectory", str(shop_move[2]), "--out", out]):
+        assert main(argv) == 2
+        assert f"cannot write '{out}'" in _one_line_error(capsys)
+
+
+def _underscored(text: str) -> str:
+    """A decimal with an underscore after its first fraction digit: '0.002' -> '0.0_02'."""
+    at = text.index(".") + 2
+    return f"{text[:at]}_{text[at:]}"
+
+
+def _other_script(text: str, zero: int) -> str:
+    """A decimal with its digits in the script whose zero is ``chr(zero)`` (Arabic-Indic, full-width)."""
+    return "".join(chr(zero + int(c)) if c.isdigit() else c for c in text)
+
+
+@pytest.mark.parametrize("row, column, respell", [
+    (2, "t", _underscored),
+    (3, "step", lambda text: _other_script(text, 0x660)),
+    (4, "l1", lambda text: _other_script(text, 0xFF10)),
+], ids=["underscore", "arabic-indic", "full-width"])
+def test_trajectory_numbers_only_float_reads_are_refused_naming_row_and_column(paper, move, tmp_path, row, column,
+                                                                              respell):
+    lines = write_trajectory(move[0], tmp_path / "good.csv").read_text().splitlines()  # row k is lines[k]
+    cells = lines[row].split(",")
+    at = lines[0].split(",").index(column)
+    text = respell(cells[at])
+    assert float(text) == float(cells[at])  # float() takes it for the value the writer wrote
+    lines[row] = ",".join([*cells[:at], text, *cells[at + 1 :]])
+    broken = tmp_path / "broken.csv"
+    broken.write_text("\n".join(lines) + "\n")
+    with pytest.raises(TrajectoryError, match=f"row {row}, column '{column}': .* is not a number"):
+        read_trajectory(broken, paper)

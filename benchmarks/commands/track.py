@@ -3,7 +3,8 @@ the previous answer; per-step wall time, errors against the true path and jumps 
 
 ``--json`` prints one object with exactly the keys ``steps, median_step_s, p99_step_s,
 within_budget, max_position_error, max_orientation_error, jumps`` (benchmarks/trajectory.py says
-what each means); ``--out FILE`` writes the per-step records.
+what each means); ``--out FILE`` writes the per-step records. The robot is the one the trajectory
+file names (``--robot`` then must be that robot), else ``--robot`` (default: paper).
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ DEFAULT_METHOD = "newton"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trajectory", required=True, help="trajectory CSV written by 'cdpr-bench trajectory'")
     parser.add_argument("--method", default=DEFAULT_METHOD, help=f"local method name (default {DEFAULT_METHOD})")
-    parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
+    parser.add_argument(
+        "--robot", default=None,
+        help="robot TOML file or bundled name (default: the robot the trajectory file names, else paper)",
+    )
     parser.add_argument(
         "--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)"
     )
@@ -34,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.trajectory import read_trajectory, summary, track, write_steps
+    from benchmarks.trajectory import load_trajectory, summary, track, write_steps
     from methods.registry import make_method, parse_params
     from problem.robot import load_robot
     from problem.tracking import TrajectoryError
@@ -42,9 +46,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.budget_us > 0:
         raise TrajectoryError(f"--budget-us must be positive, got {args.budget_us}")
     register_method_files(args)
-    robot = load_robot(args.robot)
+    given = load_robot(args.robot) if args.robot is not None else None
     method = make_method(args.method, **parse_params(args.param))
-    records = track(robot, read_trajectory(args.trajectory, robot), method)
+    robot, path = load_trajectory(args.trajectory, given)
+    records = track(robot, path, method)
     result = summary(records, args.budget_us * 1e-6)
     if args.out:
         write_steps(records, args.out)

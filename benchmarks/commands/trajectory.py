@@ -1,5 +1,6 @@
 """``cdpr-bench trajectory``: a smooth move between two cases of a case file, with its verified
-equilibrium path, as a trajectory CSV (``step, t, l1..ln`` then the true pose and tensions)."""
+equilibrium path, as a trajectory CSV (``step, t, l1..ln``, the true pose and tensions, then the
+robot's name or TOML path and content hash, so that ``cdpr-bench track`` needs no ``--robot``)."""
 
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.suites import load_suite
+    from benchmarks.casefile import robot_source
+    from benchmarks.suites import load_suite, named_suites, suites_folder
     from benchmarks.trajectory import write_trajectory
     from problem.tracking import TrajectoryError, case_to_case
 
@@ -41,7 +43,9 @@ def run(args: argparse.Namespace) -> int:
             "a move stays on one robot"
         )
     path = case_to_case(robot, cases[args.from_case], cases[args.to_case], args.rate, args.seconds, args.profile)
-    out = write_trajectory(path, args.out)
+    suite_file = suites_folder() / f"{args.cases}.csv" if args.cases in named_suites() else args.cases
+    source = args.robot if args.robot is not None else robot_source(suite_file, args.from_case)
+    out = write_trajectory(path, args.out, robot, source)
     move = f"from '{args.from_case}' to '{args.to_case}' (robot '{robot.name}')"
     print(f"wrote {len(path.t)} steps {move} to {out}")
     return 0
