@@ -576,6 +576,30 @@ class Method:
         """
         return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=self.slack_aware, bounds=problem.bounds)
 
+    def stalled_status(self, problem: DKProblem, z: np.ndarray, progress: Progress) -> str:
+        """The status of an answer where the solver stopped because it can make no further progress
+        (a step below machine precision: IPOPT's too-small search direction, MINPACK's too-small
+        ``xtol``), for a method whose own stop rule takes such a stop at an answer within its
+        tolerance as converged. The method opts in for the stop reasons it names; any other
+        ``failed`` stays ``failed`` (:meth:`_checked_claim` never promotes one).
+
+        Parameters
+        ----------
+        problem : DKProblem
+            The case (nothing is counted).
+        z : numpy.ndarray
+            The solver's answer.
+        progress : Progress
+            The run's meter (the check is bookkeeping, not timed).
+
+        Returns
+        -------
+        str
+            CONVERGED when :meth:`judge` finds the answer solved, else FAILED.
+        """
+        with progress.paused():
+            return CONVERGED if self.judge(problem, z).solved else FAILED
+
     def solve(self, problem: DKProblem, *, seed: int, budget: Budget | None = None) -> Solution:
         """Run the method once and report honestly (see the module docstring).
 
@@ -638,7 +662,13 @@ class Method:
         )
 
     def _checked_claim(self, outcome: Outcome, judged: Verdict) -> tuple[str, str]:
-        """The status and message of a run: the solver's claim, corrected by the verdict."""
+        """The status and message of a run: the solver's claim, corrected by the verdict.
+
+        The verdict only refuses: a claim of convergence it does not confirm becomes ``failed``.
+        It never promotes a status: a method's own ``failed`` (or ``max-iterations``) stays what
+        the method said even when the answer happens to lie within the judge's tolerance, so
+        ``converged`` always means "the method's stop rule held and the judge confirmed it".
+        """
         status, message = outcome.status, outcome.message
         if not math.isfinite(judged.delta):
             return FAILED, f"the method returned a non-finite or malformed answer ({message})"
@@ -648,8 +678,6 @@ class Method:
             else:
                 why = "answer outside the bounds" if not judged.in_bounds else "a negative tension"
             return FAILED, f"solver claimed convergence but {why}; {message}".rstrip("; ")
-        if status == FAILED and judged.solved:
-            return CONVERGED, message
         if status not in STATUSES:
             raise RuntimeError(f"method '{self.name}' returned unknown status {status!r}")
         return status, message

@@ -9,8 +9,10 @@ Two formulations (parameter ``formulation``):
 
 IPOPT is silent (print_level 0, sb yes, no timing print). One iteration is one IPOPT iteration.
 The iteration cap and the deadline are enforced by an IPOPT iteration callback that asks IPOPT to
-stop when the run's meter says so (so one solver per robot serves every budget). Success is
-decided by the verdict on Delta and the bounds (:meth:`Method.solve`), not by IPOPT's return status.
+stop when the run's meter says so (so one solver per robot serves every budget). The method's own
+stop rule: IPOPT's Solve_Succeeded or Solved_To_Acceptable_Level, or Search_Direction_Becomes_Too_Small
+(a step below machine precision) at an answer within the method's tolerance
+(:meth:`Method.stalled_status`); the verdict then confirms the claim or refuses it (:meth:`Method.solve`).
 
 Evaluation counts come from CasADi's call counters in ``solver.stats()`` and are recorded with
 ``problem.record_external``: nfev = n_call_nlp_f + n_call_nlp_g (each evaluates the residual),
@@ -40,6 +42,8 @@ _STATUS = {
     "Solved_To_Acceptable_Level": CONVERGED,
     "Maximum_Iterations_Exceeded": MAX_ITERATIONS,
 }
+#: IPOPT's stop at a step below machine precision: converged when the answer meets the method's tolerance
+_STALLED = "Search_Direction_Becomes_Too_Small"
 #: positions of the iterate, the objective and the constraints among an iteration callback's inputs
 _X, _F, _G = (ca.nlpsol_out().index(name) for name in ("x", "f", "g"))
 
@@ -135,6 +139,9 @@ class CasadiIpopt(LocalMethod):
             njev=stats["n_call_nlp_grad_f"] + stats["n_call_nlp_jac_g"],
             since=points_before,
         )
-        status = progress.stop_reason or _STATUS.get(stats["return_status"], FAILED)
         z = np.asarray(result["x"], dtype=float).reshape(-1)
-        return progress.outcome(f"IPOPT: {stats['return_status']}", status=status, z=z)
+        returned = stats["return_status"]
+        status = progress.stop_reason or _STATUS.get(returned)
+        if status is None:
+            status = self.stalled_status(problem, z, progress) if returned == _STALLED else FAILED
+        return progress.outcome(f"IPOPT: {returned}", status=status, z=z)

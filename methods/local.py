@@ -14,9 +14,10 @@ The start policy (parameters ``start`` and ``restarts``):
 * ``restarts`` (default 0): that many more starts drawn the same way (the GA's initial
   population is drawn so too).
 
-Starts are tried in order until one is solved (its verdict: the judged residual below the
-method's tolerance, inside the bounds); the answer is the best one seen, answers inside the
-bounds ranking before the others, then by the judged residual. The run's iteration budget and
+Starts are tried in order until one converges (its solver claims convergence and the verdict
+confirms it: the judged residual below the method's tolerance, inside the bounds); the answer
+is the best one seen, answers inside the bounds ranking before the others, then by the judged
+residual, with its solver's own status. The run's iteration budget and
 deadline are shared by all starts (one :class:`~methods.base.Progress`). Building the starts
 and ranking the answers is bookkeeping, outside the run's clock.
 """
@@ -32,7 +33,7 @@ import numpy as np
 from problem.dk import DKProblem
 from problem.scoring import Verdict
 
-from .base import Method, Outcome, Param, Progress
+from .base import CONVERGED, Method, Outcome, Param, Progress
 
 #: the most restarts a run accepts
 MAX_RESTARTS = 1000
@@ -186,7 +187,7 @@ class LocalMethod(Method):
                 judged = self.judge(problem, outcome.z)
             if best is None or _rank(judged) < best[0]:
                 best = (_rank(judged), outcome)
-            if judged.solved:
+            if outcome.status == CONVERGED and judged.solved:
                 return outcome
         assert best is not None
         if progress.should_stop():

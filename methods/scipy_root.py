@@ -10,7 +10,9 @@ Starts are the shared start policy of :mod:`methods.local`, with 20 restarts by 
 the centre of the box the root reached often lies outside it. One iteration is one Jacobian
 evaluation (hybr updates its Jacobian by Broyden steps between two evaluations, lm evaluates it
 once per outer iteration). At the iteration cap the solver is stopped at its next Jacobian
-request, at the deadline at its next evaluation; the answer is then the best point seen.
+request, at the deadline at its next evaluation; the answer is then the best point seen. The
+method's own stop rule: scipy's success, or hybr's stop at a step below ``xtol`` (no further
+improvement possible) at an answer within the method's tolerance (:meth:`Method.stalled_status`).
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from .local import ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
 
 #: scipy's smallest tolerance ('lm' refuses smaller ones)
 EPS = float(np.finfo(float).eps)
+#: hybr's status for a step below xtol with no further improvement possible: converged when the
+#: answer meets the method's tolerance (Method.stalled_status)
+HYBR_STALLED = 3
 
 
 class ScipyRoot(LocalMethod):
@@ -50,4 +55,10 @@ class ScipyRoot(LocalMethod):
             result = root(residual, z0, jac=jacobian, method=algorithm, options=options)
         except progress.Stop:
             return progress.outcome(f"stopped at {progress.stop_reason}")
-        return progress.outcome(result.message, status=CONVERGED if result.success else FAILED, z=result.x)
+        if result.success:
+            status = CONVERGED
+        elif algorithm == "hybr" and result.status == HYBR_STALLED:
+            status = self.stalled_status(problem, result.x, progress)
+        else:
+            status = FAILED
+        return progress.outcome(result.message, status=status, z=result.x)
