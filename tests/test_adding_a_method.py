@@ -69,3 +69,27 @@ def test_an_entry_point_adds_a_method(monkeypatch, capsys):
         monkeypatch.undo()
         available_methods.cache_clear()
     assert "toy-midpoint" not in available_methods()
+
+
+def _names_in_section(title: str) -> set[str]:
+    """Every identifier inside a backticked span of the guide's section ``title``."""
+    section = DOC.read_text().split(f"### {title}\n", 1)[1].split("\n## ", 1)[0]
+    return {word for span in re.findall(r"`([^`]+)`", section) for word in re.findall(r"[A-Za-z_]\w*", span)}
+
+
+def _public(obj) -> set[str]:
+    """The public names of an object: its class's attributes and its own instance attributes."""
+    return {name for name in {*dir(type(obj)), *vars(obj)} if not name.startswith("_")}
+
+
+def test_the_guide_names_every_attribute_a_method_meets(paper):
+    """Issue 22: a method needed ``progress.best_delta`` and was judged by ``tol``, neither named
+    in the guide. Every public name of the method's class and of its meter is listed there."""
+    from methods.base import Method, Progress
+    from methods.local import LocalMethod
+    from problem.dk import DKProblem
+
+    documented = _names_in_section("Every name a method may use")
+    meter = Progress(DKProblem(paper, PAPER_LENGTHS), max_iterations=1)
+    used = _public(Method()) | (set(dir(LocalMethod)) - set(dir(Method))) | _public(meter)
+    assert used - documented == set()

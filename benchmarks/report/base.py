@@ -19,6 +19,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+#: what ``converged`` means, in the words every section uses (the rule of ``Method._checked_claim``)
+CONVERGED_MEANING = (
+    "`converged`: the method claimed convergence by its own stop rule and the judge confirmed the answer "
+    "(judged Delta below the method's tolerance `tol`, 1e-4 unless the method sets it, inside the bounds, no "
+    "negative tension); the judge turns a refused claim into `failed` and never turns a `failed` into `converged`."
+)
+
 
 @dataclass
 class Section:

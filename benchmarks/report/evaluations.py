@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .base import Section, history_points, median_iqr, method_order, new_figure
+from .base import CONVERGED_MEANING, Section, history_points, median_iqr, method_order, new_figure
 from .convergence import best_delta_on_grid, finish_delta_axes
 
 SUITE_SUFFIX = "-equal-budget"
@@ -73,7 +73,7 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         f"Every method had the same budget of {budget:,} residual evaluations per run on the same {cases} cases "
         f"({len(runs)} runs; the paper's own run used 11849 x 200 = 2,369,800), expressed through each method's "
         "own cap (python3 -m benchmarks.equal_budget). 'success' is the true pose within 1e-3 m and 1e-3 rad, "
-        "'converged' the method's own stop rule (best Delta < 1e-4; memetic-ga's 1e-20) verified by the judge. "
+        f"{CONVERGED_MEANING} "
         "The figure shows the best Delta so far against evaluations, median and 25-75 % band over the runs; a run "
         "that stopped early keeps its final value; before its first recorded point a run counts as having no answer. "
         "The dotted line is the paper's stop rule."

@@ -8,7 +8,7 @@ import pandas as pd
 from methods.base import STATUSES
 
 from ..records import CRASHED, ERROR, TIMEOUT
-from .base import Section, method_order
+from .base import CONVERGED_MEANING, Section, method_order
 
 #: the methods' own statuses, then those the harness adds for a run that left no Solution
 ALL_STATUSES = tuple(dict.fromkeys((*STATUSES, ERROR, TIMEOUT, CRASHED)))
@@ -39,8 +39,9 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
     if runs.empty:
         return None
     text = (
-        "Runs per method by how they ended. `converged`: the method's stop rule, verified; `max-iterations` and "
-        "`time-limit`: its budget ran out; `failed`: it stopped without meeting its rule; `error`: it raised; "
+        f"Runs per method by how they ended. {CONVERGED_MEANING} `max-iterations` and "
+        "`time-limit`: its budget ran out; `failed`: it stopped without meeting its rule, or its claim was refused; "
+        "`error`: it raised; "
         "`timeout`: the harness killed it past its time limit; `crashed`: its worker process died."
     )
     return Section("statuses", "Statuses per method", text, table=status_counts(runs))

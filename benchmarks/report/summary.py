@@ -11,7 +11,7 @@ from methods.base import TIME_LIMIT
 from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
 
 from ..records import TIMEOUT
-from .base import Section, describe_failures, median_iqr, method_order
+from .base import CONVERGED_MEANING, Section, describe_failures, median_iqr, method_order
 from .iterations import zero_iteration_note
 
 #: statuses of runs ended by the clock rather than by their iteration cap or stop rule
@@ -49,8 +49,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
 def build(runs: pd.DataFrame, meta: dict) -> Section:
     text = (
         f"`success`: position error <= {POSITION_TOLERANCE:g} m, orientation error <= {ORIENTATION_TOLERANCE:g} rad "
-        "against the true pose, and feasible. `converged`: the method's own stop rule, checked against the "
-        "recomputed Delta; a run can converge and still miss the pose. `cut by time limit`: runs that "
+        f"against the true pose, and feasible. {CONVERGED_MEANING} A run can converge and still miss the pose. "
+        "`cut by time limit`: runs that "
         "stopped at their time limit or were killed past it; they depend on the machine's speed, not only "
         "on the seed (the iteration caps decide the other rows). Figures are median "
         f"[25th, 75th percentile] over all runs of the method. `tension error`: the largest cable-tension error "
