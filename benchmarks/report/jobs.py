@@ -61,6 +61,13 @@ def _separated(best: pd.Series, second: pd.Series) -> str:
     return "equal rates: by time" if apart else "no (equal rates, times' intervals overlap)"
 
 
+def job_groups(runs: pd.DataFrame) -> list[tuple[str, str, pd.DataFrame]]:
+    """The jobs of ``runs`` as (robot, scenario, rows): all cases first when there are several,
+    then robot x scenario (one job only is the whole folder, named by its robot and scenario)."""
+    groups = [(str(r), str(s), g) for (r, s), g in runs.groupby(["robot", "scenario"], sort=False)]
+    return groups if len(groups) == 1 else [(ALL, ALL, runs), *groups]
+
+
 def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per job (all cases first when there are several, then robot x scenario): the recommended method with its
     success rate and median time to success and the runner-up's.
@@ -75,11 +82,8 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
     pandas.DataFrame
         The table, empty when there are no runs.
     """
-    groups = [(str(r), str(s), g) for (r, s), g in runs.groupby(["robot", "scenario"], sort=False)]
-    # one job only: it is the whole folder, named by its robot and scenario
-    jobs = groups if len(groups) == 1 else [(ALL, ALL, runs), *groups]
     rows: list[dict[str, Any]] = []
-    for robot, scenario, mine in jobs:
+    for robot, scenario, mine in job_groups(runs):
         standing = method_standing(mine)
         if standing.empty:
             continue
