@@ -34,7 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from methods.base import Budget, Method, MethodError, Solution
+from methods.base import STATUSES, Budget, Method, MethodError, Solution
 from problem import scoring
 from problem.robot import Robot
 from problem.tracking import Path as TrajectoryPath
@@ -46,6 +46,8 @@ HISTORY_POINTS = 48
 ERROR = "error"
 TIMEOUT = "timeout"
 CRASHED = "crashed"
+#: every status a run's row may hold: the methods' own, then the harness's
+RUN_STATUSES = tuple(dict.fromkeys((*STATUSES, ERROR, TIMEOUT, CRASHED)))
 #: the ``scenario`` of a run whose case file does not name the scenario of its cases
 UNKNOWN_SCENARIO = "-"
 #: the time budget of one tracked step in a suite's tracking run (s): a 1 kHz control loop,

@@ -4,9 +4,13 @@ is not a folder, two benchmarks claiming one folder. Each ends in a result or a 
 
 from __future__ import annotations
 
+import csv
 import errno
+import io
 import logging
+import math
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -15,43 +19,30 @@ import textwrap
 import threading
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 import benchmarks.storage as storage
 from benchmarks.casefile import write_cases
-from benchmarks.records import KEY_COLUMNS, failure_row
-from benchmarks.runner import method_entries, plan_runs, run_benchmark
-from benchmarks.storage import OutputError, ResultsError, RunStore, load_runs, read_meta, write_meta
+from benchmarks.records import KEY_COLUMNS, RECORD_COLUMNS, failure_row
+from benchmarks.runner import method_entries, plan_runs
+from benchmarks.storage import DROPPED_CSV, OutputError, ResultsError, RunStore, load_runs, read_meta, write_meta
 from benchmarks.suites import load_suite
-from benchmarks.worker import execute
+from tests.store_kit import bench, small_suite, toy_entries
 from tests.toy_methods import Midpoint, comparable_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-class InlineExecutor:
-    """Runs each spec in this process: the store, not the workers, is under test."""
-
-    def run(self, specs):
-        for spec in specs:
-            yield execute(spec)
-
-    def describe(self):
-        return {"kind": "inline"}
-
-
 @pytest.fixture(scope="module")
 def small_benchmark():
-    suite = load_suite("quick")
-    suite = type(suite)(suite.name, suite.robot, suite.cases[:3], suite.digest, suite.budgets, suite.default_budget)
-    return suite, method_entries(suite, [Midpoint], repeats=2)
+    suite = small_suite(3)
+    return suite, toy_entries(suite, repeats=2)
 
 
 def _bench(suite_entries, out: Path, resume: bool = False) -> Path:
-    suite, entries = suite_entries
-    return run_benchmark(suite, entries, out, executor=InlineExecutor(), resume=resume, progress=False,
-                         command=["test"], label_equilibria=False)
+    return bench(*suite_entries, out, resume=resume)
 
 
 def _specs(n: int = 3):
@@ -84,6 +75,7 @@ def test_a_damaged_last_row_is_dropped_with_a_warning_and_rerun_on_resume(tmp_pa
     with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
         _bench(small_benchmark, folder, resume=True)
     assert any("dropped its damaged last row" in r.getMessage() for r in caplog.records)
+    assert damaged.rstrip(b"\r\n") in (folder / DROPPED_CSV).read_bytes(), "the dropped row is kept aside"
     resumed = load_runs(folder)
     keys = [tuple(k) for k in resumed[list(KEY_COLUMNS)].itertuples(index=False)]
     assert len(keys) == len(set(keys)) == len(fresh)
@@ -281,3 +273,98 @@ def test_a_run_that_fills_the_disk_ends_in_one_line_and_resumes_after(tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     keys = [tuple(k) for k in load_runs(out)[list(KEY_COLUMNS)].itertuples(index=False)]
     assert len(keys) == len(set(keys)) == 6
+
+
+def _store_of(tmp_path: Path, rows: list[dict]) -> RunStore:
+    """A new store holding ``rows`` (failure rows of the first planned runs, updated by each dict)."""
+    store = RunStore.create(tmp_path / "out")
+    for spec, extra in zip(_specs(len(rows)), rows, strict=True):
+        store.append(failure_row(spec, "error", "row", 0.1) | extra)
+    return store
+
+
+def test_a_counter_beyond_int64_is_stored_and_read_back_as_a_float(tmp_path):
+    """iterations = 10**300 (an external program's counter) used to end the benchmark in an
+    OverflowError when runs.parquet was written: no parquet, no report."""
+    store = _store_of(tmp_path, [{"iterations": 10**300, "nfev": -(10**400)}, {"iterations": 7, "nfev": 3}])
+    store.write_parquet()
+    rows = load_runs(tmp_path / "out")
+    assert rows["iterations"].tolist() == pytest.approx([1e300, 7.0], rel=1e-12)
+    assert rows["nfev"].tolist() == [-math.inf, 3.0], "beyond the floats: infinite, with its sign"
+    assert RunStore.open(tmp_path / "out").completed_keys() == {spec.key for spec in _specs(2)}
+
+
+@pytest.mark.parametrize(
+    "extra, column, read_back",
+    [
+        ({"message": "before\x00after"}, "message", "before\\x00after"),
+        ({"message": "bad \udcff byte"}, "message", "bad \\udcff byte"),
+        ({"iterations": "many"}, "iterations", None),
+        ({"iterations": "12"}, "iterations", 12.0),
+        ({"nfev": np.int64(5)}, "nfev", 5),
+        ({"delta": np.float32(0.5)}, "delta", 0.5),
+        ({"converged": np.bool_(True)}, "converged", True),
+    ],
+    ids=["nul", "lone-surrogate", "text-counter", "numeric-text", "numpy-int", "numpy-float", "numpy-bool"],
+)
+def test_any_value_a_row_holds_is_written_so_that_the_folder_resumes(tmp_path, extra, column, read_back):
+    """A row is written as cells its reader accepts: the folder resumes and reads back, the value
+    as close as a CSV cell holds it (text a number column cannot hold is a missing number)."""
+    _store_of(tmp_path, [{}, extra])
+    assert RunStore.open(tmp_path / "out").completed_keys() == {spec.key for spec in _specs(2)}
+    value = load_runs(tmp_path / "out")[column].iloc[1]
+    assert pd.isna(value) if read_back is None else value == read_back
+
+
+def test_a_bare_cr_in_the_header_is_a_clean_error(tmp_path):
+    """A carriage return alone inside the header line made csv raise _csv.Error on resume."""
+    store = _store_of(tmp_path, [{}])
+    data = store.csv_path.read_bytes()
+    store.csv_path.write_bytes(data.replace(b"case_id,method", b"case_id\r,method", 1))
+    for action in (lambda: RunStore.open(tmp_path / "out"), lambda: load_runs(tmp_path / "out")):
+        with pytest.raises(ResultsError, match="damaged header line"):
+            action()
+
+
+@pytest.mark.parametrize(
+    "column, cell, problem",
+    [
+        ("params", '{"pause": 0.', "params is not valid JSON"),
+        ("params", "[1, 2]", "params is not a JSON object"),
+        ("z", '["x"]', "z is not a list of numbers"),
+        ("z", "[" * 100_000, "z is not valid JSON"),
+        ("history", "[[1, 2]]", "history is not a list of"),
+        ("delta", "abc", "delta 'abc' is not a number"),
+        ("success", "maybe", "success 'maybe' is not True or False"),
+    ],
+    ids=["params-cut", "params-list", "z-text", "z-deep", "history-pairs", "delta-text", "success-text"],
+)
+def test_a_damaged_cell_in_a_middle_row_is_named_on_resume_and_report(tmp_path, column, cell, problem):
+    """A damaged params cell in a middle row went unseen: resume found nothing left to do, then
+    the report crashed in JSONDecodeError. Now resume and every reader name the row and cell."""
+    store = _store_of(tmp_path, [{}, {}, {}])
+    lines = store.csv_path.read_bytes().splitlines(keepends=True)
+    cells = next(csv.reader([lines[2].decode()]))
+    cells[RECORD_COLUMNS.index(column)] = cell
+    buffer = io.StringIO()
+    csv.writer(buffer).writerow(cells)
+    store.csv_path.write_bytes(lines[0] + lines[1] + buffer.getvalue().encode() + lines[3])
+    for action in (lambda: RunStore.open(tmp_path / "out"), lambda: load_runs(tmp_path / "out")):
+        with pytest.raises(ResultsError, match=rf"row 2 is damaged \({re.escape(problem)}"):
+            action()
+    done = subprocess.run([sys.executable, "-m", "benchmarks.cli", "report", str(tmp_path / "out")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "row 2 is damaged" in done.stderr, done.stderr
+
+
+def test_a_cell_longer_than_csvs_field_limit_reads_back(tmp_path):
+    """A 5 MB message (an external program's) made a folder cdpr-bench wrote unresumable:
+    'row 1 is damaged (0 fields instead of 41)'."""
+    limit = csv.field_size_limit()
+    message = "m" * 5_000_000
+    store = _store_of(tmp_path, [{"message": message}, {}])
+    reopened = RunStore.open(tmp_path / "out")
+    assert reopened.completed_keys() == {spec.key for spec in _specs(2)}
+    assert store.csv_path.read_bytes().count(b"\n") == 3, "nothing was cut"
+    assert load_runs(tmp_path / "out")["message"].str.len().tolist() == [len(message), 3]
+    assert csv.field_size_limit() == limit, "csv's limit is raised only while a runs.csv is read"
