@@ -11,7 +11,11 @@ per-run caps sized like the quick suite's, so a GA's generation cap, not its 200
 default or the time limit, decides a row). A suite
 names the robot of each case (the ``robot`` column of :mod:`benchmarks.casefile`; the named
 suites do), and may mix robots; a ``--robot`` that differs from a case's robot is refused naming
-both. Regenerate quick and standard-v1 with::
+both. A budgets file of one's own in the same schema (``--budgets FILE.toml``) replaces the
+bundled one; in any budgets file a key that is not a suite, a budget key or a known method's name
+is refused naming the nearest known one, as is a method's unknown parameter. A ``--methods``
+list may name variants of a method, ``name[key=value,...]`` (:func:`with_method_variants`).
+Regenerate quick and standard-v1 with::
 
     python3 -m benchmarks.suites
 
@@ -23,12 +27,17 @@ from __future__ import annotations
 import hashlib
 import math
 import tomllib
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from methods.base import Method
+from methods.registry import available_methods, checked_params
 from problem.errors import CdprError
+from problem.input_files import read_text
+from problem.keys import check_keys
 from problem.poses import Case, generate_poses, paper_case
 from problem.robot import Robot, load_robot
 
@@ -40,7 +49,7 @@ GENERATED_SUITES = {"quick": 10, "standard-v1": 100}
 SUITE_SEED = 2026
 BUDGETS_FILE = "budgets.toml"
 FILE_SUITE_BUDGETS = "file"
-_BUDGET_KEYS = {"repeats", "max_iterations", "time_limit", "params", "variants"}
+_BUDGET_KEYS = ("repeats", "max_iterations", "time_limit", "params", "variants")
 
 
 class SuiteError(CdprError):
@@ -126,9 +135,7 @@ def named_suites() -> list[str]:
 def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
     if not isinstance(table, dict):
         raise SuiteError(f"{where} must be a table")
-    unknown = sorted(set(table) - _BUDGET_KEYS)
-    if unknown:
-        raise SuiteError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_BUDGET_KEYS))})")
+    check_keys(table, _BUDGET_KEYS, where, SuiteError)
     repeats = table.get("repeats", default.repeats)
     cap = table.get("max_iterations", default.max_iterations)
     limit = table.get("time_limit", default.time_limit)
@@ -147,27 +154,108 @@ def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
     return MethodBudget(repeats, cap, float(limit), dict(params), tuple(dict(v) for v in variants))
 
 
-def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, MethodBudget], MethodBudget]:
-    """(method -> budget, default budget) of one section of the budget file."""
-    path = path or suites_folder() / BUDGETS_FILE
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise SuiteError(f"budget file '{path}' cannot be read: {exc}") from None
-    table = data.get(section, data.get(FILE_SUITE_BUDGETS))
+def _method_budget(table: Any, method: type[Method], where: str, default: MethodBudget) -> MethodBudget:
+    """One method's budget, its ``params`` and ``variants`` checked against the method's parameters."""
+    budget = _budget(table, where, default)
+    for given in (table.get("params", {}), *table.get("variants", ())):
+        try:
+            checked_params(method, given, where)
+        except CdprError as exc:
+            raise SuiteError(str(exc)) from None
+    return budget
+
+
+def _section(table: Any, where: str) -> tuple[dict[str, MethodBudget], MethodBudget]:
+    """(method -> budget, default budget) of one suite's table: its own budget keys, then a
+    sub-table per method; any other key is refused, naming the nearest budget key or method."""
     if not isinstance(table, dict):
-        raise SuiteError(f"budget file '{path}' has no table [{section}]")
-    defaults = {k: v for k, v in table.items() if not isinstance(v, dict) or k == "params"}
-    default = _budget(defaults, f"{path} [{section}]", MethodBudget())
-    methods = {
-        k: _budget(v, f"{path} [{section}.{k}]", default)
-        for k, v in table.items()
-        if isinstance(v, dict) and k != "params"
-    }
-    return methods, default
+        raise SuiteError(f"{where} must be a table")
+    methods = available_methods()
+    check_keys(table, [*_BUDGET_KEYS, *methods], where, SuiteError)
+    default = _budget({k: v for k, v in table.items() if k in _BUDGET_KEYS}, where, MethodBudget())
+    where = where.rstrip("]")
+    return {
+        name: _method_budget(value, methods[name], f"{where}.{name}]", default)
+        for name, value in table.items()
+        if name not in _BUDGET_KEYS
+    }, default
 
 
-def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) -> Suite:
+def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, MethodBudget], MethodBudget]:
+    """(method -> budget, default budget) of one section of a budgets file.
+
+    Parameters
+    ----------
+    section
+        The suite's table (``[file]`` when the file has none).
+    path
+        The budgets file (default: the bundled ``budgets.toml``).
+
+    Returns
+    -------
+    tuple
+        The section's budget per method that has a table, and its default budget.
+
+    Raises
+    ------
+    SuiteError
+        The file is unreadable, larger than 1 MiB or not TOML; it has neither the section nor
+        ``[file]``; or any of its tables holds an unknown key (the nearest known one named: a
+        suite, a budget key, a method), a bad budget, or a method parameter the method does not
+        have or cannot take. Every section is checked, not only the one used.
+    """
+    path = path or suites_folder() / BUDGETS_FILE
+    where = f"budget file '{path}'"
+    try:
+        data = tomllib.loads(read_text(path, where, SuiteError))
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise SuiteError(f"{where}: not valid TOML ({exc})") from None
+    check_keys(data, dict.fromkeys([*named_suites(), FILE_SUITE_BUDGETS, section]), where, SuiteError)
+    sections = {name: _section(table, f"{where} [{name}]") for name, table in data.items()}
+    chosen = sections.get(section, sections.get(FILE_SUITE_BUDGETS))
+    if chosen is None:
+        raise SuiteError(f"{where} has no table [{section}] (nor [{FILE_SUITE_BUDGETS}])")
+    return chosen
+
+
+def with_method_variants(
+    suite: Suite, chosen: Sequence[tuple[type[Method], dict[str, Any] | None]]
+) -> tuple[Suite, list[str]]:
+    """The suite with the variants a ``--methods`` list names, and the methods to run.
+
+    A method listed only by its name runs as the suite's budgets say (its ``variants`` included).
+    A method listed with variants (``newton[start=random,restarts=10]``) runs exactly the entries
+    listed: each variant, and its plain entry where the plain name is listed too, each labelled
+    as budgets variants are (``newton[restarts=10,start=random]``) on top of its budget's
+    ``params``.
+
+    Parameters
+    ----------
+    suite
+        The loaded suite.
+    chosen
+        (method, variant or None for the plain name) pairs, from
+        :func:`methods.registry.parse_method_list`.
+
+    Returns
+    -------
+    tuple
+        The suite (its budgets replaced for the methods given variants) and the method names, in
+        the order of their first mention.
+    """
+    names = list(dict.fromkeys(cls.name for cls, _ in chosen))
+    budgets = dict(suite.budgets)
+    for name in names:
+        variants = [variant for cls, variant in chosen if cls.name == name]
+        if any(variant is not None for variant in variants):
+            entries = tuple({} if variant is None else dict(variant) for variant in variants)
+            budgets[name] = replace(suite.budget_for(name), variants=entries)
+    return replace(suite, budgets=budgets), names
+
+
+def load_suite(
+    suite: str | Path = "quick", robot: Robot | str | None = None, budgets: str | Path | None = None
+) -> Suite:
     """A named suite or a case file, fully validated before anything runs.
 
     Parameters
@@ -178,11 +266,13 @@ def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) ->
         The robot the user asked for (``--robot``: a Robot, bundled name or TOML path), or None.
         It is the robot of a file without a ``robot`` column (None: the paper robot); a suite
         whose cases name another robot is refused, naming both.
+    budgets
+        A budgets file in the schema of ``budgets.toml`` (``--budgets``), or None: the bundled one.
 
     Returns
     -------
     Suite
-        Its cases, their robots and scenarios, and the budgets of its section of budgets.toml.
+        Its cases, their robots and scenarios, and the budgets of its section of the budgets file.
 
     Raises
     ------
@@ -208,10 +298,10 @@ def load_suite(suite: str | Path = "quick", robot: Robot | str | None = None) ->
     if repeated:
         raise SuiteError(f"suite '{text}' repeats case_id {', '.join(repeated)}")
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    budgets, default = load_budgets(section)
+    by_method, default = load_budgets(section, None if budgets is None else Path(budgets))
     case_robots = {entry.case.case_id: entry.robot for entry in entries}
     scenarios = {entry.case.case_id: entry.scenario for entry in entries if entry.scenario}
-    return Suite(name, entries[0].robot, cases, digest, budgets, default, case_robots, scenarios)
+    return Suite(name, entries[0].robot, cases, digest, by_method, default, case_robots, scenarios)
 
 
 def regenerate_named_suites(folder: Path | None = None) -> list[Path]:

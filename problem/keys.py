@@ -52,7 +52,7 @@ def unknown_keys(data: Mapping, known: Iterable[str]) -> list[str]:
     return [str(key) for key in data if key not in known]
 
 
-def check_keys(data: Mapping, known: Iterable[str], where: str, error: type[Exception]) -> None:
+def check_keys(data: Mapping, known: Iterable[str], where: str, error: type[Exception], what: str = "key") -> None:
     """Refuse the first key of ``data`` that is not in ``known``.
 
     Parameters
@@ -65,6 +65,8 @@ def check_keys(data: Mapping, known: Iterable[str], where: str, error: type[Exce
         How the message names the table (e.g. ``"robot file 'x.toml' [bounds]"``).
     error
         The exception type raised (the reader's own, so the CLI prints one line).
+    what
+        What a key is called in the message ("key", "parameter").
 
     Raises
     ------
@@ -77,8 +79,8 @@ def check_keys(data: Mapping, known: Iterable[str], where: str, error: type[Exce
     if not unknown:
         return
     key = unknown[0]
-    hint = did_you_mean(key, known) or f" (known keys: {', '.join(known)})"
-    raise error(f"{where}: unknown key {shown(key)}{hint}")
+    hint = did_you_mean(key, known) or f" (known {what}s: {', '.join(known) or 'none'})"
+    raise error(f"{where}: unknown {what} {shown(key)}{hint}")
 
 
 def missing_key_message(key: str, data: Mapping, known: Iterable[str], where: str, kind: str = "field") -> str:

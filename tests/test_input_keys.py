@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from benchmarks.suites import SuiteError, load_budgets
 from methods import external_method
 from methods.base import Method, MethodError
 from methods.method_files import read_method_file
@@ -175,3 +176,36 @@ def test_solve_refuses_a_loose_method_file_tolerance_in_one_line(tmp_path):
         f"cdpr-bench solve: error: method file {path.resolve()}: [params] parameter 'tol' must lie in [0, 0.0001], "
         "got 10000000000.0"
     ]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[file.newtn]\nmax_iterations = 5\n", "[file]: unknown key 'newtn' (did you mean 'newton'?)"),
+        ("[file]\nrepeat = 2\n", "[file]: unknown key 'repeat' (did you mean 'repeats'?)"),
+        ("[file]\nparms = { start = 'random' }\n", "[file]: unknown key 'parms' (did you mean 'params'?)"),
+        ("[file.paper-ga]\nmax_iteration = 5\n", "[file.paper-ga]: unknown key 'max_iteration' (did you mean"),
+        ("[file.newton]\nparams = { strat = 'random' }\n",
+         "[file.newton]: method 'newton': unknown parameter 'strat' (did you mean 'start'?)"),
+        ("[file.newton]\nvariants = [{ start = 'rand' }]\n", "parameter 'start' must be one of centre, random"),
+        ("[file]\n[standrad]\nrepeats = 2\n", "unknown key 'standrad' (did you mean 'standard'?)"),
+        ("[file]\n[file.newton]\n", ""),
+    ],
+)
+def test_a_budgets_file_refuses_what_it_does_not_understand(tmp_path, text, message):
+    """A misspelled method table or suite table was ignored and its methods got the default budget."""
+    path = tmp_path / "budgets.toml"
+    path.write_text(text)
+    if not message:
+        assert load_budgets("file", path)[0]["newton"].repeats == 1
+        return
+    with pytest.raises(SuiteError) as caught:
+        load_budgets("file", path)
+    assert str(caught.value).startswith(f"budget file '{path}'") and message in str(caught.value)
+
+
+def test_an_oversized_budgets_file_is_refused(tmp_path):
+    path = tmp_path / "budgets.toml"
+    path.write_text("[file]\n" + "# padding\n" * 200_000)
+    with pytest.raises(SuiteError, match="is larger than 1048576 bytes"):
+        load_budgets("file", path)

@@ -6,11 +6,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from benchmarks.executors import EXECUTORS, default_jobs
-from problem.errors import CdprError
 
 from ._options import INTERRUPTED, add_method_file_argument, register_method_files
+
+if TYPE_CHECKING:
+    from benchmarks.suites import Suite
 
 NAME = "run"
 HELP = "run a benchmark suite with the chosen methods and write the results and their report"
@@ -24,7 +27,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "or a case CSV written by 'cdpr-bench poses'",
     )
     parser.add_argument(
-        "--methods", default=None, help="comma-separated method names (default: all; see 'cdpr-bench methods')"
+        "--methods",
+        default=None,
+        help="comma-separated method names, each optionally with a variant of its parameters, "
+        "'scipy-lsq,newton[start=random,restarts=10]': each variant an entry of its own "
+        "(default: all; see 'cdpr-bench methods')",
+    )
+    parser.add_argument(
+        "--budgets",
+        default=None,
+        metavar="FILE.toml",
+        help="per-method budgets in the schema of the bundled benchmarks/suites/budgets.toml, instead of it",
     )
     parser.add_argument(
         "--repeats", type=int, default=None, help="runs (seeds) per case and method, overriding the suite's budgets"
@@ -80,14 +93,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_method_file_argument(parser)
 
 
-def parse_methods(text: str | None) -> list[str] | None:
-    """``"a,b"`` -> ["a", "b"]; None stays None (all methods)."""
-    if text is None:
-        return None
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    if not names:
-        raise CdprError("--methods needs at least one method name")
-    return names
+def chosen_suite(args: argparse.Namespace) -> tuple[Suite, list[str] | None]:
+    """The suite with its budgets (``--budgets``) and the variants ``--methods`` names, and the
+    methods to run (None: all), every name, parameter and value checked before anything runs."""
+    from benchmarks.suites import load_suite, with_method_variants
+    from methods.registry import parse_method_list
+
+    chosen = None if args.methods is None else parse_method_list(args.methods)
+    suite = load_suite(args.suite, args.robot, args.budgets)
+    return (suite, None) if chosen is None else with_method_variants(suite, chosen)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -96,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.runner import BenchmarkInterrupted, run_suite
 
     register_method_files(args)
+    suite, methods = chosen_suite(args)
     executor = make_executor(
         args.executor,
         jobs=args.jobs,
@@ -106,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         folder = run_suite(
-            args.suite,
-            parse_methods(args.methods),
+            suite,
+            methods,
             out=args.out,
             robot=args.robot,
             repeats=args.repeats,
