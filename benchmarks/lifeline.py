@@ -10,7 +10,8 @@ does is the parent's decision (the parent then ends its children).
 
 The kernel's signal fires when the *thread* that started the child ends, so start children
 from a thread that lives as long as its process (the main thread, a forkserver), as the
-benchmark's worker pools do.
+benchmark's worker pools do. A process that forks (a forkserver) asks for no watchdog thread
+where the kernel's signal is available: it should fork while it has no other thread.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _watch(parent: int, interval: float) -> None:
     _end_this_process()
 
 
-def die_with_parent(parent: int | None = None, interval: float = WATCH_INTERVAL) -> None:
+def die_with_parent(parent: int | None = None, interval: float = WATCH_INTERVAL, watchdog: bool = True) -> None:
     """End this process as soon as its parent process ends, however the parent ended, and leave
     Ctrl-C (SIGINT) to the parent.
 
@@ -62,10 +63,14 @@ def die_with_parent(parent: int | None = None, interval: float = WATCH_INTERVAL)
     interval
         Seconds between two checks of the watchdog thread (the fallback where the kernel's
         parent-death signal is not available).
+    watchdog
+        Start the watchdog thread also where the kernel's signal is available; False: only
+        where it is not.
     """
     expected = os.getppid() if parent is None else int(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _parent_death_signal()
+    kernel = _parent_death_signal()
     if os.getppid() != expected:  # the parent died before the kernel was asked to watch it
         _end_this_process()
-    threading.Thread(target=_watch, args=(expected, interval), name="lifeline", daemon=True).start()
+    if watchdog or not kernel:
+        threading.Thread(target=_watch, args=(expected, interval), name="lifeline", daemon=True).start()

@@ -131,6 +131,46 @@ def test_sigkill_of_the_runner_leaves_no_helper_process(tmp_path, executor, labe
     assert survivors == [], f"processes left alive after SIGKILL of the runner: {survivors}"
 
 
+#: an external program that answers its warm-up (iteration cap 1), then, asked to solve, starts
+#: a child (its pid appended to children.txt) and never answers
+HANGING_PROGRAM = textwrap.dedent(
+    """
+    import json, subprocess, sys, time
+    for line in sys.stdin:
+        if json.loads(line)["max_iterations"] == 1:
+            print(json.dumps({"z": [1.5] * 10, "iterations": 1, "status": "failed"}), flush=True)
+            continue
+        child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+        with open("children.txt", "a") as out:
+            out.write(f"{child.pid}\\n")
+        time.sleep(120)
+    """
+)
+
+
+@needs_linux
+def test_sigkill_of_a_run_waiting_for_external_programs_leaves_no_process(tmp_path):
+    """Both workers wait for an answer from their program, whose child also runs: after SIGKILL
+    of the runner, the forkserver, the resource tracker, the workers, the programs and their
+    children all end."""
+    (tmp_path / "hang.py").write_text(HANGING_PROGRAM)
+    method_file = tmp_path / "hang.toml"
+    method_file.write_text(
+        f'name = "hang"\nsummary = "s"\niteration_meaning = "i"\ncommand = ["{sys.executable}", "hang.py"]\n'
+    )
+    suite, out = str(_suite_file(tmp_path, 2)), str(tmp_path / "out")
+    argv = _cli("run", "--suite", suite, "--method-file", str(method_file), "--methods", "hang", "--time-limit", "60",
+                "--jobs", "2", "--no-labels", "--no-progress", "--out", out)
+    runner = subprocess.Popen(argv, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+    children = tmp_path / "children.txt"
+    both = _wait_until(lambda: _rows(children) >= 1 or runner.poll() is not None, 90)
+    assert both and runner.poll() is None, runner.stderr.read() if runner.poll() is not None else "no program asked"
+    survivors, helpers = _kill_and_count_survivors(runner)
+    assert len(helpers) >= 8, helpers  # forkserver, tracker, 2 workers, 2 guards, 2 programs (and the children)
+    assert survivors == [], f"processes left alive after SIGKILL of the runner: {survivors}"
+
+
 def _suite_file(tmp_path: Path, cases: int) -> Path:
     lines = (suites_folder() / "quick.csv").read_text().splitlines(keepends=True)
     path = tmp_path / "cases.csv"
@@ -185,6 +225,43 @@ def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path, executor
     assert "interrupted" in lines[0] and f"--out {out} --resume" in lines[0]
     stored = _rows(out / "runs.csv")
     assert f"with {stored} of 90 runs stored" in lines[0]
+
+
+#: starts one worker of the local executor (and so its forkserver, which imports the workers'
+#: libraries) and says "interrupted" on Ctrl-C, as the runner does
+FIRST_WORKER = textwrap.dedent(
+    """
+    import sys
+    from benchmarks.executors.local import IsolatedWorker
+    try:
+        print("starting", flush=True)
+        IsolatedWorker().stop()
+        print("started", flush=True)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+    """
+)
+
+
+@needs_linux
+def test_ctrl_c_while_the_forkserver_imports_prints_only_the_runners_line(tmp_path):
+    script = tmp_path / "first_worker.py"
+    script.write_text(FIRST_WORKER)
+    runner = subprocess.Popen([sys.executable, str(script)], cwd=ROOT, env=_environment(), start_new_session=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert runner.stdout.readline().strip() == "starting"
+        time.sleep(0.3)  # the forkserver has started and is importing numpy and the methods
+        os.killpg(runner.pid, signal.SIGINT)  # as a terminal sends it: to the whole process group
+        _, err = runner.communicate(timeout=60)
+        assert _wait_until(lambda: not _session_members(runner.pid), GRACE)
+    finally:
+        try:
+            os.killpg(runner.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert (runner.returncode, err.strip()) == (130, "interrupted")
 
 
 def test_two_runs_into_one_new_folder_never_share_it(tmp_path):

@@ -3,13 +3,16 @@
 Each worker is an :class:`IsolatedWorker`. A worker that exceeds the run's time limit plus
 ``kill_grace`` seconds is killed (SIGKILL) and the run recorded as ``timeout``; a worker that dies
 is recorded as ``crashed``; either way a fresh worker takes its place and the other runs go on.
-:class:`LocalExecutor` keeps ``jobs`` such workers. Workers end with the process that started
-them, even when it is SIGKILLed (:mod:`benchmarks.lifeline`).
+:class:`LocalExecutor` keeps ``jobs`` such workers. Workers end with the forkserver that forked
+them and the forkserver with the runner that started it, even when it is SIGKILLed
+(:mod:`benchmarks.lifeline`, :mod:`benchmarks.executors.forkserver_lifeline`). The forkserver
+and the resource tracker start with SIGINT blocked: Ctrl-C is the runner's to handle.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import time
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -26,12 +29,29 @@ from . import default_jobs
 DEFAULT_KILL_GRACE = 5.0
 
 
+def _start_forkserver() -> None:
+    """Start the forkserver if it is not running, with SIGINT blocked: it inherits the blocked
+    signal, so a Ctrl-C while it imports the workers' libraries reaches the runner alone (which
+    then ends it) instead of printing its KeyboardInterrupt traceback; a Ctrl-C meanwhile waits
+    for the runner, it is not lost. The resource tracker is started first, by itself: it blocks
+    SIGINT while it starts, then unblocks it, which would undo the block here."""
+    from multiprocessing import forkserver, resource_tracker
+
+    resource_tracker.ensure_running()
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def _context() -> multiprocessing.context.BaseContext:
-    """forkserver (workers start from a clean, preloaded server process, safe with threads),
-    else spawn where forkserver does not exist."""
+    """forkserver (workers start from a clean, preloaded server process, safe with threads,
+    bound to this process), else spawn where forkserver does not exist."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["benchmarks.worker"])
+        ctx.set_forkserver_preload(["benchmarks.executors.forkserver_lifeline", "benchmarks.worker"])
+        _start_forkserver()
         return ctx
     return multiprocessing.get_context("spawn")
 
