@@ -8,7 +8,11 @@ The Python API behind ``cdpr-bench run``, the same in a notebook::
     runs = load_runs(folder)            # one row per run (pandas DataFrame)
 
 Every run's seed comes from (case, method, repeat) alone (:mod:`benchmarks.seeds`), so a run
-reproduces by itself; ``resume=True`` skips the runs already in the folder.
+reproduces by itself; ``resume=True`` continues the folder's plan, skipping the runs already in
+it: another suite, robot, method list or budget is refused, naming what differs, and
+``add_methods=True`` (``--add-methods``) extends the folder with new methods explicitly. Rows
+that the plan does not hold are moved to ``runs.dropped.csv``
+(:meth:`benchmarks.storage.RunStore.keep_planned`).
 
 A parameter grid (a study of one method's parameters, :mod:`benchmarks.studies`) is a list of
 entries of the same method, each with its own ``variant`` of parameters: such an entry's runs
@@ -39,6 +43,7 @@ from tqdm import tqdm
 
 from methods.base import Budget, Method
 from methods.registry import available_methods, method_class
+from problem.keys import missing_key_message
 from problem.poses import Case
 
 from .environment import environment
@@ -47,7 +52,7 @@ from .executors import Executor
 from .executors.local import LocalExecutor
 from .records import UNKNOWN_SCENARIO, MethodFactory, RunSpec, any_equilibrium_reached
 from .seeds import run_seed
-from .storage import ResultsError, RunStore, read_meta, write_meta
+from .storage import META_JSON, ResultsError, RunStore, read_meta, write_meta
 from .suites import MethodBudget, Suite, load_suite
 from .trajectory import can_track
 
@@ -372,24 +377,98 @@ def _fresh_meta(suite: Suite, entries: Sequence[MethodEntry], command: list[str]
     )
 
 
-def _resumed_meta(folder: Path, suite: Suite, entries: Sequence[MethodEntry], command: list[str]) -> dict[str, Any]:
-    """meta.json of the folder, checked against what this resume would run and extended by it."""
+def _resumed_meta(
+    folder: Path, suite: Suite, entries: Sequence[MethodEntry], command: list[str], add_methods: bool = False
+) -> dict[str, Any]:
+    """meta.json of the folder, checked to describe the plan this resume would run, and extended by it.
+
+    The same suite (cases), robots, methods and budgets are required; with ``add_methods`` the
+    methods may be more than the folder's (all of its own among them).
+    """
     meta = read_meta(folder)
+    _check_meta_shape(folder, meta)
     if meta["suite"]["hash"] != suite.digest:
         raise ResultsError(
             f"cannot resume '{folder}': it holds suite '{meta['suite']['name']}' with other cases than '{suite.name}'"
         )
     _check_resumed_robots(folder, meta["suite"], suite)
+    _check_resumed_methods(folder, meta["methods"], entries, add_methods)
     for entry in entries:
-        recorded = meta["methods"].get(entry.label)
-        if recorded is not None and recorded != entry.describe():
-            raise ResultsError(
-                f"cannot resume '{folder}': method '{entry.label}' ran there with {recorded}, not {entry.describe()}"
-            )
         meta["methods"][entry.label] = entry.describe()
     meta["resumed"].append(dict(command=command, at=_now()))
     meta["finished"] = None
     return meta
+
+
+#: what a resume reads of meta.json: each field's type, and where it lies
+_META_SHAPE = {"suite": dict, "methods": dict, "resumed": list}
+_META_SUITE_SHAPE = {"name": str, "hash": str}
+
+
+def _check_meta_shape(folder: Path, meta: dict[str, Any]) -> None:
+    """Refuse a meta.json without the fields a resume reads, or with one of another type, naming it."""
+    where = f"cannot resume '{folder}': its {META_JSON}"
+    _check_fields(meta, _META_SHAPE, where)
+    _check_fields(meta["suite"], _META_SUITE_SHAPE, f"{where} [suite]")
+    for label, described in meta["methods"].items():
+        if not isinstance(described, dict):
+            raise ResultsError(f"{where} [methods]: method '{label}' is a {_json_type(described)}, not an object")
+
+
+def _check_fields(table: dict[str, Any], shape: dict[str, type], where: str) -> None:
+    """Refuse a table of meta.json that lacks a field of ``shape`` or holds one of another type."""
+    for key, kind in shape.items():
+        if key not in table:
+            raise ResultsError(missing_key_message(key, table, [*shape, *_META_OTHER_KEYS], where))
+        if not isinstance(table[key], kind):
+            raise ResultsError(f"{where}: '{key}' is a {_json_type(table[key])}, not a {_json_type(kind())}")
+
+
+#: the other fields meta.json of a run holds (what a misspelled field is compared with)
+_META_OTHER_KEYS = ("command", "executor", "environment", "started", "finished", "cases", "robot", "robots")
+
+
+def _json_type(value: Any) -> str:
+    """The JSON name of a parsed value's type (``object``, ``list``, ``string``, ...)."""
+    names = {dict: "object", list: "list", str: "string", bool: "boolean", int: "number", float: "number"}
+    return "null" if value is None else names.get(type(value), type(value).__name__)
+
+
+def _check_resumed_methods(
+    folder: Path, recorded: dict[str, dict[str, Any]], entries: Sequence[MethodEntry], add_methods: bool
+) -> None:
+    """Refuse a resume whose methods or budgets differ from the folder's, naming the difference."""
+    labels = [entry.label for entry in entries]
+    missing = [label for label in recorded if label not in labels]
+    added = [label for label in labels if label not in recorded]
+    problems = [f"its plan also runs {_quoted(missing)}, which this command leaves out"] if missing else []
+    if missing and add_methods:
+        problems.append("--add-methods extends its plan, so list its methods too")
+    if added and not add_methods:
+        problems.append(f"{_quoted(added)} not in its plan: pass --add-methods to extend the folder with them")
+    if problems:
+        raise ResultsError(f"cannot resume '{folder}' (its methods: {', '.join(recorded)}): {'; '.join(problems)}")
+    for entry in entries:
+        if entry.label in recorded and recorded[entry.label] != entry.describe():
+            raise ResultsError(
+                f"cannot resume '{folder}': method '{entry.label}' ran there with "
+                f"{_differences(recorded[entry.label], entry.describe())}"
+            )
+
+
+def _quoted(labels: Sequence[str]) -> str:
+    """``method 'a'`` or ``methods 'a', 'b'``."""
+    return f"method{'s' if len(labels) > 1 else ''} {', '.join(repr(label) for label in labels)}"
+
+
+def _differences(recorded: dict[str, Any], now: dict[str, Any]) -> str:
+    """``repeats 2, not 3; time_limit 20.0, not 5.0``: each budget field where two descriptions differ."""
+    keys = dict.fromkeys([*recorded, *now])
+    return "; ".join(
+        f"{key} {recorded.get(key, 'unset')}, not {now.get(key, 'unset')}"
+        for key in keys
+        if recorded.get(key) != now.get(key)
+    )
 
 
 def _check_resumed_robots(folder: Path, recorded: dict[str, Any], suite: Suite) -> None:
@@ -404,7 +483,13 @@ def _check_resumed_robots(folder: Path, recorded: dict[str, Any], suite: Suite) 
             f"cannot resume '{folder}': it was written by an older version that did not record its robot's "
             "content hash (nor the robot and scenario of each run); run into a new --out folder"
         )
-    if recorded["robots"] != hashes:
+    robots = recorded["robots"]
+    if not (isinstance(robots, dict) and all(isinstance(digest, str) for digest in robots.values())):
+        raise ResultsError(
+            f"cannot resume '{folder}': its {META_JSON} [suite]: 'robots' is a {_json_type(robots)}, "
+            "not an object of robot names and content hashes"
+        )
+    if robots != hashes:
         def shown(named: dict[str, str]) -> str:
             return ", ".join(f"'{name}' ({digest[:12]})" for name, digest in named.items())
 
@@ -469,6 +554,7 @@ def run_benchmark(
     progress: bool = True,
     command: list[str] | None = None,
     label_equilibria: bool = True,
+    add_methods: bool = False,
 ) -> Path:
     """Run every planned run not yet in ``out`` and store its row as it finishes.
 
@@ -497,6 +583,9 @@ def run_benchmark(
         cached); ``unlabelled`` when off. A case flagged ambiguous (or of the ambiguous scenario)
         then also counts as solved when its answer reached any of its stable, feasible,
         in-bounds equilibria (:func:`benchmarks.records.any_equilibrium_reached`).
+    add_methods
+        With ``resume``: ``entries`` may add methods to the folder's (which must all be among
+        them); without it a resume must plan exactly the folder's methods.
 
     Returns
     -------
@@ -505,6 +594,9 @@ def run_benchmark(
 
     Raises
     ------
+    ResultsError
+        A resume of a folder whose suite, robots, methods or budgets differ from these (the
+        message names the difference), or of a damaged folder.
     BenchmarkInterrupted
         On Ctrl-C, after the runs in flight were stopped; the stored rows stay valid.
     """
@@ -514,10 +606,13 @@ def run_benchmark(
     folder = Path(out)
     executor = executor or LocalExecutor()
     command = command if command is not None else list(sys.argv)
+    if add_methods and not resume:
+        raise ResultsError("--add-methods extends an existing folder: pass it with --resume")
     plan = plan_runs(suite, entries)
     if resume:
-        meta = _resumed_meta(folder, suite, entries, command)
+        meta = _resumed_meta(folder, suite, entries, command, add_methods)
         store = RunStore.open(folder)
+        store.keep_planned({spec.key for spec in plan})
     else:
         store = RunStore.create(folder)
         meta = _fresh_meta(suite, entries, command, executor)
@@ -573,6 +668,7 @@ def run_suite(
     progress: bool = True,
     command: list[str] | None = None,
     label_equilibria: bool = True,
+    add_methods: bool = False,
 ) -> Path:
     """Load the suite, check methods and budgets, then :func:`run_benchmark` into ``out``.
 
@@ -601,6 +697,8 @@ def run_suite(
         The command line recorded in meta.json.
     label_equilibria
         Fill the ``equilibrium`` column (see :func:`run_benchmark`).
+    add_methods
+        With ``resume``: extend the folder with methods it did not run (see :func:`run_benchmark`).
 
     Returns
     -------
@@ -622,4 +720,5 @@ def run_suite(
         progress=progress,
         command=command,
         label_equilibria=label_equilibria,
+        add_methods=add_methods,
     )

@@ -175,7 +175,7 @@ def test_an_older_results_folder_resumes_and_reads_back_with_the_new_columns(tmp
     assert list(load_runs(folder).columns) == list(RECORD_COLUMNS), "an old parquet reads with the new columns"
     before = load_runs(folder)
     run_benchmark(suite, method_entries(suite, [Midpoint, SecondMidpoint]), folder, executor=LocalExecutor(1),
-                  resume=True, progress=False)
+                  resume=True, add_methods=True, progress=False)
     after = load_runs(folder)
     assert list(after.columns) == list(RECORD_COLUMNS) and len(after) == 4
     assert sorted(set(after["method"])) == ["toy-midpoint", "toy-midpoint-2"]

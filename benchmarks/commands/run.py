@@ -53,7 +53,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", default=None, help="results folder (default: a new results/run-YYYYmmdd-HHMMSS)")
     parser.add_argument(
-        "--resume", action="store_true", help="continue the runs of an existing --out folder, skipping completed ones"
+        "--resume",
+        action="store_true",
+        help="continue the runs of an existing --out folder, skipping completed ones; the suite, robots, methods "
+        "and budgets must be the folder's (another is refused, naming what differs)",
+    )
+    parser.add_argument(
+        "--add-methods",
+        action="store_true",
+        help="with --resume: extend the folder with the --methods it did not run (its own methods listed too)",
     )
     parser.add_argument(
         "--robot",
@@ -128,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
             repeats=args.repeats,
             time_limit=args.time_limit,
             resume=args.resume,
+            add_methods=args.add_methods,
             executor=executor,
             progress=not args.no_progress,
             command=args.argv,
