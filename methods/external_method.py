@@ -59,8 +59,8 @@ ANSWER_STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED)
 ANSWER_GRACE = 1.0
 #: seconds the program may take to start and answer the warm-up request without a time limit
 STARTUP_TIMEOUT = 120.0
-#: seconds a start-up and warm-up may take beyond the run's time limit (with the answer grace,
-#: still less than the benchmark's kill grace of 5 s)
+#: seconds the start-up and warm-up may take beyond the run's time limit (less than the
+#: benchmark's kill grace, so a program that never answers it is recorded as its own timeout)
 STARTUP_GRACE = 3.0
 #: characters of an answer's message kept (the rest is trimmed, with a note saying how much)
 MAX_MESSAGE_CHARS = 1000

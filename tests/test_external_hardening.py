@@ -6,6 +6,7 @@ is bounded by a small time limit."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -18,6 +19,10 @@ from pathlib import Path
 import pytest
 
 from benchmarks.cli import main
+from benchmarks.executors.local import LocalExecutor
+from benchmarks.runner import method_entries, run_benchmark
+from benchmarks.storage import load_runs
+from benchmarks.suites import load_suite
 from methods import registry
 from methods.base import Budget
 from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer
@@ -138,6 +143,18 @@ def test_an_infinite_iteration_count_is_one_line_from_solve(method_file, capsys)
     assert main([*argv, *(str(v) for v in PAPER_LENGTHS)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "answer field 'iterations' must be" in err, err
+
+
+def test_a_benchmark_records_huge_counters_as_errors_and_stores_its_results(method_file, tmp_path):
+    method_file(_answering(_with(iterations=None).replace("null", "1" + "0" * 300)))
+    suite = load_suite("quick")
+    suite = dataclasses.replace(suite, cases=suite.cases[:2])
+    entries = method_entries(suite, ["misfit"], time_limit=10.0)
+    run_benchmark(suite, entries, tmp_path / "out", executor=LocalExecutor(1), progress=False, command=["test"])
+    rows = load_runs(tmp_path / "out")
+    assert (tmp_path / "out" / "runs.parquet").exists()
+    assert list(rows["status"]) == [ERROR, ERROR]
+    assert rows["message"].str.contains("answer field 'iterations' must be an integer from 0 to at most").all()
 
 
 def test_iterations_above_the_requests_cap_fail_the_run(method_file, paper):
