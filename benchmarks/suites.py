@@ -60,7 +60,8 @@ class SuiteError(CdprError):
 class MethodBudget:
     """How one method runs on a suite: repeats (seeds), iteration cap, wall-time limit, parameters,
     and ``variants``: parameter sets the method runs with one after the other, each as an entry of
-    its own (``name[key=value]``, :class:`benchmarks.runner.MethodEntry`); a variant applies to a
+    its own (``name[key=value]``, :class:`benchmarks.runner.MethodEntry`; an empty set is the
+    plain entry ``name``, as :func:`with_method_variants` lists it); a variant applies to a
     method that has all its parameters, and a method that no variant fits runs once, plain."""
 
     repeats: int = 1
@@ -165,17 +166,18 @@ def _method_budget(table: Any, method: type[Method], where: str, default: Method
     return budget
 
 
-def _section(table: Any, where: str) -> tuple[dict[str, MethodBudget], MethodBudget]:
-    """(method -> budget, default budget) of one suite's table: its own budget keys, then a
-    sub-table per method; any other key is refused, naming the nearest budget key or method."""
+def _section(table: Any, file: str, section: str) -> tuple[dict[str, MethodBudget], MethodBudget]:
+    """(method -> budget, default budget) of the table ``section`` of the budgets file ``file``:
+    its own budget keys, then a sub-table per method; any other key is refused, naming the
+    nearest budget key or method."""
+    where = f"{file} [{section}]"
     if not isinstance(table, dict):
         raise SuiteError(f"{where} must be a table")
     methods = available_methods()
     check_keys(table, [*_BUDGET_KEYS, *methods], where, SuiteError)
     default = _budget({k: v for k, v in table.items() if k in _BUDGET_KEYS}, where, MethodBudget())
-    where = where.rstrip("]")
     return {
-        name: _method_budget(value, methods[name], f"{where}.{name}]", default)
+        name: _method_budget(value, methods[name], f"{file} [{section}.{name}]", default)
         for name, value in table.items()
         if name not in _BUDGET_KEYS
     }, default
@@ -211,7 +213,7 @@ def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, Meth
     except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise SuiteError(f"{where}: not valid TOML ({exc})") from None
     check_keys(data, dict.fromkeys([*named_suites(), FILE_SUITE_BUDGETS, section]), where, SuiteError)
-    sections = {name: _section(table, f"{where} [{name}]") for name, table in data.items()}
+    sections = {name: _section(table, where, name) for name, table in data.items()}
     chosen = sections.get(section, sections.get(FILE_SUITE_BUDGETS))
     if chosen is None:
         raise SuiteError(f"{where} has no table [{section}] (nor [{FILE_SUITE_BUDGETS}])")
