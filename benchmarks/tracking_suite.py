@@ -4,7 +4,9 @@
 start a trajectory: the row is the trajectory's step 0 (lengths and truth) and names its file,
 ``tracking/<case_id>.csv`` next to it, with the file's content hash. Each trajectory is a smooth
 rest-to-rest move between two random cases of its robot (:func:`problem.tracking.case_to_case`,
-the poses blended), sampled at :data:`RATE` for :data:`SECONDS`: MOVES lists them. Regenerate with::
+the poses blended), sampled at :data:`RATE` for :data:`SECONDS`: MOVES lists them. The trajectory
+files name no robot (the suite's rows do, and the results in ``results/tracking`` were run with
+these bytes, whose hashes the suite file records). Regenerate with::
 
     python3 -m benchmarks.tracking_suite
 """

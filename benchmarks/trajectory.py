@@ -122,7 +122,7 @@ def write_trajectory(
 def _read_rows(source: FilePath, where: str) -> tuple[list[str], list[list[str]]]:
     """The header (names stripped) and the data rows of a trajectory file, at least one."""
     try:
-        with source.open(newline="") as handle:
+        with source.open(newline="", encoding="utf-8") as handle:
             rows = [row for row in csv.reader(handle) if row]
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise TrajectoryError(f"{where} cannot be read: {exc}") from None

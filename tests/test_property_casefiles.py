@@ -27,16 +27,23 @@ ORIGINAL = write_cases(
 ).read_text()
 
 cells = st.one_of(
-    st.sampled_from(["", "nan", "inf", "-1", "0", "1e400", "1e-320", "paper", "x", "3.0", '"', "\x00"]),
+    st.sampled_from(["", "nan", "inf", "-1", "0", "1e400", "1e-320", "paper", "x", "3.0", '"', "\x00", "1_0",
+                     "\u0661.5"]),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.floats(-1e-4, 1e-4).map(lambda d: f"shift:{d!r}"),
     st.text(max_size=8),
 )
 
 
+#: names a renamed column of the case file takes
+NAMES = (*case_columns(4), "l5", "f5", "ambiguous", "")
+
+
 @st.composite
-def mutated_table(draw) -> str:
-    rows = [line.split(",") for line in ORIGINAL.splitlines()]
+def mutated_table(draw, original: str = ORIGINAL, names: tuple[str, ...] = NAMES, values=cells) -> str:
+    """``original`` (a CSV text) with one to three mutations of its cells (drawn from ``values``),
+    columns (dropped, repeated, renamed to one of ``names``, swapped) or rows."""
+    rows = [line.split(",") for line in original.splitlines()]
     for _ in range(draw(st.integers(1, 3))):
         if not rows:
             break
@@ -44,7 +51,7 @@ def mutated_table(draw) -> str:
                                      "swap columns", "drop row", "repeat row", "short row", "empty"]))
         r, c = draw(st.integers(0, len(rows) - 1)), draw(st.integers(0, max(len(rows[0]) - 1, 0)))
         if kind == "cell" and c < len(rows[r]):
-            value = draw(cells)
+            value = draw(values)
             if value.startswith("shift:"):
                 try:
                     value = repr(float(rows[r][c]) + float(value[6:]))
@@ -56,7 +63,7 @@ def mutated_table(draw) -> str:
         elif kind == "repeat column":
             rows = [row + row[c : c + 1] for row in rows]
         elif kind == "rename column" and rows[0]:
-            rows[0][c] = draw(st.sampled_from(case_columns(4) + ["l5", "f5", "ambiguous", ""]))
+            rows[0][c] = draw(st.sampled_from(names))
         elif kind == "swap columns":
             d = draw(st.integers(0, max(len(rows[0]) - 1, 0)))
             for row in rows:
@@ -74,8 +81,9 @@ def mutated_table(draw) -> str:
 
 
 @st.composite
-def mutated_bytes(draw) -> bytes:
-    data = ORIGINAL.encode()
+def mutated_bytes(draw, original: str = ORIGINAL) -> bytes:
+    """``original`` encoded, with up to 30 bytes replaced by up to 20 others (or by a field too long for csv)."""
+    data = original.encode()
     at = draw(st.integers(0, len(data)))
     end = draw(st.integers(at, min(len(data), at + 30)))
     insert = draw(st.binary(max_size=20) | st.sampled_from([b"\xff\xfe", b'"', b"\r", b"\x00", b"9" * (140 * 1024)]))

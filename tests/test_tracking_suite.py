@@ -25,6 +25,7 @@ from benchmarks.tracking_suite import regenerate_tracking_suite
 from benchmarks.trajectory import summary, track, write_trajectory
 from methods.registry import make_method
 from problem.poses import generate_poses
+from problem.robot import load_robot
 from problem.tracking import case_to_case
 
 
@@ -105,6 +106,18 @@ def test_a_changed_or_foreign_trajectory_is_refused(paper, tmp_path):
     header, row = suite_file.read_text().splitlines()
     suite_file.write_text(f"{header}\n{row.rsplit(',', 1)[0]},\n")
     with pytest.raises(CaseFileError, match="row 1, column 'trajectory'.*does not start at the lengths and truth"):
+        load_suite(str(suite_file))
+
+
+def test_a_suite_row_reads_a_trajectory_naming_its_robot_and_refuses_one_naming_another(paper, tmp_path):
+    suite_file, path = _tracking_suite(tmp_path, paper)
+    header, row = suite_file.read_text().splitlines()
+    suite_file.write_text(f"{header}\n{row.rsplit(',', 1)[0]},\n")  # no hash: the trajectory is rewritten below
+    moved = tmp_path / "moves" / "move.csv"
+    write_trajectory(path, moved, paper, "paper")
+    assert np.array_equal(load_suite(str(suite_file)).cases[0].trajectory.truth, path.truth)
+    write_trajectory(path, moved, load_robot("camera4"), "camera4")  # four cables too, another robot
+    with pytest.raises(CaseFileError, match="the trajectory is for robot 'camera4'.*not robot 'paper'"):
         load_suite(str(suite_file))
 
 
