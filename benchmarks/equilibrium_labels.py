@@ -10,10 +10,16 @@ comes back, outside every run's timed section (a case nobody prepared is compute
 one helper process). Equilibria are never computed in the runner's own process: doing so was
 seen to perturb later same-seed results there in the last bit.
 
-``unlabelled`` marks rows nobody labelled (``cdpr-bench run --no-labels``) and cases the oracle cannot judge:
-a robot without stored start roots (computing them would take minutes), a robot it does not
-support, or degenerate lengths. The helper processes end with the main process, even a SIGKILLed
-one (:func:`benchmarks.lifeline.die_with_parent`).
+A robot file's start systems (:mod:`problem.equilibria.startdata`) are built by
+:func:`prepare_labels` on the first run of a suite of it, announced in one line and with a
+progress bar on stderr, in a helper process, and cached; later runs read them.
+
+``unlabelled`` marks rows nobody labelled (``cdpr-bench run --no-labels``) and cases the oracle
+cannot judge: a robot it does not support, a robot whose start systems could not be built, or
+degenerate lengths. :func:`prepare_labels` says so in one line before the runs start, and keeps
+each such case's reason (:func:`unlabelled_reasons`, stored with the cached tables, so the
+report can say it too). The helper processes end with the main process, even a SIGKILLed one
+(:func:`benchmarks.lifeline.die_with_parent`).
 
 Cache: ``$CDPR_BENCH_CACHE/labels`` or ``~/.cache/cdpr-bench/labels`` (folder mode 0700), one
 ``<digest>.npz`` per suite (no pickles) and its SHA-256 in ``<digest>.npz.sha256``; a file whose
@@ -39,7 +45,7 @@ from problem.cache import cache_root, read_verified, write_verified
 from problem.equilibria import all_equilibria, classify_answer
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
-from problem.equilibria.startdata import cable_subsets, has_start_system
+from problem.equilibria.startdata import cable_subsets, cache_dir, ensure_start_systems, has_start_system
 from problem.errors import CdprError
 from problem.robot import Robot
 
@@ -54,32 +60,91 @@ NOT_AVAILABLE = UNLABELLED
 #: bump when the stored tables change meaning, so old cache files are not read
 CACHE_FORMAT = "roots-v1"
 
+#: why the cache file of an older version left a case unlabelled (it kept no reasons)
+UNSTATED = "the oracle could not judge its lengths"
+
 #: the prepared tables, by (robot, lengths); None: the oracle cannot judge the case
 _tables: dict[tuple[Robot, tuple[float, ...]], RootTable | None] = {}
+#: why each case of a prepared suite is unlabelled ("" for a labelled case), by the suite's
+#: content digest (a report reloads the suite: its robot is another object with the same content)
+_reasons: dict[str, list[str]] = {}
 
 
-def _judgeable(robot: Robot) -> bool:
-    """The oracle supports the robot and has all its start systems (a check without numerics)."""
+def _missing_subsets(robot: Robot) -> list[tuple[int, ...]]:
+    """The cable subsets of ``robot`` whose start systems are neither shipped nor cached."""
+    return [cables for cables in cable_subsets(robot) if not has_start_system(robot, cables)]
+
+
+def unjudgeable_robot(robot: Robot) -> str | None:
+    """Why the oracle cannot judge any case of ``robot`` as things stand (a check without
+    numerics: the robot unsupported, or start systems missing), or None."""
+    try:
+        check_supported(robot)
+    except UnsupportedRobotError as exc:
+        return f"the oracle does not support robot '{robot.name}' ({exc})"
+    missing = _missing_subsets(robot)
+    if missing:
+        total = len(cable_subsets(robot))
+        return f"robot '{robot.name}' has no start systems for {len(missing)} of its {total} cable subsets"
+    return None
+
+
+def case_roots(robot: Robot, lengths: tuple[float, ...]) -> tuple[RootTable | None, str]:
+    """The case's root table, or None and why the oracle cannot judge it (runs in a helper process)."""
+    why = unjudgeable_robot(robot)
+    if why is not None:
+        return None, why
+    try:
+        found = all_equilibria(robot, lengths)
+    except CdprError as exc:
+        return None, f"the oracle failed on its lengths ({exc})"
+    if found.degenerate:
+        return None, f"degenerate lengths ({found.message})"
+    return RootTable.of(found), ""
+
+
+def _many_roots(robot: Robot, many: list[tuple[float, ...]]) -> list[tuple[RootTable | None, str]]:
+    return [case_roots(robot, lengths) for lengths in many]
+
+
+def _build_start_systems(robot: Robot, progress: bool) -> None:
+    """Build and cache every start system ``robot`` lacks (in a helper process: its numerics
+    never run in the runner's own process)."""
+    ensure_start_systems(robot, cable_subsets(robot), progress=progress)
+
+
+def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
+    """Make the oracle ready to judge ``robot``'s cases: build the start systems a robot file
+    lacks (announced in one line on stderr, minutes once, then cached). Returns why it cannot
+    judge them, or None when it can.
+
+    Parameters
+    ----------
+    robot
+        The suite's robot.
+    progress
+        Show the build's progress bar on stderr.
+
+    Returns
+    -------
+    str or None
+        The reason its cases stay unlabelled.
+    """
     try:
         check_supported(robot)
     except UnsupportedRobotError:
-        return False
-    return all(has_start_system(robot, cables) for cables in cable_subsets(robot))
-
-
-def case_roots(robot: Robot, lengths: tuple[float, ...]) -> RootTable | None:
-    """The case's root table, or None when the oracle cannot judge it (runs in a helper process)."""
-    if not _judgeable(robot):
+        return unjudgeable_robot(robot)
+    missing = _missing_subsets(robot)
+    if not missing:
         return None
+    print(f"cdpr-bench: building the start systems of robot '{robot.name}' for the equilibrium labels "
+          f"({len(missing)} cable subsets, once: minutes; cached in {cache_dir()})", file=sys.stderr)
     try:
-        found = all_equilibria(robot, lengths)
-    except CdprError:
-        return None
-    return None if found.degenerate else RootTable.of(found)
-
-
-def _many_roots(robot: Robot, many: list[tuple[float, ...]]) -> list[RootTable | None]:
-    return [case_roots(robot, lengths) for lengths in many]
+        with _pool(1) as pool:
+            pool.submit(_build_start_systems, robot, progress).result()
+    except Exception as exc:  # noqa: BLE001 (whatever stops the build, the runs go on unlabelled)
+        return f"building the start systems of robot '{robot.name}' failed ({type(exc).__name__}: {exc})"
+    return unjudgeable_robot(robot)
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
@@ -111,9 +176,11 @@ def labels_cache_dir() -> Path:
     return cache_root() / "labels"
 
 
-def _write_tables(path: Path, tables: list[RootTable | None]) -> None:
-    """Store the tables as one npz (no pickles) with its digest (:func:`write_verified`)."""
-    arrays: dict[str, np.ndarray] = {"judged": np.array([t is not None for t in tables])}
+def _write_tables(path: Path, tables: list[RootTable | None], reasons: list[str]) -> None:
+    """Store the tables and the reasons of the unjudged cases as one npz (no pickles) with its
+    digest (:func:`write_verified`)."""
+    arrays: dict[str, np.ndarray] = {"judged": np.array([t is not None for t in tables]),
+                                     "reasons": np.array(reasons, dtype=str)}
     for i, table in enumerate(tables):
         if table is not None:
             arrays[f"poses_{i}"], arrays[f"physical_{i}"] = table.root_poses, table.root_physical
@@ -122,9 +189,9 @@ def _write_tables(path: Path, tables: list[RootTable | None]) -> None:
     write_verified(path, buffer.getvalue())
 
 
-def _read_tables(path: Path, count: int) -> list[RootTable | None] | None:
-    """The cached tables, or None when the file is missing, does not match its digest or does
-    not hold ``count`` cases."""
+def _read_tables(path: Path, count: int) -> tuple[list[RootTable | None], list[str]] | None:
+    """The cached tables and reasons, or None when the file is missing, does not match its
+    digest or does not hold ``count`` cases."""
     data = read_verified(path)
     if data is None:
         return None
@@ -133,15 +200,28 @@ def _read_tables(path: Path, count: int) -> list[RootTable | None] | None:
             judged = stored["judged"]
             if len(judged) != count:
                 return None
-            return [RootTable(stored[f"poses_{i}"], stored[f"physical_{i}"]) if ok else None
-                    for i, ok in enumerate(judged)]
+            tables = [RootTable(stored[f"poses_{i}"], stored[f"physical_{i}"]) if ok else None
+                      for i, ok in enumerate(judged)]
+            reasons = [str(r) for r in stored["reasons"]] if "reasons" in stored else [""] * count
     except (OSError, KeyError, ValueError):
         return None
+    return tables, [why or (UNSTATED if table is None else "") for table, why in zip(tables, reasons, strict=True)]
 
 
-def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None, cache: bool = True) -> Path | None:
+def _cache_path(robot: Robot, lengths: Sequence[tuple[float, ...]]) -> Path:
+    return labels_cache_dir() / f"{suite_digest(robot, lengths)}.npz"
+
+
+def _lengths_of(cases: Sequence[Case]) -> list[tuple[float, ...]]:
+    return [tuple(float(v) for v in case.lengths) for case in cases]
+
+
+def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None, cache: bool = True,
+                   progress: bool = True) -> Path | None:
     """Compute (or read from the cache) the root tables of every case, so that labelling the
-    rows of a run costs microseconds.
+    rows of a run costs microseconds; build the robot's start systems first if it lacks them
+    (:func:`ready_to_judge`). Cases that stay unlabelled are named, with why, in one line on
+    stderr.
 
     Parameters
     ----------
@@ -153,26 +233,87 @@ def prepare_labels(robot: Robot, cases: Sequence[Case], jobs: int | None = None,
         Helper processes (default: one per core this process may run on, at most one per case).
     cache
         Read and write the on-disk cache.
+    progress
+        Show the progress bar of a start-system build.
 
     Returns
     -------
     Path or None
         The cache file used, or None without the cache.
     """
-    lengths = [tuple(float(v) for v in case.lengths) for case in cases]
-    path = labels_cache_dir() / f"{suite_digest(robot, lengths)}.npz"
-    tables = _read_tables(path, len(lengths)) if cache else None
-    if tables is None and not _judgeable(robot):
-        tables, cache = [None] * len(lengths), False
-    if tables is None:
-        tables = _compute_in_parallel(robot, lengths, jobs)
+    lengths = _lengths_of(cases)
+    path = _cache_path(robot, lengths)
+    stored = _read_tables(path, len(lengths)) if cache else None
+    if stored is None:
+        why = ready_to_judge(robot, progress)
+        if why is not None:
+            stored, cache = ([None] * len(lengths), [why] * len(lengths)), False
+    if stored is None:
+        found = _compute_in_parallel(robot, lengths, jobs)
+        stored = [table for table, _ in found], [why for _, why in found]
         if cache:
             try:
-                _write_tables(path, tables)
+                _write_tables(path, *stored)
             except OSError as exc:
                 print(f"cdpr-bench: equilibrium labels not cached ({exc})", file=sys.stderr)
-    _tables.update(zip(((robot, key) for key in lengths), tables, strict=True))
+    tables, reasons = stored
+    keys = [(robot, key) for key in lengths]
+    _tables.update(zip(keys, tables, strict=True))
+    _reasons[suite_digest(robot, lengths)] = reasons
+    _announce_unlabelled(robot, cases, reasons)
     return path if cache else None
+
+
+def _by_reason(cases: Sequence[Case], reasons: Sequence[str]) -> dict[str, list[str]]:
+    """The case ids of the unlabelled cases, by reason."""
+    grouped: dict[str, list[str]] = {}
+    for case, why in zip(cases, reasons, strict=True):
+        if why:
+            grouped.setdefault(why, []).append(case.case_id)
+    return grouped
+
+
+def _announce_unlabelled(robot: Robot, cases: Sequence[Case], reasons: Sequence[str]) -> None:
+    """One line on stderr naming the cases of ``robot`` that will be unlabelled, and why."""
+    grouped = _by_reason(cases, reasons)
+    if grouped:
+        count = sum(len(ids) for ids in grouped.values())
+        parts = "; ".join(f"{why}: {_ids(ids)}" for why, ids in grouped.items())
+        print(f"cdpr-bench: {count} of {len(cases)} cases of robot '{robot.name}' will be {UNLABELLED} ({parts})",
+              file=sys.stderr)
+
+
+def _ids(ids: list[str], shown: int = 3) -> str:
+    """``a, b, c and 4 more``."""
+    return ", ".join(ids[:shown]) + (f" and {len(ids) - shown} more" if len(ids) > shown else "")
+
+
+def unlabelled_reasons(robot: Robot, cases: Sequence[Case]) -> dict[str, str]:
+    """Why each case of ``cases`` (a suite's cases of ``robot``, as :func:`prepare_labels` got
+    them) is unlabelled, by case id, for the cases the oracle could not judge; computes nothing.
+
+    The reasons come from this process's preparation of the same cases, else the cached tables
+    of the suite, else the robot as it stands (unsupported, start systems missing); a case whose
+    tables are not in this machine's cache and whose robot the oracle could judge gets none.
+
+    Parameters
+    ----------
+    robot
+        The suite's robot.
+    cases
+        Its cases, in the order they were prepared.
+
+    Returns
+    -------
+    dict of str to str
+        Case id to reason.
+    """
+    lengths = _lengths_of(cases)
+    reasons = _reasons.get(suite_digest(robot, lengths))
+    if reasons is None:
+        stored = _read_tables(_cache_path(robot, lengths), len(lengths))
+        reasons = stored[1] if stored is not None else [unjudgeable_robot(robot) or ""] * len(lengths)
+    return {case.case_id: why for case, why in zip(cases, reasons, strict=True) if why}
 
 
 def usable_cores() -> int:
@@ -184,15 +325,16 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _compute_in_parallel(robot: Robot, lengths: list[tuple[float, ...]], jobs: int | None) -> list[RootTable | None]:
-    """The tables of every case, cases dealt round-robin to the helper processes."""
+def _compute_in_parallel(robot: Robot, lengths: list[tuple[float, ...]],
+                         jobs: int | None) -> list[tuple[RootTable | None, str]]:
+    """The tables (and reasons) of every case, cases dealt round-robin to the helper processes."""
     if not lengths:
         return []
     workers = max(1, min(jobs or usable_cores(), len(lengths)))
     chunks = [lengths[k::workers] for k in range(workers)]
     with _pool(workers) as pool:
         parts = list(pool.map(_many_roots, [robot] * workers, chunks))
-    tables: list[RootTable | None] = [None] * len(lengths)
+    tables: list[tuple[RootTable | None, str]] = [(None, "")] * len(lengths)
     for k, part in enumerate(parts):
         tables[k::workers] = part
     return tables
@@ -202,7 +344,7 @@ def _table(robot: Robot, lengths: tuple[float, ...]) -> RootTable | None:
     """The case's prepared root table, computed now in the helper process if nobody prepared it."""
     key = (robot, tuple(float(v) for v in lengths))
     if key not in _tables:
-        _tables[key] = _on_demand_process().submit(case_roots, *key).result() if _judgeable(robot) else None
+        _tables[key] = None if unjudgeable_robot(robot) else _on_demand_process().submit(case_roots, *key).result()[0]
     return _tables[key]
 
 

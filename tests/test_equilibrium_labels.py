@@ -8,17 +8,24 @@ import stat
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from benchmarks import equilibrium_labels as labels
+from benchmarks.cli import main
 from benchmarks.equilibrium_labels import NOT_AVAILABLE, UNLABELLED, with_equilibrium
-from benchmarks.report.equilibria import equilibrium_table
+from benchmarks.report import equilibria
+from benchmarks.report.equilibria import LABELS_OFF, TRACKING, equilibrium_table, unlabelled_cases
+from benchmarks.suites import load_suite
+from problem.equilibria import startdata
 from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, RootTable
 from problem.poses import Case
 from problem.robot import load_robot
+from tests import test_oracle_user_robot as user_robot
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
 
 PAPER_CASE = Case("paper", PAPER_LENGTHS, EXACT_EQUILIBRIUM)
@@ -60,12 +67,16 @@ def test_report_table_shares_per_method():
     assert table.loc["b", INFEASIBLE_ROOT] == "100%" and table.loc["b", GENERATING] == "0%"
 
 
+#: the reason the stand-in oracle below gives for the case it cannot judge
+DEGENERATE = "degenerate lengths (stand-in)"
+
+
 def _tables():
     poses = np.array([EXACT_EQUILIBRIUM[:6], FLIPPED[:6]])
-    return [RootTable(poses, np.array([True, False])), None]
+    return [(RootTable(poses, np.array([True, False])), ""), (None, DEGENERATE)]
 
 
-def test_label_tables_round_trip_through_the_cache_and_refuse_a_corrupted_file(tmp_path, monkeypatch, paper):
+def test_label_tables_round_trip_through_the_cache_and_refuse_a_corrupted_file(tmp_path, monkeypatch, paper, capsys):
     monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path))
     cases = [PAPER_CASE, Case("other", PAPER_LENGTHS + 0.01, EXACT_EQUILIBRIUM)]
     computed = []
@@ -73,10 +84,15 @@ def test_label_tables_round_trip_through_the_cache_and_refuse_a_corrupted_file(t
     path = labels.prepare_labels(paper, cases)
     assert path.parent == tmp_path / "labels" and stat.S_IMODE(path.parent.stat().st_mode) == 0o700
     assert stat.S_IMODE(path.stat().st_mode) == 0o600 and len(computed) == 1
+    announced = capsys.readouterr().err.splitlines()
+    assert announced == [f"cdpr-bench: 1 of 2 cases of robot 'paper' will be {UNLABELLED} ({DEGENERATE}: other)"]
     labels._tables.clear()
+    labels._reasons.clear()
+    assert labels.unlabelled_reasons(paper, cases) == {"other": DEGENERATE}  # from the cache file alone
     assert labels.prepare_labels(paper, cases) == path and len(computed) == 1  # read back, not recomputed
     assert with_equilibrium(_row(FLIPPED), paper, PAPER_CASE)["equilibrium"] == INFEASIBLE_ROOT
     assert with_equilibrium(_row(FLIPPED), paper, cases[1])["equilibrium"] == UNLABELLED
+    assert labels.unlabelled_reasons(paper, cases) == {"other": DEGENERATE}
     path.write_bytes(path.read_bytes()[:-1] + b"x")  # the digest no longer matches
     labels.prepare_labels(paper, cases)
     assert len(computed) == 2
@@ -114,3 +130,72 @@ def test_label_helper_process_dies_with_a_sigkilled_main_process(tmp_path):
             raise AssertionError("the label helper process outlived its SIGKILLed parent")
     finally:
         main_process.kill()
+
+
+moved = user_robot.moved  # a robot file with no start systems, and an exact stand-in for building them
+
+
+@pytest.fixture
+def in_process(monkeypatch):
+    """The label helpers as threads of this process, so the stand-in start systems apply; the
+    prepared tables and reasons forgotten afterwards."""
+    monkeypatch.setattr(labels, "_pool", lambda workers: ThreadPoolExecutor(workers))
+    yield
+    labels._tables.clear()
+    labels._reasons.clear()
+    startdata.forget_start_systems()
+
+
+def _moved_case():
+    """The paper's case on the moved robot: the same lengths, the equilibrium moved with the anchors."""
+    truth = np.array(EXACT_EQUILIBRIUM, dtype=float)
+    truth[:3] += user_robot.SHIFT
+    return Case("moved-paper-case", PAPER_LENGTHS, truth)
+
+
+def test_the_first_run_on_a_robot_file_builds_its_start_systems_and_labels(moved, in_process, capsys):
+    """Issue 22: the first benchmark on a robot file labelled every run unlabelled, silently."""
+    path, computed = moved
+    robot, case = load_robot(str(path)), _moved_case()
+    labels.prepare_labels(robot, [case], cache=False)
+    announced = capsys.readouterr().err
+    assert "building the start systems of robot 'moved-paper'" in announced and UNLABELLED not in announced
+    assert set(computed) == set(startdata.cable_subsets(robot))  # every subset, built once
+    assert with_equilibrium(_row(case.truth), robot, case)["equilibrium"] == GENERATING
+    assert labels.unlabelled_reasons(robot, [case]) == {}
+
+
+def test_a_failed_build_is_said_before_the_runs_and_in_the_report(moved, in_process, monkeypatch, capsys, tmp_path):
+    path, _ = moved
+
+    def no_msolve(robot, progress):
+        raise RuntimeError("msolve is not installed")
+
+    monkeypatch.setattr(labels, "_build_start_systems", no_msolve)
+    cases_file = tmp_path / "cases.csv"
+    assert main(["poses", "--count", "2", "--seed", "3", "--robot", str(path), "--out", str(cases_file)]) == 0
+    suite = load_suite(str(cases_file))
+    robot = suite.robot_of(suite.cases[0].case_id)
+    capsys.readouterr()
+    labels.prepare_labels(robot, suite.cases)
+    (line,) = capsys.readouterr().err.splitlines()[1:]  # after the line announcing the build
+    why = "building the start systems of robot 'moved-paper' failed (RuntimeError: msolve is not installed)"
+    assert line == f"cdpr-bench: 2 of 2 cases of robot 'moved-paper' will be {UNLABELLED} ({why}: " \
+                   f"{suite.cases[0].case_id}, {suite.cases[1].case_id})"
+    runs = pd.DataFrame({"case_id": [c.case_id for c in suite.cases], "method": "m", "equilibrium": UNLABELLED})
+    meta = {"suite": {"name": suite.name, "hash": suite.digest}, "command": ["cdpr-bench", "run", "--suite",
+                                                                              str(cases_file)]}
+    assert unlabelled_cases(runs, meta) == dict.fromkeys(runs["case_id"], why)
+    text = equilibria.build(runs, meta).text
+    assert f"**Unlabelled:** 2 case(s) (`{suite.cases[0].case_id}`, `{suite.cases[1].case_id}`): {why}." in text
+    labels._reasons.clear()
+    labels._tables.clear()  # a later `cdpr-bench report`: nothing prepared, nothing cached, the robot as it stands
+    assert set(unlabelled_cases(runs, meta).values()) == {labels.unjudgeable_robot(robot)}
+
+
+def test_the_report_says_when_labels_were_off_or_the_run_tracked():
+    runs = pd.DataFrame({"case_id": ["a", "b"], "method": "m", "equilibrium": [UNLABELLED, GENERATING]})
+    assert unlabelled_cases(runs, {"command": ["cdpr-bench", "run", "--no-labels"]}) == {"a": LABELS_OFF}
+    tracked = runs.assign(steps=[301.0, np.nan])
+    assert unlabelled_cases(tracked, {"command": ["cdpr-bench", "run"]}) == {"a": TRACKING}
+    assert "n/a" not in equilibria.TEXT and UNLABELLED in equilibria.TEXT
