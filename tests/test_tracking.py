@@ -258,3 +258,15 @@ def test_trajectory_numbers_only_float_reads_are_refused_naming_row_and_column(p
     broken.write_text("\n".join(lines) + "\n")
     with pytest.raises(TrajectoryError, match=f"row {row}, column '{column}': .* is not a number"):
         read_trajectory(broken, paper)
+
+
+@pytest.mark.parametrize("column, misspelled", [("theta", "thta"), ("robot", "robto"), ("robot_hash", "robot_hsh")])
+def test_a_misspelled_trajectory_column_is_named_with_the_nearest_known_one(paper, move, tmp_path, column,
+                                                                           misspelled):
+    lines = write_trajectory(move[0], tmp_path / "named.csv", paper, "paper").read_text().splitlines()
+    header = lines[0].split(",")
+    header[header.index(column)] = misspelled
+    broken = tmp_path / "misspelled.csv"
+    broken.write_text("\n".join([",".join(header), *lines[1:]]) + "\n")
+    with pytest.raises(TrajectoryError, match=f"unknown key '{misspelled}' \\(did you mean '{column}'\\?\\)"):
+        load_trajectory(broken)
