@@ -68,7 +68,7 @@ SUMMARY_KEYS = ("steps", "median_step_s", "p99_step_s", "within_budget", "max_po
                 "max_orientation_error", "jumps")
 #: columns of the per-step file ``cdpr-bench track --out``
 STEP_COLUMNS = ("step", "t", "wall_time", "position_error", "orientation_error", "delta", "jump")
-#: the last columns of a trajectory file that names its robot, as a case file names its cases'
+#: the last columns of a trajectory file that names its robot, as a case file names the robot of its cases
 ROBOT_COLUMNS = (ROBOT_COLUMN, ROBOT_HASH_COLUMN)
 #: what a step that does not fit the default robot suggests when the file names no robot
 NO_ROBOT_HINT = "give its robot with --robot (a bundled name or a robot TOML file)"
@@ -137,10 +137,10 @@ def _file_robot(source: FilePath, header: list[str], rows: list[list[str]], give
     recorded hash and against the ``given`` robot; None when the file names none."""
     if header[-2:] != list(ROBOT_COLUMNS):
         return None
-    cells = {tuple(cell.strip() for cell in row[-2:]) for row in rows}
-    if len(cells) > 1:
-        raise TrajectoryError(f"{where}: its rows name different robots; a trajectory is of one robot")
-    cell, cell_hash = cells.pop()
+    cell, cell_hash = (text.strip() for text in rows[0][-2:])
+    for number, row in enumerate(rows, start=1):
+        if [text.strip() for text in row[-2:]] != [cell, cell_hash]:
+            raise TrajectoryError(f"{where} row {number}: another robot than row 1's; a trajectory is of one robot")
     robot, digest = named_robot(source, cell, {}, where, TrajectoryError)
     check_robot(robot, digest, cell_hash, given, where, TrajectoryError, subject="the trajectory")
     return robot
