@@ -24,9 +24,17 @@ from benchmarks.runner import method_entries, run_benchmark
 from benchmarks.storage import load_runs
 from benchmarks.suites import load_suite
 from methods import registry
-from methods.base import Budget
+from methods.base import Budget, MethodError
 from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer
-from methods.external_protocol import CRASHED, ERROR, MAX_ANSWER_BYTES, TIMEOUT, ExternalProgram, ProgramFailure
+from methods.external_protocol import (
+    CRASHED,
+    ERROR,
+    GUARD,
+    MAX_ANSWER_BYTES,
+    TIMEOUT,
+    ExternalProgram,
+    ProgramFailure,
+)
 from methods.method_files import METHODS_PATH_VARIABLE
 from problem.dk import DKProblem
 from tests.paper_reference import PAPER_LENGTHS
@@ -303,3 +311,28 @@ def test_sigkill_of_solve_ends_the_program_and_its_child(method_file, tmp_path):
         if _alive(child):
             _kill_group(os.getpgid(child))
 
+
+
+def _guards() -> list[int]:
+    """Pids of this process's live children that are process-group guards."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            command = (entry / "cmdline").read_bytes().split(b"\0")
+        except (OSError, ValueError, IndexError):
+            continue
+        if parent == os.getpid() and _alive(int(entry.name)) and GUARD[-1].encode() in command:
+            found.append(int(entry.name))
+    return found
+
+
+def test_a_program_that_cannot_start_leaves_no_guard(tmp_path):
+    program = ExternalProgram([str(tmp_path / "missing")], tmp_path)
+    with pytest.raises(MethodError, match="cannot start .*missing"):
+        program.start()
+    assert not program.running and _guards() == []
+    working = _program(tmp_path, PARENT)
+    assert working.ask({}, timeout=30) == {} and len(_guards()) == 1  # what _guards finds, while one runs
+    working.stop()
+    assert _guards() == []
