@@ -421,3 +421,21 @@ def test_a_bound_helper_dies_with_its_sigkilled_parent(watchdog_only):
             os.killpg(parent.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+@needs_linux  # the kernel's parent-death signal is Linux's
+@pytest.mark.parametrize("kernel, threads", [(True, 1), (False, 2)], ids=["parent-death-signal", "no-signal"])
+def test_a_forking_helper_gets_a_watchdog_thread_only_without_the_kernels_signal(kernel, threads):
+    """die_with_parent(watchdog=False), as the forkserver calls it: no thread to fork beside,
+    unless the watchdog is the only lifeline."""
+    code = textwrap.dedent(f"""
+        import threading
+        from benchmarks import lifeline
+        if not {kernel}:
+            lifeline._parent_death_signal = lambda: False
+        lifeline.die_with_parent(watchdog=False)
+        print(threading.active_count())
+    """)
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_environment(), capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.strip() == str(threads), done.stderr
