@@ -285,6 +285,25 @@ def test_a_program_that_exits_while_its_child_holds_stdout_is_a_crash_and_the_ch
     assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived it"
 
 
+def test_the_programs_own_child_ends_with_a_normal_solve_command(method_file, tmp_path):
+    examples = str(Path(registry.__file__).parent / "external")
+    path = method_file(f"""
+        import json, subprocess, sys
+        sys.path.insert(0, {examples!r})
+        import python_lm
+        child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+        open("child.pid", "w").write(str(child.pid))
+        for line in sys.stdin:
+            print(json.dumps(python_lm.solve(json.loads(line))), flush=True)
+    """)
+    argv = [sys.executable, "-m", "benchmarks.cli", "solve", "--method-file", str(path), "--method", "misfit",
+            "--lengths", *(str(v) for v in PAPER_LENGTHS)]
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "converged" in done.stdout, done.stderr
+    child = _child(tmp_path)
+    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived the command"
+
+
 def test_sigkill_of_solve_ends_the_program_and_its_child(method_file, tmp_path):
     """The program answers its warm-up, then, asked to solve, starts a child and hangs."""
     path = method_file("""
