@@ -166,8 +166,8 @@ def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
         drawn, round_ = drawn + len(pool), round_ + 1
     if len(found) < count:
         raise PoseGenerationError(
-            f"found only {len(found)} of {count} edge cases of robot '{robot.name}' in {drawn} random poses "
-            f"({round_} pools): its poses seldom have a tension below {EDGE_TENSION_FRACTION:g} of m g / n"
+            f"found only {len(found)} of {count} edge cases of robot '{robot.name}' in {drawn} random poses: "
+            f"its poses seldom have a tension below {EDGE_TENSION_FRACTION:g} of m g / n"
         )
     return _renamed(found[:count], robot, "edge", seed)
 

@@ -11,7 +11,7 @@ import pytest
 
 from benchmarks.cli import main
 from benchmarks.suites import suites_folder
-from problem import model, scoring
+from problem import model, scenarios, scoring
 from problem.equilibria import all_equilibria
 from problem.errors import PoseGenerationError
 from problem.poses import generate_poses, paper_case
@@ -80,6 +80,13 @@ def test_edge_cases_are_found_for_a_seed_whose_first_ten_pools_hold_too_few():
         assert_physical_equilibrium(robot, case)
         assert np.allclose(model.inverse_kinematics(robot, case.truth[:6]), case.lengths, atol=1e-12)
         assert smallest_tension_share(robot, case.truth) <= EDGE_TENSION_FRACTION
+
+
+def test_the_edge_search_stops_at_its_budget_with_one_line(monkeypatch):
+    monkeypatch.setattr(scenarios, "EDGE_CANDIDATES_PER_CASE", 4)  # one pool of 8 for two cases
+    with pytest.raises(PoseGenerationError, match=r"^found only [01] of 2 edge cases of robot 'gantry3' in 8 random "
+                                                  r"poses: [^\n]*$"):
+        generate_scenario(load_robot("gantry3"), "edge", 2, seed=4)
 
 
 def test_the_standard_suites_edge_cases_regenerate_unchanged(tmp_path):
