@@ -278,14 +278,14 @@ def _announce_unlabelled(robot: Robot, cases: Sequence[Case], reasons: Sequence[
     grouped = _by_reason(cases, reasons)
     if grouped:
         count = sum(len(ids) for ids in grouped.values())
-        parts = "; ".join(f"{why}: {_ids(ids)}" for why, ids in grouped.items())
+        parts = "; ".join(f"{why}: {named_few(ids)}" for why, ids in grouped.items())
         print(f"cdpr-bench: {count} of {len(cases)} cases of robot '{robot.name}' will be {UNLABELLED} ({parts})",
               file=sys.stderr)
 
 
-def _ids(ids: list[str], shown: int = 3) -> str:
-    """``a, b, c and 4 more``."""
-    return ", ".join(ids[:shown]) + (f" and {len(ids) - shown} more" if len(ids) > shown else "")
+def named_few(names: list[str], shown: int = 3) -> str:
+    """``a, b, c and 4 more``: the first ``shown`` names and how many others (a line stays short)."""
+    return ", ".join(names[:shown]) + (f" and {len(names) - shown} more" if len(names) > shown else "")
 
 
 def unlabelled_reasons(robot: Robot, cases: Sequence[Case]) -> dict[str, str]:

@@ -199,3 +199,8 @@ def test_the_report_says_when_labels_were_off_or_the_run_tracked():
     tracked = runs.assign(steps=[301.0, np.nan])
     assert unlabelled_cases(tracked, {"command": ["cdpr-bench", "run"]}) == {"a": TRACKING}
     assert "n/a" not in equilibria.TEXT and UNLABELLED in equilibria.TEXT
+
+
+def test_a_long_list_of_names_is_cut_to_a_few():
+    assert labels.named_few(["a", "b", "c", "d", "e"]) == "a, b, c and 2 more"
+    assert labels.named_few(["a", "b"]) == "a, b" and labels.named_few([]) == ""

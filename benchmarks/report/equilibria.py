@@ -12,7 +12,7 @@ import pandas as pd
 
 from problem.equilibria.classify import LABELS
 
-from ..equilibrium_labels import UNLABELLED, unlabelled_reasons
+from ..equilibrium_labels import UNLABELLED, named_few, unlabelled_reasons
 from ..runner import tracks
 from ..suites import Suite
 from .ambiguous import ran_suite
@@ -90,8 +90,8 @@ def describe_unlabelled(reasons: dict[str, str]) -> str:
     grouped: dict[str, list[str]] = {}
     for case, why in reasons.items():
         grouped.setdefault(why, []).append(case)
-    parts = [f"{len(ids)} case(s) ({', '.join(f'`{c}`' for c in ids[:SHOWN])}"
-             f"{f' and {len(ids) - SHOWN} more' if len(ids) > SHOWN else ''}): {why}." for why, ids in grouped.items()]
+    parts = [f"{len(ids)} case(s) ({named_few([f'`{c}`' for c in ids], SHOWN)}): {why}."
+             for why, ids in grouped.items()]
     return f" **{UNLABELLED.capitalize()}:** " + " ".join(parts) if parts else ""
 
 

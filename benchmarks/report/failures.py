@@ -17,6 +17,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..equilibrium_labels import named_few
 from ..records import CRASHED, ERROR, TIMEOUT
 from .base import Section, method_order
 from .groups import with_groups
@@ -141,7 +142,7 @@ def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
                 "statuses": _mix(mine.loc[~success, "status"].astype(str)),
                 "likely cause": _likely_cause(mine[~success]),
                 "better variant": _better_variant(job, method, rate),
-                "recommended for": ", ".join(wins.get(method, [])) or "-",
+                "recommended for": named_few(wins.get(method, [])) or "-",
             })  # fmt: skip
     return pd.DataFrame(rows)
 
