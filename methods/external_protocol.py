@@ -15,7 +15,8 @@ A program that crashed or was killed is started again by the next :meth:`Externa
 (or explicitly by :meth:`ExternalProgram.start`). Its stderr goes to a temporary file, never to
 a pipe nobody reads (a chatty program would fill the pipe and stall), emptied at each request
 (so it holds what the last request made the program write, and does not grow over a long
-benchmark); its last STDERR_TAIL characters, on one line (control characters escaped), are
+benchmark) and, past MAX_STDERR_BYTES while an answer is awaited, emptied with its tail kept in
+memory (so no program fills the disk); its last STDERR_TAIL characters, on one line (control characters escaped), are
 quoted in a failure's message.
 
 The program and whatever it starts live in a process group of their own, led by a guard (a
@@ -48,6 +49,9 @@ TIMEOUT = "timeout"
 ERROR = "error"
 #: characters of the program's stderr quoted in a failure message (the last ones)
 STDERR_TAIL = 800
+#: bytes of stderr the file may hold while an answer is awaited; past them, its tail is kept in
+#: memory and the file emptied (checked every EXIT_POLL seconds), so no program fills the disk
+MAX_STDERR_BYTES = 1 << 20
 #: bytes an answer line may have (an answer of 10^5 iterations' history is about 2.5 MB)
 MAX_ANSWER_BYTES = 16 << 20
 #: seconds between two checks that the program still runs while its answer is awaited
@@ -141,6 +145,7 @@ class ExternalProgram:
         self._process: subprocess.Popen | None = None
         self._guard: subprocess.Popen | None = None
         self._stderr: IO[bytes] | None = None
+        self._stderr_kept = b""  # the tail of what was emptied from the stderr file since the request
         self._buffer = b""
         self._finalizer: weakref.finalize | None = None
 
@@ -210,6 +215,7 @@ class ExternalProgram:
             self.start()
         assert self._process is not None
         self._stderr.truncate(0)
+        self._stderr_kept = b""
         stray = self._buffer + self._pending()
         if stray:
             what = f"the program printed more than one line for the previous request: {stray[:200]!r}"
@@ -234,9 +240,20 @@ class ExternalProgram:
         on one line (:func:`one_line`); only the end of the file is read."""
         if self._stderr is None:
             return ""
+        text = (self._stderr_kept + self._stderr_tail()).decode(errors="replace")
+        return one_line(text.strip()[-STDERR_TAIL:])
+
+    def _stderr_tail(self) -> bytes:
+        """The last bytes of the stderr file, enough for STDERR_TAIL characters."""
         size = os.fstat(self._stderr.fileno()).st_size
         self._stderr.seek(max(0, size - 4 * STDERR_TAIL))  # 4: the longest UTF-8 character
-        return one_line(self._stderr.read().decode(errors="replace").strip()[-STDERR_TAIL:])
+        return self._stderr.read()
+
+    def _bound_stderr(self) -> None:
+        """Past MAX_STDERR_BYTES, keep the stderr file's tail in memory and empty the file."""
+        if os.fstat(self._stderr.fileno()).st_size > MAX_STDERR_BYTES:
+            self._stderr_kept = self._stderr_tail()
+            self._stderr.truncate(0)
 
     def _pending(self) -> bytes:
         """Whatever the program has written to stdout and nobody has read yet (no waiting; at
@@ -252,7 +269,7 @@ class ExternalProgram:
 
     def _read_line(self, deadline: float) -> str:
         """The next line of stdout, waiting until ``deadline`` (``time.monotonic()``), checking
-        every EXIT_POLL seconds that the program still runs."""
+        every EXIT_POLL seconds that the program still runs and that its stderr file stays small."""
         assert self._process is not None
         fd = self._process.stdout.fileno()
         while b"\n" not in self._buffer:
@@ -262,6 +279,7 @@ class ExternalProgram:
             left = deadline - time.monotonic()
             if left <= 0:
                 self._fail(TIMEOUT, "no answer in time; the program was killed", kill=True)
+            self._bound_stderr()
             if select.select([fd], [], [], min(left, EXIT_POLL))[0]:
                 self._read_chunk(fd)
             elif self._process.poll() is not None and not select.select([fd], [], [], 0)[0]:

@@ -29,8 +29,10 @@ from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, 
 from methods.external_protocol import (
     CRASHED,
     ERROR,
+    EXIT_POLL,
     GUARD,
     MAX_ANSWER_BYTES,
+    MAX_STDERR_BYTES,
     TIMEOUT,
     ExternalProgram,
     ProgramFailure,
@@ -245,6 +247,28 @@ def test_stderr_is_quoted_on_one_line(tmp_path):
     message = str(caught.value)
     assert "\n" not in message and "\x1b" not in message
     assert message.endswith("stderr: Traceback:\\n  line 1\\n\\tboom\\x1b[0m"), message
+
+
+def test_a_flood_of_stderr_is_bounded_on_disk_and_its_end_quoted(tmp_path):
+    """The program writes 8 MiB to stderr, then its last words, then reports its stderr file's
+    size (the file is shared with the client) as its answer."""
+    program = _program(tmp_path, """
+        import json, os, sys, time
+        sys.stdin.readline()
+        for _ in range(128):
+            os.write(2, b"noise " * 10922 + b"\\n")
+            time.sleep(0.002)
+        time.sleep(2 * EXIT_POLL)
+        os.write(2, b"last words\\n")
+        print(json.dumps({"size": os.fstat(2).st_size}), flush=True)
+        sys.stdin.readline()
+    """.replace("EXIT_POLL", repr(EXIT_POLL)))
+    try:
+        size = program.ask({}, timeout=30)["size"]
+        assert size <= MAX_STDERR_BYTES
+        assert program.last_stderr().endswith("noise \\nlast words")
+    finally:
+        program.stop()
 
 
 #: starts a child that sleeps (its pid written to child.pid) and shares the program's stdout,
