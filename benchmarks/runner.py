@@ -465,10 +465,16 @@ def _differences(recorded: dict[str, Any], now: dict[str, Any]) -> str:
     """``repeats 2, not 3; time_limit 20.0, not 5.0``: each budget field where two descriptions differ."""
     keys = dict.fromkeys([*recorded, *now])
     return "; ".join(
-        f"{key} {recorded.get(key, 'unset')}, not {now.get(key, 'unset')}"
-        for key in keys
-        if recorded.get(key) != now.get(key)
+        f"{key} {_brief(recorded, key)}, not {_brief(now, key)}" for key in keys if recorded.get(key) != now.get(key)
     )
+
+
+def _brief(described: dict[str, Any], key: str, width: int = 120) -> str:
+    """The repr of one field of a method's description, cut to ``width`` characters; ``unset`` if absent."""
+    if key not in described:
+        return "unset"
+    text = repr(described[key])
+    return text if len(text) <= width else f"{text[: width - 3]}..."
 
 
 def _check_resumed_robots(folder: Path, recorded: dict[str, Any], suite: Suite) -> None:

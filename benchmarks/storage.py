@@ -76,6 +76,8 @@ _INTEGER_KEYS = ("repeat", "seed")
 
 #: a character that stands for a byte of runs.csv that is not UTF-8 (decoded with surrogateescape)
 _NOT_UTF8 = re.compile("[\udc80-\udcff]")
+#: the characters that end a line (str.splitlines)
+_LINE_BREAKS = re.compile("[\n\r\x0b\x0c\x1c-\x1e\x85\u2028\u2029]")
 #: the largest field size csv accepts (a C long; 32 bits on some platforms)
 _C_LONG_MAX = 2**31 - 1
 
@@ -83,7 +85,14 @@ _log = logging.getLogger(__name__)
 
 
 class ResultsError(CdprError):
-    """A results folder that exists where a new one was asked for, is missing, or is damaged."""
+    """A results folder that exists where a new one was asked for, is missing, or is damaged.
+
+    Its message is one line whatever it quotes from the folder: a line break in a name read
+    from a damaged meta.json or runs.csv is written as its escape (``\\n``).
+    """
+
+    def __init__(self, message: str):
+        super().__init__(_LINE_BREAKS.sub(lambda found: found.group().encode("unicode_escape").decode(), message))
 
 
 def _format(value: Any, numeric: bool) -> Any:
@@ -389,13 +398,14 @@ class RunStore:
         store = cls(folder)
         if not store.csv_path.is_file():
             raise ResultsError(f"cannot resume: '{store.csv_path}' does not exist")
-        _widen_older_csv(store.csv_path)
-        with writing(store.csv_path), open(store.csv_path, "r+b") as handle:
-            data = handle.read()
-            keep = _whole_rows(store.csv_path, data, "cannot resume: ").keep
-            if keep < len(data):
-                _set_aside(store.folder, data[keep:])
-                handle.truncate(keep)
+        with writing(store.csv_path):
+            data = store.csv_path.read_bytes()
+        widened = _widened(data)
+        keep = _whole_rows(store.csv_path, widened, "cannot resume: ").keep  # refused: nothing written
+        if keep < len(widened):
+            _set_aside(store.folder, widened[keep:])
+        if widened[:keep] != data:
+            write_atomic(store.csv_path, widened[:keep])
         return store
 
     def keep_planned(self, planned: Collection[tuple[str, str, int]]) -> None:
@@ -420,10 +430,9 @@ class RunStore:
         data = self.csv_path.read_bytes()
         rows = _whole_rows(self.csv_path, data, "cannot resume: ")
         text = data[: rows.keep].decode(errors="surrogateescape")
-        ends = [start for start, _ in rows.records[1:]] + [len(text)]
         first = rows.records[0][0] if rows.records else len(text)
         kept, dropped, reasons, seen = [text[:first]], [], Counter(), set()
-        for (start, cells), end in zip(rows.records, ends, strict=True):
+        for start, end, cells in _spans(rows.records, len(text)):
             row = dict(zip(RECORD_COLUMNS, cells, strict=True))
             reason = _unplanned(row, planned, seen)
             (dropped if reason else kept).append(text[start:end])
@@ -514,29 +523,34 @@ def _set_aside(folder: Path, lines: bytes) -> None:
     write_atomic(path, before + lines + ending)
 
 
+def _spans(records: list[tuple[int, list[str]]], end: int) -> list[tuple[int, int, list[str]]]:
+    """(start, end, cells) of each record of a text: each ends where the next starts, the last at ``end``."""
+    ends = [start for start, _ in records[1:]] + [end] if records else []
+    return [(start, stop, cells) for (start, cells), stop in zip(records, ends, strict=True)]
+
+
 def _older_header(header: list[str]) -> bool:
     """Whether a runs.csv header is that of an older version: the first columns of RECORD_COLUMNS."""
     return 0 < len(header) < len(RECORD_COLUMNS) and tuple(header) == RECORD_COLUMNS[: len(header)]
 
 
-def _widen_older_csv(path: Path) -> None:
-    """Give an older runs.csv the columns added since: the new header, and its whole rows
-    (those with the old field count, before the last newline) widened by empty cells; a damaged
-    row or a half-written last line is kept as it is, for :meth:`RunStore.open` to judge."""
-    data = path.read_bytes()
+def _widened(data: bytes) -> bytes:
+    """An older runs.csv with the columns added since: the new header, and its whole rows (those
+    with the old field count, before the last newline) widened by empty cells; a damaged row or
+    a half-written last line is kept as it is, for :meth:`RunStore.open` to judge. Another
+    runs.csv is returned as it is."""
     text = data.decode(errors="surrogateescape")
     header = _header(text)
     if header is None or not _older_header(header):
-        return
+        return data
     whole = text[: text.rfind("\n") + 1]
     records = [(start, cells) for start, cells, _ in _records(whole)]
-    ends = [start for start, _ in records[1:]] + [len(whole)]
     added = [""] * (len(RECORD_COLUMNS) - len(header))
     lines = [_csv_line(list(RECORD_COLUMNS))]
-    for (start, cells), end in zip(records, ends, strict=True):
+    for start, end, cells in _spans(records, len(whole)):
         keep = whole[start:end].encode(errors="surrogateescape")
         lines.append(_csv_line(cells + added) if len(cells) == len(header) else keep)
-    write_atomic(path, b"".join(lines) + text[len(whole):].encode(errors="surrogateescape"))
+    return b"".join(lines) + text[len(whole):].encode(errors="surrogateescape")
 
 
 def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
