@@ -62,7 +62,7 @@ STARTUP_TIMEOUT = 120.0
 #: seconds the start-up and warm-up may take beyond the run's time limit (less than the
 #: benchmark's kill grace, so a program that never answers it is recorded as its own timeout)
 STARTUP_GRACE = 3.0
-#: characters of an answer's message kept (the rest is trimmed, with a note saying how much)
+#: characters of an answer's message kept (the rest is trimmed, with a note of its full length)
 MAX_MESSAGE_CHARS = 1000
 #: the most function evaluations one answer may report (the run's counts stay within int64)
 MAX_NFEV = 10**12
@@ -122,7 +122,7 @@ def _count(answer: dict[str, Any], key: str, cap: int, default: int | None = Non
     error rather than a number the run would store."""
     value = answer.get(key, default)
     if not (_number(value) and math.isfinite(value) and 0 <= value <= cap and value == int(value)):
-        what = f"answer field '{key}' must be an integer from 0 to at most {cap}, got {_shown(value)}"
+        what = f"answer field '{key}' must be an integer from 0 to {cap}, got {_shown(value)}"
         raise ProgramFailure(ERROR, what)
     return int(value)
 

@@ -164,13 +164,13 @@ def test_a_benchmark_records_huge_counters_as_errors_and_stores_its_results(meth
     rows = load_runs(tmp_path / "out")
     assert (tmp_path / "out" / "runs.parquet").exists()
     assert list(rows["status"]) == [ERROR, ERROR]
-    assert rows["message"].str.contains("answer field 'iterations' must be an integer from 0 to at most").all()
+    assert rows["message"].str.contains(r"field 'iterations' must be an integer from 0 to \d+, got 10{100}").all()
 
 
 def test_iterations_above_the_requests_cap_fail_the_run(method_file, paper):
     method_file(_answering(_with(iterations=10**6)))
     method = registry.make_method("misfit")
-    with pytest.raises(ProgramFailure, match="'iterations' must be .* at most 60, got 1000000") as caught:
+    with pytest.raises(ProgramFailure, match="'iterations' must be an integer from 0 to 60, got 1000000") as caught:
         method.solve(DKProblem(paper, PAPER_LENGTHS), seed=0, budget=Budget(max_iterations=60))
     assert caught.value.status == ERROR
     method._program.stop()
