@@ -16,7 +16,10 @@ protocol of :mod:`methods.external_protocol`::
               "solve_time": seconds}            (message, nfev, history, solve_time optional)
 
 ``max_iterations`` and ``time_limit`` are what is left of the run's budget; the answer's
-``history`` is the best Delta after each iteration. The answer is judged like every method's
+``history`` is the best Delta after each iteration. :func:`parse_answer` is the boundary: counters
+must be finite integers within their caps (``iterations`` the request's ``max_iterations``,
+``nfev`` MAX_NFEV), the message is kept to MAX_MESSAGE_CHARS on one line, and anything else is
+a protocol error the run records as ``error``. The answer is judged like every method's
 (:meth:`~methods.base.Method.solve`); the round trip is the run's ``wall_time`` and the
 program's own clock, when it reports one, its ``solve_time`` (:class:`ExternalSolution`).
 
