@@ -170,27 +170,30 @@ def _json_problem(column: str, cell: str) -> str | None:
     kind = JSON_COLUMNS[column]
     if not isinstance(value, kind):
         return f"{column} is not a JSON {'object' if kind is dict else 'list'}"
-    numbers = value if column == "z" else [v for point in value if isinstance(point, list) for v in point]
-    shaped = column != "history" or all(isinstance(point, list) and len(point) == 3 for point in value)
-    if column != "params" and not (shaped and all(_is_number(v) for v in numbers)):
-        return f"{column} is not a list of {'numbers' if column == 'z' else '[iteration, nfev, delta] points'}"
+    if column == "params":
+        return None
+    try:  # as the report reads them: z as numbers, history as (k, 3) [iteration, nfev, delta]
+        numbers = np.asarray(value, dtype=float)
+    except (ValueError, TypeError, OverflowError):
+        numbers = None
+    if column == "z" and (numbers is None or numbers.ndim != 1):
+        return "z is not a list of numbers"
+    if column == "history" and (numbers is None or numbers.ndim != 2 or numbers.shape[1:] != (3,)) and value:
+        return "history is not a list of [iteration, nfev, delta] points"
     return None
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _record_problem(cells: list[str], columns: tuple[str, ...] = RECORD_COLUMNS) -> str | None:
+def _record_problem(cells: list[str], columns: tuple[str, ...] = RECORD_COLUMNS, characters: bool = True) -> str | None:
     """Why a parsed runs.csv record under the header ``columns`` is damaged, or None when it is
-    whole: its field count, its characters, its key, every numeric cell and every JSON cell are
-    checked, so that what :func:`read_csv` returns is what the report can read."""
+    whole: its field count, its characters (unless ``characters`` is false: the text holds
+    neither NUL nor a byte that is not UTF-8), its key, every numeric cell and every JSON cell
+    are checked, so that what :func:`read_csv` returns is what the report can read."""
     if len(cells) != len(columns):
         return f"{len(cells)} fields instead of {len(columns)}"
-    if any("\x00" in cell for cell in cells):
-        return "a NUL character"
     row = dict(zip(columns, cells, strict=True))
-    for column, cell in row.items():
+    if characters and any("\x00" in cell for cell in cells):
+        return "a NUL character"
+    for column, cell in row.items() if characters else ():
         if _NOT_UTF8.search(cell):
             return f"{column} holds bytes that are not UTF-8"
     if not row["case_id"] or not row["method"]:
@@ -299,8 +302,10 @@ def _whole_rows(path: Path, data: bytes, refusal: str, *, older: bool = False) -
         raise ResultsError(f"{refusal}'{path}' has a damaged header line (csv cannot read it)")
     if tuple(header) != RECORD_COLUMNS and not (older and _known_columns(path, header)):
         raise ResultsError(f"{refusal}'{path}' has different columns than this version writes")
-    columns = tuple(header)
-    records = [(start, cells, error or _record_problem(cells, columns)) for start, cells, error in _records(text)]
+    columns, characters = tuple(header), "\x00" in text or _NOT_UTF8.search(text) is not None
+    records = [
+        (start, cells, error or _record_problem(cells, columns, characters)) for start, cells, error in _records(text)
+    ]
     for number, (_, _, problem) in enumerate(records[:-1], start=1):
         if problem:
             raise ResultsError(f"{refusal}'{path}' row {number} is damaged ({problem})")
