@@ -60,6 +60,8 @@ NOT_AVAILABLE = UNLABELLED
 #: bump when the stored tables change meaning, so old cache files are not read
 CACHE_FORMAT = "roots-v1"
 
+#: at most this many characters of an exception's text go into a reason (it stays one short line)
+MESSAGE_CHARACTERS = 200
 #: why the cache file of an older version left a case unlabelled (it kept no reasons)
 UNSTATED = "the oracle could not judge its lengths"
 
@@ -138,12 +140,13 @@ def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
     if not missing:
         return None
     print(f"cdpr-bench: building the start systems of robot '{robot.name}' for the equilibrium labels "
-          f"({len(missing)} cable subsets, once: minutes; cached in {cache_dir()})", file=sys.stderr)
+          f"({len(missing)} cable subsets, once: seconds to minutes; cached in {cache_dir()})", file=sys.stderr)
     try:
         with _pool(1) as pool:
             pool.submit(_build_start_systems, robot, progress).result()
     except Exception as exc:  # noqa: BLE001 (whatever stops the build, the runs go on unlabelled)
-        return f"building the start systems of robot '{robot.name}' failed ({type(exc).__name__}: {exc})"
+        said = " ".join(str(exc).split())[:MESSAGE_CHARACTERS]  # one line, whatever the exception holds
+        return f"building the start systems of robot '{robot.name}' failed ({type(exc).__name__}: {said})"
     return unjudgeable_robot(robot)
 
 

@@ -169,7 +169,7 @@ def test_a_failed_build_is_said_before_the_runs_and_in_the_report(moved, in_proc
     path, _ = moved
 
     def no_msolve(robot, progress):
-        raise RuntimeError("msolve is not installed")
+        raise RuntimeError("msolve is not\n  installed")  # a message over two lines still makes one line
 
     monkeypatch.setattr(labels, "_build_start_systems", no_msolve)
     cases_file = tmp_path / "cases.csv"
