@@ -79,12 +79,12 @@ def test_user_robot_start_systems_are_computed_cached_and_reused(moved, capsys, 
     (cached,) = (tmp_path / "cache" / "equilibria").glob("*.npz")
     assert cached.with_name(cached.name + ".sha256").is_file()
     assert oct(cached.parent.stat().st_mode & 0o777) == oct(0o700)
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
     assert _equilibria(path, capsys) == first and computed == [(0, 1, 2, 3)]  # read from the cache
     cached.write_bytes(cached.read_bytes()[:-4])  # truncated: its digest no longer matches
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
     assert _equilibria(path, capsys)["complex_count"] == first["complex_count"] and len(computed) == 2
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
 
 
 def test_a_real_monodromy_run_is_cached_and_reused(tmp_path, monkeypatch):
@@ -95,10 +95,10 @@ def test_a_real_monodromy_run_is_cached_and_reused(tmp_path, monkeypatch):
     monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
     gantry = load_robot("gantry3")
     robot = dataclasses.replace(gantry, name="moved-gantry3", anchors=gantry.anchors + SHIFT)
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
     assert startdata.ensure_start_systems(robot, [(0, 1)], progress=False) == [(0, 1)]
     assert len(list((tmp_path / "cache" / "equilibria").glob("*.npz.sha256"))) == 1
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
     assert startdata.ensure_start_systems(robot, [(0, 1)], progress=False) == []  # reused
     computed = startdata.start_system(robot, (0, 1))
     assert computed.trace_passed
@@ -108,7 +108,7 @@ def test_a_real_monodromy_run_is_cached_and_reused(tmp_path, monkeypatch):
     truth[:, :3] += SHIFT
     assert ends.success.all() and len(truth) == len(computed.solutions) == 40
     assert np.max(np.min(np.linalg.norm(truth[:, None] - computed.solutions[None], axis=2), axis=1)) < 1e-8
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
 
 
 @pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
@@ -121,7 +121,7 @@ def test_a_four_cable_spatial_robot_is_computed_by_deformation_and_certified(tmp
     monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
     camera = load_robot("camera4")
     robot = dataclasses.replace(camera, name="moved-camera4", anchors=camera.anchors + SHIFT)
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()
     computed = startdata.start_system(robot, (0, 1, 2, 3))
     assert computed.trace_passed and computed.verified_count == len(computed.solutions) == 216
     back = computed.solutions.copy()
@@ -130,4 +130,4 @@ def test_a_four_cable_spatial_robot_is_computed_by_deformation_and_certified(tmp
     assert len(nonsingular_roots(own, homogenise(back), np.ones(len(back), bool), computed.parameters)) == 216
     assert len(merge_roots(np.zeros((0, own.n_unknowns), complex), back)) == 216
     assert startdata.start_system(camera, (0, 1, 2, 3)).verified_count == 216
-    startdata.start_system.cache_clear()
+    startdata.forget_start_systems()

@@ -28,6 +28,7 @@ from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets, start_system
 from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, track
+from .units import dimensional_pose, length_scale, nondimensional
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
 REAL_TOLERANCE = 1e-8
@@ -407,8 +408,33 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
 
 
 def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool] | None) -> EquilibriumSet:
+    """:func:`all_equilibria` in the oracle's unit of length (:mod:`problem.equilibria.units`),
+    the answer in the robot's own."""
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
+    scale = length_scale(robot)
+    found = _scaled_equilibria(nondimensional(robot), lengths / scale, slack, stop)
+    if scale == 1.0:
+        return found
+    solutions = [_in_units_of(robot, root, scale, lengths) for root in found.solutions]
+    return replace(found, lengths=lengths, solutions=solutions,
+                   max_residual=max((s.residual for s in solutions), default=0.0))
+
+
+def _in_units_of(robot: Robot, root: Equilibrium, scale: float, lengths: np.ndarray) -> Equilibrium:
+    """An equilibrium of the robot scaled by 1 / ``scale`` as one of ``robot`` at ``lengths``: the
+    position scaled back and the residual of ``robot``'s own equations there (so it is in the
+    robot's units, metres and newtons); the other verdicts do not depend on the unit."""
+    z = dimensional_pose(root.z, scale)
+    taut = np.array(root.taut)
+    rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
+    residual = float(np.max(np.abs(model.residual_at(robot, z, lengths)[rows])))
+    return replace(root, z=z, residual=residual)
+
+
+def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
+                       stop: Callable[[], bool] | None) -> EquilibriumSet:
+    """The equilibria of a robot already in the oracle's unit of length."""
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
     solutions: list[Equilibrium] = []
     certificates: list[Certificate] = []

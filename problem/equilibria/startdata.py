@@ -45,6 +45,7 @@ from .monodromy import (
 from .msolve import MsolveError, complex_solutions, msolve_binary, root_count
 from .polynomial import QuadraticSystem, is_spatial, quadratic_system
 from .tracker import track
+from .units import nondimensional
 
 #: seed of every monodromy run, so that regenerated data are the same
 MONODROMY_SEED = 20260613
@@ -237,6 +238,7 @@ def compute_start_system(robot: Robot, cables: tuple[int, ...], use_msolve: bool
 def degenerate_reason(robot: Robot, cables: tuple[int, ...]) -> str:
     """Why the start system of ``cables`` has no isolated roots (see
     :attr:`problem.equilibria.monodromy.StartSystem.degenerate`), in words."""
+    robot = nondimensional(robot)  # the test's tolerance is in the oracle's unit of length
     if len(cables) == 2:
         first, second = robot.attachments[list(cables)]
         axis = second - first
@@ -318,13 +320,21 @@ def read_cached(robot: Robot, cables: tuple[int, ...]) -> dict[str, np.ndarray] 
 
 def has_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
     """True when the start system is shipped or cached intact (so no monodromy run is needed)."""
+    robot = nondimensional(robot)
     return fingerprint(robot, cables) in _shipped() or read_cached(robot, cables) is not None
 
 
-@lru_cache(maxsize=256)
 def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
-    """The start system of ``robot`` with ``cables`` taut: shipped, cached or computed now and
-    cached (kept in memory per robot object, so a process reads and builds it once)."""
+    """The start system of ``robot`` with ``cables`` taut, in the oracle's unit of length
+    (:mod:`problem.equilibria.units`: its system and parameters are those of
+    ``nondimensional(robot)``): shipped, cached or computed now and cached."""
+    return _start_system(nondimensional(robot), cables)
+
+
+@lru_cache(maxsize=256)
+def _start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
+    """:func:`start_system` of a robot already in the oracle's unit (kept in memory per robot
+    object, so a process reads and builds it once)."""
     fp = fingerprint(robot, cables)
     if fp in _shipped():
         return arrays_to_start(robot, cables, _shipped()[fp])
@@ -337,6 +347,12 @@ def start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
         np.savez_compressed(buffer, **arrays)
         write_verified(_cache_path(robot, cables), buffer.getvalue())
     return arrays_to_start(robot, cables, arrays)
+
+
+def forget_start_systems() -> None:
+    """Forget the start systems this process keeps in memory: the next lookup reads the shipped
+    data and the cache again (for a cache that changed underneath, e.g. in tests)."""
+    _start_system.cache_clear()
 
 
 def ensure_start_systems(robot: Robot, subsets: list[tuple[int, ...]], progress: bool = True) -> list[tuple[int, ...]]:
