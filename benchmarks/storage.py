@@ -268,9 +268,9 @@ class _Rows:
     records: list[tuple[int, list[str]]]
 
 
-def _whole_rows(path: Path, data: bytes, refusal: str, *, older: bool = False) -> _Rows:
+def _whole_rows(path: Path, data: bytes, *, resuming: bool, older: bool = False) -> _Rows:
     """The rows of a runs.csv that are whole, checked: a last line without its newline (cut by
-    a kill) is left out, and so, with a warning, is a damaged last row (its run is done again).
+    a kill) is left out, and so, with a warning, is a damaged last row (a resume does its run again).
 
     Parameters
     ----------
@@ -278,8 +278,8 @@ def _whole_rows(path: Path, data: bytes, refusal: str, *, older: bool = False) -
         The file, as the messages name it.
     data
         Its contents.
-    refusal
-        What a message of a damaged file begins with (``"cannot resume: "`` or empty).
+    resuming
+        Whether a resume reads the file (its messages then begin with ``cannot resume:``).
     older
         Accept the header of an older version too (some of RECORD_COLUMNS, each once), its
         rows checked against it.
@@ -295,6 +295,7 @@ def _whole_rows(path: Path, data: bytes, refusal: str, *, older: bool = False) -
         The header is not this version's (nor, with ``older``, an older one's), or a row before
         the last is damaged.
     """
+    refusal = "cannot resume: " if resuming else ""
     keep = data.rfind(b"\n") + 1 if data and not data.endswith(b"\n") else len(data)
     text = data[:keep].decode(errors="surrogateescape")
     header = _header(text)
@@ -311,8 +312,8 @@ def _whole_rows(path: Path, data: bytes, refusal: str, *, older: bool = False) -
             raise ResultsError(f"{refusal}'{path}' row {number} is damaged ({problem})")
     if records and records[-1][2]:
         _log.warning(
-            "%s: dropped its damaged last row %d (%s); its run will be done again",
-            path, len(records), records[-1][2],
+            "%s: %s its damaged last row %d (%s); %s", path, "dropped" if resuming else "left out", len(records),
+            records[-1][2], "its run will be done again" if resuming else "a resume does its run again",
         )
         keep = len(text[: records.pop()[0]].encode(errors="surrogateescape"))
     return _Rows(keep, [(start, cells) for start, cells, _ in records])
@@ -406,7 +407,7 @@ class RunStore:
         with writing(store.csv_path):
             data = store.csv_path.read_bytes()
         widened = _widened(data)
-        keep = _whole_rows(store.csv_path, widened, "cannot resume: ").keep  # refused: nothing written
+        keep = _whole_rows(store.csv_path, widened, resuming=True).keep  # refused: nothing written
         if keep < len(widened):
             _set_aside(store.folder, widened[keep:])
         if widened[:keep] != data:
@@ -433,7 +434,7 @@ class RunStore:
             ``runs.csv`` or ``runs.dropped.csv`` cannot be written.
         """
         data = self.csv_path.read_bytes()
-        rows = _whole_rows(self.csv_path, data, "cannot resume: ")
+        rows = _whole_rows(self.csv_path, data, resuming=True)
         text = data[: rows.keep].decode(errors="surrogateescape")
         first = rows.records[0][0] if rows.records else len(text)
         kept, dropped, reasons, seen = [text[:first]], [], Counter(), set()
@@ -590,7 +591,7 @@ def read_csv(path: Path) -> pd.DataFrame:
     """
     with writing(path):
         data = path.read_bytes()
-    rows = _whole_rows(path, data, "", older=True)
+    rows = _whole_rows(path, data, resuming=False, older=True)
     try:
         frame = pd.read_csv(
             io.BytesIO(data[: rows.keep]), dtype=dict.fromkeys(TEXT_COLUMNS, str), keep_default_na=False,

@@ -27,7 +27,16 @@ import benchmarks.storage as storage
 from benchmarks.casefile import write_cases
 from benchmarks.records import KEY_COLUMNS, RECORD_COLUMNS, failure_row
 from benchmarks.runner import method_entries, plan_runs
-from benchmarks.storage import DROPPED_CSV, OutputError, ResultsError, RunStore, load_runs, read_meta, write_meta
+from benchmarks.storage import (
+    DROPPED_CSV,
+    OutputError,
+    ResultsError,
+    RunStore,
+    load_runs,
+    read_csv,
+    read_meta,
+    write_meta,
+)
 from benchmarks.suites import load_suite
 from tests.store_kit import bench, small_suite, toy_entries
 from tests.toy_methods import Midpoint, comparable_rows
@@ -368,3 +377,18 @@ def test_a_cell_longer_than_csvs_field_limit_reads_back(tmp_path):
     assert store.csv_path.read_bytes().count(b"\n") == 3, "nothing was cut"
     assert load_runs(tmp_path / "out")["message"].str.len().tolist() == [len(message), 3]
     assert csv.field_size_limit() == limit, "csv's limit is raised only while a runs.csv is read"
+
+
+def test_a_killed_folder_reads_back_its_whole_rows_only_and_stays_as_it_is(tmp_path, caplog):
+    """The report of a folder whose benchmark was killed: a half-written last line is left out
+    (pandas read it as a row of empty cells), a damaged last row with a warning; nothing is cut."""
+    store = _store_of(tmp_path, [{}, {}])
+    data = store.csv_path.read_bytes()
+    half = data.splitlines(keepends=True)[1][:60]
+    for tail in (half, half + b"\r\n"):
+        store.csv_path.write_bytes(data + tail)
+        with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
+            rows = read_csv(store.csv_path)
+        assert [tuple(k) for k in rows[list(KEY_COLUMNS)].itertuples(index=False)] == [s.key for s in _specs(2)]
+        assert store.csv_path.read_bytes() == data + tail
+    assert [r.getMessage() for r in caplog.records if "left out its damaged last row 3" in r.getMessage()]
