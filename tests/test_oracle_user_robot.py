@@ -5,12 +5,13 @@ gives an exact, independent stand-in for the minutes of monodromy."""
 
 import dataclasses
 import json
+from importlib import resources
 
 import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from problem.equilibria import all_equilibria, startdata
+from problem.equilibria import all_equilibria, regenerate, startdata
 from problem.equilibria.monodromy import dehomogenise, homogenise, merge_roots, nonsingular_roots
 from problem.equilibria.msolve import msolve_binary
 from problem.equilibria.polynomial import quadratic_system
@@ -130,4 +131,53 @@ def test_a_four_cable_spatial_robot_is_computed_by_deformation_and_certified(tmp
     assert len(nonsingular_roots(own, homogenise(back), np.ones(len(back), bool), computed.parameters)) == 216
     assert len(merge_roots(np.zeros((0, own.n_unknowns), complex), back)) == 216
     assert startdata.start_system(camera, (0, 1, 2, 3)).verified_count == 216
+    startdata.forget_start_systems()
+
+
+def _translated_cache(robot, source):
+    """Cache ``source``'s shipped start systems moved by SHIFT as ``robot``'s (an exact stand-in:
+    ``robot`` is ``source`` with its anchors moved by SHIFT)."""
+    for cables in startdata.cable_subsets(robot):
+        shipped = startdata.start_system(source, cables)
+        solutions = shipped.solutions.copy()
+        solutions[:, :3] += SHIFT
+        moved = dataclasses.replace(shipped, system=quadratic_system(robot, cables), solutions=solutions)
+        startdata.write_cached(robot, cables, moved, shipped.verified_count)
+
+
+def test_regenerate_continue_on_a_robot_file_completes_a_cached_start_system(tmp_path, monkeypatch, capsys):
+    """Issue 22: ``regenerate --continue FILE.toml`` answered "0 start system(s) computed; all
+    cached" and did nothing for a cached start system short of roots. Here gantry3 moved by
+    SHIFT has its start systems cached from gantry3's (moved), but cables {1, 2} with 4 of its
+    40 roots dropped: --continue must find them again (the truth: gantry3's own roots moved)
+    and say so, and --retrace must run the trace test on every subset."""
+    monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
+    gantry = load_robot("gantry3")
+    text = resources.files("problem").joinpath("robots/gantry3.toml").read_text()
+    text = text.replace('name = "gantry3"', 'name = "moved-gantry3"').replace(
+        "anchors = [[0.0, 0.0, 4.2], [6.0, 0.5, 4.0], [2.5, 4.0, 4.5]]",
+        f"anchors = {(gantry.anchors + SHIFT).tolist()}")
+    path = tmp_path / "moved-gantry3.toml"
+    path.write_text(text)
+    robot = load_robot(str(path))
+    startdata.forget_start_systems()
+    _translated_cache(robot, gantry)
+    truth = startdata.start_system(robot, (0, 1))
+    short = dataclasses.replace(truth, solutions=truth.solutions[4:], trace=float("nan"))
+    startdata.write_cached(robot, (0, 1), short, 40)
+    startdata.forget_start_systems()
+    assert not startdata.start_system(robot, (0, 1)).trace_passed
+
+    regenerate.main(["--continue", str(path)])
+    said = capsys.readouterr().out
+    assert "cables [1, 2] taut, continued: 40 roots" in said and "0 start system(s) not certified" in said
+    startdata.forget_start_systems()
+    done = startdata.start_system(robot, (0, 1))
+    assert done.trace_passed and done.attempts == 1 and len(done.solutions) == 40
+    gap = np.linalg.norm(truth.solutions[:, None] - done.solutions[None], axis=2)
+    assert np.max(np.min(gap, axis=1)) < 1e-8  # every true root found, none twice (40 of 40)
+
+    regenerate.main(["--retrace", str(path)])
+    said = capsys.readouterr().out
+    assert said.count("trace test run again") == len(startdata.cable_subsets(robot))
     startdata.forget_start_systems()

@@ -60,7 +60,7 @@ def _solution(root: Equilibrium) -> dict[str, object]:
     }
 
 
-def _subset(robot: Robot, cert: Certificate) -> dict[str, object]:
+def _subset(robot: Robot, cert: Certificate, source: str) -> dict[str, object]:
     start = start_system(robot, cert.cables)
     return {
         "taut_cables": [c + 1 for c in cert.cables],
@@ -77,23 +77,27 @@ def _subset(robot: Robot, cert: Certificate) -> dict[str, object]:
         "trace_deviation": start.trace if math.isfinite(start.trace) else None,  # None: not run
         "trace_escaping_coordinates": list(start.escaping),
         "degenerate_reason": degenerate_reason(robot, cert.cables) if cert.degenerate_system else "",
-        "incomplete_reason": _incomplete_reason(cert),
+        "incomplete_reason": _incomplete_reason(cert, source),
     }
 
 
-def _incomplete_reason(cert: Certificate) -> str:
-    """Why a subset's start system is not certified complete, in words ("" when it is)."""
+def _incomplete_reason(cert: Certificate, source: str = "ROBOT") -> str:
+    """Why a subset's start system is not certified complete and what to run about it, in words
+    ("" when it is); ``source`` is the robot as given on the command line."""
     if cert.start_complete:
         return ""
     known, counted = cert.paths_tracked, cert.start_roots_verified
+    remedy = (f"; `python3 -m problem.equilibria.regenerate --continue {source}` searches further "
+              "(minutes, longer each rerun)")
     if counted > known:
         return (f"msolve counts {counted} start roots and {known} are known: up to {counted - known} "
-                "roots of these lengths may be missing")
-    return "the start roots did not pass the trace test, so some may be missing"
+                "roots of these lengths may be missing" + remedy)
+    return "the start roots did not pass the trace test, so some may be missing" + remedy
 
 
-def record(robot: Robot, result: EquilibriumSet) -> dict[str, object]:
-    """The JSON object of the public contract (extra keys may be added, never renamed)."""
+def record(robot: Robot, result: EquilibriumSet, source: str | None = None) -> dict[str, object]:
+    """The JSON object of the public contract (extra keys may be added, never renamed); ``source``
+    is the robot as given on the command line (default: its name), for the remedies it names."""
     taut = result.taut_certificate
     return {
         "solutions": [_solution(s) for s in result.solutions],
@@ -108,11 +112,11 @@ def record(robot: Robot, result: EquilibriumSet) -> dict[str, object]:
         "complete": result.complete,
         "degenerate": result.degenerate,
         "message": result.message,
-        "subsets": [_subset(robot, c) for c in result.certificates],
+        "subsets": [_subset(robot, c, source or robot.name) for c in result.certificates],
     }
 
 
-def _table(result: EquilibriumSet) -> str:
+def _table(result: EquilibriumSet, source: str) -> str:
     numbers = lambda values: " ".join(f"{v:8.4f}" for v in values)  # noqa: E731
     lines = [
         f"{result.complex_count} finite complex roots, {result.real_count} real (all cables taut); "
@@ -129,8 +133,7 @@ def _table(result: EquilibriumSet) -> str:
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
     lines += [
-        f"cables {[i + 1 for i in c.cables]} taut: the {c.paths_tracked} stored start roots did not pass the trace "
-        "test, so roots may be missing"
+        f"cables {[i + 1 for i in c.cables]} taut: {_incomplete_reason(c, source)}"
         for c in result.certificates
         if not c.start_complete
     ]
@@ -154,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     lengths = validate_lengths(robot, args.lengths)
     _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)
-    print(json.dumps(record(robot, result)) if args.json else _table(result))
+    print(json.dumps(record(robot, result, args.robot)) if args.json else _table(result, args.robot or robot.name))
     if result.degenerate:
         print(f"cdpr-bench equilibria: {result.message}", file=sys.stderr)
         return 1

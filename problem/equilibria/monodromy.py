@@ -54,7 +54,8 @@ class StartSystem:
     so the platform may spin about that line); it then has no solutions. ``verified_count`` is
     msolve's independent root count (-1 when it was not available); ``trace`` the deviation of
     the linear trace test (:func:`trace_test`; below TRACE_TOLERANCE: complete; NaN: not
-    run) and ``escaping`` the coordinates it left out (their roots escape to infinity)."""
+    run) and ``escaping`` the coordinates it left out (their roots escape to infinity);
+    ``attempts`` how many times ``regenerate --continue`` has worked on it (each works longer)."""
 
     system: QuadraticSystem
     parameters: np.ndarray
@@ -63,6 +64,7 @@ class StartSystem:
     verified_count: int = -1
     trace: float = float("nan")
     escaping: tuple[int, ...] = ()
+    attempts: int = 0
 
     @property
     def trace_passed(self) -> bool:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CdprError
-from ..robot import bundled_robot_names, load_robot
+from ..robot import Robot, bundled_robot_names, load_robot
 from .monodromy import StartSystem, certified, solve_by_monodromy
 from .startdata import (
     MONODROMY_SEED,
@@ -35,9 +35,13 @@ from .startdata import (
     expected_root_count,
     fill_from_msolve,
     fingerprint,
+    forget_start_systems,
     read_cached,
     start_arrays,
+    start_system,
+    write_cached,
 )
+from .units import nondimensional
 
 
 def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_incomplete: bool = False,
@@ -71,13 +75,7 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
                 stored = arrays_to_start(robot, cables, {k.partition("/")[2]: v for k, v in arrays.items()
                                                          if k.startswith(f"{fp}/")})
             if continue_incomplete and not (stored.degenerate or stored.trace_passed):
-                rng = np.random.default_rng(MONODROMY_SEED + 1 + len(stored.solutions))  # each rerun tries anew
-                start = deformed_start_system(robot, cables, rng, known=stored, expected=expected) or stored
-                if use_msolve:
-                    start = fill_from_msolve(robot, start, rng)
-                if not start.trace_passed:
-                    start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40, known=start)
-                _store(arrays, fp, start, expected, path,
+                _store(arrays, fp, continued(robot, cables, stored, expected, use_msolve), expected, path,
                        f"{robot_name}: cables {[c + 1 for c in cables]} taut, continued")
             continue
         cached = read_cached(robot, cables)
@@ -91,19 +89,40 @@ def regenerate(robot_name: str, folder: Path, use_msolve: bool = True, continue_
     return path
 
 
+def continued(robot: Robot, cables: tuple[int, ...], stored: StartSystem, expected: int | None,
+              use_msolve: bool = True) -> StartSystem:
+    """More work on a start system the trace test did not pass: a deformation from another
+    robot's certified start system merged with the known roots, msolve's parametrisation, then
+    monodromy. Each rerun works longer than the one before (``stored.attempts`` more idle loops
+    allowed) and from a fresh seed, so rerunning on a stubborn set is never the same search again."""
+    attempts = stored.attempts + 1
+    rng = np.random.default_rng([MONODROMY_SEED, len(stored.solutions), attempts])
+    start = deformed_start_system(robot, cables, rng, known=stored, expected=expected) or stored
+    if use_msolve and not start.trace_passed:
+        start = fill_from_msolve(robot, start, rng)
+    if not start.trace_passed:
+        start = solve_by_monodromy(stored.system, rng, expected=expected, stall_loops=40 * attempts, known=start)
+    return replace(start, attempts=attempts)
+
+
 def _store(arrays: dict[str, np.ndarray], fp: str, start: StartSystem, expected: int | None, path: Path,
            what: str) -> None:
     """Add one start system to the robot's data file (rewritten at once) and say what it holds."""
-    verdict = "passed" if start.trace_passed else "failed"
-    state = "degenerate" if start.degenerate else (f"{len(start.solutions)} roots (msolve: {expected}, trace test "
-                                                   f"{verdict}, deviation {start.trace:.1e}, escaping coordinates "
-                                                   f"{list(start.escaping)})")
-    print(f"{what}: {state}", flush=True)
+    print(f"{what}: {_state(start, expected)}", flush=True)
     arrays.update({f"{fp}/{k}": v for k, v in start_arrays(start, expected).items()})
     partial = path.with_name(path.name + ".partial")  # not *.npz: readers of the folder skip it
     with partial.open("wb") as handle:
         np.savez_compressed(handle, **arrays)
     os.replace(partial, path)  # a run stopped while writing leaves the previous file whole
+
+
+def _state(start: StartSystem, expected: int | None) -> str:
+    """What a start system holds and its verdict, in one line."""
+    if start.degenerate:
+        return "degenerate"
+    verdict = "passed" if start.trace_passed else "failed"
+    return (f"{len(start.solutions)} roots (msolve: {expected}, trace test {verdict}, deviation {start.trace:.1e}, "
+            f"escaping coordinates {list(start.escaping)})")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -128,9 +147,39 @@ def _regenerate_one(name: str, folder: Path, use_msolve: bool, resume: bool, ret
     if name in bundled_robot_names():
         print(f"wrote {regenerate(name, folder, use_msolve, resume, retrace)}")
         return
-    robot = load_robot(name)
+    robot = nondimensional(load_robot(name))  # the unit its start systems are cached in
     done = ensure_start_systems(robot, cable_subsets(robot))
     print(f"{robot.name}: {len(done)} start system(s) computed; all cached in {cache_dir()}")
+    if resume or retrace:
+        uncertified = regenerate_cached(robot, [c for c in cable_subsets(robot) if c not in done], use_msolve,
+                                        resume, retrace)
+        print(f"{robot.name}: {len(uncertified)} start system(s) not certified complete"
+              + (f" (cables {', '.join(str([c + 1 for c in cables]) for cables in uncertified)}): run "
+                 f"--continue again to search longer" if uncertified else ""))
+
+
+def regenerate_cached(robot: Robot, subsets: list[tuple[int, ...]], use_msolve: bool = True,
+                      continue_incomplete: bool = False, retrace: bool = False) -> list[tuple[int, ...]]:
+    """``--retrace`` and ``--continue`` on a robot file's cached start systems of ``subsets``
+    (as :func:`regenerate` on a bundled robot's), each rewritten in the cache with its digest;
+    returns the subsets still not certified complete."""
+    uncertified = []
+    for cables in subsets:
+        start = start_system(robot, cables)
+        expected = None if start.verified_count < 0 else start.verified_count
+        what = f"{robot.name}: cables {[c + 1 for c in cables]} taut"
+        if retrace and not start.degenerate:
+            start = certified(start, np.random.default_rng(MONODROMY_SEED))
+            write_cached(robot, cables, start, expected)
+            print(f"{what}, trace test run again: {_state(start, expected)}", flush=True)
+        if continue_incomplete and not (start.degenerate or start.trace_passed):
+            start = continued(robot, cables, start, expected, use_msolve)
+            write_cached(robot, cables, start, expected)
+            print(f"{what}, continued: {_state(start, expected)}", flush=True)
+        if not (start.degenerate or start.trace_passed):
+            uncertified.append(cables)
+    forget_start_systems()
+    return uncertified
 
 
 if __name__ == "__main__":

@@ -271,6 +271,7 @@ def arrays_to_start(robot: Robot, cables: tuple[int, ...], arrays: dict[str, np.
         verified_count=int(arrays["verified_count"]),
         trace=float(arrays["trace"]) if "trace" in arrays else float("nan"),
         escaping=tuple(int(j) for j in arrays.get("trace_escaping", ())),
+        attempts=int(arrays["attempts"]) if "attempts" in arrays else 0,
     )
 
 
@@ -285,6 +286,7 @@ def start_arrays(start: StartSystem, expected: int | None) -> dict[str, np.ndarr
         "verified_count": np.array(start.verified_count if expected is None else expected),
         "trace": np.array(start.trace),
         "trace_escaping": np.array(start.escaping, dtype=int),
+        "attempts": np.array(start.attempts),
     }
 
 
@@ -341,12 +343,19 @@ def _start_system(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     arrays = read_cached(robot, cables)
     if arrays is None:
         # a robot file's first use waits for msolve's parametrisation only as long as a small subset takes
-        start, expected = compute_start_system(robot, cables, fill_timeout=USER_MSOLVE_TIMEOUT)
-        arrays = start_arrays(start, expected)
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, **arrays)
-        write_verified(_cache_path(robot, cables), buffer.getvalue())
+        arrays = write_cached(robot, cables, *compute_start_system(robot, cables, fill_timeout=USER_MSOLVE_TIMEOUT))
     return arrays_to_start(robot, cables, arrays)
+
+
+def write_cached(robot: Robot, cables: tuple[int, ...], start: StartSystem,
+                 expected: int | None) -> dict[str, np.ndarray]:
+    """Cache the start system of a robot (in the oracle's unit of length) with its digest;
+    returns the arrays written."""
+    arrays = start_arrays(start, expected)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    write_verified(_cache_path(robot, cables), buffer.getvalue())
+    return arrays
 
 
 def forget_start_systems() -> None:
