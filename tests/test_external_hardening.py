@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import signal
 import subprocess
 import sys
 import textwrap
@@ -40,6 +39,7 @@ from methods.external_protocol import (
 from methods.method_files import METHODS_PATH_VARIABLE
 from problem.dk import DKProblem
 from tests.paper_reference import PAPER_LENGTHS
+from tests.processes import alive, kill_group, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 N_UNKNOWNS = 10  # the paper robot's 6 + 4
@@ -55,30 +55,6 @@ for line in sys.stdin:
     else:
         print({line!r}, flush=True)
 """
-
-
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` exists and is not a zombie."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def _wait_until(condition, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return condition()
-
-
-def _kill_group(group: int) -> None:
-    try:
-        os.killpg(group, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
 
 
 def _program(tmp_path: Path, code: str) -> ExternalProgram:
@@ -285,7 +261,7 @@ PARENT = """
 
 
 def _child(tmp_path: Path) -> int:
-    assert _wait_until(lambda: (tmp_path / "child.pid").exists() and (tmp_path / "child.pid").read_text(), 30)
+    assert wait_until(lambda: (tmp_path / "child.pid").exists() and (tmp_path / "child.pid").read_text(), 30)
     return int((tmp_path / "child.pid").read_text())
 
 
@@ -293,9 +269,9 @@ def test_the_programs_own_child_ends_with_it_after_a_normal_stop(tmp_path):
     program = _program(tmp_path, PARENT)
     assert program.ask({}, timeout=30) == {}
     child = _child(tmp_path)
-    assert _alive(child)
+    assert alive(child)
     program.stop()
-    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived it"
+    assert wait_until(lambda: not alive(child), 5), "the program's child outlived it"
 
 
 def test_a_program_that_exits_while_its_child_holds_stdout_is_a_crash_and_the_child_ends(tmp_path):
@@ -306,7 +282,7 @@ def test_a_program_that_exits_while_its_child_holds_stdout_is_a_crash_and_the_ch
     with pytest.raises(ProgramFailure, match="exited with code 5") as caught:
         program.ask({"exit": True}, timeout=20)
     assert caught.value.status == CRASHED and time.monotonic() - began < 10
-    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived it"
+    assert wait_until(lambda: not alive(child), 5), "the program's child outlived it"
 
 
 def test_the_programs_own_child_ends_with_a_normal_solve_command(method_file, tmp_path):
@@ -325,7 +301,7 @@ def test_the_programs_own_child_ends_with_a_normal_solve_command(method_file, tm
     done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "converged" in done.stdout, done.stderr
     child = _child(tmp_path)
-    assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived the command"
+    assert wait_until(lambda: not alive(child), 5), "the program's child outlived the command"
 
 
 def test_sigkill_of_solve_ends_the_program_and_its_child(method_file, tmp_path):
@@ -348,11 +324,11 @@ def test_sigkill_of_solve_ends_the_program_and_its_child(method_file, tmp_path):
     try:
         solve.kill()
         solve.wait(timeout=10)
-        assert _wait_until(lambda: not _alive(child), 5), "the program's child outlived the killed command"
+        assert wait_until(lambda: not alive(child), 5), "the program's child outlived the killed command"
     finally:  # whatever survived must not outlive the test
-        _kill_group(solve.pid)
-        if _alive(child):
-            _kill_group(os.getpgid(child))
+        kill_group(solve.pid)
+        if alive(child):
+            kill_group(os.getpgid(child))
 
 
 
@@ -365,7 +341,7 @@ def _guards() -> list[int]:
             command = (entry / "cmdline").read_bytes().split(b"\0")
         except (OSError, ValueError, IndexError):
             continue
-        if parent == os.getpid() and _alive(int(entry.name)) and GUARD[-1].encode() in command:
+        if parent == os.getpid() and alive(int(entry.name)) and GUARD[-1].encode() in command:
             found.append(int(entry.name))
     return found
 

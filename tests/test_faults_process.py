@@ -18,6 +18,7 @@ import pytest
 from benchmarks.cli import main
 from benchmarks.storage import load_runs
 from benchmarks.suites import suites_folder
+from tests.processes import kill_group, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 #: seconds a killed runner's helpers get to notice (the lifeline watchdog polls every 0.5 s)
@@ -64,15 +65,6 @@ def _rows(path: Path) -> int:
         return -1
 
 
-def _wait_until(condition, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return condition()
-
-
 def _environment() -> dict[str, str]:
     """This environment with the checkout importable (scripts run from a temporary folder)."""
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
@@ -96,7 +88,7 @@ def _kill_and_count_survivors(runner: subprocess.Popen) -> tuple[list[int], list
         helpers = [pid for pid in _session_members(runner.pid) if pid != runner.pid]
         runner.kill()
         runner.wait(timeout=10)
-        _wait_until(lambda: not _session_members(runner.pid), GRACE)
+        wait_until(lambda: not _session_members(runner.pid), GRACE)
         return _session_members(runner.pid), helpers
     finally:
         try:
@@ -122,10 +114,10 @@ def test_sigkill_of_the_runner_leaves_no_helper_process(tmp_path, executor, labe
     out = tmp_path / "out"
     runner = _start(script, str(out), executor, labels)
     csv = out / "runs.csv"
-    started = _wait_until(lambda: _rows(csv) >= rows_before_kill or runner.poll() is not None, 90)
+    started = wait_until(lambda: _rows(csv) >= rows_before_kill or runner.poll() is not None, 90)
     assert started and runner.poll() is None, runner.stderr.read() if runner.poll() is not None else "no rows"
     if rows_before_kill == 0:  # workers are being started: catch them while they exist
-        _wait_until(lambda: len(_session_members(runner.pid)) > 2, 30)
+        wait_until(lambda: len(_session_members(runner.pid)) > 2, 30)
     survivors, helpers = _kill_and_count_survivors(runner)
     assert helpers, "the runner had no helper processes when it was killed"
     assert survivors == [], f"processes left alive after SIGKILL of the runner: {survivors}"
@@ -164,7 +156,7 @@ def test_sigkill_of_a_run_waiting_for_external_programs_leaves_no_process(tmp_pa
     runner = subprocess.Popen(argv, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                               text=True)
     children = tmp_path / "children.txt"
-    both = _wait_until(lambda: _rows(children) >= 1 or runner.poll() is not None, 90)
+    both = wait_until(lambda: _rows(children) >= 1 or runner.poll() is not None, 90)
     assert both and runner.poll() is None, runner.stderr.read() if runner.poll() is not None else "no program asked"
     survivors, helpers = _kill_and_count_survivors(runner)
     assert len(helpers) >= 8, helpers  # forkserver, tracker, 2 workers, 2 guards, 2 programs (and the children)
@@ -209,17 +201,14 @@ def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path, executor
         argv, cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     try:
-        assert _wait_until(lambda: _rows(out / "runs.csv") >= 1 or runner.poll() is not None, 120)
+        assert wait_until(lambda: _rows(out / "runs.csv") >= 1 or runner.poll() is not None, 120)
         assert runner.poll() is None
         os.killpg(runner.pid, signal.SIGINT)  # as a terminal sends it: to the whole process group
         _, err = runner.communicate(timeout=60)
         assert runner.returncode == 130
-        assert _wait_until(lambda: not _session_members(runner.pid), GRACE)
+        assert wait_until(lambda: not _session_members(runner.pid), GRACE)
     finally:
-        try:
-            os.killpg(runner.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_group(runner.pid)
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in err, err
     assert "interrupted" in lines[0] and f"--out {out} --resume" in lines[0]
@@ -255,12 +244,9 @@ def test_ctrl_c_while_the_forkserver_imports_prints_only_the_runners_line(tmp_pa
         time.sleep(0.3)  # the forkserver has started and is importing numpy and the methods
         os.killpg(runner.pid, signal.SIGINT)  # as a terminal sends it: to the whole process group
         _, err = runner.communicate(timeout=60)
-        assert _wait_until(lambda: not _session_members(runner.pid), GRACE)
+        assert wait_until(lambda: not _session_members(runner.pid), GRACE)
     finally:
-        try:
-            os.killpg(runner.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_group(runner.pid)
     assert (runner.returncode, err.strip()) == (130, "interrupted")
 
 
@@ -415,7 +401,7 @@ def test_a_bound_helper_dies_with_its_sigkilled_parent(watchdog_only):
         assert parent.stdout.readline().strip() == "bound"  # the child shares its parent's stdout
         parent.kill()
         parent.wait(timeout=10)
-        assert _wait_until(lambda: not Path(f"/proc/{child}").exists() or _session_members(parent.pid) == [], GRACE)
+        assert wait_until(lambda: not Path(f"/proc/{child}").exists() or _session_members(parent.pid) == [], GRACE)
     finally:
         try:
             os.killpg(parent.pid, signal.SIGKILL)
