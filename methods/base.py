@@ -24,12 +24,8 @@ from problem.robot import Robot
 from problem.scoring import Verdict, verdict
 from problem.unknowns import UnknownsView
 
-CONVERGED = "converged"
-MAX_ITERATIONS = "max-iterations"
-TIME_LIMIT = "time-limit"
-FAILED = "failed"
-ERROR = "error"
-STATUSES = (CONVERGED, MAX_ITERATIONS, TIME_LIMIT, FAILED, ERROR)
+from .core.status import CONVERGED, FAILED, MAX_ITERATIONS, STATUSES, TIME_LIMIT
+
 #: the largest stop tolerance on Delta a method accepts: the paper's stop rule Delta < 1e-4
 MAX_TOLERANCE = 1e-4
 #: the largest magnitude of an integer parameter (a C int64, what numpy and the libraries take)
@@ -226,13 +222,18 @@ class Progress:
         The iteration cap of the run.
     time_limit : float, optional
         Seconds from now until the deadline (``None``: none).
+    tol : float
+        The method's tolerance: :meth:`step`'s default stop rule is the best Delta below it.
     """
 
     class Stop(Exception):
         """Raise it inside a library's callback to end the solve once :meth:`should_stop` says so."""
 
-    def __init__(self, problem: DKProblem, max_iterations: int, time_limit: float | None = None):
+    def __init__(
+        self, problem: DKProblem, max_iterations: int, time_limit: float | None = None, tol: float = MAX_TOLERANCE
+    ):
         self.problem = problem
+        self.tol = tol
         self.max_iterations = max_iterations
         self.time_limit = time_limit
         self.iterations = 0
@@ -293,6 +294,35 @@ class Progress:
         self.iterations += count
         self.history.append(self.best_delta)
         self.history_nfev.append(self.problem.nfev)
+
+    def step(self, z: np.ndarray, delta: float | np.ndarray, solved: bool | None = None) -> bool:
+        """The one call of an iteration: it reached ``z`` (a point, or a population) of Delta ``delta``.
+
+        It offers the point(s) (:meth:`offer`, :meth:`offer_batch`), counts the iteration with its
+        history point (:meth:`iteration_done`) and says whether to stop (:meth:`should_stop`),
+        the three parts a library's callbacks may call apart when they see them apart.
+
+        Parameters
+        ----------
+        z : numpy.ndarray
+            The point of the iteration, shape (6 + n,), or its population, shape (N, 6 + n).
+        delta : float or numpy.ndarray
+            Its Delta, or the population's, shape (N,).
+        solved : bool, optional
+            The method's own stop rule holds (stop reason CONVERGED); default: the best Delta
+            offered so far is below the method's tolerance ``tol``, the paper's stop rule.
+
+        Returns
+        -------
+        bool
+            Whether the run must stop now; ``stop_reason`` says why.
+        """
+        if np.ndim(delta) == 0:
+            self.offer(z, float(delta))
+        else:
+            self.offer_batch(np.asarray(z), np.asarray(delta))
+        self.iteration_done()
+        return self.should_stop(self.best_delta < self.tol if solved is None else solved)
 
     def out_of_time(self) -> bool:
         """Whether the deadline has passed (for work inside an iteration that must end early)."""
@@ -633,7 +663,7 @@ class Method:
             self._prepared_for = problem.robot
         rng = np.random.default_rng(seed)
         problem.reset_counts()
-        progress = Progress(problem, self.max_iterations(budget), budget.time_limit)
+        progress = Progress(problem, self.max_iterations(budget), budget.time_limit, self.tol)
         outcome = self.run(problem, rng, progress)
         wall, bookkeeping = progress.elapsed(), progress.bookkeeping_time()
         judging = time.perf_counter()

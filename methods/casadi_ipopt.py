@@ -97,7 +97,6 @@ class CasadiIpopt(LocalMethod):
     iteration_meaning = "IPOPT iterations"
     cap_param = "max_iterations"
     params = {
-        **LocalMethod.params,
         "max_iterations": iteration_cap(500),
         "formulation": Param(
             "least-squares",

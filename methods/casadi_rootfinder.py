@@ -62,7 +62,6 @@ class CasadiRootfinder(LocalMethod):
     iteration_meaning = "Newton steps (newton) or rootfinder calls (kinsol)"
     default_max_iterations = 1000
     params = {
-        **LocalMethod.params,
         "restarts": ROOT_FINDER_RESTARTS,
         "plugin": Param("newton", "CasADi rootfinder plugin", ("newton", "kinsol")),
         "abstol": Param(1e-12, "the plugin's tolerance on the residual (option abstol)", low=1e-300, high=1.0),

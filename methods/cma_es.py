@@ -102,9 +102,7 @@ class CmaES(Method):
                 candidates = np.asarray(strategy.ask(), dtype=float)
                 deltas = problem.batch_delta(candidates)
                 strategy.tell(list(candidates), deltas.tolist())
-                progress.offer_batch(candidates, deltas)
-                progress.iteration_done()
-                if progress.should_stop(solved=progress.best_delta < self.tol):
+                if progress.step(candidates, deltas):
                     return progress.outcome(self._message(progress, restarts))
                 if problem.nfev >= evaluation_cap:
                     return progress.outcome(

@@ -325,7 +325,7 @@ def method_class(declaration: MethodFile) -> type[ExternalMethod]:
             "name": declaration.name,
             "summary": declaration.summary,
             "iteration_meaning": declaration.iteration_meaning,
-            "params": {**START_PARAMS, **{key: file_param(key, value) for key, value in declaration.params}},
+            "params": {key: file_param(key, value) for key, value in declaration.params},  # after START_PARAMS
             "method_file": declaration,
             "__module__": __name__,
             "__doc__": f"External method '{declaration.name}' declared by {declaration.path}.",

@@ -43,10 +43,8 @@ from pathlib import Path
 from typing import IO, Any
 
 from .base import MethodError
+from .core.status import CRASHED, ERROR, TIMEOUT
 
-CRASHED = "crashed"
-TIMEOUT = "timeout"
-ERROR = "error"
 #: characters of the program's stderr quoted in a failure message (the last ones)
 STDERR_TAIL = 800
 #: bytes of stderr the file may hold while an answer is awaited; past them, its tail is kept in

@@ -37,6 +37,8 @@ from .base import CONVERGED, Method, Outcome, Param, Progress
 
 #: the most restarts a run accepts
 MAX_RESTARTS = 1000
+#: the machine epsilon, scipy's smallest tolerance (MINPACK's 'lm' refuses smaller ones, 'trf' ignores them)
+EPS = float(np.finfo(float).eps)
 #: the start policy's parameters, shared by every local method
 START_PARAMS = {
     "start": Param(
@@ -148,9 +150,17 @@ def _rank(judged: Verdict) -> tuple[bool, float]:
 
 
 class LocalMethod(Method):
-    """A method that refines one start at a time; subclasses implement :meth:`solve_from`."""
+    """A method that refines one start at a time; subclasses implement :meth:`solve_from`.
+
+    Every subclass gets the start policy's parameters (``START_PARAMS``) before its own ``params``;
+    a subclass may give one of them another default (scipy-root's ``restarts``) by declaring it.
+    """
 
     params = START_PARAMS
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.params = {**START_PARAMS, **cls.params}
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         """Refine the start ``z0``.

@@ -490,7 +490,6 @@ class Newton(LocalMethod):
     #: the total cap when the budget sets none; each start is capped by ``iterations_per_start``
     default_max_iterations = 1_000_000
     params = {
-        **LocalMethod.params,
         "ftol": Param(1e-24, "a start has reached a root once Delta is below this", low=0.0, high=MAX_TOLERANCE),
         "iterations_per_start": Param(30, "Newton iterations before a start is abandoned", low=1, high=10_000),
     }

@@ -17,10 +17,7 @@ import numpy as np
 from problem.dk import DKProblem
 
 from .base import CONVERGED, FAILED, Outcome, Param, Progress, iteration_cap
-from .local import LocalMethod, metered_callbacks
-
-#: scipy's smallest tolerance ('lm' refuses smaller ones, 'trf' ignores them)
-EPS = float(np.finfo(float).eps)
+from .local import EPS, LocalMethod, metered_callbacks
 
 
 class ScipyLeastSquares(LocalMethod):
@@ -29,7 +26,6 @@ class ScipyLeastSquares(LocalMethod):
     iteration_meaning = "outer iterations of least_squares (one Jacobian evaluation each)"
     cap_param = "max_iterations"
     params = {
-        **LocalMethod.params,
         "max_iterations": iteration_cap(200),  # a converging solve needs ~10-30
         "algorithm": Param("trf", "least_squares method: 'trf' honours the bounds, 'lm' ignores them", ("trf", "lm")),
         "xtol": Param(1e-15, "tolerance on the step size", low=EPS, high=1.0),

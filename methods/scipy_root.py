@@ -22,10 +22,8 @@ import numpy as np
 from problem.dk import DKProblem
 
 from .base import CONVERGED, FAILED, Outcome, Param, Progress
-from .local import ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
+from .local import EPS, ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
 
-#: scipy's smallest tolerance ('lm' refuses smaller ones)
-EPS = float(np.finfo(float).eps)
 #: hybr's status for a step below xtol with no further improvement possible: converged when the
 #: answer meets the method's tolerance (Method.stalled_status)
 HYBR_STALLED = 3
@@ -37,7 +35,6 @@ class ScipyRoot(LocalMethod):
     iteration_meaning = "Jacobian evaluations"
     default_max_iterations = 200
     params = {
-        **LocalMethod.params,
         "restarts": ROOT_FINDER_RESTARTS,
         "algorithm": Param("hybr", "MINPACK method: Powell hybrid 'hybr' or Levenberg-Marquardt 'lm'", ("hybr", "lm")),
         "xtol": Param(1e-15, "relative tolerance on the step (both algorithms)", low=EPS, high=1.0),

@@ -93,3 +93,11 @@ def test_the_guide_names_every_attribute_a_method_meets(paper):
     meter = Progress(DKProblem(paper, PAPER_LENGTHS), max_iterations=1)
     used = _public(Method()) | (set(dir(LocalMethod)) - set(dir(Method))) | _public(meter)
     assert used - documented == set()
+
+
+def test_a_bundled_local_method_is_a_small_file():
+    """Issue 25: the contract lets scipy-lsq, a full method with four parameters, fit in 30 statements."""
+    import ast
+
+    source = Path(methods.__file__).with_name("scipy_lsq.py").read_text()
+    assert sum(isinstance(node, ast.stmt) for node in ast.walk(ast.parse(source))) <= 30

@@ -83,6 +83,49 @@ def test_the_meter_stops_at_the_cap_then_the_deadline_and_spreads_reported_evalu
     assert problem.nfev == 10 and problem.njev == 4 and progress.history_nfev == [5, 10]
 
 
+def test_one_step_offers_counts_and_answers_stop_by_the_methods_tolerance(paper):
+    """Issue 25: ``step`` is offer + iteration_done + should_stop in one call; without ``solved``
+    its stop rule is the best Delta below the method's tolerance given to the meter."""
+    problem = DKProblem(paper, PAPER_LENGTHS)
+    progress = Progress(problem, max_iterations=5, tol=1e-6)
+    assert not progress.step(np.ones(10), 1e-3) and progress.iterations == 1 and progress.stop_reason is None
+    population = np.stack([np.zeros(10), np.full(10, 2.0)])
+    assert progress.step(population, np.array([5.0, 1e-7])) and progress.stop_reason == CONVERGED
+    np.testing.assert_array_equal(progress.best_z, np.full(10, 2.0))
+    assert progress.history == [1e-3, 1e-7] and progress.iterations == 2
+    assert not progress.step(np.ones(10), 1.0, solved=False)  # the method's own rule replaces tol's
+    assert progress.step(np.ones(10), 1.0, solved=True) and progress.stop_reason == CONVERGED
+
+
+def test_a_run_hands_the_meter_the_methods_tolerance(paper):
+    """``Method.solve`` gives the meter ``self.tol``, so that ``step``'s default rule is the judge's."""
+    seen = []
+
+    class Looser(Method):
+        name = "toy-looser"
+        params = {"tol": Param(1e-8, "tolerance", low=0.0, high=1e-4)}
+
+        def run(self, problem, rng, progress):
+            seen.append(progress.tol)
+            return progress.outcome("looked")
+
+    Looser(tol=1e-9).solve(DKProblem(paper, PAPER_LENGTHS), seed=0)
+    assert seen == [1e-9]
+
+
+def test_every_local_method_gets_the_start_policy_before_its_own_params():
+    """Issue 25: a LocalMethod declares only its own ``params``; ``start`` and ``restarts`` come first,
+    and a redeclared one keeps its place with its own default."""
+    from methods.local import START_PARAMS, LocalMethod
+
+    class Own(LocalMethod):
+        name = "toy-own"
+        params = {"ftol": Param(1e-20, "stop below this"), "restarts": Param(3, "more starts", low=0)}
+
+    assert list(Own.params) == [*START_PARAMS, "ftol"] and Own.params["restarts"].default == 3
+    assert Own().config == {"start": "centre", "restarts": 3, "ftol": 1e-20}
+
+
 @pytest.mark.parametrize(
     "value", [10**400, -(10**400), "1" + "9" * 400, 10**5000, 2**63], ids=["1e400", "-1e400", "text", "1e5000", "2**63"]
 )

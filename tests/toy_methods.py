@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from benchmarks.records import KEY_COLUMNS
+from benchmarks.formats.columns import KEY_COLUMNS
 from methods.base import CONVERGED, Method, Outcome, Param
 
 
@@ -31,9 +31,7 @@ class Midpoint(Method):
         lo, hi = problem.bounds.lower, problem.bounds.upper
         while True:
             population = rng.uniform(lo, hi, size=(self.config["points"], problem.n_unknowns))
-            progress.offer_batch(population, problem.batch_delta(population))
-            progress.iteration_done()
-            if progress.should_stop():
+            if progress.step(population, problem.batch_delta(population), solved=False):
                 return progress.outcome("tried random points")
 
 
