@@ -16,7 +16,7 @@ CasADi's QR solve) is one CasADi Function built from :func:`problem.model.casadi
 (:meth:`NewtonSolver.descend_reference`) is the reference the tests compare with, and the
 fallback without a C compiler. The fast path compiles the same pieces, with the QR solve cut in
 two (:func:`qr_functions`), and a C loop that takes the Newton step by LU where the Jacobian is
-well-conditioned, into one library (:mod:`methods.newton_loop`), so a whole solve, a batch
+well-conditioned, into one library (:mod:`methods.core.newton_loop`), so a whole solve, a batch
 (:meth:`NewtonSolver.solve_many`) or a tracked sequence (:meth:`NewtonSolver.track`) is one
 call: a solve through the library's Python door where Python.h is installed (a builtin function,
 no ctypes), otherwise, and for batches and sequences, one ctypes call.
@@ -46,8 +46,8 @@ from problem.errors import LengthsError
 from problem.robot import Robot
 
 from .base import CONVERGED, FAILED, MAX_TOLERANCE, Outcome, Param, Progress
+from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
 from .local import LocalMethod
-from .newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
@@ -105,7 +105,7 @@ def step_function(robot: Robot) -> ca.Function:
 def point_function(robot: Robot) -> ca.Function:
     """``newton_point(q, d, t, lengths) -> (z, delta, admissible, z_raw, r)``: the trial point of
     :func:`step_function` without its Newton step, plus z with the unclipped tensions and the
-    residual there, from which the C loop takes the step (:mod:`methods.newton_loop`)."""
+    residual there, from which the C loop takes the step (:mod:`methods.core.newton_loop`)."""
     inputs, z, r, admissible, clipped = _trial_point(robot)
     name = c_name("newton_point", robot.name)
     outputs = [ca.vertcat(z[:6], clipped), ca.dot(r, r), admissible, z, r]
@@ -198,11 +198,11 @@ class NewtonSolver:
     path; the method ``newton`` below is the checked door.
 
     :meth:`solve`, :meth:`descend`, :meth:`solve_many` and :meth:`track` run the whole solve
-    in one call of compiled C (:mod:`methods.newton_loop`). ``one_call=False``, or no C compiler
+    in one call of compiled C (:mod:`methods.core.newton_loop`). ``one_call=False``, or no C compiler
     (a :class:`problem.compiled.CompilerWarning` says so), gives the Python loop around the step
     kernel instead (:meth:`solve_reference`, :meth:`descend_reference`), which takes every Newton
     step by QR and is about 2.5x slower (docs/performance.md); roots are the same, to rounding
-    (:mod:`methods.newton_loop`). A solver keeps buffers: use one per thread.
+    (:mod:`methods.core.newton_loop`). A solver keeps buffers: use one per thread.
 
     Parameters
     ----------
@@ -242,7 +242,7 @@ class NewtonSolver:
         return rows
 
     def _unpack(self, results: np.ndarray) -> Batch:
-        """A :class:`Batch` of the rows of a C output block (see :mod:`methods.newton_loop`)."""
+        """A :class:`Batch` of the rows of a C output block (see :mod:`methods.core.newton_loop`)."""
         size = self.robot.n_unknowns
         roots, calls = results[:, size + 3] > 0, results[:, size + 2].astype(np.int64)
         return Batch(results[:, :size], results[:, size], roots, calls)

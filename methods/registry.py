@@ -7,7 +7,7 @@ name is taken is refused. An unknown name, or parameter, is refused naming the n
 
 A method list on the command line (``--methods``) may give a method variants of its parameters,
 ``name[key=value,...]`` (:func:`parse_method_list`): each is a run entry of its own, labelled as
-the suites' ``variants`` are (:class:`benchmarks.runner.MethodEntry`)."""
+the suites' ``variants`` are (:class:`benchmarks.harness.runner.MethodEntry`)."""
 
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def available_methods() -> dict[str, type[Method]]:
     found: dict[str, type[Method]] = {}
     package = importlib.import_module(__package__)
     for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
-        if info.name in _INFRASTRUCTURE or info.name.startswith("_"):
+        if info.ispkg or info.name in _INFRASTRUCTURE or info.name.startswith("_"):  # core/: the infrastructure
             continue
         for cls in _classes_in(importlib.import_module(f"{__package__}.{info.name}")):
             found.setdefault(cls.name, cls)

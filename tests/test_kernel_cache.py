@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from methods import newton_loop
+from methods.core import newton_loop
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import compiled
@@ -246,3 +246,21 @@ def test_threads_that_need_one_new_kernel_compile_it_once(private_cache, monkeyp
         libraries = list(pool.map(lambda _: compiled.compile_program("cache_test_threads", SEVEN, "no test"), range(4)))
     assert [library.cache_test_value() for library in libraries] == [7] * 4
     assert len(builds) == 1
+
+
+def test_the_loops_c_file_is_compiled_and_its_bytes_are_in_the_cache_key(private_cache, paper, tmp_path, monkeypatch):
+    """Issue 25: the loop's C lives in a .c file (no doubled braces of a Python format string); a
+    changed byte of that file is another library, not a stale one from the cache."""
+    from methods.newton import MIN_STEP, loop_functions
+
+    text = newton_loop.LOOP_FILE.read_text()
+    assert "{{" not in text and "cdpr_solve" in text
+    assert NewtonSolver(paper).loop is not None  # the shipped file compiles
+    functions = loop_functions(paper)
+    source = newton_loop.program_source(functions, paper.n_cables, MIN_STEP)
+    edited = tmp_path / "newton_loop.c"
+    edited.write_text(text + "/* one more byte */\n")
+    monkeypatch.setattr(newton_loop, "LOOP_FILE", edited)
+    changed = newton_loop.program_source(functions, paper.n_cables, MIN_STEP)
+    assert changed.endswith(edited.read_text()) and source.endswith(text)
+    assert compiled.library_path("x", changed) != compiled.library_path("x", source)

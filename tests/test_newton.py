@@ -7,13 +7,13 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from benchmarks.casefile import read_cases
-from benchmarks.suites import suites_folder
-from methods import newton_loop
+from benchmarks.formats.casefile import read_cases
+from benchmarks.suites.loading import suites_folder
 from methods.base import MethodError
+from methods.core import newton_loop
+from methods.core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
 from methods.local import deterministic_start, random_starts
 from methods.newton import NewtonSolver, jacobian_function, point_function, qr_functions, step_function
-from methods.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
 from methods.registry import make_method
 from problem import compiled, model, scoring
 from problem.compiled import CompilerWarning, Kernel, cache_dir
@@ -122,7 +122,7 @@ def test_bad_input_is_refused(paper):
         DKProblem(paper, [2.0, 3.0, 50.0, 1.0])
 
 
-# --- the one-call C solve (methods.newton_loop) against the Python loop around the same kernel ---
+# --- the one-call C solve (methods.core.newton_loop) against the Python loop around the same kernel ---
 
 
 def _same_root(z, reference, robot):
@@ -273,7 +273,7 @@ def test_without_a_compiler_the_python_loop_serves_every_door(paper, monkeypatch
     compiled_answer = NewtonSolver(paper).solve(PAPER_LENGTHS, the_paper_case.truth)
     monkeypatch.setattr("problem.compiled.find_compiler", lambda: None)
     monkeypatch.setattr("problem.compiled._per_thread", type("Fresh", (), {})())
-    monkeypatch.setattr("methods.newton_loop._loops", {})
+    monkeypatch.setattr("methods.core.newton_loop._loops", {})
     with pytest.warns(CompilerWarning, match="keeps its Python loop"):
         solver = NewtonSolver(paper)
     assert solver.loop is None
