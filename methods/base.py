@@ -654,16 +654,10 @@ class Method:
         """
         seed = check_seed(seed)
         budget = budget or Budget()
-        setup_time = 0.0
-        if self._prepared_for is not problem.robot:
-            t0 = time.perf_counter()
-            model.casadi_model(problem.robot)  # the robot's CasADi graph (~40 ms) is setup too
-            self.setup(problem.robot)
-            setup_time = time.perf_counter() - t0
-            self._prepared_for = problem.robot
+        setup_time = self._prepare(problem.robot)
         rng = np.random.default_rng(seed)
         problem.reset_counts()
-        progress = Progress(problem, self.max_iterations(budget), budget.time_limit, self.tol)
+        progress = self._meter(problem, budget)
         outcome = self.run(problem, rng, progress)
         wall, bookkeeping = progress.elapsed(), progress.bookkeeping_time()
         judging = time.perf_counter()
@@ -690,6 +684,21 @@ class Method:
             verdict=judged,
             overhead_time=bookkeeping + time.perf_counter() - judging,
         )
+
+    def _prepare(self, robot: Robot) -> float:
+        """The one-off work for ``robot`` (its CasADi graph, ~40 ms, and :meth:`setup`) unless it is
+        done already; the seconds it took (0 when done already)."""
+        if self._prepared_for is robot:
+            return 0.0
+        began = time.perf_counter()
+        model.casadi_model(robot)
+        self.setup(robot)
+        self._prepared_for = robot
+        return time.perf_counter() - began
+
+    def _meter(self, problem: DKProblem, budget: Budget) -> Progress:
+        """The meter of one solve of ``problem`` under ``budget``: the method's cap and tolerance."""
+        return Progress(problem, self.max_iterations(budget), budget.time_limit, self.tol)
 
     def _checked_claim(self, outcome: Outcome, judged: Verdict) -> tuple[str, str]:
         """The status and message of a run: the solver's claim, corrected by the verdict.

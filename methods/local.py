@@ -31,14 +31,18 @@ from typing import Any
 import numpy as np
 
 from problem.dk import DKProblem
+from problem.robot import Robot
 from problem.scoring import Verdict
 
-from .base import CONVERGED, Method, Outcome, Param, Progress
+from .base import CONVERGED, Budget, Method, Outcome, Param, Progress
 
 #: the most restarts a run accepts
 MAX_RESTARTS = 1000
 #: the machine epsilon, scipy's smallest tolerance (MINPACK's 'lm' refuses smaller ones, 'trf' ignores them)
 EPS = float(np.finfo(float).eps)
+#: one warm-started solve of a tracked step: (lengths, previous answer) -> (answer, seconds of the
+#: method's own work)
+Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
 #: the start policy's parameters, shared by every local method
 START_PARAMS = {
     "start": Param(
@@ -182,6 +186,40 @@ class LocalMethod(Method):
             The answer from this start and the solver's own status.
         """
         raise NotImplementedError
+
+    def stepper(self, robot: Robot, budget: Budget | None = None) -> Stepper:
+        """The warm-started solve of one tracked step, with the one-off setup for ``robot`` done.
+
+        Tracking (``cdpr-bench track``) solves each step from the previous step's answer, as a
+        control loop would: one :meth:`solve_from` on the step's problem, metered as
+        :meth:`Method.solve` meters a run (the method's cap and tolerance, ``budget``'s limits);
+        only the method's own work is timed. A method with a faster warm start overrides it
+        (newton: one call of its compiled descent).
+
+        Parameters
+        ----------
+        robot : Robot
+            The robot of the trajectory.
+        budget : Budget, optional
+            The limits of one step (default: the method's cap, no time limit).
+
+        Returns
+        -------
+        Stepper
+            (lengths, previous answer) -> (answer, seconds of the method's own work); the answer
+            is NaN when the method returned none.
+        """
+        self._prepare(robot)
+        budget = budget or Budget()
+
+        def step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+            problem = DKProblem(robot, lengths)
+            progress = self._meter(problem, budget)
+            outcome = self.solve_from(problem, previous, progress)
+            z = outcome.z if outcome.z is not None else progress.best_z
+            return (np.full(robot.n_unknowns, np.nan) if z is None else np.asarray(z, dtype=float)), progress.elapsed()
+
+        return step
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         with progress.paused():

@@ -45,9 +45,9 @@ from problem.dk import DKProblem
 from problem.errors import LengthsError
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_TOLERANCE, Outcome, Param, Progress
+from .base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, Outcome, Param, Progress
 from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
-from .local import LocalMethod
+from .local import LocalMethod, Stepper
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
@@ -497,6 +497,18 @@ class Newton(LocalMethod):
     def setup(self, robot: Robot) -> None:
         """Build (or load from the cache) the compiled kernel for this robot."""
         self._solver = NewtonSolver(robot, self.config["ftol"], self.config["iterations_per_start"])
+
+    def stepper(self, robot: Robot, budget: Budget | None = None) -> Stepper:
+        """A tracked step as one call of the compiled descent from the previous answer (its own cap
+        ``iterations_per_start``; ``budget`` is not consulted: a descent takes microseconds)."""
+        self._prepare(robot)
+
+        def step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+            began = time.perf_counter()
+            found = self._solver.descend(previous, lengths)
+            return found.z, time.perf_counter() - began
+
+        return step
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         lengths, cap = problem.lengths, progress.left

@@ -126,6 +126,47 @@ def test_every_local_method_gets_the_start_policy_before_its_own_params():
     assert Own().config == {"start": "centre", "restarts": 3, "ftol": 1e-20}
 
 
+@pytest.mark.parametrize("name", ["scipy-lsq", "newton", "casadi-ipopt"])
+def test_a_local_methods_stepper_solves_a_step_from_the_previous_answer(name, paper):
+    """Issue 25: tracking goes through ``LocalMethod.stepper`` (newton's is its compiled descent):
+    from a start near the paper's equilibrium each reaches it, and reports its own work's time."""
+    from methods.registry import make_method
+    from problem import scoring
+    from tests.paper_reference import EXACT_EQUILIBRIUM
+
+    step = make_method(name).stepper(paper)
+    previous = np.asarray(EXACT_EQUILIBRIUM, dtype=float) + np.r_[0.01, -0.01, 0.01, np.zeros(7)]
+    z, seconds = step(np.asarray(PAPER_LENGTHS, dtype=float), previous)
+    assert scoring.position_error(z, EXACT_EQUILIBRIUM) < 1e-6 and 0.0 < seconds < 10.0
+
+
+def test_a_stepper_meters_each_step_as_a_run_is_metered(paper):
+    """The step's meter has the method's cap and tolerance and the given budget's time limit, and
+    the setup is done once, when the stepper is made."""
+    from methods.local import LocalMethod
+
+    seen = []
+
+    class Recorder(LocalMethod):
+        name = "toy-recorder"
+        default_max_iterations = 7
+        params = {"tol": Param(1e-9, "tolerance", low=0.0, high=1e-4)}
+
+        def setup(self, robot):
+            seen.append("setup")
+
+        def solve_from(self, problem, z0, progress):
+            seen.append((progress.max_iterations, progress.time_limit, progress.tol))
+            return progress.outcome("looked", z=z0)
+
+    step = Recorder().stepper(paper, base.Budget(time_limit=0.5))
+    start = np.ones(paper.n_unknowns)
+    for _ in range(2):
+        z, _seconds = step(np.asarray(PAPER_LENGTHS, dtype=float), start)
+        np.testing.assert_array_equal(z, start)
+    assert seen == ["setup", (7, 0.5, 1e-9), (7, 0.5, 1e-9)]
+
+
 @pytest.mark.parametrize(
     "value", [10**400, -(10**400), "1" + "9" * 400, 10**5000, 2**63], ids=["1e400", "-1e400", "text", "1e5000", "2**63"]
 )
