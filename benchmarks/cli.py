@@ -19,9 +19,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from benchmarks.commands._options import INTERRUPTED
 from problem.errors import CdprError
-
-from .commands._options import INTERRUPTED
 
 #: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
 COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track")

@@ -118,7 +118,7 @@ class PaperGA(Method):
         """Called once the population of ``generation`` is evaluated; returns the population and
         its Delta as the GA continues with them (``rng``: the run's generator). The paper's GA
         changes nothing here; a subclass may improve chromosomes (methods/memetic_ga.py) or
-        observe the population (benchmarks/studies.py)."""
+        observe the population (benchmarks/studies/parameter_studies.py)."""
         return population, delta
 
     def _select(self, delta: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:

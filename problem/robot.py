@@ -39,6 +39,8 @@ The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -410,3 +412,33 @@ def bundled_robot_names() -> list[str]:
     """
     folder = resources.files(__package__).joinpath("robots")
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def robot_digest(robot: Robot) -> str:
+    """SHA-256 of a robot's content: every number of the model, its bounds and sampling, and its name.
+
+    Two robot files with the same content hash define the same robot (the description is not
+    part of it); a changed mass, anchor or bound changes the hash.
+
+    Parameters
+    ----------
+    robot
+        A loaded robot.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    content = dict(
+        name=robot.name,
+        anchors=robot.anchors.tolist(),
+        attachments=robot.attachments.tolist(),
+        mass=float(robot.mass),
+        gravity=float(robot.gravity),
+        center_of_gravity=robot.center_of_gravity.tolist(),
+        bounds=[robot.bounds.lower.tolist(), robot.bounds.upper.tolist()],
+        sampling=[robot.sampling_position_min.tolist(), robot.sampling_position_max.tolist()],
+        angles={k: list(v) for k, v in sorted(robot.sampling_angles.items())},
+    )
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()

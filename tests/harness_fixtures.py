@@ -7,10 +7,10 @@ import dataclasses
 
 import pytest
 
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.runner import method_entries, run_benchmark
-from benchmarks.storage import load_runs
-from benchmarks.suites import load_suite
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.suites.loading import load_suite
 from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT
 
 

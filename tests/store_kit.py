@@ -8,11 +8,11 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
-from benchmarks.records import KEY_COLUMNS
-from benchmarks.runner import MethodEntry, method_entries, run_benchmark
-from benchmarks.storage import load_runs
-from benchmarks.suites import Suite, load_suite
-from benchmarks.worker import execute
+from benchmarks.formats.columns import KEY_COLUMNS
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.runner import MethodEntry, method_entries, run_benchmark
+from benchmarks.harness.worker import execute
+from benchmarks.suites.loading import Suite, load_suite
 from tests.toy_methods import Midpoint
 
 

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from benchmarks.casefile import robot_digest, write_cases
+from benchmarks.formats.casefile import write_cases
 from benchmarks.report import ambiguous as ambiguous_section
-from benchmarks.suites import load_suite
+from benchmarks.suites.loading import load_suite
 from problem import model, scoring
 from problem.energy import complementarity_residual, potential_energy
 from problem.equilibria import all_equilibria, is_ambiguous
-from problem.robot import load_robot
+from problem.robot import load_robot, robot_digest
 from problem.scenarios import EDGE_TENSION_FRACTION, generate_scenario
 from tests.regenerated import assert_same_numbers
 
@@ -98,7 +98,7 @@ def test_the_scenario_regenerates_the_suites_ambiguous_cases_flagged(ambiguous_c
 def test_pallet4_rows_of_the_suite_carry_its_name_and_hash_and_its_other_cells_are_unambiguous(suite):
     import csv
 
-    from benchmarks.suites import suites_folder
+    from benchmarks.suites.loading import suites_folder
 
     rows = [row for row in csv.DictReader((suites_folder() / "standard.csv").open()) if row["robot"] == ROBOT]
     assert len(rows) == 20 and {row["robot_hash"] for row in rows} == {robot_digest(load_robot(ROBOT))}

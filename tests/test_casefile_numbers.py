@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmarks.casefile import CaseFileError, parse_number, read_cases, write_cases
+from benchmarks.formats.casefile import read_cases, write_cases
+from benchmarks.formats.cells import CaseFileError, parse_number
 from problem.poses import generate_poses
 from tests.property_kit import examples
 

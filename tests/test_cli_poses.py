@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from benchmarks.casefile import case_columns, read_cases
 from benchmarks.cli import main
+from benchmarks.formats.casefile import case_columns, read_cases
 
 
 def test_poses_writes_the_contract_columns(tmp_path, paper):

@@ -6,13 +6,13 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from benchmarks.runner import method_entries, run_benchmark
-from benchmarks.storage import load_runs
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.runner import method_entries, run_benchmark
 from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT, comparable_rows
 
 pytest.importorskip("distributed")
 
-from benchmarks.executors.dask import DaskExecutor  # noqa: E402 (after the optional import check)
+from benchmarks.harness.executors.dask import DaskExecutor  # noqa: E402 (after the optional import check)
 
 #: the shared session fixtures (small_suite, broken_run), run once per test session
 pytest_plugins = ["tests.harness_fixtures"]
@@ -36,7 +36,7 @@ def test_a_tls_scheduler_is_reached_with_a_security_file(small_suite, tmp_path):
     from distributed import LocalCluster
     from distributed.security import Security
 
-    from benchmarks.executors import make_executor
+    from benchmarks.harness.executors import make_executor
     from problem.errors import CdprError
     from tests.toy_methods import Midpoint
 

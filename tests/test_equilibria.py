@@ -9,9 +9,9 @@ import os
 import numpy as np
 import pytest
 
-from benchmarks.casefile import read_cases
 from benchmarks.cli import main
 from benchmarks.commands.equilibria import _incomplete_reason
+from benchmarks.formats.casefile import read_cases
 from problem import model
 from problem.equilibria import Certificate, all_equilibria, classify_answer
 from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, OTHER_STABLE_FEASIBLE

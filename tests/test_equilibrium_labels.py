@@ -1,4 +1,4 @@
-"""The harness's ``equilibrium`` column and its report table (benchmarks.equilibrium_labels)."""
+"""The harness's ``equilibrium`` column and its report table (benchmarks.harness.labels)."""
 
 import dataclasses
 import json
@@ -15,12 +15,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks import equilibrium_labels as labels
 from benchmarks.cli import main
-from benchmarks.equilibrium_labels import NOT_AVAILABLE, UNLABELLED, with_equilibrium
+from benchmarks.harness import labels
+from benchmarks.harness.labels import NOT_AVAILABLE, UNLABELLED, with_equilibrium
 from benchmarks.report import equilibria
-from benchmarks.report.equilibria import LABELS_OFF, TRACKING, equilibrium_table, unlabelled_cases
-from benchmarks.suites import load_suite
+from benchmarks.report.sections.equilibria import LABELS_OFF, TRACKING, equilibrium_table, unlabelled_cases
+from benchmarks.suites.loading import load_suite
 from problem.equilibria import startdata
 from problem.equilibria.classify import GENERATING, INFEASIBLE_ROOT, NONE, RootTable
 from problem.poses import Case
@@ -113,7 +113,7 @@ def test_unlabelled_is_read_back_as_text_by_plain_pandas(tmp_path):
 
 
 def test_label_helper_process_dies_with_a_sigkilled_main_process(tmp_path):
-    script = "from benchmarks.equilibrium_labels import _on_demand_process\nimport os, time\n" \
+    script = "from benchmarks.harness.labels import _on_demand_process\nimport os, time\n" \
              "print(_on_demand_process().submit(os.getpid).result(), flush=True)\ntime.sleep(60)\n"
     main_process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
                                     cwd=Path(__file__).resolve().parents[1])

@@ -18,10 +18,10 @@ from pathlib import Path
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.runner import method_entries, run_benchmark
-from benchmarks.storage import load_runs
-from benchmarks.suites import load_suite
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.suites.loading import load_suite
 from methods import registry
 from methods.base import Budget, MethodError
 from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer

@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.runner import method_entries, run_benchmark
-from benchmarks.storage import load_runs
-from benchmarks.suites import load_suite
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.suites.loading import load_suite
 from methods import registry
 from methods.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError
 from methods.external_method import ANSWER_GRACE, robot_request

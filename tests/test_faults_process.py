@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.storage import load_runs
-from benchmarks.suites import suites_folder
+from benchmarks.formats.storage import load_runs
+from benchmarks.suites.loading import suites_folder
 from tests.processes import kill_group, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,9 +26,9 @@ GRACE = 6.0
 BENCHMARK = textwrap.dedent(
     """
     import dataclasses, sys
-    from benchmarks.executors import make_executor
-    from benchmarks.runner import method_entries, run_benchmark
-    from benchmarks.suites import load_suite
+    from benchmarks.harness.executors import make_executor
+    from benchmarks.harness.runner import method_entries, run_benchmark
+    from benchmarks.suites.loading import load_suite
     from tests.toy_methods import Midpoint
 
     if __name__ == "__main__":
@@ -221,7 +221,7 @@ def test_ctrl_c_ends_a_run_with_one_line_saying_how_to_resume(tmp_path, executor
 FIRST_WORKER = textwrap.dedent(
     """
     import sys
-    from benchmarks.executors.local import IsolatedWorker
+    from benchmarks.harness.executors.local import IsolatedWorker
     try:
         print("starting", flush=True)
         IsolatedWorker().stop()
@@ -334,7 +334,7 @@ def test_a_script_without_the_main_guard_is_refused_before_any_run(tmp_path):
     script = tmp_path / "unguarded.py"
     script.write_text(
         textwrap.dedent(f"""
-        from benchmarks.runner import run_suite
+        from benchmarks.harness.runner import run_suite
         run_suite({str(_suite_file(tmp_path, 1))!r}, methods=["scipy-lsq"], out={str(out)!r}, progress=False)
     """)
     )
@@ -347,7 +347,7 @@ def test_a_script_without_the_main_guard_is_refused_before_any_run(tmp_path):
     guarded = tmp_path / "guarded.py"
     guarded.write_text(
         textwrap.dedent("""
-        from benchmarks.runner import check_main_guard
+        from benchmarks.harness.runner import check_main_guard
 
         def main():  # the check run_suite makes first, from a function called under the guard
             check_main_guard()
@@ -374,7 +374,7 @@ LIFELINE_PARENT = textwrap.dedent(
 LIFELINE_CHILD = textwrap.dedent(
     """
     import sys, time
-    from benchmarks import lifeline
+    from benchmarks.harness import lifeline
     if {watchdog_only}:
         lifeline._parent_death_signal = lambda: False  # as where the kernel offers no parent-death signal
     lifeline.die_with_parent()
@@ -416,7 +416,7 @@ def test_a_forking_helper_gets_a_watchdog_thread_only_without_the_kernels_signal
     unless the watchdog is the only lifeline."""
     code = textwrap.dedent(f"""
         import threading
-        from benchmarks import lifeline
+        from benchmarks.harness import lifeline
         if not {kernel}:
             lifeline._parent_death_signal = lambda: False
         lifeline.die_with_parent(watchdog=False)

@@ -1,6 +1,6 @@
 """Faults of the results store: a damaged last row, a full disk, a read-only folder, a path that
 is not a folder, two benchmarks claiming one folder. Each ends in a result or a one-line
-:class:`~benchmarks.storage.ResultsError` with the rows already written intact; none needs root."""
+:class:`~benchmarks.formats.storage.ResultsError` with the rows already written intact; none needs root."""
 
 from __future__ import annotations
 
@@ -23,11 +23,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import benchmarks.storage as storage
-from benchmarks.casefile import write_cases
-from benchmarks.records import KEY_COLUMNS, RECORD_COLUMNS, failure_row
-from benchmarks.runner import method_entries, plan_runs
-from benchmarks.storage import (
+import benchmarks.formats.storage as storage
+from benchmarks.formats.casefile import write_cases
+from benchmarks.formats.columns import KEY_COLUMNS, RECORD_COLUMNS
+from benchmarks.formats.storage import (
     DROPPED_CSV,
     OutputError,
     ResultsError,
@@ -37,7 +36,9 @@ from benchmarks.storage import (
     read_meta,
     write_meta,
 )
-from benchmarks.suites import load_suite
+from benchmarks.harness.records import failure_row
+from benchmarks.harness.runner import method_entries, plan_runs
+from benchmarks.suites.loading import load_suite
 from tests.store_kit import bench, small_suite, toy_entries
 from tests.toy_methods import Midpoint, comparable_rows
 
@@ -81,7 +82,7 @@ def test_a_damaged_last_row_is_dropped_with_a_warning_and_rerun_on_resume(tmp_pa
     damaged = damage(lines[-1])
     keep = lines if damaged.startswith(b"case,") else lines[:-1]
     (folder / "runs.csv").write_bytes(header + b"".join(keep) + damaged)
-    with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
+    with caplog.at_level(logging.WARNING, logger="benchmarks.formats.storage"):
         _bench(small_benchmark, folder, resume=True)
     assert any("dropped its damaged last row" in r.getMessage() for r in caplog.records)
     assert damaged.rstrip(b"\r\n") in (folder / DROPPED_CSV).read_bytes(), "the dropped row is kept aside"
@@ -223,10 +224,10 @@ def test_a_file_size_limit_is_a_clean_error_in_a_real_process(tmp_path):
     script = textwrap.dedent(
         """
         import resource, signal, sys
-        from benchmarks.records import failure_row
-        from benchmarks.runner import method_entries, plan_runs
-        from benchmarks.storage import OutputError, RunStore
-        from benchmarks.suites import load_suite
+        from benchmarks.harness.records import failure_row
+        from benchmarks.harness.runner import method_entries, plan_runs
+        from benchmarks.formats.storage import OutputError, RunStore
+        from benchmarks.suites.loading import load_suite
         from tests.toy_methods import Midpoint
 
         suite = load_suite("quick")
@@ -387,7 +388,7 @@ def test_a_killed_folder_reads_back_its_whole_rows_only_and_stays_as_it_is(tmp_p
     half = data.splitlines(keepends=True)[1][:60]
     for tail in (half, half + b"\r\n"):
         store.csv_path.write_bytes(data + tail)
-        with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
+        with caplog.at_level(logging.WARNING, logger="benchmarks.formats.storage"):
             rows = read_csv(store.csv_path)
         assert [tuple(k) for k in rows[list(KEY_COLUMNS)].itertuples(index=False)] == [s.key for s in _specs(2)]
         assert store.csv_path.read_bytes() == data + tail

@@ -9,8 +9,8 @@ import json
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.storage import load_runs
-from benchmarks.suites import suites_folder
+from benchmarks.formats.storage import load_runs
+from benchmarks.suites.loading import suites_folder
 
 
 def _quick_rows() -> list[list[str]]:
@@ -122,7 +122,7 @@ def test_run_writes_rows_meta_and_report(tmp_path, capsys):
 
 
 def test_no_labels_leaves_the_equilibrium_column_unlabelled(tmp_path):
-    from benchmarks.equilibrium_labels import NOT_AVAILABLE
+    from benchmarks.harness.labels import NOT_AVAILABLE
 
     suite = _write(tmp_path / "two.csv", _quick_rows()[:3])
     out = tmp_path / "out"

@@ -14,21 +14,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.casefile import CaseFileError, read_suite_cases, write_cases
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import (
-    ERROR,
-    NOISY_COLUMNS,
-    RECORD_COLUMNS,
-    TRACKING_COLUMNS,
-    any_equilibrium_reached,
-    failure_row,
-    solution_row,
-)
+from benchmarks.formats.casefile import read_suite_cases, write_cases
+from benchmarks.formats.cells import CaseFileError
+from benchmarks.formats.columns import ERROR, NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.records import any_equilibrium_reached, failure_row, solution_row
+from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.report import build_report
-from benchmarks.runner import method_entries, plan_runs, run_benchmark
-from benchmarks.storage import load_runs
-from benchmarks.suites import load_suite
+from benchmarks.suites.loading import load_suite
 from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
 from methods.paper_ga import PaperGA
 from problem import model, scoring

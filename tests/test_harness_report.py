@@ -10,14 +10,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.atomic import OutputError
-from benchmarks.records import compact_history
+from benchmarks.formats.atomic import OutputError
+from benchmarks.harness.records import compact_history
 from benchmarks.report import build_report
 from benchmarks.report.base import median_iqr
-from benchmarks.report.cases import case_table
-from benchmarks.report.convergence import best_delta_on_grid
-from benchmarks.report.profile import performance_ratios
-from benchmarks.report.summary import summary_table
+from benchmarks.report.sections.cases import case_table
+from benchmarks.report.sections.convergence import best_delta_on_grid
+from benchmarks.report.sections.profile import performance_ratios
+from benchmarks.report.sections.summary import summary_table
 
 #: the shared session fixtures (small_suite, broken_run), run once per test session
 pytest_plugins = ["tests.harness_fixtures"]

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.records import KEY_COLUMNS, failure_row
-from benchmarks.runner import method_entries, plan_runs
-from benchmarks.storage import RunStore, load_runs, read_csv
-from benchmarks.suites import load_suite
+from benchmarks.formats.columns import KEY_COLUMNS
+from benchmarks.formats.storage import RunStore, load_runs, read_csv
+from benchmarks.harness.records import failure_row
+from benchmarks.harness.runner import method_entries, plan_runs
+from benchmarks.suites.loading import load_suite
 from tests.toy_methods import Midpoint, comparable_rows
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,9 +26,9 @@ REPEATS = 2
 SCRIPT = textwrap.dedent(
     f"""
     import dataclasses, sys
-    from benchmarks.executors.local import LocalExecutor
-    from benchmarks.runner import method_entries, run_benchmark
-    from benchmarks.suites import load_suite
+    from benchmarks.harness.executors.local import LocalExecutor
+    from benchmarks.harness.runner import method_entries, run_benchmark
+    from benchmarks.suites.loading import load_suite
     from tests.toy_methods import Midpoint, SecondMidpoint
 
     def benchmark(out, jobs, resume=False):

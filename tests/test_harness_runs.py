@@ -12,14 +12,14 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.storage import ResultsError
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
+from benchmarks.harness.seeds import run_seed
+from benchmarks.harness.worker import execute
 from benchmarks.report import build_report
-from benchmarks.runner import method_entries, plan_runs, run_benchmark
-from benchmarks.seeds import run_seed
-from benchmarks.storage import ResultsError
-from benchmarks.suites import SuiteError, load_budgets
-from benchmarks.worker import execute
+from benchmarks.suites.loading import SuiteError, load_budgets
 from problem import model, scoring
 from tests.toy_methods import TIME_LIMIT, Midpoint
 
@@ -73,7 +73,7 @@ def test_a_single_run_reproduces_alone(broken_run, small_suite):
 
 
 def test_seeds_are_the_same_in_another_process_and_differ_between_runs():
-    code = "from benchmarks.seeds import run_seed; print(run_seed('paper', 'paper-ga', 3))"
+    code = "from benchmarks.harness.seeds import run_seed; print(run_seed('paper', 'paper-ga', 3))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert int(other) == run_seed("paper", "paper-ga", 3)
     seeds = {run_seed(case, method, r) for case in ("a", "b") for method in ("m", "n") for r in range(3)}

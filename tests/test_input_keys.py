@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.suites import SuiteError, load_budgets
+from benchmarks.suites.loading import SuiteError, load_budgets
 from methods import external_method
 from methods.base import Method, MethodError
 from methods.method_files import read_method_file

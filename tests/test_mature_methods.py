@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.equal_budget import method_budget
-from benchmarks.report import evaluations
+from benchmarks.report.sections import evaluations
+from benchmarks.studies.equal_budget import method_budget
 from methods.base import FAILED, MAX_ITERATIONS, Budget, MethodError
 from methods.registry import available_methods, make_method
 from problem import model

@@ -12,8 +12,8 @@ import json
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.runner import method_entries, plan_runs
-from benchmarks.suites import load_budgets, load_suite, suites_folder, with_method_variants
+from benchmarks.harness.runner import method_entries, plan_runs
+from benchmarks.suites.loading import load_budgets, load_suite, suites_folder, with_method_variants
 from methods.base import MethodError
 from methods.registry import parse_method_list
 

@@ -7,11 +7,13 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks.casefile import TRUTH_TOLERANCE, CaseFileError, read_cases, write_cases
+from benchmarks.formats.casefile import read_cases, write_cases
+from benchmarks.formats.cells import CaseFileError
 from problem import model, scoring
 from problem.errors import PoseGenerationError
 from problem.poses import MAX_CASES, Case, check_tension_margin, generate_poses
 from problem.slack import generate_slack_cases
+from problem.truth import TRUTH_TOLERANCE
 
 
 def test_every_generated_case_is_a_stable_feasible_equilibrium(any_robot):

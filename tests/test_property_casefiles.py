@@ -11,12 +11,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmarks.casefile import TRUTH_TOLERANCE, case_columns, read_cases, write_cases
+from benchmarks.formats.casefile import case_columns, read_cases, write_cases
 from problem import model
 from problem.dk import validate_lengths
 from problem.poses import generate_poses, paper_case
 from problem.robot import load_robot
 from problem.slack import generate_slack_cases
+from problem.truth import TRUTH_TOLERANCE
 from tests.property_kit import bounded, examples, outcome
 
 ROBOT = load_robot("paper")

@@ -16,13 +16,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmarks.casefile import TRUTH_TOLERANCE, robot_digest
-from benchmarks.trajectory import ROBOT_COLUMNS, load_trajectory, trajectory_columns, write_trajectory
+from benchmarks.formats.trajectory_file import ROBOT_COLUMNS, load_trajectory, trajectory_columns, write_trajectory
 from problem import model
 from problem.dk import validate_lengths
 from problem.poses import generate_poses
-from problem.robot import load_robot
+from problem.robot import load_robot, robot_digest
 from problem.tracking import case_to_case
+from problem.truth import TRUTH_TOLERANCE
 from tests.property_kit import bounded, examples, outcome
 from tests.test_property_casefiles import cells, mutated_bytes, mutated_table
 

@@ -10,9 +10,9 @@ import pytest
 from benchmarks.report import profile
 from benchmarks.report.groups import parse_case_id, start_label, with_groups
 from benchmarks.report.intervals import bootstrap_median_interval, wilson_interval
-from benchmarks.report.jobs import jobs_table
-from benchmarks.report.statuses import ALL_STATUSES, status_counts
-from benchmarks.report.targets import costs_to_targets, evaluations_to_targets, pooled_ecdf
+from benchmarks.report.sections.jobs import jobs_table
+from benchmarks.report.sections.statuses import ALL_STATUSES, status_counts
+from benchmarks.report.sections.targets import costs_to_targets, evaluations_to_targets, pooled_ecdf
 
 
 def _run(method, case, success, wall_time, status="converged", history="[]", nfev=10):

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.runner import plan_runs
-from benchmarks.storage import DROPPED_CSV, META_JSON, RUNS_CSV, ResultsError, load_runs
+from benchmarks.formats.storage import DROPPED_CSV, META_JSON, RUNS_CSV, ResultsError, load_runs
+from benchmarks.harness.runner import plan_runs
 from tests.store_kit import bench, keys_of, small_suite, toy_entries
 from tests.toy_methods import Midpoint, SecondMidpoint
 
@@ -170,7 +170,7 @@ def test_rows_the_plan_does_not_hold_are_set_aside_and_planned_runs_redone(folde
     lines = csv_path.read_bytes().splitlines(keepends=True)
     lines[2] = lines[2].replace(b",max-iterations,", b",weird-status,", 1)  # its run is done again
     csv_path.write_bytes(b"".join(lines[:4]) + b"".join(foreign) + lines[4])
-    with caplog.at_level(logging.WARNING, logger="benchmarks.storage"):
+    with caplog.at_level(logging.WARNING, logger="benchmarks.formats.storage"):
         bench(SUITE, ONE, folder, resume=True)
     warnings = [r.getMessage() for r in caplog.records if DROPPED_CSV in r.getMessage()]
     assert len(warnings) == 1 and "moved 4 row(s)" in warnings[0] and "\n" not in warnings[0]

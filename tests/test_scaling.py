@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import shutil
 
+from benchmarks.formats.storage import read_meta
 from benchmarks.report import build_report
-from benchmarks.scaling import measure_scaling, record_scaling
-from benchmarks.storage import read_meta
+from benchmarks.studies.harness_scaling import measure_scaling, record_scaling
 
 #: the shared session fixtures (small_suite, broken_run), run once per test session
 pytest_plugins = ["tests.harness_fixtures"]

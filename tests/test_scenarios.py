@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.suites import suites_folder
+from benchmarks.suites.loading import suites_folder
 from problem import model, scenarios, scoring
 from problem.equilibria import all_equilibria
 from problem.errors import PoseGenerationError
@@ -91,7 +91,7 @@ def test_the_edge_search_stops_at_its_budget_with_one_line(monkeypatch):
 
 def test_the_standard_suites_edge_cases_regenerate_unchanged(tmp_path):
     # the longer search only continues after the old one: a seed it served keeps its cases
-    from benchmarks.standard_suite import CASES_PER_CELL, STANDARD_SEED
+    from benchmarks.suites.generate_standard import CASES_PER_CELL, STANDARD_SEED
 
     out = tmp_path / "edge.csv"
     argv = ["poses", "--robot", "gantry3", "--scenario", "edge", "--count", str(CASES_PER_CELL),
@@ -187,8 +187,8 @@ def test_bad_scenario_arguments_are_refused(paper, scenario, count, seed):
 
 
 def test_cli_poses_scenario_writes_a_readable_case_file_with_the_noise_free_pose(paper, tmp_path):
-    from benchmarks.casefile import read_cases
     from benchmarks.cli import main
+    from benchmarks.formats.casefile import read_cases
 
     out = tmp_path / "noisy.csv"
     assert main(["poses", "--count", "2", "--seed", "3", "--scenario", "noisy", "--out", str(out)]) == 0

@@ -5,9 +5,9 @@ import csv
 import numpy as np
 import pytest
 
-from benchmarks.casefile import read_cases
 from benchmarks.cli import main
-from benchmarks.suites import suites_folder
+from benchmarks.formats.casefile import read_cases
+from benchmarks.suites.loading import suites_folder
 from problem import model, scoring
 from problem.errors import PoseGenerationError
 from problem.robot import load_robot

@@ -9,12 +9,12 @@ import pytest
 from scipy.stats import binomtest
 
 from benchmarks.cli import main
-from benchmarks.observed_ga import read_observation
-from benchmarks.runner import plan_runs
-from benchmarks.storage import ResultsError, RunStore, load_runs
-from benchmarks.studies import STUDIES, StudyError, run_study, study_entries, study_suite
-from benchmarks.study_tables import summary_table, wilson_interval
-from benchmarks.worker import execute
+from benchmarks.formats.storage import ResultsError, RunStore, load_runs
+from benchmarks.harness.runner import plan_runs
+from benchmarks.harness.worker import execute
+from benchmarks.studies.observed_ga import read_observation
+from benchmarks.studies.parameter_studies import STUDIES, StudyError, run_study, study_entries, study_suite
+from benchmarks.studies.tables import summary_table, wilson_interval
 from problem.robot import load_robot
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "studies"

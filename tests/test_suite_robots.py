@@ -10,11 +10,11 @@ from importlib import resources
 
 import pytest
 
-from benchmarks.casefile import robot_digest, write_cases
 from benchmarks.cli import main
-from benchmarks.storage import load_runs
+from benchmarks.formats.casefile import write_cases
+from benchmarks.formats.storage import load_runs
 from problem.poses import generate_poses
-from problem.robot import bundled_robot_names, load_robot
+from problem.robot import bundled_robot_names, load_robot, robot_digest
 from tests.regenerated import assert_same_row
 
 PAPER_TOML = resources.files("problem").joinpath("robots", "paper.toml").read_text()
@@ -138,8 +138,8 @@ def test_bad_robot_cells_of_a_mixed_file_are_refused_naming_row_and_column(capsy
 def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a_physical_equilibrium():
     from collections import Counter
 
-    from benchmarks.standard_suite import CASES_PER_CELL, CELLS, ROBOTS
-    from benchmarks.suites import load_suite
+    from benchmarks.suites.generate_standard import CASES_PER_CELL, CELLS, ROBOTS
+    from benchmarks.suites.loading import load_suite
     from problem import scoring
 
     suite = load_suite("standard")  # reading checks every truth against its lengths and its robot's hash
@@ -155,8 +155,8 @@ def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a
     "robot, scenario", [("gantry3", "random"), ("hall6", "noisy"), ("camera4", "slack"), ("pallet4", "ambiguous")]
 )
 def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario):
-    from benchmarks.standard_suite import CASES_PER_CELL, STANDARD_SEED
-    from benchmarks.suites import suites_folder
+    from benchmarks.suites.generate_standard import CASES_PER_CELL, STANDARD_SEED
+    from benchmarks.suites.loading import suites_folder
 
     out = tmp_path / "cell.csv"
     argv = ["poses", "--robot", robot, "--scenario", scenario, "--count", str(CASES_PER_CELL),
@@ -172,8 +172,8 @@ def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tm
 
 
 def test_the_standard_suite_runs_every_local_method_from_both_start_policies():
-    from benchmarks.runner import method_entries
-    from benchmarks.suites import load_suite
+    from benchmarks.harness.runner import method_entries
+    from benchmarks.suites.loading import load_suite
     from methods.registry import available_methods, method_class
 
     labels = {entry.label for entry in method_entries(load_suite("standard"))}
@@ -187,7 +187,7 @@ def test_the_standard_suite_runs_every_local_method_from_both_start_policies():
 def test_the_first_standard_suite_is_kept_for_the_committed_reference_results():
     from pathlib import Path
 
-    from benchmarks.suites import load_suite
+    from benchmarks.suites.loading import load_suite
 
     meta = json.loads((Path(__file__).parents[1] / "results" / "standard" / "meta.json").read_text())
     first = load_suite("standard-v1")

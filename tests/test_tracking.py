@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.trajectory import SUMMARY_KEYS, load_trajectory, read_trajectory, summary, track, write_trajectory
+from benchmarks.formats.trajectory_file import load_trajectory, read_trajectory, write_trajectory
+from benchmarks.harness.tracking import SUMMARY_KEYS, summary, track
 from methods.base import MethodError
 from methods.newton import NewtonSolver
 from methods.registry import make_method

@@ -13,16 +13,19 @@ import re
 import numpy as np
 import pytest
 
-from benchmarks.casefile import CaseFileError, TrackingCase, write_cases
 from benchmarks.cli import main
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import NOISY_COLUMNS, STEP_BUDGET_S
+from benchmarks.formats.casefile import TrackingCase, write_cases
+from benchmarks.formats.cells import CaseFileError
+from benchmarks.formats.columns import NOISY_COLUMNS
+from benchmarks.formats.storage import ResultsError, load_runs
+from benchmarks.formats.trajectory_file import write_trajectory
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.records import STEP_BUDGET_S
+from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.tracking import summary, track
 from benchmarks.report import build_report
-from benchmarks.runner import method_entries, run_benchmark
-from benchmarks.storage import ResultsError, load_runs
-from benchmarks.suites import load_suite, suites_folder
-from benchmarks.tracking_suite import regenerate_tracking_suite
-from benchmarks.trajectory import summary, track, write_trajectory
+from benchmarks.suites.generate_tracking import regenerate_tracking_suite
+from benchmarks.suites.loading import load_suite, suites_folder
 from methods.registry import make_method
 from problem.poses import generate_poses
 from problem.robot import load_robot

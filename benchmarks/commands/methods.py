@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._options import add_method_file_argument
+from benchmarks.commands._options import add_method_file_argument
 
 NAME = "methods"
 HELP = "list the available methods with their parameters and defaults"
@@ -18,7 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # cached: a repeated listing imports no method (see _methods_listing)
-    from ._methods_listing import method_listing
+    from benchmarks.commands._methods_listing import method_listing
 
     sys.stdout.write(method_listing(args.method_file))
     return 0

@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.casefile import write_cases
+    from benchmarks.formats.casefile import write_cases
     from problem.poses import check_tension_margin, generate_poses, mark_ambiguity
     from problem.robot import load_robot
     from problem.slack import generate_slack_cases

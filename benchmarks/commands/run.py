@@ -8,12 +8,12 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from benchmarks.executors import EXECUTORS, default_jobs
-
-from ._options import INTERRUPTED, add_method_file_argument, register_method_files
+from benchmarks.commands._options import INTERRUPTED, add_method_file_argument, register_method_files
+from benchmarks.harness.environment import usable_cores
+from benchmarks.harness.executors import EXECUTORS
 
 if TYPE_CHECKING:
-    from benchmarks.suites import Suite
+    from benchmarks.suites.loading import Suite
 
 NAME = "run"
 HELP = "run a benchmark suite with the chosen methods and write the results and their report"
@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--repeats", type=int, default=None, help="runs (seeds) per case and method, overriding the suite's budgets"
     )
     parser.add_argument(
-        "--jobs", type=int, default=None, help=f"parallel worker processes (default: all cores, here {default_jobs()})"
+        "--jobs", type=int, default=None, help=f"parallel worker processes (default: all cores, here {usable_cores()})"
     )
     parser.add_argument(
         "--time-limit",
@@ -104,7 +104,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def chosen_suite(args: argparse.Namespace) -> tuple[Suite, list[str] | None]:
     """The suite with its budgets (``--budgets``) and the variants ``--methods`` names, and the
     methods to run (None: all), every name, parameter and value checked before anything runs."""
-    from benchmarks.suites import load_suite, with_method_variants
+    from benchmarks.suites.loading import load_suite, with_method_variants
     from methods.registry import parse_method_list
 
     chosen = None if args.methods is None else parse_method_list(args.methods)
@@ -113,9 +113,9 @@ def chosen_suite(args: argparse.Namespace) -> tuple[Suite, list[str] | None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.executors import make_executor
+    from benchmarks.harness.executors import make_executor
+    from benchmarks.harness.runner import BenchmarkInterrupted, run_suite
     from benchmarks.report import build_report
-    from benchmarks.runner import BenchmarkInterrupted, run_suite
 
     register_method_files(args)
     suite, methods = chosen_suite(args)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from benchmarks.executors import EXECUTORS
+from benchmarks.harness.executors import EXECUTORS
 from problem.errors import CdprError
 
 NAME = "scaling"
@@ -33,9 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from benchmarks.formats.storage import read_meta
     from benchmarks.report import build_report
-    from benchmarks.scaling import DEFAULT_CASES, DEFAULT_WORKERS, measure_scaling, record_scaling
-    from benchmarks.storage import read_meta
+    from benchmarks.studies.harness_scaling import DEFAULT_CASES, DEFAULT_WORKERS, measure_scaling, record_scaling
 
     read_meta(args.folder)
     executors = [e.strip() for e in args.executors.split(",") if e.strip()]

@@ -11,7 +11,7 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from ._options import add_method_file_argument, register_method_files
+from benchmarks.commands._options import add_method_file_argument, register_method_files
 
 if TYPE_CHECKING:
     from methods.base import Solution

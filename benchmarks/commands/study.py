@@ -2,7 +2,7 @@
 
 The study is a parameter grid of paper-ga run by the benchmark's runner into a results folder
 (runs.csv, meta.json, report, ``--resume``), plus ``<study>.md``: the table per setting beside
-the paper's claim (:mod:`benchmarks.study_tables`).
+the paper's claim (:mod:`benchmarks.studies.tables`).
 """
 
 from __future__ import annotations
@@ -10,9 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from benchmarks.studies import STUDIES
-
-from ._options import INTERRUPTED
+from benchmarks.commands._options import INTERRUPTED
+from benchmarks.studies.parameter_studies import STUDIES
 
 NAME = "study"
 HELP = "rerun one of the paper's parameter studies of paper-ga with seeds; write a results folder and a markdown table"
@@ -40,11 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.executors.local import LocalExecutor
+    from benchmarks.harness.executors.local import LocalExecutor
+    from benchmarks.harness.runner import BenchmarkInterrupted
     from benchmarks.report import build_report
-    from benchmarks.runner import BenchmarkInterrupted
-    from benchmarks.studies import run_study
-    from benchmarks.study_tables import write_study_tables
+    from benchmarks.studies.parameter_studies import run_study
+    from benchmarks.studies.tables import write_study_tables
 
     try:
         folder = run_study(

@@ -2,7 +2,7 @@
 the previous answer; per-step wall time, errors against the true path and jumps to another branch.
 
 ``--json`` prints one object with exactly the keys ``steps, median_step_s, p99_step_s,
-within_budget, max_position_error, max_orientation_error, jumps`` (benchmarks/trajectory.py says
+within_budget, max_position_error, max_orientation_error, jumps`` (benchmarks/harness/tracking.py says
 what each means); ``--out FILE`` writes the per-step records. The robot is the one the trajectory
 file names (``--robot`` then must be that robot), else ``--robot`` (default: paper).
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ._options import add_method_file_argument, register_method_files
+from benchmarks.commands._options import add_method_file_argument, register_method_files
 
 NAME = "track"
 HELP = "track a trajectory with one method, each step warm-started from the previous answer"
@@ -38,7 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.trajectory import load_trajectory, summary, track, write_steps
+    from benchmarks.formats.trajectory_file import load_trajectory
+    from benchmarks.harness.tracking import summary, track, write_steps
     from methods.registry import make_method, parse_params
     from problem.robot import load_robot
     from problem.tracking import TrajectoryError

@@ -25,9 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from benchmarks.casefile import robot_source
-    from benchmarks.suites import load_suite, named_suites, suites_folder
-    from benchmarks.trajectory import write_trajectory
+    from benchmarks.formats.casefile import robot_source
+    from benchmarks.formats.trajectory_file import write_trajectory
+    from benchmarks.suites.loading import load_suite, named_suites, suites_folder
     from problem.tracking import TrajectoryError, case_to_case
 
     suite = load_suite(args.cases, args.robot)

@@ -23,12 +23,12 @@ from typing import Any
 
 import pytest
 
-from benchmarks.executors import Executor
-from benchmarks.executors.local import LocalExecutor
-from benchmarks.records import RunSpec
-from benchmarks.runner import run_suite
-from benchmarks.storage import load_runs
-from benchmarks.suites import Suite, load_suite
+from benchmarks.formats.storage import load_runs
+from benchmarks.harness.executors import Executor
+from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.records import RunSpec
+from benchmarks.harness.runner import run_suite
+from benchmarks.suites.loading import Suite, load_suite
 
 pytestmark = pytest.mark.harness
 

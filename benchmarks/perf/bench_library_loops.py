@@ -6,7 +6,7 @@ in interleaved rounds (the machine's load hits all alike). The problem times its
 Delta calls, so a run's time splits into the Delta's share and the library's loop: its overhead
 per evaluation is (time - time in batch_delta) / nfev. Times are the process's CPU time
 (``time.process_time``: on a shared machine the wall time also counts the waits for a core; the
-runs are single-threaded, see :func:`benchmarks.worker.limit_threads`), and the wall time per
+runs are single-threaded, see :func:`benchmarks.harness.worker.limit_threads`), and the wall time per
 evaluation is printed beside them. Medians over the rounds::
 
     python3 -m benchmarks.perf.bench_library_loops [--evaluations 10000] [--rounds 3]
@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from benchmarks.worker import limit_threads
+from benchmarks.harness.worker import limit_threads
 from methods.base import Budget
 from methods.registry import make_method
 from problem.dk import DKProblem

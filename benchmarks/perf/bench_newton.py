@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
-from benchmarks.casefile import read_cases
-from benchmarks.suites import suites_folder
+from benchmarks.formats.casefile import read_cases
+from benchmarks.suites.loading import suites_folder
 from methods.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import model

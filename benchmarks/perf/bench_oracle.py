@@ -13,9 +13,10 @@ import resource
 import numpy as np
 import pytest
 
-from benchmarks.equilibrium_labels import prepare_labels, usable_cores
+from benchmarks.harness.environment import usable_cores
+from benchmarks.harness.labels import prepare_labels
 from benchmarks.perf.bench_newton import cpu_median
-from benchmarks.suites import load_suite
+from benchmarks.suites.loading import load_suite
 from problem.equilibria import all_equilibria, tracker
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system

@@ -1,18 +1,17 @@
 """pytest-benchmark suite of cdpr-bench (docs/performance.md): collects the ``bench_*.py`` files
 of this folder (the default ``pytest`` run never comes here: its testpaths are ``tests``) and
 prints the performance figures of :mod:`benchmarks.perf.figures` after the benchmark table.
-Everything runs with one BLAS / OpenMP thread (:func:`benchmarks.worker.limit_threads`)."""
+Everything runs with one BLAS / OpenMP thread (:func:`benchmarks.harness.worker.limit_threads`)."""
 
 from __future__ import annotations
 
 import pytest
 
-from benchmarks.worker import limit_threads
+from benchmarks.harness.worker import limit_threads
+from benchmarks.perf.figures import figure_lines
 from problem.dk import DKProblem
 from problem.poses import PAPER_LENGTHS, paper_case
 from problem.robot import load_robot
-
-from .figures import figure_lines
 
 #: the session's benchmark JSON, kept by the pytest-benchmark hook for the terminal summary
 _RESULTS: dict = {}

@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ..storage import load_runs, read_meta
-from . import (
+from benchmarks.formats.storage import load_runs, read_meta
+from benchmarks.report.base import missing_answers
+from benchmarks.report.render import write_report
+from benchmarks.report.sections import (
     ambiguous,
     boxplots,
     by_robot,
@@ -32,7 +34,7 @@ from . import (
     paper,
     profile,
     robots,
-    scaling,
+    scaling_figure,
     sensitivity,
     setup_times,
     slack,
@@ -41,8 +43,6 @@ from . import (
     targets,
     tracking,
 )
-from .base import missing_answers
-from .render import write_report
 
 SECTIONS = (
     summary,
@@ -66,7 +66,7 @@ SECTIONS = (
     evaluations,
     boxplots,
     cases,
-    scaling,
+    scaling_figure,
     robots,
     iterations,
     setup_times,

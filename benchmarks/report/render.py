@@ -1,6 +1,6 @@
 """Writing the sections out: DIR/report.md (figures linked), a self-contained DIR/report.html
 (figures embedded as base64 PNG) and DIR/figures/<name>.png, each file replaced atomically (a
-reader never sees half a report) and any write error one :class:`~benchmarks.atomic.OutputError`."""
+reader never sees half a report) and any write error one :class:`~benchmarks.formats.atomic.OutputError`."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from ..atomic import write_atomic, writing
-from .base import Section
+from benchmarks.formats.atomic import write_atomic, writing
+from benchmarks.report.base import Section
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; color: #222; }

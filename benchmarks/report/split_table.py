@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from .base import median_iqr, method_order
-from .intervals import median_with_interval, rate_with_interval
+from benchmarks.report.base import median_iqr, method_order
+from benchmarks.report.intervals import median_with_interval, rate_with_interval
 
 
 def split_table(runs: pd.DataFrame, column: str) -> pd.DataFrame:

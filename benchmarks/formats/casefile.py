@@ -1,0 +1,456 @@
+"""The case CSV format shared by ``cdpr-bench poses`` and the suites.
+
+Columns: ``case_id, l1..ln, x, y, z, theta, phi, psi, f1..fn`` (SI units, radians); extra
+columns are allowed and ignored. Floats are written in Python's shortest round-trip form so a
+file reproduces byte for byte and reads back to the same doubles. Reading validates everything
+before any run starts: errors name the file, row and column. A number is written in ASCII
+decimal or scientific notation (:func:`parse_number`; not ``1_0`` nor digits of other scripts).
+A file must be UTF-8 text, its column names distinct, no field longer than the csv module's
+limit (128 KiB), and every row's truth must solve the equations at its own lengths to
+``TRUTH_TOLERANCE`` (:mod:`problem.truth`): each cable's distance at the true pose matches its length within 1e-6 m (a
+cable with zero true tension may be slack: its distance at most its length plus 1e-6 m), and the
+force and moment balance holds within 1e-6 m g (N, N m). Files written by ``cdpr-bench poses``
+meet this to rounding error.
+
+A file names the robot of its cases in an optional ``robot`` column: a bundled robot's name or
+the path of a robot TOML file (relative to the case file's folder, or absolute), with its content
+hash in ``robot_hash`` (:func:`problem.robot.robot_digest`); a file whose robot changed since is refused. Rows
+may name different robots (a mixed-robot suite): the header then has the length and tension
+columns of the robot with the most cables, and a row leaves the cells its robot lacks empty. An
+optional ``scenario`` column names the generator of each case (``cdpr-bench poses --scenario``).
+A file without a ``robot`` column holds cases of the robot the reader is given.
+
+Optional columns of special cases (a row leaves them empty when it is an ordinary case):
+
+* ``nominal_x .. nominal_psi, noise_sigma`` (``poses --scenario noisy``): the noise-free pose of
+  a case whose lengths carry encoder noise of standard deviation ``noise_sigma`` (m); such a row
+  reads as a :class:`~problem.scenarios.NoisyCase` whose ``nominal`` is that pose.
+* ``trajectory, trajectory_hash``: the row starts a trajectory file (``cdpr-bench trajectory``;
+  its path relative to the case file's folder, or absolute, and the SHA-256 of its bytes), and its
+  lengths and truth are the trajectory's step 0. It reads as a :class:`TrackingCase`: one run of
+  it tracks every step (:mod:`benchmarks.harness.tracking`). The trajectory must have its true path, fit
+  the row's robot (every step's truth solves the equations at its lengths, as a row's must) and
+  start at the row's case (:func:`benchmarks.formats.trajectory_file.read_trajectory`); a trajectory whose bytes
+  changed since is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.formats.atomic import write_atomic
+from benchmarks.formats.cells import (
+    POSE_COLUMNS,
+    ROBOT_COLUMN,
+    ROBOT_HASH_COLUMN,
+    CaseFileError,
+    check_robot,
+    named_robot,
+    parse_number,
+    robot_reference,
+    robot_target,
+)
+from benchmarks.formats.trajectory_file import read_trajectory
+from problem.dk import validate_lengths
+from problem.errors import CdprError
+from problem.poses import Case
+from problem.robot import Robot, load_robot, robot_digest
+from problem.scenarios import NoisyCase
+from problem.tracking import Path as TrajectoryPath
+from problem.truth import TRUTH_TOLERANCE, truth_mismatch
+
+#: optional last column written when cases carry the ambiguity flag (``poses --mark-ambiguous``):
+#: true / false, more than one stable feasible in-bounds equilibrium (problem.equilibria)
+AMBIGUOUS_COLUMN = "ambiguous"
+#: optional column naming the scenario (generator) of each case
+SCENARIO_COLUMN = "scenario"
+#: optional columns of a noisy case: its noise-free pose and the noise's standard deviation (m)
+NOMINAL_COLUMNS = tuple(f"nominal_{name}" for name in POSE_COLUMNS)
+NOISE_SIGMA_COLUMN = "noise_sigma"
+#: optional columns of a row that starts a trajectory: its file and the SHA-256 of its bytes
+TRAJECTORY_COLUMN = "trajectory"
+TRAJECTORY_HASH_COLUMN = "trajectory_hash"
+
+
+@dataclass(frozen=True)
+class SuiteCase:
+    """A case as a suite file holds it: the case, its robot and the scenario that generated it.
+
+    Parameters
+    ----------
+    case
+        Lengths and truth.
+    robot
+        The robot the case is for.
+    scenario
+        The ``scenario`` column's value, "" when the file has none.
+    """
+
+    case: Case
+    robot: Robot
+    scenario: str = ""
+
+
+@dataclass(frozen=True)
+class TrackingCase(Case):
+    """A case that starts a trajectory: its lengths and truth are the trajectory's step 0.
+
+    Parameters
+    ----------
+    trajectory
+        The trajectory with its true path (one run tracks every step of it).
+    source
+        The ``trajectory`` cell: where the file lies, relative to the case file's folder.
+    digest
+        SHA-256 of the trajectory file's bytes.
+    """
+
+    trajectory: TrajectoryPath | None = None
+    source: str = ""
+    digest: str = ""
+
+    @property
+    def extra_columns(self) -> dict[str, str]:
+        """The columns a case file writes for it: ``trajectory`` and ``trajectory_hash``."""
+        return {TRAJECTORY_COLUMN: self.source, TRAJECTORY_HASH_COLUMN: self.digest}
+
+
+def case_columns(n_cables: int) -> list[str]:
+    """The required header for a robot with ``n_cables`` cables.
+
+    Parameters
+    ----------
+    n_cables
+        The robot's number of cables n.
+
+    Returns
+    -------
+    list of str
+        ``case_id, l1..ln, x, y, z, theta, phi, psi, f1..fn``.
+    """
+    return (
+        ["case_id"]
+        + [f"l{i}" for i in range(1, n_cables + 1)]
+        + list(POSE_COLUMNS)
+        + [f"f{i}" for i in range(1, n_cables + 1)]
+    )
+
+
+def write_cases(
+    cases: list[Case],
+    path: str | Path,
+    robot: Robot | list[Robot] | None = None,
+    robot_source: str | Path | None | list[str | Path | None] = None,
+    scenario: str | list[str] | None = None,
+) -> Path:
+    """Write ``cases`` to ``path`` in the case CSV format.
+
+    Parameters
+    ----------
+    cases
+        The cases. A case type may offer ``extra_columns`` (name -> number or text), written
+        after the standard columns (and ``ambiguous``) in the order first met; a case without
+        one of them leaves its cell empty.
+    path
+        The CSV file; its folder is created if missing. It is replaced in one step, so a
+        failure leaves no partial file.
+    robot
+        Their robot, or each case's (a mixed-robot file: the header has the length and tension
+        columns of the robot with the most cables, a case of fewer cables leaves the rest
+        empty): given, the file names it in columns ``robot`` and ``robot_hash`` (after the
+        standard columns; then ``scenario``, ``ambiguous`` and the extra columns).
+    robot_source
+        Where ``robot`` was loaded from (bundled name or TOML path; None: the paper robot), see
+        :func:`robot_reference`; a list when ``robot`` is one.
+    scenario
+        Given, a last column ``scenario``: this value in every row, or each case's from a list.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (full disk, read-only, not a folder, not a regular file).
+    """
+    n = max((len(case.lengths) for case in cases), default=0)
+    flagged = any(case.ambiguous is not None for case in cases)
+    extra = list(dict.fromkeys(name for case in cases for name in getattr(case, "extra_columns", {})))
+    robots = robot if isinstance(robot, list) else [robot] * len(cases)
+    sources = robot_source if isinstance(robot_source, list) else [robot_source] * len(cases)
+    digests = {id(r): robot_digest(r) for r in robots if r is not None}
+    scenarios = [scenario] * len(cases) if isinstance(scenario, str) else scenario
+    tag_names = [ROBOT_COLUMN, ROBOT_HASH_COLUMN] if robot is not None else []
+    tag_names += [SCENARIO_COLUMN] if scenarios is not None else []
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    standard = case_columns(n) if cases else ["case_id"]
+    writer.writerow(standard + tag_names + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
+    for k, case in enumerate(cases):
+        flag = [str(case.ambiguous).lower()] if flagged else []
+        values = getattr(case, "extra_columns", {})
+        spare = [""] * (n - len(case.lengths))
+        named = [robot_reference(sources[k], path), digests[id(robots[k])]] if robot is not None else []
+        writer.writerow([
+            case.case_id, *map(repr, map(float, case.lengths)), *spare, *map(repr, map(float, case.truth)), *spare,
+            *named, *([scenarios[k]] if scenarios is not None else []), *flag,
+            *(_extra_cell(values.get(name)) for name in extra),
+        ])
+    return write_atomic(path, buffer.getvalue(), make_folder=True)
+
+
+def _extra_cell(value: float | str | None) -> str:
+    """An extra column's cell: text as it is, a number in its shortest round-trip form, None empty."""
+    if value is None:
+        return ""
+    return value if isinstance(value, str) else repr(float(value))
+
+
+def _read_rows(path: Path) -> list[list[str]]:
+    """The CSV records of a case file; a missing, unreadable, non-UTF-8 or malformed file is refused."""
+    try:
+        exists = path.is_file()
+    except (OSError, ValueError):  # ValueError: a NUL byte in the path
+        exists = False
+    if not exists:
+        raise CaseFileError(f"case file '{path}' does not exist")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise CaseFileError(f"case file '{path}' cannot be read: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise CaseFileError(f"case file '{path}' line {line} is not UTF-8 text; is it a case file?") from None
+    reader = csv.reader(text.splitlines(keepends=True))
+    rows = []
+    while True:
+        first_line = reader.line_num + 1
+        try:
+            row = next(reader)
+        except StopIteration:
+            return rows
+        except csv.Error as exc:
+            raise CaseFileError(f"case file '{path}' line {first_line}: {exc}") from None
+        rows.append(row)
+
+
+def read_cases(path: str | Path, robot: Robot) -> list[Case]:
+    """Read and validate a case CSV for ``robot`` (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    path
+        The case file.
+    robot
+        The robot its cases are for (its cable count fixes the columns); a file whose ``robot``
+        column names another robot is refused.
+
+    Returns
+    -------
+    list of Case
+        Its cases in file order, at least one.
+
+    Raises
+    ------
+    CaseFileError
+        Naming the row (1 = first data row) or line and the column of the first problem.
+    """
+    return [entry.case for entry in read_suite_cases(path, robot)]
+
+
+def robot_source(path: str | Path, case_id: str) -> str | None:
+    """Where a case file, already validated, loads the robot of one case from.
+
+    Parameters
+    ----------
+    path
+        The case file.
+    case_id
+        One of its cases.
+
+    Returns
+    -------
+    str or None
+        :func:`robot_target` of the case's ``robot`` cell (a bundled name or a TOML path that
+        opens from here), None when the file names no robot or holds no such case.
+    """
+    path = Path(path)
+    rows = _read_rows(path)
+    header = [h.strip() for h in rows[0]] if rows else []
+    if ROBOT_COLUMN not in header or "case_id" not in header:
+        return None
+    at, id_at = header.index(ROBOT_COLUMN), header.index("case_id")
+    for row in rows[1:]:
+        if len(row) == len(header) and row[id_at].strip() == case_id:
+            return robot_target(path, row[at].strip())
+    return None
+
+
+def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[SuiteCase]:
+    """Read and validate a case CSV, each case with its robot (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    path
+        The case file.
+    robot
+        The robot given by the user (``--robot``), or None. A file without a ``robot`` column
+        holds cases of this robot (None: the paper robot); in a file with one, every row's
+        robot must have this robot's content hash.
+
+    Returns
+    -------
+    list of SuiteCase
+        Its cases in file order, at least one.
+
+    Raises
+    ------
+    CaseFileError
+        Naming the row (1 = first data row) or line and the column of the first problem.
+    """
+    path = Path(path)
+    rows = _read_rows(path)
+    if not rows:
+        raise CaseFileError(f"case file '{path}' is empty")
+    header = [h.strip() for h in rows[0]]
+    repeated = sorted({h for h in header if header.count(h) > 1})
+    if repeated:
+        raise CaseFileError(f"case file '{path}' has column(s) {', '.join(map(repr, repeated))} more than once")
+    n_lengths = sum(1 for h in header if re.fullmatch(r"l\d+", h))
+    named = ROBOT_COLUMN in header
+    fixed = robot if robot is not None or named else load_robot(None)
+    if not named and n_lengths and n_lengths != fixed.n_cables:
+        raise CaseFileError(
+            f"case file '{path}' has {n_lengths} length columns but robot '{fixed.name}' has {fixed.n_cables} cables"
+        )
+    column = {name: i for i, name in enumerate(header)}
+    lacking = [name for name in (*NOMINAL_COLUMNS, NOISE_SIGMA_COLUMN) if name not in column]
+    if lacking and any(name in column for name in NOMINAL_COLUMNS):
+        raise CaseFileError(f"case file '{path}' lacks column(s) {', '.join(lacking)} of its noisy cases")
+    known: dict[str, tuple[Robot, str]] = {}
+    names: dict[str, str] = {}
+    cases, seen = [], set()
+    for number, row in enumerate(rows[1:], start=1):
+        if not any(cell.strip() for cell in row):
+            continue
+        where = f"case file '{path}' row {number}"
+        if len(row) != len(header):
+            raise CaseFileError(f"{where}: {len(row)} fields, header has {len(header)}")
+        cell = {name: row[i].strip() for name, i in column.items()}
+        if named:
+            case_robot, digest = named_robot(path, cell[ROBOT_COLUMN], known, where)
+            check_robot(case_robot, digest, cell.get(ROBOT_HASH_COLUMN), robot, where)
+            if names.setdefault(case_robot.name, digest) != digest:
+                raise CaseFileError(f"{where}: two different robots are named '{case_robot.name}'")
+        else:
+            case_robot = fixed
+        case = _read_case(path, header, cell, case_robot, number, seen)
+        case = _tracking_case(path, cell, _noisy_case(cell, case, where), case_robot, where)
+        cases.append(SuiteCase(case, case_robot, cell.get(SCENARIO_COLUMN, "")))
+    if not cases:
+        raise CaseFileError(f"case file '{path}' has no cases")
+    return cases
+
+
+def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot, number: int, seen: set) -> Case:
+    """One row's case, validated for its robot; cells of cables the robot lacks must be empty."""
+    where = f"case file '{path}' row {number}"
+    required = case_columns(robot.n_cables)
+    n_lengths = sum(1 for h in header if re.fullmatch(r"l\d+", h))
+    if n_lengths < robot.n_cables:
+        raise CaseFileError(
+            f"case file '{path}' has {n_lengths} length columns but robot '{robot.name}' has {robot.n_cables} cables"
+        )
+    missing = [c for c in required if c not in cell]
+    if missing:
+        raise CaseFileError(f"case file '{path}' lacks column(s) {', '.join(missing)} for robot '{robot.name}'")
+    spare = [h for h in header if re.fullmatch(r"[lf]\d+", h) and h not in required and cell[h]]
+    if spare:
+        raise CaseFileError(
+            f"{where}, column '{spare[0]}': robot '{robot.name}' has {robot.n_cables} cables, the cell must be empty"
+        )
+    case_id = cell["case_id"]
+    if not case_id:
+        raise CaseFileError(f"{where}, column 'case_id': empty")
+    if case_id in seen:
+        raise CaseFileError(f"{where}, column 'case_id': duplicate id {case_id!r}")
+    seen.add(case_id)
+    values = {c: parse_number(cell[c], f"{where}, column '{c}'") for c in required[1:]}
+    lengths = np.array([values[f"l{i}"] for i in range(1, robot.n_cables + 1)])
+    try:
+        validate_lengths(robot, lengths)
+    except CdprError as exc:
+        raise CaseFileError(f"{where}: {exc}") from None
+    truth = np.array([values[c] for c in required[1 + robot.n_cables :]])
+    mismatch = truth_mismatch(robot, lengths, truth)
+    if mismatch:
+        raise CaseFileError(f"{where} (case {case_id!r}): {mismatch}")
+    return Case(case_id, lengths, truth, ambiguous=_ambiguity(cell.get(AMBIGUOUS_COLUMN, ""), where))
+
+
+def _ambiguity(text: str, where: str) -> bool | None:
+    """The ``ambiguous`` cell: true / false, or None when not checked (empty or ``none``)."""
+    flags = {"true": True, "false": False, "none": None, "": None}
+    if text.lower() not in flags:
+        raise CaseFileError(f"{where}, column '{AMBIGUOUS_COLUMN}': {text!r} is not true, false or none")
+    return flags[text.lower()]
+
+
+def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
+    """The row's case as a NoisyCase when it fills the noise-free pose and sigma, else as it is."""
+    names = (*NOMINAL_COLUMNS, NOISE_SIGMA_COLUMN)
+    if NOMINAL_COLUMNS[0] not in cell or not any(cell[name] for name in names):
+        return case  # no noisy cases in the file (a lone noise_sigma is an ignored extra column), or not this row
+    empty = [name for name in names if not cell[name]]
+    if empty:
+        raise CaseFileError(f"{where}, column '{empty[0]}': empty (a noisy case fills {', '.join(names)})")
+    values = [parse_number(cell[name], f"{where}, column '{name}'") for name in names]
+    if values[-1] < 0:
+        raise CaseFileError(f"{where}, column '{NOISE_SIGMA_COLUMN}': {values[-1]!r} is not a standard deviation")
+    return NoisyCase(case.case_id, case.lengths, case.truth, case.ambiguous, nominal=np.array(values[:-1]),
+                     sigma=values[-1])
+
+
+def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, where: str) -> Case:
+    """The row's case as a TrackingCase when it names a trajectory (validated), else as it is."""
+    source = cell.get(TRAJECTORY_COLUMN, "")
+    if not source:
+        return case
+    where = f"{where}, column '{TRAJECTORY_COLUMN}'"
+    if isinstance(case, NoisyCase):
+        raise CaseFileError(f"{where}: a row is a noisy case or starts a trajectory, not both")
+    file = Path(source) if Path(source).is_absolute() else path.parent / source
+    try:
+        digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise CaseFileError(f"{where}: trajectory file '{file}' cannot be read ({exc.strerror or exc})") from None
+    recorded = cell.get(TRAJECTORY_HASH_COLUMN)
+    if recorded and recorded != digest:
+        raise CaseFileError(
+            f"{where}: trajectory file '{file}' changed since the case file was written "
+            f"(content hash {digest[:12]}, the file records {recorded[:12]})"
+        )
+    try:
+        trajectory = read_trajectory(file, robot)
+    except CdprError as exc:
+        raise CaseFileError(f"{where}: {exc}") from None
+    if trajectory.truth is None:
+        raise CaseFileError(f"{where}: trajectory file '{file}' has no true path, which tracking is scored against")
+    starts_here = np.allclose(trajectory.lengths[0], case.lengths, rtol=0, atol=TRUTH_TOLERANCE) and np.allclose(
+        trajectory.truth[0], case.truth, rtol=0, atol=TRUTH_TOLERANCE
+    )
+    if not starts_here:
+        raise CaseFileError(f"{where}: trajectory file '{file}' does not start at the lengths and truth of the row")
+    return TrackingCase(case.case_id, case.lengths, case.truth, case.ambiguous, trajectory=trajectory, source=source,
+                        digest=digest)

@@ -1,0 +1,31 @@
+"""The columns of a run's row in ``runs.csv`` / ``runs.parquet``, and the statuses a row may hold.
+
+The results store (:mod:`benchmarks.formats.storage`) checks rows against them and the harness
+(:mod:`benchmarks.harness.records`) fills them; ``RECORD_COLUMNS`` is the public column order,
+columns added later come at its end (a folder written before them reads back with them empty).
+"""
+
+from methods.base import STATUSES
+
+#: a run whose method raised (also a method status: a method may report it itself)
+ERROR = "error"
+#: an isolated worker ran past the run's time limit and was killed
+TIMEOUT = "timeout"
+#: an isolated worker ended before it answered
+CRASHED = "crashed"
+#: every status a run's row may hold: the methods' own, then those only the harness records
+RUN_STATUSES = tuple(dict.fromkeys((*STATUSES, ERROR, TIMEOUT, CRASHED)))
+
+#: columns filled only in the rows of noisy cases, and only in those of tracking runs
+NOISY_COLUMNS = ("noise_sigma", "nominal_position_error", "nominal_orientation_error")
+TRACKING_COLUMNS = ("steps", "median_step_s", "p99_step_s", "within_budget", "jumps", "step_budget_s")
+RECORD_COLUMNS = (
+    "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
+    "status", "message", "converged", "success",
+    "delta", "length_residual", "wrench_residual",
+    "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
+    "iterations", "nfev", "njev", "wall_time", "setup_time",
+    "z", "history", "host", "solve_time", "robot", "scenario",
+    *NOISY_COLUMNS, *TRACKING_COLUMNS,
+)
+KEY_COLUMNS = ("case_id", "method", "repeat")

@@ -1,0 +1,209 @@
+"""Trajectory files (``cdpr-bench trajectory`` writes them, ``track`` and the tracking suite read them).
+
+A trajectory file is a CSV with the columns ``step, t, l1..ln`` and, optionally, the true pose
+and tensions per step ``x, y, z, theta, phi, psi, f1..fn`` (SI units, radians), floats in
+Python's shortest round-trip form (read back in ASCII decimal or scientific notation only, as
+case files are); steps are numbered 0, 1, ... and times increase. A file may name its robot in
+two last columns ``robot, robot_hash`` (the same in every row), as case files name theirs
+(:mod:`benchmarks.formats.cells`): ``cdpr-bench trajectory`` writes them, ``track`` then needs no
+``--robot`` and refuses a ``--robot`` of another content hash. A file without them is read for
+the robot given, the paper robot by default. Tracking a method along one is
+:mod:`benchmarks.harness.tracking`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from benchmarks.formats.atomic import write_atomic
+from benchmarks.formats.cells import (
+    POSE_COLUMNS,
+    ROBOT_COLUMN,
+    ROBOT_HASH_COLUMN,
+    check_robot,
+    named_robot,
+    parse_number,
+    robot_reference,
+)
+from problem.dk import validate_lengths
+from problem.errors import CdprError
+from problem.keys import check_keys
+from problem.robot import Robot, load_robot, robot_digest
+from problem.tracking import Path, TrajectoryError
+from problem.truth import truth_mismatch
+
+#: the last columns of a trajectory file that names its robot, as a case file names the robot of its cases
+ROBOT_COLUMNS = (ROBOT_COLUMN, ROBOT_HASH_COLUMN)
+#: what a step that does not fit the default robot suggests when the file names no robot
+NO_ROBOT_HINT = "give its robot with --robot (a bundled name or a robot TOML file)"
+
+
+def trajectory_columns(n_cables: int, with_truth: bool = True) -> list[str]:
+    """The header of a trajectory file for ``n_cables`` cables (without the robot columns)."""
+    lengths = [f"l{i}" for i in range(1, n_cables + 1)]
+    truth = [*POSE_COLUMNS, *(f"f{i}" for i in range(1, n_cables + 1))] if with_truth else []
+    return ["step", "t", *lengths, *truth]
+
+
+def write_trajectory(
+    path: Path, out: str | FilePath, robot: Robot | None = None, robot_source: str | FilePath | None = None
+) -> FilePath:
+    """Write ``path`` (with its truth, if any) as a trajectory file.
+
+    Parameters
+    ----------
+    path
+        The trajectory.
+    out
+        The CSV file; its folder is created if missing, and it is replaced in one step.
+    robot
+        Given, every row names it in the last columns ``robot`` and ``robot_hash``, as a case
+        file does (:func:`benchmarks.formats.cells.robot_reference`), so that reading the file needs
+        no ``--robot``.
+    robot_source
+        Where ``robot`` was loaded from (bundled name or TOML path; None: the paper robot).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (a folder, a path below a file, a device, no permission).
+    """
+    named = [robot_reference(robot_source, out), robot_digest(robot)] if robot is not None else []
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([*trajectory_columns(path.lengths.shape[1], path.truth is not None), *ROBOT_COLUMNS[: len(named)]])
+    for k, (t, lengths) in enumerate(zip(path.t, path.lengths, strict=True)):
+        truth = [] if path.truth is None else list(map(repr, map(float, path.truth[k])))
+        writer.writerow([k, repr(float(t)), *map(repr, map(float, lengths)), *truth, *named])
+    return write_atomic(out, buffer.getvalue(), make_folder=True)
+
+
+def _read_rows(source: FilePath, where: str) -> tuple[list[str], list[list[str]]]:
+    """The header (names stripped) and the data rows of a trajectory file, at least one."""
+    try:
+        with source.open(newline="", encoding="utf-8") as handle:
+            rows = [row for row in csv.reader(handle) if row]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"{where} cannot be read: {exc}") from None
+    if len(rows) < 2:
+        raise TrajectoryError(f"{where} has no steps")
+    return [h.strip() for h in rows[0]], rows[1:]
+
+
+def _file_robot(source: FilePath, header: list[str], rows: list[list[str]], given: Robot | None,
+                where: str) -> Robot | None:
+    """The robot the file's ``robot`` column names (the same in every row), checked against its
+    recorded hash and against the ``given`` robot; None when the file names none."""
+    if header[-2:] != list(ROBOT_COLUMNS):
+        return None
+    cell, cell_hash = (text.strip() for text in rows[0][-2:])
+    for number, row in enumerate(rows, start=1):
+        if [text.strip() for text in row[-2:]] != [cell, cell_hash]:
+            raise TrajectoryError(f"{where} row {number}: another robot than row 1's; a trajectory is of one robot")
+    robot, digest = named_robot(source, cell, {}, where, TrajectoryError)
+    check_robot(robot, digest, cell_hash, given, where, TrajectoryError, subject="the trajectory")
+    return robot
+
+
+def _check_header(header: list[str], robot: Robot, where: str, hint: str) -> bool:
+    """Whether a trajectory header (robot columns removed) for ``robot`` has the true path."""
+    n = robot.n_cables
+    found = sum(1 for h in header if h[:1] == "l" and h[1:].isdigit())
+    if found != n:
+        raise TrajectoryError(f"{where} has {found} length columns but robot '{robot.name}' has {n} cables{hint}")
+    check_keys(dict.fromkeys(header), [*trajectory_columns(n), *ROBOT_COLUMNS], where, TrajectoryError)
+    with_truth = header == trajectory_columns(n)
+    if not with_truth and header != trajectory_columns(n, with_truth=False):
+        raise TrajectoryError(
+            f"{where}: header must be '{','.join(trajectory_columns(n, False))}', "
+            "optionally followed by the true pose and tensions, then 'robot,robot_hash'"
+        )
+    return with_truth
+
+
+def _values(header: list[str], rows: list[list[str]], where: str) -> np.ndarray:
+    """The numbers of a trajectory's rows (columns of ``header``; the robot columns are not in it)."""
+    values = np.empty((len(rows), len(header)))
+    for number, row in enumerate(rows, start=1):
+        for col, name in enumerate(header):
+            values[number - 1, col] = parse_number(row[col], f"{where} row {number}, column '{name}'", TrajectoryError)
+    if not np.array_equal(values[:, 0], np.arange(len(values))):
+        raise TrajectoryError(f"{where}: column 'step' must count 0, 1, 2, ...")
+    if np.any(np.diff(values[:, 1]) <= 0):
+        raise TrajectoryError(f"{where}: column 't' must increase from step to step")
+    return values
+
+
+def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str, hint: str) -> Path:
+    """The trajectory of ``values``, every step's lengths valid for ``robot`` and its truth an equilibrium of them."""
+    n = robot.n_cables
+    lengths, truth = values[:, 2 : 2 + n], values[:, 2 + n :] if with_truth else None
+    for number, row_lengths in enumerate(lengths, start=1):
+        try:
+            validate_lengths(robot, row_lengths)
+        except CdprError as exc:
+            raise TrajectoryError(f"{where} row {number}: {exc}{hint}") from None
+        mismatch = truth_mismatch(robot, row_lengths, truth[number - 1]) if truth is not None else None
+        if mismatch:
+            raise TrajectoryError(f"{where} row {number}, robot '{robot.name}': {mismatch}{hint}")
+    return Path(values[:, 1], lengths, truth)
+
+
+def load_trajectory(source: str | FilePath, robot: Robot | None = None) -> tuple[Robot, Path]:
+    """Read and validate a trajectory file, with the robot it is for (``cdpr-bench track``).
+
+    Parameters
+    ----------
+    source
+        The trajectory file.
+    robot
+        The robot the user asked for (``--robot``), or None. A file that names its robot (columns
+        ``robot``, ``robot_hash``) is of that robot: a given robot with another content hash is
+        refused, naming both, as is a named robot that changed since the file was written. A file
+        that names none is read for the given robot (None: the paper robot), and a step that does
+        not fit it says the file names no robot and suggests ``--robot``.
+
+    Returns
+    -------
+    tuple of Robot and Path
+        The trajectory's robot and its steps.
+
+    Raises
+    ------
+    TrajectoryError
+        Naming the file, row and column of the first problem. A true path must solve the
+        equations of the robot at every step, as a case file's truth must
+        (:func:`problem.truth.truth_mismatch`): a trajectory of another robot with as many
+        cables is refused.
+    """
+    source = FilePath(source)
+    where = f"trajectory file '{source}'"
+    header, rows = _read_rows(source, where)
+    for number, row in enumerate(rows, start=1):
+        if len(row) != len(header):
+            raise TrajectoryError(f"{where} row {number}: {len(row)} fields, header has {len(header)}")
+    named = _file_robot(source, header, rows, robot, where)
+    if named is not None:
+        header, robot, hint = header[:-2], named, ""
+    elif robot is None:
+        robot = load_robot(None)
+        hint = f"; the file names no robot, so it was read for robot '{robot.name}': {NO_ROBOT_HINT}"
+    else:
+        hint = ""
+    with_truth = _check_header(header, robot, where, hint)
+    return robot, _fitted_path(_values(header, rows, where), robot, with_truth, where, hint)
+
+
+def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
+    """Read and validate a trajectory file of ``robot`` (:func:`load_trajectory`; a file that names
+    another robot is refused)."""
+    return load_trajectory(source, robot)[1]

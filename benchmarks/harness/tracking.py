@@ -1,0 +1,277 @@
+"""Tracking a method along a trajectory (``cdpr-bench track``, and a suite's tracking runs).
+
+The trajectory file format is :mod:`benchmarks.formats.trajectory_file`.
+
+Tracking solves every step warm-started from the previous step's answer (step 0 from the true
+pose of step 0 when the file has it, else from the method's deterministic start), as a control
+loop would. Only the method's own work is timed: for ``newton`` one call of the compiled
+:meth:`methods.newton.NewtonSolver.descend`, for any other local method its
+:meth:`~methods.local.LocalMethod.solve_from` on the step's problem (built before the clock
+starts), timed by the step's own :class:`~methods.base.Progress`. A step *jumps* when the
+previous answer was on the true path (position and orientation errors within the success
+tolerances of :mod:`problem.scoring`) and this one solves the equations (Delta below the
+method's tolerance) but lies off it: it moved to another equilibrium branch. Without a true
+path in the file, errors and jumps are unknown (None).
+
+In a suite, a case that starts a trajectory (:class:`benchmarks.formats.casefile.TrackingCase`) makes one
+run track the whole of it (:func:`tracking_row`); the harness times, isolates and records it like
+any other run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+
+import numpy as np
+
+from benchmarks.formats.atomic import write_atomic
+from benchmarks.harness.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
+from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError, Progress
+from methods.local import LocalMethod, deterministic_start
+from methods.newton import Newton, NewtonSolver
+from problem import model, scoring
+from problem.dk import DKProblem
+from problem.robot import Robot
+from problem.tracking import Path
+
+#: a tracked step that takes longer than this is stopped (s); a control loop's budget is far below
+STEP_TIME_LIMIT = 1.0
+#: keys of ``cdpr-bench track --json`` (the public contract)
+SUMMARY_KEYS = ("steps", "median_step_s", "p99_step_s", "within_budget", "max_position_error",
+                "max_orientation_error", "jumps")
+#: columns of the per-step file ``cdpr-bench track --out``
+STEP_COLUMNS = ("step", "t", "wall_time", "position_error", "orientation_error", "delta", "jump")
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One tracked step: the method's wall time, its errors against the truth, Delta, a jump, the answer."""
+
+    step: int
+    t: float
+    wall_time: float
+    position_error: float | None
+    orientation_error: float | None
+    delta: float
+    jump: bool | None
+    z: np.ndarray
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def _worst(errors: list[float]) -> float:
+    """The largest error; a step without an answer (NaN) counts as infinitely far."""
+    return float(np.max(np.nan_to_num(np.asarray(errors, dtype=float), nan=math.inf)))
+
+
+def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
+    """The JSON object of ``cdpr-bench track`` (keys SUMMARY_KEYS): ``within_budget`` is the
+    fraction of steps whose wall time is at most ``budget_s``; errors and jumps are None when
+    the trajectory has no truth."""
+    times = [r.wall_time for r in records]
+    known = bool(records) and all(r.position_error is not None for r in records)
+    return {
+        "steps": len(records),
+        "median_step_s": _percentile(times, 50),
+        "p99_step_s": _percentile(times, 99),
+        "within_budget": float(np.mean(np.array(times) <= budget_s)) if times else math.nan,
+        "max_position_error": _worst([r.position_error for r in records]) if known else None,
+        "max_orientation_error": _worst([r.orientation_error for r in records]) if known else None,
+        "jumps": sum(bool(r.jump) for r in records) if known else None,
+    }
+
+
+Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
+
+
+def can_track(method: type[Method] | Method) -> bool:
+    """Whether a method can track a trajectory.
+
+    Parameters
+    ----------
+    method
+        A method class or instance.
+
+    Returns
+    -------
+    bool
+        True for a local method (it refines a given start, so each step can start from the
+        previous answer).
+    """
+    return issubclass(method if isinstance(method, type) else type(method), LocalMethod)
+
+
+def stepper(method: Method, robot: Robot) -> Stepper:
+    """The function that solves one tracked step, with the method's one-off setup for ``robot`` done.
+
+    Parameters
+    ----------
+    method
+        A local method (:func:`can_track`; else a MethodError).
+    robot
+        The robot of the trajectory.
+
+    Returns
+    -------
+    Stepper
+        (lengths, previous answer) -> (answer, seconds of the method's own work).
+    """
+    if isinstance(method, Newton):
+        solver = NewtonSolver(robot, method.config["ftol"], method.config["iterations_per_start"])
+
+        def newton_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+            start = time.perf_counter()
+            found = solver.descend(previous, lengths)
+            return found.z, time.perf_counter() - start
+
+        return newton_step
+    if not can_track(method):
+        raise MethodError(
+            f"method '{method.name}' is not a local method: tracking warm-starts from the previous answer"
+        )
+    model.casadi_model(robot)
+    method.setup(robot)
+
+    cap = method.max_iterations(Budget())
+
+    def local_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+        problem = DKProblem(robot, lengths)
+        progress = Progress(problem, cap, STEP_TIME_LIMIT)  # its clock, minus its paused bookkeeping
+        outcome = method.solve_from(problem, previous, progress)
+        seconds = progress.elapsed()
+        z = outcome.z if outcome.z is not None else progress.best_z
+        return (np.full(robot.n_unknowns, np.nan) if z is None else np.asarray(z, dtype=float)), seconds
+
+    return local_step
+
+
+def track(
+    robot: Robot, path: Path, method: Method, step: Stepper | None = None, time_limit: float = math.inf
+) -> list[StepRecord]:
+    """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring).
+
+    Parameters
+    ----------
+    robot
+        The robot of the trajectory.
+    path
+        Its lengths per step, and its true path if known.
+    method
+        A local method (:func:`can_track`).
+    step
+        The method's :func:`stepper` for ``robot``, if already made (its setup then is not repeated).
+    time_limit
+        Seconds of wall time (from the first step on) after which no further step starts.
+
+    Returns
+    -------
+    list of StepRecord
+        One per step tracked, in order: all of them unless the time limit stopped the tracking.
+    """
+    step = step if step is not None else stepper(method, robot)
+    started = time.perf_counter()
+    previous = path.truth[0] if path.truth is not None else deterministic_start(DKProblem(robot, path.lengths[0]))
+    records: list[StepRecord] = []
+    on_branch = True
+    for k, lengths in enumerate(path.lengths):
+        if k > 0 and time.perf_counter() - started >= time_limit:
+            break
+        z, seconds = step(lengths, previous)
+        residual = model.residual_at(robot, z, lengths)
+        delta = float(residual @ residual)
+        position = orientation = jump = None
+        if path.truth is not None:
+            position = scoring.position_error(z, path.truth[k])
+            orientation = scoring.orientation_error(z, path.truth[k])
+            now_on = position <= scoring.POSITION_TOLERANCE and orientation <= scoring.ORIENTATION_TOLERANCE
+            jump = k > 0 and on_branch and not now_on and delta < method.tol
+            on_branch = now_on
+        records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump, z))
+        previous = z
+    return records
+
+
+def write_steps(records: list[StepRecord], out: str | FilePath) -> FilePath:
+    """The per-step records as a CSV with the columns STEP_COLUMNS (unknown values empty),
+    written as :func:`write_trajectory` writes (an unwritable ``out`` is an OutputError)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(STEP_COLUMNS)
+    for r in records:
+        jump = "" if r.jump is None else str(r.jump).lower()
+        errors = ("" if v is None else repr(v) for v in (r.position_error, r.orientation_error))
+        writer.writerow([r.step, repr(r.t), repr(r.wall_time), *errors, repr(r.delta), jump])
+    return write_atomic(out, buffer.getvalue(), make_folder=True)
+
+
+def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
+    """Track ``spec.trajectory`` with ``method`` and return the run's row (keys RECORD_COLUMNS but ``equilibrium``).
+
+    The row holds the figures of :func:`summary` at :data:`~benchmarks.harness.records.STEP_BUDGET_S`
+    per step; ``position_error`` and ``orientation_error`` are the largest over the steps, ``delta``
+    the largest Delta; the residuals, tension error, feasibility and stability are those of the
+    answer last tracked against its true equilibrium. ``converged`` (status ``converged``): every
+    step's Delta is below the method's tolerance (else status ``failed``); a run that reached its
+    time limit before the last step has status ``time-limit`` and the steps it tracked.
+    ``success``: every step tracked, the largest errors within the success tolerances and the
+    last answer feasible, so the method never left the true path. ``wall_time`` adds up the
+    steps' own times, ``setup_time`` is the method's one-off setup for the robot.
+
+    Parameters
+    ----------
+    spec
+        A run whose ``trajectory`` has its true path.
+    method
+        A local method, built with the run's parameters.
+
+    Returns
+    -------
+    dict
+        The row.
+    """
+    path = spec.trajectory
+    assert path is not None and path.truth is not None, "a tracking run has a trajectory with its true path"
+    started = time.perf_counter()
+    step = stepper(method, spec.robot)
+    setup_time = time.perf_counter() - started
+    records = track(spec.robot, path, method, step, spec.time_limit)
+    figures = summary(records, STEP_BUDGET_S)
+    last, tracked = records[-1].z, len(records)
+    scores = scoring.score(spec.robot, last, path.truth[tracked - 1], path.lengths[tracked - 1])
+    unsolved = sum(not r.delta < method.tol for r in records)
+    position, orientation = figures["max_position_error"], figures["max_orientation_error"]
+    wall = float(sum(r.wall_time for r in records))
+    whole = tracked == len(path.t)
+    message = f"tracked {tracked} of {len(path.t)} steps: {unsolved} with Delta >= {method.tol:g}, "
+    message += f"{figures['jumps']} jump(s)"
+    if not whole:
+        message += f"; stopped at the time limit of {spec.time_limit:g} s"
+    return base_row(spec, dict(method.config)) | scores | nominal_errors(spec, last) | dict(
+        status=(CONVERGED if unsolved == 0 else FAILED) if whole else TIME_LIMIT,
+        message=message,
+        converged=whole and unsolved == 0,
+        success=whole and scoring.true_pose_reached(position, orientation, bool(scores["feasible"])),
+        delta=max(r.delta for r in records),
+        position_error=position,
+        orientation_error=orientation,
+        iterations=math.nan, nfev=math.nan, njev=math.nan,
+        wall_time=wall,
+        setup_time=setup_time,
+        solve_time=wall,
+        z=json.dumps([float(v) for v in last]),
+        history="[]",
+        steps=figures["steps"],
+        median_step_s=figures["median_step_s"],
+        p99_step_s=figures["p99_step_s"],
+        within_budget=figures["within_budget"],
+        jumps=figures["jumps"],
+    )
