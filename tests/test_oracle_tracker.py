@@ -155,3 +155,29 @@ def test_arrays_of_the_wrong_shape_are_refused_before_the_c_call(paper):
     for call in calls:
         with pytest.raises(ValueError, match="compiled tracker"):
             call()
+
+
+def test_the_trackers_c_file_is_compiled_and_its_bytes_are_in_the_cache_key(paper, tmp_path, monkeypatch):
+    """Issue 25: the tracker's C lives in a .c file shipped as package data (no doubled braces of a
+    format string), compiled after the system's #defines; a changed byte of it is another library."""
+    system = start_system(paper, cable_subsets(paper)[-1]).system
+    text = compiled_tracker.LOOP_FILE.read_text()
+    assert "{{" not in text and "#define M " not in text
+    source = compiled_tracker.program_source(system, "track_key_test")
+    assert source.endswith(text) and f"#define M {system.n_unknowns}\n" in source
+    edited = tmp_path / "compiled_tracker.c"
+    edited.write_text(text + "/* one more byte */\n")
+    monkeypatch.setattr(compiled_tracker, "LOOP_FILE", edited)
+    changed = compiled_tracker.program_source(system, "track_key_test")
+    assert compiled.library_path("x", changed) != compiled.library_path("x", source)
+
+
+def test_the_compiled_tracker_reads_its_settings_without_importing_the_tracker():
+    """Issue 25: TrackSettings lives in track_types, which both trackers import: no import cycle."""
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(compiled_tracker.__file__).read_text())
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+    assert "tracker" not in imported and "track_types" in imported
+    assert tracker.TrackSettings is compiled_tracker.TrackSettings

@@ -30,7 +30,6 @@ the compiled tracker is tested against.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -38,37 +37,10 @@ from threadpoolctl import threadpool_limits
 
 from .compiled_tracker import load_tracker
 from .polynomial import QuadraticSystem
+from .track_types import PathEnds, TrackSettings
 
-
-@dataclass(frozen=True)
-class TrackSettings:
-    """Step-size and accuracy controls of :func:`track`."""
-
-    initial_step: float = 0.05
-    max_step: float = 1.0
-    min_step: float = 1e-9
-    #: largest accepted first Newton correction, relative to |y| (callers re-track with a
-    #: tighter one when endpoints coincide, the sign of a path jump)
-    predictor_tolerance: float = 3e-3
-    #: a second correction below this (or below ``contraction`` x the first) counts as converged
-    corrector_tolerance: float = 1e-9
-    contraction: float = 0.05
-    final_iterations: int = 3
-    max_iterations: int = 5000
-    #: a path that has taken this many accepted steps fails at its next rejected step (it is
-    #: crawling near a singularity); the count is checked only when a step is rejected, so a path
-    #: whose steps keep being accepted goes on (within ``max_iterations``)
-    max_steps: int = 2000
-
-
-@dataclass(frozen=True)
-class PathEnds:
-    """Endpoints y (B, m + 1) on the patch, success flags, accepted steps and the s reached."""
-
-    points: np.ndarray
-    success: np.ndarray
-    steps: np.ndarray
-    reached: np.ndarray
+#: the settings of a call that gives none (frozen: one instance serves every call)
+DEFAULT_SETTINGS = TrackSettings()
 
 
 def normalised(points: np.ndarray) -> np.ndarray:
@@ -146,7 +118,7 @@ def track(
     starts: np.ndarray,
     p0: np.ndarray,
     p1: np.ndarray,
-    settings: TrackSettings = TrackSettings(),
+    settings: TrackSettings = DEFAULT_SETTINGS,
     taut: np.ndarray | None = None,
     stop: Callable[[], bool] | None = None,
     compiled: bool = True,
@@ -168,7 +140,7 @@ def track(
     return track_homotopy(_ParameterHomotopy(system, p0, p1, taut), starts, settings, stop)
 
 
-def track_homotopy(hom: Homotopy, starts: np.ndarray, settings: TrackSettings = TrackSettings(),
+def track_homotopy(hom: Homotopy, starts: np.ndarray, settings: TrackSettings = DEFAULT_SETTINGS,
                    stop: Callable[[], bool] | None = None) -> PathEnds:
     """The numpy tracker, for any :class:`Homotopy`: every path from s = 0 to 1, one step per
     iteration for all paths at once (BLAS single-threaded); arguments and result as :func:`track`."""
