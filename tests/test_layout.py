@@ -27,11 +27,6 @@ LAYERS = (
 )
 #: measured apart: it may import any layer, and no other module imports it
 APART = "benchmarks.perf"
-#: the one cycle not yet taken apart, as its edge back (importer, imported): the type-only import of
-#: ``TrackSettings`` by compiled_tracker, which moves into a module of its own with its kin (issue 25
-#: item 1, the methods-side helper's part). :func:`test_the_known_cycle_is_still_there` fails once it
-#: is gone, so that this entry goes with it.
-KNOWN_CYCLE_EDGES = {("problem.equilibria.compiled_tracker", "problem.equilibria.tracker")}
 
 
 def module_name(path: Path) -> str:
@@ -119,22 +114,9 @@ def wrong_way(graph: dict[str, set[str]]) -> list[str]:
     return wrong
 
 
-def without_known_cycles(graph: dict[str, set[str]]) -> dict[str, set[str]]:
-    """``graph`` without the edges of KNOWN_CYCLE_EDGES."""
-    return {name: {t for t in targets if (name, t) not in KNOWN_CYCLE_EDGES} for name, targets in graph.items()}
-
-
 def test_no_import_cycle():
-    cycle = find_cycle(without_known_cycles(import_graph()))
+    cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
-
-
-def test_the_known_cycle_is_still_there():
-    """Each exempted edge still closes a cycle; when it no longer does, delete it from KNOWN_CYCLE_EDGES."""
-    graph = import_graph()
-    for importer, imported_module in KNOWN_CYCLE_EDGES:
-        assert imported_module in graph[importer], f"{importer} no longer imports {imported_module}"
-        assert find_cycle({importer: {imported_module}, **{k: v for k, v in graph.items() if k != importer}})
 
 
 def test_every_import_goes_down_the_layers():
