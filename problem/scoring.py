@@ -127,6 +127,22 @@ def is_feasible(robot: Robot, z: np.ndarray, tol: float = BOUNDS_TOLERANCE) -> b
     return bool(np.all(np.isfinite(z)) and robot.bounds.contains(z, tol) and np.all(z[6:] >= -tol))
 
 
+def at_true_pose(position: float, orientation: float) -> bool:
+    """Whether an answer lies at the true pose: both errors within the success tolerances.
+
+    Parameters
+    ----------
+    position, orientation : float
+        :func:`position_error` (m) and :func:`orientation_error` (rad) against the truth.
+
+    Returns
+    -------
+    bool
+        ``position <= POSITION_TOLERANCE`` and ``orientation <= ORIENTATION_TOLERANCE``.
+    """
+    return bool(position <= POSITION_TOLERANCE and orientation <= ORIENTATION_TOLERANCE)
+
+
 def true_pose_reached(position: float, orientation: float, feasible: bool) -> bool:
     """The benchmark's ``success``: the true pose reached by a feasible answer.
 
@@ -142,7 +158,7 @@ def true_pose_reached(position: float, orientation: float, feasible: bool) -> bo
     bool
         Both errors within POSITION_TOLERANCE and ORIENTATION_TOLERANCE, and feasible.
     """
-    return bool(feasible and position <= POSITION_TOLERANCE and orientation <= ORIENTATION_TOLERANCE)
+    return bool(feasible and at_true_pose(position, orientation))
 
 
 @dataclass(frozen=True)

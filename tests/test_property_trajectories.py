@@ -21,7 +21,7 @@ from problem import model
 from problem.dk import validate_lengths
 from problem.poses import generate_poses
 from problem.robot import load_robot, robot_digest
-from problem.tracking import case_to_case
+from problem.trajectory import case_to_case
 from problem.truth import TRUTH_TOLERANCE
 from tests.property_kit import bounded, examples, outcome
 from tests.test_property_casefiles import cells, mutated_bytes, mutated_table

@@ -22,7 +22,7 @@ from methods.registry import make_method
 from problem import model
 from problem.poses import generate_poses
 from problem.robot import load_robot
-from problem.tracking import TrajectoryError, case_to_case, equilibrium_path, quintic_profile
+from problem.trajectory import TrajectoryError, case_to_case, equilibrium_path, quintic_profile
 
 
 @pytest.fixture(scope="module")
@@ -271,3 +271,30 @@ def test_a_misspelled_trajectory_column_is_named_with_the_nearest_known_one(pape
     broken.write_text("\n".join([",".join(header), *lines[1:]]) + "\n")
     with pytest.raises(TrajectoryError, match=f"unknown key '{misspelled}' \\(did you mean '{column}'\\?\\)"):
         load_trajectory(broken)
+
+
+def test_tracking_goes_through_the_methods_own_stepper(paper, move):
+    """Issue 25: the tracking runner asks the method for its stepper (one step's time limit as the
+    budget) instead of re-implementing its solve or looking inside newton."""
+    from benchmarks.harness.tracking import STEP_TIME_LIMIT
+    from methods.scipy_lsq import ScipyLeastSquares
+
+    budgets = []
+
+    class Watched(ScipyLeastSquares):
+        def stepper(self, robot, budget=None):
+            budgets.append(budget)
+            return super().stepper(robot, budget)
+
+    path = move[0]
+    short = dataclasses.replace(path, t=path.t[:3], lengths=path.lengths[:3], truth=path.truth[:3])
+    records = track(paper, short, Watched())
+    assert len(records) == 3 and [b.time_limit for b in budgets] == [STEP_TIME_LIMIT]
+    assert all(r.position_error < 1e-6 for r in records)
+
+
+def test_the_trajectory_class_is_named_for_what_it_is():
+    """Issue 25: problem.trajectory.Trajectory (it was problem.tracking.Path, shadowing pathlib.Path)."""
+    import problem.trajectory as trajectory
+
+    assert trajectory.Trajectory.__name__ == "Trajectory" and not hasattr(trajectory, "Path")

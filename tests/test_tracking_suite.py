@@ -29,7 +29,7 @@ from benchmarks.suites.loading import load_suite, suites_folder
 from methods.registry import make_method
 from problem.poses import generate_poses
 from problem.robot import load_robot
-from problem.tracking import case_to_case
+from problem.trajectory import case_to_case
 
 
 def _tracking_suite(folder, robot, steps=41, seed=11):

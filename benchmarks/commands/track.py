@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.harness.tracking import summary, track, write_steps
     from methods.registry import make_method, parse_params
     from problem.robot import load_robot
-    from problem.tracking import TrajectoryError
+    from problem.trajectory import TrajectoryError
 
     if not args.budget_us > 0:
         raise TrajectoryError(f"--budget-us must be positive, got {args.budget_us}")

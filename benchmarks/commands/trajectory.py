@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.formats.casefile import robot_source
     from benchmarks.formats.trajectory_file import write_trajectory
     from benchmarks.suites.loading import load_suite, named_suites, suites_folder
-    from problem.tracking import TrajectoryError, case_to_case
+    from problem.trajectory import TrajectoryError, case_to_case
 
     suite = load_suite(args.cases, args.robot)
     cases = {case.case_id: case for case in suite.cases}

@@ -63,7 +63,7 @@ from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot, load_robot, robot_digest
 from problem.scenarios import NoisyCase
-from problem.tracking import Path as TrajectoryPath
+from problem.trajectory import Trajectory
 from problem.truth import TRUTH_TOLERANCE, truth_mismatch
 
 #: optional last column written when cases carry the ambiguity flag (``poses --mark-ambiguous``):
@@ -112,7 +112,7 @@ class TrackingCase(Case):
         SHA-256 of the trajectory file's bytes.
     """
 
-    trajectory: TrajectoryPath | None = None
+    trajectory: Trajectory | None = None
     source: str = ""
     digest: str = ""
 

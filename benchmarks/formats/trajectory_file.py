@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import csv
 import io
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.keys import check_keys
 from problem.robot import Robot, load_robot, robot_digest
-from problem.tracking import Path, TrajectoryError
+from problem.trajectory import Trajectory, TrajectoryError
 from problem.truth import truth_mismatch
 
 #: the last columns of a trajectory file that names its robot, as a case file names the robot of its cases
@@ -50,8 +50,8 @@ def trajectory_columns(n_cables: int, with_truth: bool = True) -> list[str]:
 
 
 def write_trajectory(
-    path: Path, out: str | FilePath, robot: Robot | None = None, robot_source: str | FilePath | None = None
-) -> FilePath:
+    path: Trajectory, out: str | Path, robot: Robot | None = None, robot_source: str | Path | None = None
+) -> Path:
     """Write ``path`` (with its truth, if any) as a trajectory file.
 
     Parameters
@@ -87,7 +87,7 @@ def write_trajectory(
     return write_atomic(out, buffer.getvalue(), make_folder=True)
 
 
-def _read_rows(source: FilePath, where: str) -> tuple[list[str], list[list[str]]]:
+def _read_rows(source: Path, where: str) -> tuple[list[str], list[list[str]]]:
     """The header (names stripped) and the data rows of a trajectory file, at least one."""
     try:
         with source.open(newline="", encoding="utf-8") as handle:
@@ -99,7 +99,7 @@ def _read_rows(source: FilePath, where: str) -> tuple[list[str], list[list[str]]
     return [h.strip() for h in rows[0]], rows[1:]
 
 
-def _file_robot(source: FilePath, header: list[str], rows: list[list[str]], given: Robot | None,
+def _file_robot(source: Path, header: list[str], rows: list[list[str]], given: Robot | None,
                 where: str) -> Robot | None:
     """The robot the file's ``robot`` column names (the same in every row), checked against its
     recorded hash and against the ``given`` robot; None when the file names none."""
@@ -143,7 +143,7 @@ def _values(header: list[str], rows: list[list[str]], where: str) -> np.ndarray:
     return values
 
 
-def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str, hint: str) -> Path:
+def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str, hint: str) -> Trajectory:
     """The trajectory of ``values``, every step's lengths valid for ``robot`` and its truth an equilibrium of them."""
     n = robot.n_cables
     lengths, truth = values[:, 2 : 2 + n], values[:, 2 + n :] if with_truth else None
@@ -155,10 +155,10 @@ def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str,
         mismatch = truth_mismatch(robot, row_lengths, truth[number - 1]) if truth is not None else None
         if mismatch:
             raise TrajectoryError(f"{where} row {number}, robot '{robot.name}': {mismatch}{hint}")
-    return Path(values[:, 1], lengths, truth)
+    return Trajectory(values[:, 1], lengths, truth)
 
 
-def load_trajectory(source: str | FilePath, robot: Robot | None = None) -> tuple[Robot, Path]:
+def load_trajectory(source: str | Path, robot: Robot | None = None) -> tuple[Robot, Trajectory]:
     """Read and validate a trajectory file, with the robot it is for (``cdpr-bench track``).
 
     Parameters
@@ -174,7 +174,7 @@ def load_trajectory(source: str | FilePath, robot: Robot | None = None) -> tuple
 
     Returns
     -------
-    tuple of Robot and Path
+    tuple of Robot and Trajectory
         The trajectory's robot and its steps.
 
     Raises
@@ -185,7 +185,7 @@ def load_trajectory(source: str | FilePath, robot: Robot | None = None) -> tuple
         (:func:`problem.truth.truth_mismatch`): a trajectory of another robot with as many
         cables is refused.
     """
-    source = FilePath(source)
+    source = Path(source)
     where = f"trajectory file '{source}'"
     header, rows = _read_rows(source, where)
     for number, row in enumerate(rows, start=1):
@@ -203,7 +203,7 @@ def load_trajectory(source: str | FilePath, robot: Robot | None = None) -> tuple
     return robot, _fitted_path(_values(header, rows, where), robot, with_truth, where, hint)
 
 
-def read_trajectory(source: str | FilePath, robot: Robot) -> Path:
+def read_trajectory(source: str | Path, robot: Robot) -> Trajectory:
     """Read and validate a trajectory file of ``robot`` (:func:`load_trajectory`; a file that names
     another robot is refused)."""
     return load_trajectory(source, robot)[1]

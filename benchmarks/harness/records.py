@@ -37,7 +37,7 @@ import numpy as np
 from methods.base import Budget, Method, MethodError, Solution
 from problem import scoring
 from problem.robot import Robot
-from problem.tracking import Path as TrajectoryPath
+from problem.trajectory import Trajectory
 
 #: at most this many points of a run's convergence history are kept
 HISTORY_POINTS = 48
@@ -72,7 +72,7 @@ class RunSpec:
     scenario: str = UNKNOWN_SCENARIO
     nominal: tuple[float, ...] | None = None
     noise_sigma: float | None = None
-    trajectory: TrajectoryPath | None = None
+    trajectory: Trajectory | None = None
 
     @property
     def key(self) -> tuple[str, str, int]:

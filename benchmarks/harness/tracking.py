@@ -4,12 +4,11 @@ The trajectory file format is :mod:`benchmarks.formats.trajectory_file`.
 
 Tracking solves every step warm-started from the previous step's answer (step 0 from the true
 pose of step 0 when the file has it, else from the method's deterministic start), as a control
-loop would. Only the method's own work is timed: for ``newton`` one call of the compiled
-:meth:`methods.newton.NewtonSolver.descend`, for any other local method its
-:meth:`~methods.local.LocalMethod.solve_from` on the step's problem (built before the clock
-starts), timed by the step's own :class:`~methods.base.Progress`. A step *jumps* when the
-previous answer was on the true path (position and orientation errors within the success
-tolerances of :mod:`problem.scoring`) and this one solves the equations (Delta below the
+loop would, through the method's own :meth:`~methods.local.LocalMethod.stepper`: only the
+method's own work is timed (for ``newton`` one call of its compiled descent, for any other local
+method its ``solve_from`` on the step's problem, metered as a run is). A step *jumps* when the
+previous answer was on the true path (:func:`problem.scoring.at_true_pose`: position and
+orientation errors within the success tolerances) and this one solves the equations (Delta below the
 method's tolerance) but lies off it: it moved to another equilibrium branch. Without a true
 path in the file, errors and jumps are unknown (None).
 
@@ -25,21 +24,19 @@ import io
 import json
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path as FilePath
+from pathlib import Path
 
 import numpy as np
 
 from benchmarks.formats.atomic import write_atomic
 from benchmarks.harness.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
-from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError, Progress
-from methods.local import LocalMethod, deterministic_start
-from methods.newton import Newton, NewtonSolver
+from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
+from methods.local import LocalMethod, Stepper, deterministic_start
 from problem import model, scoring
 from problem.dk import DKProblem
 from problem.robot import Robot
-from problem.tracking import Path
+from problem.trajectory import Trajectory
 
 #: a tracked step that takes longer than this is stopped (s); a control loop's budget is far below
 STEP_TIME_LIMIT = 1.0
@@ -90,9 +87,6 @@ def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
     }
 
 
-Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
-
-
 def can_track(method: type[Method] | Method) -> bool:
     """Whether a method can track a trajectory.
 
@@ -111,7 +105,8 @@ def can_track(method: type[Method] | Method) -> bool:
 
 
 def stepper(method: Method, robot: Robot) -> Stepper:
-    """The function that solves one tracked step, with the method's one-off setup for ``robot`` done.
+    """The function that solves one tracked step, with the method's one-off setup for ``robot`` done:
+    the method's own :meth:`~methods.local.LocalMethod.stepper`, each step limited to STEP_TIME_LIMIT.
 
     Parameters
     ----------
@@ -125,37 +120,15 @@ def stepper(method: Method, robot: Robot) -> Stepper:
     Stepper
         (lengths, previous answer) -> (answer, seconds of the method's own work).
     """
-    if isinstance(method, Newton):
-        solver = NewtonSolver(robot, method.config["ftol"], method.config["iterations_per_start"])
-
-        def newton_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
-            start = time.perf_counter()
-            found = solver.descend(previous, lengths)
-            return found.z, time.perf_counter() - start
-
-        return newton_step
     if not can_track(method):
         raise MethodError(
             f"method '{method.name}' is not a local method: tracking warm-starts from the previous answer"
         )
-    model.casadi_model(robot)
-    method.setup(robot)
-
-    cap = method.max_iterations(Budget())
-
-    def local_step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
-        problem = DKProblem(robot, lengths)
-        progress = Progress(problem, cap, STEP_TIME_LIMIT)  # its clock, minus its paused bookkeeping
-        outcome = method.solve_from(problem, previous, progress)
-        seconds = progress.elapsed()
-        z = outcome.z if outcome.z is not None else progress.best_z
-        return (np.full(robot.n_unknowns, np.nan) if z is None else np.asarray(z, dtype=float)), seconds
-
-    return local_step
+    return method.stepper(robot, Budget(time_limit=STEP_TIME_LIMIT))
 
 
 def track(
-    robot: Robot, path: Path, method: Method, step: Stepper | None = None, time_limit: float = math.inf
+    robot: Robot, path: Trajectory, method: Method, step: Stepper | None = None, time_limit: float = math.inf
 ) -> list[StepRecord]:
     """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring).
 
@@ -192,7 +165,7 @@ def track(
         if path.truth is not None:
             position = scoring.position_error(z, path.truth[k])
             orientation = scoring.orientation_error(z, path.truth[k])
-            now_on = position <= scoring.POSITION_TOLERANCE and orientation <= scoring.ORIENTATION_TOLERANCE
+            now_on = scoring.at_true_pose(position, orientation)
             jump = k > 0 and on_branch and not now_on and delta < method.tol
             on_branch = now_on
         records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump, z))
@@ -200,7 +173,7 @@ def track(
     return records
 
 
-def write_steps(records: list[StepRecord], out: str | FilePath) -> FilePath:
+def write_steps(records: list[StepRecord], out: str | Path) -> Path:
     """The per-step records as a CSV with the columns STEP_COLUMNS (unknown values empty),
     written as :func:`write_trajectory` writes (an unwritable ``out`` is an OutputError)."""
     buffer = io.StringIO()

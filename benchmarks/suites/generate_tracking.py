@@ -3,7 +3,7 @@
 ``benchmarks/suites/tracking.csv`` is a case file (:mod:`benchmarks.formats.casefile`) whose rows each
 start a trajectory: the row is the trajectory's step 0 (lengths and truth) and names its file,
 ``tracking/<case_id>.csv`` next to it, with the file's content hash. Each trajectory is a smooth
-rest-to-rest move between two random cases of its robot (:func:`problem.tracking.case_to_case`,
+rest-to-rest move between two random cases of its robot (:func:`problem.trajectory.case_to_case`,
 the poses blended), sampled at :data:`RATE` for :data:`SECONDS`: MOVES lists them. The trajectory
 files name no robot (the suite's rows do, and the results in ``results/tracking`` were run with
 these bytes, whose hashes the suite file records). Regenerate with::
@@ -21,7 +21,7 @@ from benchmarks.formats.trajectory_file import write_trajectory
 from benchmarks.suites.loading import SUITE_SEED, suites_folder
 from problem.poses import generate_poses
 from problem.robot import load_robot
-from problem.tracking import case_to_case
+from problem.trajectory import case_to_case
 
 SUITE = "tracking"
 #: (robot, index of the start case, index of the end case) among MOVE_CASES random cases of the robot

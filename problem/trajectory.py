@@ -34,7 +34,7 @@ class TrajectoryError(CdprError):
 
 
 @dataclass(frozen=True)
-class Path:
+class Trajectory:
     """Times ``t`` (T,), lengths (T, n) and the true equilibria ``truth`` (T, 6 + n) of a
     trajectory (None for a trajectory read from a file without them)."""
 
@@ -81,7 +81,9 @@ def _outside(robot: Robot, z: np.ndarray) -> str:
     return f"{names[k]} = {z[k]:.3g} {limit}"
 
 
-def equilibrium_path(robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np.ndarray, end: np.ndarray) -> Path:
+def equilibrium_path(
+    robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np.ndarray, end: np.ndarray
+) -> Trajectory:
     """The verified equilibrium path along ``lengths`` (T, n) from the equilibrium ``start`` of
     ``lengths[0]`` to ``end``, the truth of ``lengths[-1]`` (see the module docstring)."""
     truth = np.empty((len(lengths), robot.n_unknowns))
@@ -104,10 +106,12 @@ def equilibrium_path(robot: Robot, t: np.ndarray, lengths: np.ndarray, start: np
             f"the equilibrium path ends {position:.3g} m and {orientation:.3g} rad away from the target case's truth: "
             "it reached another branch; choose other cases"
         )
-    return Path(t, np.asarray(lengths, dtype=float), truth)
+    return Trajectory(t, np.asarray(lengths, dtype=float), truth)
 
 
-def case_to_case(robot: Robot, start: Case, end: Case, rate: float, seconds: float, profile: str = "pose") -> Path:
+def case_to_case(
+    robot: Robot, start: Case, end: Case, rate: float, seconds: float, profile: str = "pose"
+) -> Trajectory:
     """The trajectory from case ``start`` to case ``end`` (both of ``robot``).
 
     ``profile`` ``pose`` blends the two true poses and takes the lengths of the blended pose at
