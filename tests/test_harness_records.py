@@ -16,7 +16,7 @@ import pytest
 
 from benchmarks.formats.casefile import read_suite_cases, write_cases
 from benchmarks.formats.cells import CaseFileError
-from benchmarks.formats.columns import ERROR, NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
 from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.records import any_equilibrium_reached, failure_row, solution_row
@@ -24,6 +24,7 @@ from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.report import build_report
 from benchmarks.suites.loading import load_suite
 from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
+from methods.core.status import ERROR
 from methods.paper_ga import PaperGA
 from problem import model, scoring
 from problem.dk import DKProblem

@@ -149,3 +149,20 @@ def test_find_cycle_names_a_cycle_written_inside_a_function():
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert find_cycle(graph) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_every_status_is_defined_in_one_module():
+    """Issue 25: a status string (``"converged"``, ..., ``"crashed"``) is assigned to a name in
+    methods/core/status.py only; every other module imports it from there. The example programs of
+    methods/external/ are apart: they speak the protocol and import nothing of ours."""
+    from methods.core import status
+
+    spelled = set(status.RUN_STATUSES)
+    owners = set()
+    for name, path in source_files().items():
+        if name.startswith("methods.external."):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant) and node.value.value in spelled:
+                owners.add(name)
+    assert owners == {"methods.core.status"}

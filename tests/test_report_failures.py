@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.formats.columns import TIMEOUT
 from benchmarks.report import SECTIONS
 from benchmarks.report.groups import with_groups
 from benchmarks.report.sections import failures
 from benchmarks.report.sections.failures import CAUSES, base_method, cause_of, failures_table
+from methods.core.status import TIMEOUT
 
 CENTRE = json.dumps({"start": "centre", "restarts": 0})
 RANDOM = json.dumps({"start": "random", "restarts": 0})

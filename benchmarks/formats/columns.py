@@ -1,20 +1,10 @@
-"""The columns of a run's row in ``runs.csv`` / ``runs.parquet``, and the statuses a row may hold.
+"""The columns of a run's row in ``runs.csv`` / ``runs.parquet``.
 
 The results store (:mod:`benchmarks.formats.storage`) checks rows against them and the harness
-(:mod:`benchmarks.harness.records`) fills them; ``RECORD_COLUMNS`` is the public column order,
+(:mod:`benchmarks.harness.records`) fills them, the statuses a row may hold being
+:data:`methods.core.status.RUN_STATUSES`; ``RECORD_COLUMNS`` is the public column order,
 columns added later come at its end (a folder written before them reads back with them empty).
 """
-
-from methods.base import STATUSES
-
-#: a run whose method raised (also a method status: a method may report it itself)
-ERROR = "error"
-#: an isolated worker ran past the run's time limit and was killed
-TIMEOUT = "timeout"
-#: an isolated worker ended before it answered
-CRASHED = "crashed"
-#: every status a run's row may hold: the methods' own, then those only the harness records
-RUN_STATUSES = tuple(dict.fromkeys((*STATUSES, ERROR, TIMEOUT, CRASHED)))
 
 #: columns filled only in the rows of noisy cases, and only in those of tracking runs
 NOISY_COLUMNS = ("noise_sigma", "nominal_position_error", "nominal_orientation_error")

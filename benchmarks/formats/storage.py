@@ -51,7 +51,8 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.formats.atomic import OutputError, write_all, write_atomic, writing
-from benchmarks.formats.columns import KEY_COLUMNS, RECORD_COLUMNS, RUN_STATUSES
+from benchmarks.formats.columns import KEY_COLUMNS, RECORD_COLUMNS
+from methods.core.status import RUN_STATUSES
 from problem.errors import CdprError
 from problem.keys import did_you_mean
 
@@ -417,7 +418,7 @@ class RunStore:
         """Move the rows a resumed plan does not hold to ``runs.dropped.csv``, saying so in one line.
 
         A row is kept when its key is planned, it is the first row of that key and its status
-        is one a run ends with (:data:`~benchmarks.formats.columns.RUN_STATUSES`); any other row (a
+        is one a run ends with (:data:`~methods.core.status.RUN_STATUSES`); any other row (a
         duplicate, a run of another case, method or repeat, a status such as a hand-edited
         one) is appended to ``runs.dropped.csv``, so nothing is lost, and its run (if planned)
         is done again.

@@ -21,11 +21,11 @@ from typing import Any
 
 from threadpoolctl import threadpool_limits
 
-from benchmarks.formats.columns import ERROR
 from benchmarks.harness.lifeline import die_with_parent
 from benchmarks.harness.records import RunSpec, failure_row, solution_row
 from benchmarks.harness.tracking import tracking_row
 from methods.base import Method
+from methods.core.status import ERROR
 from problem.dk import DKProblem
 from problem.robot import Robot
 

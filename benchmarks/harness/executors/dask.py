@@ -23,10 +23,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from benchmarks.formats.columns import CRASHED
 from benchmarks.harness.executors.local import DEFAULT_KILL_GRACE, IsolatedWorker, wait_for
 from benchmarks.harness.records import RunSpec, failure_row
 from benchmarks.harness.worker import THREADS_PER_RUN
+from methods.core.status import CRASHED
 from problem.errors import CdprError
 
 #: where a LocalCluster's dashboard listens when ``dashboard`` is asked for

@@ -19,10 +19,10 @@ from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
 from typing import Any
 
-from benchmarks.formats.columns import CRASHED, TIMEOUT
 from benchmarks.harness.environment import usable_cores
 from benchmarks.harness.records import RunSpec, failure_row
 from benchmarks.harness.worker import STARTED, THREADS_PER_RUN, serve
+from methods.core.status import CRASHED, TIMEOUT
 from problem.errors import CdprError
 
 #: seconds a run may overrun its own time limit (scoring, setup) before it is killed

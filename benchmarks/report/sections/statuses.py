@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from benchmarks.formats.columns import CRASHED, ERROR, TIMEOUT
 from benchmarks.report.base import CONVERGED_MEANING, Section, method_order
 from methods.base import STATUSES
+from methods.core.status import CRASHED, ERROR, TIMEOUT
 
 #: the methods' own statuses, then those the harness adds for a run that left no Solution
 ALL_STATUSES = tuple(dict.fromkeys((*STATUSES, ERROR, TIMEOUT, CRASHED)))

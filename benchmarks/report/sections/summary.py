@@ -7,10 +7,10 @@ from typing import Any
 
 import pandas as pd
 
-from benchmarks.formats.columns import TIMEOUT
 from benchmarks.report.base import CONVERGED_MEANING, Section, describe_failures, median_iqr, method_order
 from benchmarks.report.sections.iterations import zero_iteration_note
 from methods.base import TIME_LIMIT
+from methods.core.status import TIMEOUT
 from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
 
 #: statuses of runs ended by the clock rather than by their iteration cap or stop rule
