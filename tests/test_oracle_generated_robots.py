@@ -6,7 +6,7 @@ lengths of a pose every real root msolve finds is found, and no other.
 
 Minutes each (first use of 4 to 16 subsets, msolve's real roots of up to 216 complex ones), so
 they run with CDPR_BENCH_GENERATED_ROBOTS=1. They do not all pass yet (measured 22 Dec 2026,
-load 3): the 3-cable layout's first use (95 s) reaches 152 of msolve's 156 roots of cables
+load 3): the 3-cable layout (cables {1, 2, 3}: 96 s) reaches 152 of msolve's 156 roots of cables
 {1, 2, 3}: the paths of the other 4 (of size 5e4 at the start parameters) fail at the very end
 of every deformation; see docs/oracle.md.
 """
