@@ -34,8 +34,8 @@ from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress, iteration_cap
-from .local import LocalMethod
+from .core.base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress, iteration_cap
+from .core.local import LocalMethod
 
 _STATUS = {
     "Solve_Succeeded": CONVERGED,

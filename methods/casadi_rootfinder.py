@@ -4,7 +4,7 @@ The residual has n + 6 components in the 6 + n unknowns (square). :meth:`setup` 
 per robot, the CasADi Function (z, lengths) -> r from ``problem.model.casadi_model(robot)`` with
 the lengths as a parameter input, and ``plugin`` "newton" (CasADi's own full Newton steps with
 its exact Jacobian) or "kinsol" (SUNDIALS KINSOL, inexact Newton with its default strategy).
-Neither knows the bounds. Starts are the shared start policy of :mod:`methods.local`, with 20
+Neither knows the bounds. Starts are the shared start policy of :mod:`methods.core.local`, with 20
 restarts by default: from the centre of the box the root reached often lies outside it.
 
 The plugin's claim is its ``return_status`` ("success" / "KIN_SUCCESS" count as a claimed
@@ -45,8 +45,8 @@ from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, Outcome, Param, Progress
-from .local import ROOT_FINDER_RESTARTS, LocalMethod
+from .core.base import CONVERGED, FAILED, Outcome, Param, Progress
+from .core.local import ROOT_FINDER_RESTARTS, LocalMethod
 
 #: the plugins' return statuses that claim a root
 CLAIMS = ("success", "KIN_SUCCESS")

@@ -30,8 +30,8 @@ import numpy as np
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import FAILED, MAX_ITERATIONS, MAX_TOLERANCE, Method, Outcome, Param, Progress
-from .local import random_starts
+from .core.base import FAILED, MAX_ITERATIONS, MAX_TOLERANCE, Method, Outcome, Param, Progress
+from .core.local import random_starts
 
 #: the largest population a run accepts (also the IPOP doubling stops there)
 MAX_POPULATION = 100_000

@@ -7,7 +7,7 @@ all-taut equations this also answers lengths at which a cable hangs slack, so su
 by the complementarity residual of :func:`problem.energy.complementarity_residual` (taut: length
 residual; slack: only a stretch counts; wrench balance always): the method is ``slack_aware``.
 
-Starts: the shared start policy of :mod:`methods.local` (``start``, ``restarts``), where the
+Starts: the shared start policy of :mod:`methods.core.local` (``start``, ``restarts``), where the
 deterministic start is :func:`problem.energy.hanging_start` (level, below the anchors' centroid,
 no cable stretched). Every start is solved (a local minimum is not necessarily the lowest one);
 the answer is the lowest-energy one among those that pass the judge, else the lowest-residual
@@ -23,7 +23,7 @@ from problem.dk import DKProblem
 from problem.energy import EnergyNLP, EnergyResult, hanging_start
 from problem.robot import Robot
 
-from .base import (
+from .core.base import (
     CONVERGED,
     FAILED,
     MAX_ITERATIONS,
@@ -35,7 +35,7 @@ from .base import (
     Progress,
     iteration_cap,
 )
-from .local import START_PARAMS, start_points
+from .core.local import START_PARAMS, start_points
 
 _IPOPT_STATUS = {
     "Solve_Succeeded": CONVERGED,

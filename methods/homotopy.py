@@ -21,7 +21,7 @@ from problem.dk import DKProblem
 from problem.energy import potential_energy
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Method, MethodError, Outcome, Param, Progress
+from .core.base import CONVERGED, FAILED, MAX_ITERATIONS, TIME_LIMIT, Method, MethodError, Outcome, Param, Progress
 
 if TYPE_CHECKING:
     from problem.equilibria import Equilibrium

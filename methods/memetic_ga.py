@@ -20,7 +20,7 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import MAX_TOLERANCE, Outcome, Param, Progress
+from .core.base import MAX_TOLERANCE, Outcome, Param, Progress
 from .paper_ga import MAX_POPULATION, PaperGA
 
 #: the memetic stop rule: the exact equilibrium to rounding error

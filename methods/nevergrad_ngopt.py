@@ -39,7 +39,7 @@ import numpy as np
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .base import MAX_ITERATIONS, MAX_TOLERANCE, Method, MethodError, Outcome, Param, Progress
+from .core.base import MAX_ITERATIONS, MAX_TOLERANCE, Method, MethodError, Outcome, Param, Progress
 
 
 @contextlib.contextmanager

@@ -8,7 +8,7 @@ full square system r(z) = 0 at z = [q, f*(q)] gives dq, then f is eliminated aga
 The merit is the paper's Delta at [q, f*(q)]; steps are projected onto the pose bounds and
 halved until Delta decreases. A start ends at a root (Delta <= ftol), at a stalled line search or at
 its iteration cap; a root whose tensions leave their bounds is another root of the equations,
-not an answer. Starts and restarts are the shared policy of :mod:`methods.local`.
+not an answer. Starts and restarts are the shared policy of :mod:`methods.core.local`.
 
 Everything the loop needs at a trial point (projection, f*, Delta, the next Newton step by
 CasADi's QR solve) is one CasADi Function built from :func:`problem.model.casadi_model`
@@ -45,9 +45,9 @@ from problem.dk import DKProblem
 from problem.errors import LengthsError
 from problem.robot import Robot
 
-from .base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, Outcome, Param, Progress
+from .core.base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, Outcome, Param, Progress
+from .core.local import LocalMethod, Stepper
 from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
-from .local import LocalMethod, Stepper
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8

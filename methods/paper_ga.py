@@ -35,8 +35,8 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import MAX_TOLERANCE, Method, Outcome, Param, Progress, iteration_cap
-from .local import random_starts
+from .core.base import MAX_TOLERANCE, Method, Outcome, Param, Progress, iteration_cap
+from .core.local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
 PAPER_TOLERANCE = MAX_TOLERANCE

@@ -42,8 +42,8 @@ import pygad
 
 from problem.dk import DKProblem
 
-from .base import Method, Outcome, Param, Progress
-from .local import random_starts
+from .core.base import Method, Outcome, Param, Progress
+from .core.local import random_starts
 from .paper_ga import PAPER_SETTINGS, PAPER_TOLERANCE
 
 #: stand-in for an infinite fitness, which PyGAD cannot rank

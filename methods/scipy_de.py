@@ -24,8 +24,8 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import CONVERGED, MAX_ITERATIONS, MAX_TOLERANCE, Method, Outcome, Param, Progress
-from .local import random_starts
+from .core.base import CONVERGED, MAX_ITERATIONS, MAX_TOLERANCE, Method, Outcome, Param, Progress
+from .core.local import random_starts
 
 STRATEGIES = ("best1bin", "rand1bin", "currenttobest1bin", "best2bin", "rand2bin", "randtobest1bin")
 

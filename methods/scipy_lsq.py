@@ -16,8 +16,8 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import CONVERGED, FAILED, Outcome, Param, Progress, iteration_cap
-from .local import EPS, LocalMethod, metered_callbacks
+from .core.base import CONVERGED, FAILED, Outcome, Param, Progress, iteration_cap
+from .core.local import EPS, LocalMethod, metered_callbacks
 
 
 class ScipyLeastSquares(LocalMethod):

@@ -6,7 +6,7 @@ system is square and a root finder applies directly, with the problem's analytic
 Levenberg-Marquardt (lmder). Neither knows the bounds: an answer outside the box, or with a
 negative tension, is a root of the equations but not an answer, and the judge says so.
 
-Starts are the shared start policy of :mod:`methods.local`, with 20 restarts by default: from
+Starts are the shared start policy of :mod:`methods.core.local`, with 20 restarts by default: from
 the centre of the box the root reached often lies outside it. One iteration is one Jacobian
 evaluation (hybr updates its Jacobian by Broyden steps between two evaluations, lm evaluates it
 once per outer iteration). At the iteration cap the solver is stopped at its next Jacobian
@@ -21,8 +21,8 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .base import CONVERGED, FAILED, Outcome, Param, Progress
-from .local import EPS, ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
+from .core.base import CONVERGED, FAILED, Outcome, Param, Progress
+from .core.local import EPS, ROOT_FINDER_RESTARTS, LocalMethod, metered_callbacks
 
 #: hybr's status for a step below xtol with no further improvement possible: converged when the
 #: answer meets the method's tolerance (Method.stalled_status)

@@ -162,7 +162,7 @@ class DKProblem:
         return self.counts.njev
 
     def reset_counts(self) -> None:
-        """Start counting from zero (:meth:`methods.base.Method.solve` does it before each run)."""
+        """Start counting from zero (:meth:`methods.core.base.Method.solve` does it before each run)."""
         self.counts = EvaluationCounts()
 
     def residual(self, z: np.ndarray) -> np.ndarray:

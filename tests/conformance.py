@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from methods.base import MAX_ITERATIONS, STATUSES, TIME_LIMIT, Budget, Solution
-from methods.registry import make_method, method_class
+from methods.core.base import MAX_ITERATIONS, STATUSES, TIME_LIMIT, Budget, Solution
+from methods.core.registry import make_method, method_class
 from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot

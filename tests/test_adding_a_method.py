@@ -11,7 +11,7 @@ import pytest
 
 import methods
 from benchmarks.cli import main
-from methods.registry import available_methods
+from methods.core.registry import available_methods
 from tests import conformance
 from tests.paper_reference import PAPER_LENGTHS
 
@@ -57,7 +57,7 @@ def test_an_entry_point_adds_a_method(monkeypatch, capsys):
     """An installed package announces a class in the group cdpr_bench.methods."""
     from importlib.metadata import EntryPoint
 
-    from methods import registry
+    from methods.core import registry
 
     point = EntryPoint("toy-midpoint", "tests.toy_methods:Midpoint", registry.ENTRY_POINT_GROUP)
     monkeypatch.setattr(registry, "entry_points", lambda group: [point] if group == registry.ENTRY_POINT_GROUP else [])
@@ -85,8 +85,8 @@ def _public(obj) -> set[str]:
 def test_the_guide_names_every_attribute_a_method_meets(paper):
     """Issue 22: a method needed ``progress.best_delta`` and was judged by ``tol``, neither named
     in the guide. Every public name of the method's class and of its meter is listed there."""
-    from methods.base import Method, Progress
-    from methods.local import LocalMethod
+    from methods.core.base import Method, Progress
+    from methods.core.local import LocalMethod
     from problem.dk import DKProblem
 
     documented = _names_in_section("Every name a method may use")
@@ -101,3 +101,22 @@ def test_a_bundled_local_method_is_a_small_file():
 
     source = Path(methods.__file__).with_name("scipy_lsq.py").read_text()
     assert sum(isinstance(node, ast.stmt) for node in ast.walk(ast.parse(source))) <= 30
+
+
+def test_the_guides_earlier_module_paths_still_import():
+    """Method files written from the guide before methods/core/ import ``methods.base``,
+    ``methods.local`` and ``methods.registry``: they are the modules of methods/core/."""
+    from methods.base import Param
+    from methods.core import base, local, registry
+    from methods.local import LocalMethod
+    from methods.registry import register_method_files
+
+    assert Param is base.Param and LocalMethod is local.LocalMethod
+    assert register_method_files is registry.register_method_files
+
+
+def test_no_method_comes_from_the_infrastructure():
+    """The registry tells solvers from infrastructure by the layout: every registered bundled
+    method is defined in a module directly in methods/, none in methods/core/."""
+    bundled = [cls for cls in available_methods().values() if cls.__module__.startswith("methods.")]
+    assert bundled and all(cls.__module__.count(".") == 1 for cls in bundled)

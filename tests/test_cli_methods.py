@@ -14,7 +14,7 @@ import pytest
 
 from benchmarks.cli import main
 from benchmarks.commands import _methods_listing
-from methods.registry import available_methods
+from methods.core.registry import available_methods
 from problem import scoring
 from problem.cache import write_verified
 from problem.poses import generate_poses
@@ -172,7 +172,7 @@ def test_bad_lengths_surface_the_problems_error(capsys, lengths, words):
 #: the registry's own listing, as ``cdpr-bench methods`` printed it before it was cached
 REGISTRY_LISTING = """
 import sys
-from methods.registry import available_methods, register_method_files
+from methods.core.registry import available_methods, register_method_files
 register_method_files(sys.argv[1:])
 for cls in available_methods().values():
     print(cls.describe())
@@ -314,7 +314,7 @@ def test_a_package_installed_later_with_an_entry_point_is_listed(listing_env, pr
     site = tmp_path / "site"
     site.mkdir()
     (site / "toy_plugin.py").write_text(
-        "from methods.base import Method, Param\n\n\n"
+        "from methods.core.base import Method, Param\n\n\n"
         "class Plugin(Method):\n"
         "    name = 'toy-plugin'\n"
         "    summary = 'a method announced by an entry point'\n"

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from methods.base import CONVERGED, FAILED, MAX_TOLERANCE, Method, Outcome
-from methods.local import LocalMethod
+from methods.core.base import CONVERGED, FAILED, MAX_TOLERANCE, Method, Outcome
+from methods.core.local import LocalMethod
 from problem import model
 from problem.dk import DKProblem
 from problem.poses import paper_case
@@ -124,7 +124,7 @@ def test_a_stalled_solver_may_claim_convergence_within_its_tolerance_only(paper)
 def test_bundled_solvers_that_stall_at_the_root_still_converge(name, paper):
     """On the paper's case IPOPT ends with Search_Direction_Becomes_Too_Small and hybr with its
     xtol stop, both at the root: their own stop rule says converged, as in the reference results."""
-    from methods.registry import method_class
+    from methods.core.registry import method_class
 
     robot, case = paper
     solution = method_class(name)().solve(DKProblem(robot, case.lengths), seed=0)

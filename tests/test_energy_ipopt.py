@@ -4,8 +4,8 @@ equilibrium, and slack-cable equilibria the all-taut equations cannot represent.
 import numpy as np
 import pytest
 
-from methods.base import CONVERGED, MAX_ITERATIONS, Budget
-from methods.registry import make_method
+from methods.core.base import CONVERGED, MAX_ITERATIONS, Budget
+from methods.core.registry import make_method
 from problem import energy, model, scoring
 from problem.dk import DKProblem
 from problem.poses import generate_poses

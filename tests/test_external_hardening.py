@@ -22,10 +22,10 @@ from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.runner import method_entries, run_benchmark
 from benchmarks.suites.loading import load_suite
-from methods import registry
-from methods.base import Budget, MethodError
-from methods.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer
-from methods.external_protocol import (
+from methods.core import registry
+from methods.core.base import Budget, MethodError
+from methods.core.external_method import MAX_MESSAGE_CHARS, MAX_NFEV, STARTUP_GRACE, parse_answer
+from methods.core.external_protocol import (
     CRASHED,
     ERROR,
     EXIT_POLL,
@@ -36,7 +36,7 @@ from methods.external_protocol import (
     ExternalProgram,
     ProgramFailure,
 )
-from methods.method_files import METHODS_PATH_VARIABLE
+from methods.core.method_files import METHODS_PATH_VARIABLE
 from problem.dk import DKProblem
 from tests.paper_reference import PAPER_LENGTHS
 from tests.processes import alive, kill_group, wait_until
@@ -286,7 +286,7 @@ def test_a_program_that_exits_while_its_child_holds_stdout_is_a_crash_and_the_ch
 
 
 def test_the_programs_own_child_ends_with_a_normal_solve_command(method_file, tmp_path):
-    examples = str(Path(registry.__file__).parent / "external")
+    examples = str(Path(registry.__file__).parents[1] / "external")
     path = method_file(f"""
         import json, subprocess, sys
         sys.path.insert(0, {examples!r})

@@ -24,11 +24,11 @@ from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.runner import method_entries, run_benchmark
 from benchmarks.suites.loading import load_suite
-from methods import registry
-from methods.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError
-from methods.external_method import ANSWER_GRACE, robot_request
-from methods.external_protocol import CRASHED, ERROR, TIMEOUT, ExternalProgram, ProgramFailure
-from methods.method_files import METHODS_PATH_VARIABLE, read_method_file
+from methods.core import registry
+from methods.core.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError
+from methods.core.external_method import ANSWER_GRACE, robot_request
+from methods.core.external_protocol import CRASHED, ERROR, TIMEOUT, ExternalProgram, ProgramFailure
+from methods.core.method_files import METHODS_PATH_VARIABLE, read_method_file
 from problem import model
 from problem.dk import DKProblem
 from problem.robot import bundled_robot_names, load_robot
@@ -37,7 +37,7 @@ from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
 
 #: the fields of a method file but name and command
 HEAD = 'summary = "s"\niteration_meaning = "i"'
-EXAMPLES = Path(registry.__file__).parent / "external"
+EXAMPLES = Path(registry.__file__).parents[1] / "external"
 PYTHON_LM = EXAMPLES / "python_lm.toml"
 OCTAVE_LM = EXAMPLES / "octave_lm.toml"
 needs_octave = pytest.mark.skipif(

@@ -23,7 +23,7 @@ from benchmarks.harness.records import any_equilibrium_reached, failure_row, sol
 from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
 from benchmarks.report import build_report
 from benchmarks.suites.loading import load_suite
-from methods.base import CONVERGED, FAILED, Budget, Method, Outcome
+from methods.core.base import CONVERGED, FAILED, Budget, Method, Outcome
 from methods.core.status import ERROR
 from methods.paper_ga import PaperGA
 from problem import model, scoring

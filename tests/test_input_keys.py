@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from benchmarks.suites.loading import SuiteError, load_budgets
-from methods import external_method
-from methods.base import Method, MethodError
-from methods.method_files import read_method_file
+from methods.core import external_method
+from methods.core.base import Method, MethodError
+from methods.core.method_files import read_method_file
 from problem.errors import RobotFileError
 from problem.robot import load_robot, robot_from_dict
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from methods.core import newton_loop
-from methods.local import deterministic_start
+from methods.core.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import compiled
 from problem.cache import CACHE_ENV

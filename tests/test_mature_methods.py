@@ -9,8 +9,8 @@ import pytest
 
 from benchmarks.report.sections import evaluations
 from benchmarks.studies.equal_budget import method_budget
-from methods.base import FAILED, MAX_ITERATIONS, Budget, MethodError
-from methods.registry import available_methods, make_method
+from methods.core.base import FAILED, MAX_ITERATIONS, Budget, MethodError
+from methods.core.registry import available_methods, make_method
 from problem import model
 from problem.dk import DKProblem
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from methods import base
-from methods.base import CONVERGED, TIME_LIMIT, Budget, Progress
+from methods.core import base
+from methods.core.base import CONVERGED, TIME_LIMIT, Budget, Progress
+from methods.core.registry import make_method
 from methods.memetic_ga import levenberg_marquardt
-from methods.registry import make_method
 from problem import scoring
 from problem.dk import DKProblem
 from problem.poses import generate_poses

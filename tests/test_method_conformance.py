@@ -5,9 +5,9 @@ Also the contract itself: the run's clock and its meter."""
 import numpy as np
 import pytest
 
-from methods import base
-from methods.base import CONVERGED, MAX_ITERATIONS, MAX_SEED, TIME_LIMIT, Method, MethodError, Param, Progress
-from methods.registry import available_methods
+from methods.core import base
+from methods.core.base import CONVERGED, MAX_ITERATIONS, MAX_SEED, TIME_LIMIT, Method, MethodError, Param, Progress
+from methods.core.registry import available_methods
 from problem.dk import DKProblem
 from tests import conformance
 from tests.paper_reference import PAPER_LENGTHS
@@ -116,7 +116,7 @@ def test_a_run_hands_the_meter_the_methods_tolerance(paper):
 def test_every_local_method_gets_the_start_policy_before_its_own_params():
     """Issue 25: a LocalMethod declares only its own ``params``; ``start`` and ``restarts`` come first,
     and a redeclared one keeps its place with its own default."""
-    from methods.local import START_PARAMS, LocalMethod
+    from methods.core.local import START_PARAMS, LocalMethod
 
     class Own(LocalMethod):
         name = "toy-own"
@@ -130,7 +130,7 @@ def test_every_local_method_gets_the_start_policy_before_its_own_params():
 def test_a_local_methods_stepper_solves_a_step_from_the_previous_answer(name, paper):
     """Issue 25: tracking goes through ``LocalMethod.stepper`` (newton's is its compiled descent):
     from a start near the paper's equilibrium each reaches it, and reports its own work's time."""
-    from methods.registry import make_method
+    from methods.core.registry import make_method
     from problem import scoring
     from tests.paper_reference import EXACT_EQUILIBRIUM
 
@@ -143,7 +143,7 @@ def test_a_local_methods_stepper_solves_a_step_from_the_previous_answer(name, pa
 def test_a_stepper_meters_each_step_as_a_run_is_metered(paper):
     """The step's meter has the method's cap and tolerance and the given budget's time limit, and
     the setup is done once, when the stepper is made."""
-    from methods.local import LocalMethod
+    from methods.core.local import LocalMethod
 
     seen = []
 

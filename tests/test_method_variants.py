@@ -14,8 +14,8 @@ import pytest
 from benchmarks.cli import main
 from benchmarks.harness.runner import method_entries, plan_runs
 from benchmarks.suites.loading import load_budgets, load_suite, suites_folder, with_method_variants
-from methods.base import MethodError
-from methods.registry import parse_method_list
+from methods.core.base import MethodError
+from methods.core.registry import parse_method_list
 
 
 @pytest.fixture(scope="module")

@@ -9,12 +9,12 @@ import pytest
 
 from benchmarks.formats.casefile import read_cases
 from benchmarks.suites.loading import suites_folder
-from methods.base import MethodError
 from methods.core import newton_loop
+from methods.core.base import MethodError
+from methods.core.local import deterministic_start, random_starts
 from methods.core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
-from methods.local import deterministic_start, random_starts
+from methods.core.registry import make_method
 from methods.newton import NewtonSolver, jacobian_function, point_function, qr_functions, step_function
-from methods.registry import make_method
 from problem import compiled, model, scoring
 from problem.compiled import CompilerWarning, Kernel, cache_dir
 from problem.dk import DKProblem

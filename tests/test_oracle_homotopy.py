@@ -3,8 +3,8 @@ generating poses of slack-cable cases, and the lowest-energy rule among several 
 
 import numpy as np
 
-from methods.base import Budget
-from methods.registry import make_method
+from methods.core.base import Budget
+from methods.core.registry import make_method
 from problem.dk import DKProblem
 from problem.energy import potential_energy
 from problem.equilibria import all_equilibria

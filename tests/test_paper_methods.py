@@ -7,11 +7,11 @@ import numpy as np
 import pygad
 import pytest
 
-from methods import base
-from methods.base import MAX_ITERATIONS, TIME_LIMIT, Budget, MethodError
-from methods.local import deterministic_start, random_starts, start_points
+from methods.core import base
+from methods.core.base import MAX_ITERATIONS, TIME_LIMIT, Budget, MethodError
+from methods.core.local import deterministic_start, random_starts, start_points
+from methods.core.registry import make_method
 from methods.paper_ga import PAPER_TOLERANCE, PaperGA, crossover_mask
-from methods.registry import make_method
 from problem import scoring
 from problem.dk import DKProblem
 from problem.poses import generate_poses

@@ -20,8 +20,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchmarks.cli import main
-from methods.base import MAX_TOLERANCE
-from methods.registry import available_methods
+from methods.core.base import MAX_TOLERANCE
+from methods.core.registry import available_methods
 from problem import model
 from problem.poses import PAPER_LENGTHS
 from problem.robot import bundled_robot_names, load_robot

@@ -15,8 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from methods.base import MAX_TOLERANCE, Budget, MethodError, Param, Solution
-from methods.registry import available_methods, make_method
+from methods.core.base import MAX_TOLERANCE, Budget, MethodError, Param, Solution
+from methods.core.registry import available_methods, make_method
 from problem import model
 from problem.dk import DKProblem
 from problem.poses import paper_case
@@ -121,7 +121,7 @@ def test_methods_return_a_solution_or_a_clean_error(name):
 
 
 def test_a_parameter_too_large_for_a_float_is_a_clean_error():
-    from methods.base import MethodError
+    from methods.core.base import MethodError
 
     with pytest.raises(MethodError):
         make_method("paper-ga", elitism=10**400)

@@ -16,9 +16,9 @@ import pytest
 from benchmarks.cli import main
 from benchmarks.formats.trajectory_file import load_trajectory, read_trajectory, write_trajectory
 from benchmarks.harness.tracking import SUMMARY_KEYS, summary, track
-from methods.base import MethodError
+from methods.core.base import MethodError
+from methods.core.registry import make_method
 from methods.newton import NewtonSolver
-from methods.registry import make_method
 from problem import model
 from problem.poses import generate_poses
 from problem.robot import load_robot

@@ -26,7 +26,7 @@ from benchmarks.harness.tracking import summary, track
 from benchmarks.report import build_report
 from benchmarks.suites.generate_tracking import regenerate_tracking_suite
 from benchmarks.suites.loading import load_suite, suites_folder
-from methods.registry import make_method
+from methods.core.registry import make_method
 from problem.poses import generate_poses
 from problem.robot import load_robot
 from problem.trajectory import case_to_case

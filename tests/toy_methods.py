@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from benchmarks.formats.columns import KEY_COLUMNS
-from methods.base import CONVERGED, Method, Outcome, Param
+from methods.core.base import CONVERGED, Method, Outcome, Param
 
 
 class Midpoint(Method):

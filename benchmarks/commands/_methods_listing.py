@@ -42,7 +42,7 @@ from problem.cache import cache_root, read_verified, write_verified
 
 #: layout of a cache entry; an entry of another layout is a miss
 FORMAT = 1
-#: the variable :mod:`methods.method_files` reads (named here so that the key imports no method)
+#: the variable :mod:`methods.core.method_files` reads (named here so that the key imports no method)
 METHODS_PATH_VARIABLE = "CDPR_BENCH_METHODS_PATH"
 PACKAGES = ("benchmarks", "methods", "problem")
 #: a list is not stored when a file it was built from changed later than this before the build
@@ -71,7 +71,7 @@ def method_listing(method_files: Sequence[str | Path] = ()) -> str:
     MethodError
         From building the list: a method file is unreadable or malformed, or its name is taken.
     """
-    if "methods.registry" in sys.modules:  # built at no import cost, from this process's registry
+    if "methods.core.registry" in sys.modules:  # built at no import cost, from this process's registry
         return build_listing(method_files)
     started = time.time_ns()
     context = _context(method_files)
@@ -96,7 +96,7 @@ def build_listing(method_files: Sequence[str | Path] = ()) -> str:
     str
         ``Method.describe()`` of every available method, in discovery order, one per line.
     """
-    from methods.registry import available_methods, register_method_files
+    from methods.core.registry import available_methods, register_method_files
 
     register_method_files(method_files)
     return "".join(f"{cls.describe()}\n" for cls in available_methods().values())

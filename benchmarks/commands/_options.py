@@ -22,6 +22,6 @@ def add_method_file_argument(parser: argparse.ArgumentParser) -> None:
 def register_method_files(args: argparse.Namespace) -> None:
     """Register the method files given with ``--method-file`` (nothing to do without any)."""
     if args.method_file:
-        from methods.registry import register_method_files as register
+        from methods.core.registry import register_method_files as register
 
         register(args.method_file)

@@ -105,7 +105,7 @@ def chosen_suite(args: argparse.Namespace) -> tuple[Suite, list[str] | None]:
     """The suite with its budgets (``--budgets``) and the variants ``--methods`` names, and the
     methods to run (None: all), every name, parameter and value checked before anything runs."""
     from benchmarks.suites.loading import load_suite, with_method_variants
-    from methods.registry import parse_method_list
+    from methods.core.registry import parse_method_list
 
     chosen = None if args.methods is None else parse_method_list(args.methods)
     suite = load_suite(args.suite, args.robot, args.budgets)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from benchmarks.commands._options import add_method_file_argument, register_method_files
 
 if TYPE_CHECKING:
-    from methods.base import Solution
+    from methods.core.base import Solution
 
 NAME = "solve"
 HELP = "solve the direct kinematics for given cable lengths with one method"
@@ -79,8 +79,8 @@ def _summary(record: dict[str, object]) -> str:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from methods.base import Budget
-    from methods.registry import make_method, parse_params
+    from methods.core.base import Budget
+    from methods.core.registry import make_method, parse_params
     from problem.dk import DKProblem
     from problem.robot import load_robot
     from problem.scoring import stability

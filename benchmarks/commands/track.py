@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from benchmarks.formats.trajectory_file import load_trajectory
     from benchmarks.harness.tracking import summary, track, write_steps
-    from methods.registry import make_method, parse_params
+    from methods.core.registry import make_method, parse_params
     from problem.robot import load_robot
     from problem.trajectory import TrajectoryError
 

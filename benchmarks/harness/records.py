@@ -2,7 +2,7 @@
 
 A row holds everything the report needs and nothing it must recompute: the method's own verdict
 (``status``, ``converged``: its stop rule, verified by :func:`problem.scoring.verdict` in
-:meth:`methods.base.Method.solve`) next to the verdict against the truth (``success``:
+:meth:`methods.core.base.Method.solve`) next to the verdict against the truth (``success``:
 :func:`problem.scoring.true_pose_reached`), the scores of :func:`problem.scoring.score` (from
 the Solution's verdict, not evaluated again), the cost counters and a compact convergence
 history. ``params`` is the method's full resolved configuration, the same whether the run
@@ -34,7 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from methods.base import Budget, Method, MethodError, Solution
+from methods.core.base import Budget, Method, MethodError, Solution
 from problem import scoring
 from problem.robot import Robot
 from problem.trajectory import Trajectory
@@ -175,7 +175,7 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
     spec : RunSpec
         The run.
     solution : Solution
-        What :meth:`methods.base.Method.solve` returned (its verdict is used as it is).
+        What :meth:`methods.core.base.Method.solve` returned (its verdict is used as it is).
 
     Returns
     -------
@@ -196,7 +196,7 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
         setup_time=solution.setup_time,
         z=json.dumps([float(v) for v in solution.z]),
         history=compact_history(solution.history, solution.history_nfev),
-        # the solver's own clock: what an external program reported (methods.external_method), NaN if it
+        # the solver's own clock: what an external program reported (methods.core.external_method), NaN if it
         # reported none; for an in-process method there is no other clock than wall_time
         solve_time=getattr(solution, "solve_time", solution.wall_time),
     )

@@ -50,8 +50,8 @@ from benchmarks.harness.records import UNKNOWN_SCENARIO, MethodFactory, RunSpec,
 from benchmarks.harness.seeds import run_seed
 from benchmarks.harness.tracking import can_track
 from benchmarks.suites.loading import MethodBudget, Suite, load_suite
-from methods.base import Budget, Method
-from methods.registry import available_methods, method_class
+from methods.core.base import Budget, Method
+from methods.core.registry import available_methods, method_class
 from problem.keys import missing_key_message
 from problem.poses import Case
 

@@ -4,7 +4,7 @@ The trajectory file format is :mod:`benchmarks.formats.trajectory_file`.
 
 Tracking solves every step warm-started from the previous step's answer (step 0 from the true
 pose of step 0 when the file has it, else from the method's deterministic start), as a control
-loop would, through the method's own :meth:`~methods.local.LocalMethod.stepper`: only the
+loop would, through the method's own :meth:`~methods.core.local.LocalMethod.stepper`: only the
 method's own work is timed (for ``newton`` one call of its compiled descent, for any other local
 method its ``solve_from`` on the step's problem, metered as a run is). A step *jumps* when the
 previous answer was on the true path (:func:`problem.scoring.at_true_pose`: position and
@@ -31,8 +31,8 @@ import numpy as np
 
 from benchmarks.formats.atomic import write_atomic
 from benchmarks.harness.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
-from methods.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
-from methods.local import LocalMethod, Stepper, deterministic_start
+from methods.core.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
+from methods.core.local import LocalMethod, Stepper, deterministic_start
 from problem import model, scoring
 from problem.dk import DKProblem
 from problem.robot import Robot
@@ -106,7 +106,7 @@ def can_track(method: type[Method] | Method) -> bool:
 
 def stepper(method: Method, robot: Robot) -> Stepper:
     """The function that solves one tracked step, with the method's one-off setup for ``robot`` done:
-    the method's own :meth:`~methods.local.LocalMethod.stepper`, each step limited to STEP_TIME_LIMIT.
+    the method's own :meth:`~methods.core.local.LocalMethod.stepper`, each step limited to STEP_TIME_LIMIT.
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 A worker keeps one method instance per (method, parameters) and one robot object per distinct
 robot, so one-off setup (e.g. building an NLP) is paid once per worker and recorded as the
-``setup_time`` of that worker's first run, as :meth:`methods.base.Method.solve` intends.
+``setup_time`` of that worker's first run, as :meth:`methods.core.base.Method.solve` intends.
 A run of a case that starts a trajectory tracks all of it (:func:`benchmarks.harness.tracking.tracking_row`).
 Exceptions never escape: they become a row with status ``error``. A worker's BLAS and OpenMP
 pools are capped at THREADS_PER_RUN threads (recorded in meta.json under ``executor``).
@@ -24,7 +24,7 @@ from threadpoolctl import threadpool_limits
 from benchmarks.harness.lifeline import die_with_parent
 from benchmarks.harness.records import RunSpec, failure_row, solution_row
 from benchmarks.harness.tracking import tracking_row
-from methods.base import Method
+from methods.core.base import Method
 from methods.core.status import ERROR
 from problem.dk import DKProblem
 from problem.robot import Robot

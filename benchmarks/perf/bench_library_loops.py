@@ -22,8 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from benchmarks.harness.worker import limit_threads
-from methods.base import Budget
-from methods.registry import make_method
+from methods.core.base import Budget
+from methods.core.registry import make_method
 from problem.dk import DKProblem
 from problem.poses import PAPER_LENGTHS
 from problem.robot import load_robot

@@ -9,10 +9,10 @@ import time
 
 import pytest
 
-from methods.base import Budget
-from methods.local import deterministic_start
+from methods.core.base import Budget
+from methods.core.local import deterministic_start
+from methods.core.registry import available_methods, make_method
 from methods.newton import NewtonSolver
-from methods.registry import available_methods, make_method
 
 #: the GAs whose cost per generation is compared
 GENETIC = ["paper-ga", "pygad"]

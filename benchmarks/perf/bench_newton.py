@@ -19,7 +19,7 @@ from scipy.optimize import least_squares
 
 from benchmarks.formats.casefile import read_cases
 from benchmarks.suites.loading import suites_folder
-from methods.local import deterministic_start
+from methods.core.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import model
 from problem.compiled import compile_program, thread_kernel

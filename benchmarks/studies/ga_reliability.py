@@ -36,7 +36,7 @@ from benchmarks.harness.runner import (
     run_benchmark,
 )
 from benchmarks.suites.loading import MethodBudget, Suite
-from methods.registry import method_class, parse_params
+from methods.core.registry import method_class, parse_params
 
 DEFAULT_METHODS = ("paper-ga", "pygad")
 #: safety net of every run, s: pygad needs ~220 s for 20000 generations on an idle core; the

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from methods.base import Solution
+from methods.core.base import Solution
 from methods.paper_ga import PaperGA
 from problem.dk import DKProblem
 

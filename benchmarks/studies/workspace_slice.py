@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from methods.local import deterministic_start
+from methods.core.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import model
 from problem.dk import DKProblem

@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.formats.casefile import SuiteCase, read_suite_cases, write_cases
-from methods.base import Method
-from methods.registry import available_methods, checked_params
+from methods.core.base import Method
+from methods.core.registry import available_methods, checked_params
 from problem.errors import CdprError
 from problem.input_files import read_text
 from problem.keys import check_keys
@@ -236,7 +236,7 @@ def with_method_variants(
         The loaded suite.
     chosen
         (method, variant or None for the plain name) pairs, from
-        :func:`methods.registry.parse_method_list`.
+        :func:`methods.core.registry.parse_method_list`.
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Round trip against the program's own clock, for external methods (methods/external_method.py).
+"""Round trip against the program's own clock, for external methods (methods/core/external_method.py).
 
 The report ranks every method by ``wall_time`` (the performance profile, the ECDF, the summary).
 For an external method that is the round trip measured by the harness: writing the request,

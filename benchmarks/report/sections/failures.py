@@ -25,7 +25,7 @@ from methods.core.status import CRASHED, ERROR, TIMEOUT
 
 #: a method below this success rate on a job gets a row
 MIN_RATE = 0.5
-#: the prefix of the message the judge writes when it refuses a claim (methods.base.Method._checked_claim)
+#: the prefix of the message the judge writes when it refuses a claim (methods.core.base.Method._checked_claim)
 REFUSED = "solver claimed convergence but"
 #: the causes a row can show, in the order they are tested
 CAUSES = {

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pandas as pd
 
 from benchmarks.report.base import Section, median_iqr, method_order
-from methods.registry import available_methods
+from methods.core.registry import available_methods
 
 
 def iteration_meaning(method: str) -> tuple[str, str]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pandas as pd
 
 from benchmarks.report.base import CONVERGED_MEANING, Section, method_order
-from methods.base import STATUSES
+from methods.core.base import STATUSES
 from methods.core.status import CRASHED, ERROR, TIMEOUT
 
 #: the methods' own statuses, then those the harness adds for a run that left no Solution

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from .base import MethodError
-from .core.status import CRASHED, ERROR, TIMEOUT
+from .status import CRASHED, ERROR, TIMEOUT
 
 #: characters of the program's stderr quoted in a failure message (the last ones)
 STDERR_TAIL = 800

@@ -18,7 +18,7 @@ Starts are tried in order until one converges (its solver claims convergence and
 confirms it: the judged residual below the method's tolerance, inside the bounds); the answer
 is the best one seen, answers inside the bounds ranking before the others, then by the judged
 residual, with its solver's own status. The run's iteration budget and
-deadline are shared by all starts (one :class:`~methods.base.Progress`). Building the starts
+deadline are shared by all starts (one :class:`~methods.core.base.Progress`). Building the starts
 and ranking the answers is bookkeeping, outside the run's clock.
 """
 
@@ -115,7 +115,7 @@ def metered_callbacks(
 
     The residual offers every point it evaluates to the meter; the Jacobian counts one
     iteration per call and, before that, ends the solve (raises ``progress.Stop``) once
-    :meth:`~methods.base.Progress.should_stop` says so.
+    :meth:`~methods.core.base.Progress.should_stop` says so.
 
     Parameters
     ----------
@@ -177,7 +177,7 @@ class LocalMethod(Method):
             The start, shape (6 + n,).
         progress : Progress
             The run's meter, shared by all starts: offer evaluated points, count iterations,
-            stop when :meth:`~methods.base.Progress.should_stop` says so (or within
+            stop when :meth:`~methods.core.base.Progress.should_stop` says so (or within
             ``progress.left`` iterations).
 
         Returns

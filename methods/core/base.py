@@ -24,7 +24,7 @@ from problem.robot import Robot
 from problem.scoring import Verdict, verdict
 from problem.unknowns import UnknownsView
 
-from .core.status import CONVERGED, FAILED, MAX_ITERATIONS, STATUSES, TIME_LIMIT
+from .status import CONVERGED, FAILED, MAX_ITERATIONS, STATUSES, TIME_LIMIT
 
 #: the largest stop tolerance on Delta a method accepts: the paper's stop rule Delta < 1e-4
 MAX_TOLERANCE = 1e-4

@@ -93,7 +93,7 @@ def _resolved(argument: str, folder: Path) -> str:
 
 
 def file_param(key: str, default: Any) -> Param:
-    """The :class:`~methods.base.Param` of one ``[params]`` default, the default checked by it.
+    """The :class:`~methods.core.base.Param` of one ``[params]`` default, the default checked by it.
 
     Parameters
     ----------

@@ -1,11 +1,11 @@
 """External methods: a program in any language, declared by a method file, run as a local method.
 
-:func:`method_class` turns a :class:`~methods.method_files.MethodFile` into a subclass of
+:func:`method_class` turns a :class:`~methods.core.method_files.MethodFile` into a subclass of
 :class:`ExternalMethod`, which the registry lists like any Python method. The program starts
 once per method object (in a benchmark: once per worker process); its start-up, and a warm-up
 request that makes it load its libraries, are the run's setup time, not its wall time. Then
-each start of the shared start policy (:mod:`methods.local`) is one request over the JSON-lines
-protocol of :mod:`methods.external_protocol`::
+each start of the shared start policy (:mod:`methods.core.local`) is one request over the JSON-lines
+protocol of :mod:`methods.core.external_protocol`::
 
     request: {"robot": {"anchors", "attachments", "mass", "gravity", "center_of_gravity",
                         "bounds": {"lower", "upper"}},
@@ -20,7 +20,7 @@ protocol of :mod:`methods.external_protocol`::
 must be finite integers within their caps (``iterations`` the request's ``max_iterations``,
 ``nfev`` MAX_NFEV), the message is kept to MAX_MESSAGE_CHARS on one line, and anything else is
 a protocol error the run records as ``error``. The answer is judged like every method's
-(:meth:`~methods.base.Method.solve`); the round trip is the run's ``wall_time`` and the
+(:meth:`~methods.core.base.Method.solve`); the round trip is the run's ``wall_time`` and the
 program's own clock, when it reports one, its ``solve_time`` (:class:`ExternalSolution`).
 
 A class built from a method file pickles as that file's content, so benchmark workers (other
@@ -75,7 +75,7 @@ SHOWN_CHARS = 200
 
 @dataclass
 class ExternalSolution(Solution):
-    """A :class:`~methods.base.Solution` with the program's own clock: ``solve_time`` is the sum
+    """A :class:`~methods.core.base.Solution` with the program's own clock: ``solve_time`` is the sum
     of the ``solve_time`` its answers reported (NaN when they reported none), next to
     ``wall_time``, the round trips measured here."""
 
@@ -312,7 +312,7 @@ def method_class(declaration: MethodFile) -> type[ExternalMethod]:
     Parameters
     ----------
     declaration
-        The validated method file (:func:`methods.method_files.read_method_file`).
+        The validated method file (:func:`methods.core.method_files.read_method_file`).
 
     Returns
     -------

@@ -1,6 +1,7 @@
-"""Method discovery: every :class:`~methods.base.Method` subclass in a module of ``methods/``,
+"""Method discovery: every :class:`~methods.core.base.Method` subclass in a module directly in ``methods/``
+(its sub-packages, ``core/`` included, hold the infrastructure, not methods),
 those installed packages announce in the entry-point group ``cdpr_bench.methods``, and external
-methods declared by method files (:mod:`methods.method_files`): the files given to
+methods declared by method files (:mod:`methods.core.method_files`): the files given to
 :func:`register_method_files` (``--method-file``) and those in the folders named by the
 environment variable ``CDPR_BENCH_METHODS_PATH``. A name is one method: a method file whose
 name is taken is refused. An unknown name, or parameter, is refused naming the nearest known one.
@@ -30,7 +31,8 @@ from .local import START_PARAMS
 from .method_files import METHODS_PATH_VARIABLE, files_in, read_method_file
 
 ENTRY_POINT_GROUP = "cdpr_bench.methods"
-_INFRASTRUCTURE = {"base", "registry", "local", "external_method", "external_protocol", "method_files"}
+#: the package whose modules are the solvers, one each (its sub-packages, core/ included, hold none)
+SOLVERS_PACKAGE = __package__.rpartition(".")[0]
 #: external methods registered by register_method_files, by name
 _from_files: dict[str, type[Method]] = {}
 
@@ -47,11 +49,11 @@ def _classes_in(module: Any) -> list[type[Method]]:
 def available_methods() -> dict[str, type[Method]]:
     """Name -> Method class, in discovery order (package modules, then entry points)."""
     found: dict[str, type[Method]] = {}
-    package = importlib.import_module(__package__)
+    package = importlib.import_module(SOLVERS_PACKAGE)
     for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
-        if info.ispkg or info.name in _INFRASTRUCTURE or info.name.startswith("_"):  # core/: the infrastructure
+        if info.ispkg or info.name.startswith("_"):
             continue
-        for cls in _classes_in(importlib.import_module(f"{__package__}.{info.name}")):
+        for cls in _classes_in(importlib.import_module(f"{SOLVERS_PACKAGE}.{info.name}")):
             found.setdefault(cls.name, cls)
     for entry in entry_points(group=ENTRY_POINT_GROUP):
         cls = entry.load()
@@ -86,7 +88,7 @@ def register_method_files(paths: Iterable[str | Path]) -> None:
     Parameters
     ----------
     paths
-        TOML method files (schema: :mod:`methods.method_files`).
+        TOML method files (schema: :mod:`methods.core.method_files`).
 
     Raises
     ------
