@@ -82,8 +82,8 @@ from .slack import generate_slack_cases
 SCENARIOS = ("random", "edge", "ill-conditioned", "ambiguous", "slack", "noisy")
 #: an edge case's smallest tension is at most this fraction of m g / n
 EDGE_TENSION_FRACTION = 0.05
-#: ill-conditioned cases are the top (1 - this) of a pool POOL_FACTOR times their count
-ILL_CONDITIONED_QUANTILE = 0.9
+#: ill-conditioned cases are the worst-conditioned of a pool this many times their count (its top
+#: decile for 10)
 POOL_FACTOR = 10
 #: encoder noise of the noisy scenario, standard deviations in m (cases alternate between them)
 NOISE_SIGMAS = (1e-4, 1e-3)

@@ -25,6 +25,10 @@ CONVERGED_MEANING = (
     "(judged Delta below the method's tolerance `tol`, 1e-4 unless the method sets it, inside the bounds, no "
     "negative tension); the judge turns a refused claim into `failed` and never turns a `failed` into `converged`."
 )
+#: the paper's one reported GA run (Job & Biju): the generations it took to meet its stop rule, and
+#: its population (chromosomes per generation, one residual evaluation each)
+PAPER_GENERATIONS = 11849
+PAPER_POPULATION = 200
 
 
 @dataclass

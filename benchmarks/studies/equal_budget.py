@@ -44,8 +44,6 @@ EVALUATIONS_PER_ITERATION: dict[str, int | None] = {
 }
 #: nevergrad's batch in this comparison: the GAs' population
 NEVERGRAD_BATCH = 200
-#: the paper's run: 11849 generations of 200 chromosomes
-PAPER_EVALUATIONS = 11849 * 200
 
 
 def method_budget(method: str, evaluations: int, repeats: int, time_limit: float) -> MethodBudget:

@@ -14,7 +14,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from benchmarks.report.base import CONVERGED_MEANING, Section, history_points, median_iqr, method_order, new_figure
+from benchmarks.report.base import (
+    CONVERGED_MEANING,
+    PAPER_GENERATIONS,
+    PAPER_POPULATION,
+    Section,
+    history_points,
+    median_iqr,
+    method_order,
+    new_figure,
+)
 from benchmarks.report.sections.convergence import best_delta_on_grid, finish_delta_axes
 
 SUITE_SUFFIX = "-equal-budget"
@@ -71,7 +80,8 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
     cases = runs["case_id"].nunique()
     text = (
         f"Every method had the same budget of {budget:,} residual evaluations per run on the same {cases} cases "
-        f"({len(runs)} runs; the paper's own run used 11849 x 200 = 2,369,800), expressed through each method's "
+        f"({len(runs)} runs; the paper's own run used {PAPER_GENERATIONS} x {PAPER_POPULATION} = "
+        f"{PAPER_GENERATIONS * PAPER_POPULATION:,}), expressed through each method's "
         "own cap (python3 -m benchmarks.studies.equal_budget). 'success' is the true pose within 1e-3 m and 1e-3 rad, "
         f"{CONVERGED_MEANING} "
         "The figure shows the best Delta so far against evaluations, median and 25-75 % band over the runs; a run "

@@ -11,14 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from benchmarks.report.base import Section, method_order
+from benchmarks.report.base import PAPER_GENERATIONS, PAPER_POPULATION, Section, method_order
+from benchmarks.report.groups import PAPER_CASE
 from problem import scoring
 from problem.poses import paper_case
 from problem.robot import load_robot
 
-PAPER_CASE_ID = "paper"
-PAPER_GENERATIONS = 11849
-PAPER_SETTINGS = "population 200, pc 0.7, pm 0.1"
+PAPER_SETTINGS = f"population {PAPER_POPULATION}, pc 0.7, pm 0.1"
 #: the paper's two GA answers z and the Delta it reports for each
 PAPER_ANSWERS = (
     ((0.4929, 1.0046, 1.5033, -0.3584, 0.8916, 0.1363, 1.3476, 0.3606, 0.5894, 2.0322), 7.4e-5),
@@ -81,9 +80,9 @@ def our_rows(runs: pd.DataFrame) -> list[dict]:
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:
-    on_case = runs[runs["case_id"] == PAPER_CASE_ID]
+    on_case = runs[runs["case_id"] == PAPER_CASE]
     if on_case.empty:
-        return Section("paper", "The paper's case", f"This suite has no case '{PAPER_CASE_ID}'.")
+        return Section("paper", "The paper's case", f"This suite has no case '{PAPER_CASE}'.")
     text = (
         f"The paper reports convergence after {PAPER_GENERATIONS} generations ({PAPER_SETTINGS}) in a single "
         "run, and two answers that meet its stop rule Delta < 1e-4. Their errors are against the exact "
