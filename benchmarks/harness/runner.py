@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import ast
 import datetime as dt
-import math
 import multiprocessing
 import shlex
 import sys
@@ -51,6 +50,7 @@ from benchmarks.harness.seeds import run_seed
 from benchmarks.harness.tracking import can_track
 from benchmarks.suites.loading import MethodBudget, Suite, load_suite
 from methods.core.base import Budget, Method
+from methods.core.budget import check_repeats, check_time_limit
 from methods.core.registry import available_methods, method_class
 from problem.keys import missing_key_message
 from problem.poses import Case
@@ -179,10 +179,8 @@ def check_budget_overrides(repeats: int | None, time_limit: float | None) -> Non
     time_limit
         Seconds per run, or None (the suite's).
     """
-    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1):
-        raise ResultsError(f"--repeats must be an integer >= 1, got {repeats!r}")
-    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
-        raise ResultsError(f"--time-limit must be a positive, finite number of seconds, got {time_limit!r}")
+    check_repeats(repeats, "--repeats", ResultsError)
+    check_time_limit(time_limit, "--time-limit", ResultsError)
 
 
 def method_entries(
@@ -713,7 +711,6 @@ def run_suite(
     check_main_guard()
     if resume and out is None:
         raise ResultsError("--resume needs the --out folder to continue")
-    check_budget_overrides(repeats, time_limit)
     loaded = suite if isinstance(suite, Suite) else load_suite(suite, robot)
     entries = method_entries(loaded, methods, repeats=repeats, time_limit=time_limit)
     return run_benchmark(

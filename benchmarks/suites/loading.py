@@ -25,7 +25,6 @@ and standard with ``python3 -m benchmarks.suites.generate_standard``.
 from __future__ import annotations
 
 import hashlib
-import math
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -35,6 +34,7 @@ from typing import Any
 
 from benchmarks.formats.casefile import SuiteCase, read_suite_cases, write_cases
 from methods.core.base import Method
+from methods.core.budget import check_iteration_cap, check_repeats, check_time_limit
 from methods.core.registry import available_methods, checked_params
 from problem.errors import CdprError
 from problem.input_files import read_text
@@ -141,12 +141,9 @@ def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
     limit = table.get("time_limit", default.time_limit)
     params = table.get("params", default.params)
     variants = table.get("variants", list(default.variants))
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise SuiteError(f"{where}: 'repeats' must be an integer >= 1, got {repeats!r}")
-    if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
-        raise SuiteError(f"{where}: 'max_iterations' must be an integer >= 1, got {cap!r}")
-    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
-        raise SuiteError(f"{where}: 'time_limit' must be a positive number of seconds, got {limit!r}")
+    check_repeats(repeats, f"{where}: 'repeats'", SuiteError)
+    check_iteration_cap(cap, f"{where}: 'max_iterations'", SuiteError)
+    check_time_limit(limit, f"{where}: 'time_limit'", SuiteError)
     if not isinstance(params, dict):
         raise SuiteError(f"{where}: 'params' must be a table")
     if not isinstance(variants, list) or not all(isinstance(v, dict) and v for v in variants):

@@ -24,6 +24,7 @@ from problem.robot import Robot
 from problem.scoring import Verdict, verdict
 from problem.unknowns import UnknownsView
 
+from .budget import check_iteration_cap, check_time_limit
 from .status import CONVERGED, FAILED, MAX_ITERATIONS, STATUSES, TIME_LIMIT
 
 #: the largest stop tolerance on Delta a method accepts: the paper's stop rule Delta < 1e-4
@@ -186,13 +187,8 @@ class Budget:
     time_limit: float | None = None
 
     def __post_init__(self) -> None:
-        cap = self.max_iterations
-        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 0):
-            raise MethodError(f"max_iterations must be a non-negative integer, got {cap!r}")
-        limit = self.time_limit
-        bad_kind = isinstance(limit, bool) or not isinstance(limit, (int, float))
-        if limit is not None and (bad_kind or not limit > 0 or not math.isfinite(limit)):
-            raise MethodError(f"time_limit must be a positive finite number of seconds, got {limit!r}")
+        check_iteration_cap(self.max_iterations, "max_iterations", MethodError)
+        check_time_limit(self.time_limit, "time_limit", MethodError)
 
 
 @dataclass

@@ -30,9 +30,9 @@ SUITE_SUFFIX = "-equal-budget"
 GRID_POINTS = 200
 
 
-def budget_of(meta: dict, runs: pd.DataFrame) -> int:
-    """The runs' evaluation budget: the ``max_evaluations`` given to the methods that take one,
-    else the most evaluations any run spent."""
+def evaluations_allowed(meta: dict, runs: pd.DataFrame) -> int:
+    """The residual evaluations each run was allowed (the study's ``--budget``): the
+    ``max_evaluations`` given to the methods that take one, else the most any run spent."""
     given = [budget.get("params", {}).get("max_evaluations") for budget in meta.get("methods", {}).values()]
     given = [int(value) for value in given if value]
     return max(given) if given else int(runs["nfev"].max())
@@ -60,8 +60,8 @@ def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
 def build(runs: pd.DataFrame, meta: dict) -> Section | None:
     if not str(meta.get("suite", {}).get("name", "")).endswith(SUITE_SUFFIX) or runs.empty:
         return None
-    budget = budget_of(meta, runs)
-    grid = np.geomspace(100, budget, GRID_POINTS)
+    allowed = evaluations_allowed(meta, runs)
+    grid = np.geomspace(100, allowed, GRID_POINTS)
     fig, ax = new_figure()
     for method in method_order(runs):
         histories = [h for h in map(history_points, runs.loc[runs["method"] == method, "history"]) if h.size]
@@ -76,10 +76,10 @@ def build(runs: pd.DataFrame, meta: dict) -> Section | None:
         ax.fill_between(grid, q1, q3, color=line.get_color(), alpha=0.15)
     finish_delta_axes(ax, "residual evaluations")
     ax.legend(fontsize=8)
-    ax.set_title(f"Equal budget of {budget:,} evaluations: best Delta (median, IQR band)")
+    ax.set_title(f"Equal budget of {allowed:,} evaluations: best Delta (median, IQR band)")
     cases = runs["case_id"].nunique()
     text = (
-        f"Every method had the same budget of {budget:,} residual evaluations per run on the same {cases} cases "
+        f"Every method had the same budget of {allowed:,} residual evaluations per run on the same {cases} cases "
         f"({len(runs)} runs; the paper's own run used {PAPER_GENERATIONS} x {PAPER_POPULATION} = "
         f"{PAPER_GENERATIONS * PAPER_POPULATION:,}), expressed through each method's "
         "own cap (python3 -m benchmarks.studies.equal_budget). 'success' is the true pose within 1e-3 m and 1e-3 rad, "
