@@ -1,5 +1,6 @@
 """Constants are written once and used: no module-level constant of ours that nothing reads (a dead
-one reads as a rule the code no longer follows), and the paper's reported numbers typed in one place."""
+one reads as a rule the code no longer follows), no second name for a constant of benchmarks/ (one
+word for one thing), and the paper's reported numbers typed in one place."""
 
 from __future__ import annotations
 
@@ -52,6 +53,21 @@ def test_a_constant_nothing_reads_is_found(tmp_path):
     texts = {module: module.read_text(), reader: reader.read_text()}
     found = unused_constants({module: texts[module]}, texts)
     assert found == [(module, "DEAD_QUANTILE")]
+
+
+def aliases(code: dict[Path, str]) -> list[str]:
+    """Module-level constants assigned another name (``NOT_AVAILABLE = UNLABELLED``), as 'file: NEW = OLD'."""
+    found = []
+    for path, text in code.items():
+        for node in ast.parse(text).body:
+            if isinstance(node, ast.Assign) and isinstance(node.value, (ast.Name, ast.Attribute)):
+                found += [f"{path.relative_to(ROOT)}: {t.id} = {ast.unparse(node.value)}" for t in node.targets
+                          if isinstance(t, ast.Name) and re.fullmatch(r"_?[A-Z][A-Z0-9_]+", t.id)]
+    return found
+
+
+def test_no_constant_of_benchmarks_is_another_name_for_one():
+    assert aliases(sources(("benchmarks",))) == []
 
 
 def test_the_papers_generation_count_is_typed_in_one_module():

@@ -17,7 +17,7 @@ import pytest
 
 from benchmarks.cli import main
 from benchmarks.harness import labels
-from benchmarks.harness.labels import NOT_AVAILABLE, UNLABELLED, with_equilibrium
+from benchmarks.harness.labels import UNLABELLED, with_equilibrium
 from benchmarks.report import equilibria
 from benchmarks.report.sections.equilibria import LABELS_OFF, TRACKING, equilibrium_table, unlabelled_cases
 from benchmarks.suites.loading import load_suite
@@ -50,7 +50,7 @@ def test_robot_without_start_roots_is_not_judged(tmp_path, monkeypatch, paper):
     moved = dataclasses.replace(paper, name="paper-moved", anchors=paper.anchors + 0.01)
     case = Case("c", np.full(4, 2.5), np.zeros(10))
     row = {"case_id": "c", "z": json.dumps([0.0] * 10)}
-    assert with_equilibrium(row, moved, case)["equilibrium"] == NOT_AVAILABLE
+    assert with_equilibrium(row, moved, case)["equilibrium"] == UNLABELLED
     assert labels.physical_poses(moved, tuple(case.lengths)) is None
 
 

@@ -122,10 +122,10 @@ def test_run_writes_rows_meta_and_report(tmp_path, capsys):
 
 
 def test_no_labels_leaves_the_equilibrium_column_unlabelled(tmp_path):
-    from benchmarks.harness.labels import NOT_AVAILABLE
+    from benchmarks.harness.labels import UNLABELLED
 
     suite = _write(tmp_path / "two.csv", _quick_rows()[:3])
     out = tmp_path / "out"
     argv = ["run", "--suite", str(suite), "--methods", "scipy-lsq", "--no-labels", "--no-progress", "--out", str(out)]
     assert main(argv) == 0
-    assert set(load_runs(out)["equilibrium"]) == {NOT_AVAILABLE}
+    assert set(load_runs(out)["equilibrium"]) == {UNLABELLED}

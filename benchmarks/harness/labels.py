@@ -54,9 +54,8 @@ from problem.robot import Robot
 if TYPE_CHECKING:  # problem.poses pulls in cvxpy (~1 s), which a helper process never needs
     from problem.poses import Case
 
+#: the label of a row whose case has no root table (the runner and the report use it)
 UNLABELLED = "unlabelled"
-#: the label of rows without one (the name the runner and the report use)
-NOT_AVAILABLE = UNLABELLED
 #: bump when the stored tables change meaning, so old cache files are not read
 CACHE_FORMAT = "roots-v1"
 

@@ -44,7 +44,7 @@ from benchmarks.formats.storage import META_JSON, ResultsError, RunStore, read_m
 from benchmarks.harness.environment import environment
 from benchmarks.harness.executors import Executor
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.labels import NOT_AVAILABLE, physical_poses, prepare_labels, with_equilibrium
+from benchmarks.harness.labels import UNLABELLED, physical_poses, prepare_labels, with_equilibrium
 from benchmarks.harness.records import UNKNOWN_SCENARIO, MethodFactory, RunSpec, any_equilibrium_reached
 from benchmarks.harness.seeds import run_seed
 from benchmarks.harness.tracking import can_track
@@ -643,7 +643,7 @@ def run_benchmark(
                         row = any_equilibrium_reached(row, physical_poses(robot, tuple(case.lengths)))
                     store.append(row)
                 else:
-                    store.append(row | {"equilibrium": NOT_AVAILABLE})
+                    store.append(row | {"equilibrium": UNLABELLED})
                 bar.set_postfix_str(f"{row['method']} {row['status']}", refresh=False)
                 bar.update()
     except KeyboardInterrupt:
