@@ -82,7 +82,7 @@ def test_trajectory_file_round_trip(paper, move, tmp_path):
 def test_newton_tracks_the_path_without_jumps_like_newton_solver_track(paper, move):
     path = move[0]
     records = track(paper, path, make_method("newton"))
-    result = summary(records, budget_s=1e-3)
+    result = summary(records, deadline_s=1e-3)
     assert tuple(result) == SUMMARY_KEYS and result["steps"] == 101
     assert result["jumps"] == 0 and result["max_position_error"] < 1e-8 and result["max_orientation_error"] < 1e-8
     # the one-call tracker of the compiled solver, from the same start, gives the same answers
@@ -94,7 +94,7 @@ def test_newton_tracks_the_path_without_jumps_like_newton_solver_track(paper, mo
 def test_scipy_lsq_tracks_a_short_path_without_jumps(paper, move):
     path = move[0]
     short = dataclasses.replace(path, t=path.t[:21], lengths=path.lengths[:21], truth=path.truth[:21])
-    result = summary(track(paper, short, make_method("scipy-lsq")), budget_s=1.0)
+    result = summary(track(paper, short, make_method("scipy-lsq")), deadline_s=1.0)
     assert result["jumps"] == 0 and result["max_position_error"] < 1e-6 and result["within_budget"] == 1.0
 
 
@@ -133,6 +133,23 @@ def test_cli_trajectory_then_track(tmp_path, capsys):
     assert tuple(result) == SUMMARY_KEYS and result["steps"] == 31 and result["jumps"] == 0
     assert main(["track", "--trajectory", str(tmp_path / "missing.csv")]) == 2
     assert main(["trajectory", "--from-case", "nope", "--to-case", "paper", "--out", str(out)]) == 2
+
+
+def test_cli_track_budget_us_is_the_step_deadline(tmp_path, capsys):
+    """``--budget-us`` (the public flag) sets the deadline ``within_budget`` counts steps against:
+    no newton step takes a day, every step takes more than a picosecond; 0 is refused in one line."""
+    out = tmp_path / "move.csv"
+    argv = ["trajectory", "--from-case", "paper-s2026-0000", "--to-case", "paper-s2026-0001",
+            "--rate", "100", "--seconds", "0.05", "--out", str(out)]
+    assert main(argv) == 0
+    shares = []
+    for deadline_us in ("86400e6", "1e-6"):
+        assert main(["track", "--trajectory", str(out), "--method", "newton", "--json", "--budget-us", deadline_us]) \
+            == 0
+        shares.append(json.loads(capsys.readouterr().out.splitlines()[-1])["within_budget"])
+    assert shares == [1.0, 0.0]
+    assert main(["track", "--trajectory", str(out), "--budget-us", "0"]) == 2
+    assert capsys.readouterr().err.strip().endswith("--budget-us must be positive, got 0.0")
 
 
 def test_a_trajectory_of_another_robot_with_as_many_cables_is_refused(paper, move, tmp_path):

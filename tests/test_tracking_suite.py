@@ -20,7 +20,7 @@ from benchmarks.formats.columns import NOISY_COLUMNS
 from benchmarks.formats.storage import ResultsError, load_runs
 from benchmarks.formats.trajectory_file import write_trajectory
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.records import STEP_BUDGET_S
+from benchmarks.harness.records import STEP_DEADLINE_S
 from benchmarks.harness.runner import method_entries, run_benchmark
 from benchmarks.harness.tracking import summary, track
 from benchmarks.report import build_report
@@ -57,13 +57,13 @@ def test_one_run_tracks_the_whole_trajectory_without_a_jump(paper, tracked):
     _, path, runs, _ = tracked
     for method in ("newton", "scipy-root"):
         row = runs.loc[method]
-        direct = summary(track(paper, path, make_method(method)), STEP_BUDGET_S)  # what `cdpr-bench track` finds
+        direct = summary(track(paper, path, make_method(method)), STEP_DEADLINE_S)  # what `cdpr-bench track` finds
         assert row["steps"] == direct["steps"] == 41 and row["jumps"] == direct["jumps"] == 0
         assert row["position_error"] == pytest.approx(direct["max_position_error"], rel=1e-6, abs=1e-12)
         assert row["orientation_error"] == pytest.approx(direct["max_orientation_error"], rel=1e-6, abs=1e-12)
         assert row["position_error"] < 1e-8 and row["success"] and row["status"] == "converged"
         assert 0 < row["median_step_s"] <= row["p99_step_s"] and 0 <= row["within_budget"] <= 1
-        assert row["step_budget_s"] == STEP_BUDGET_S and row["equilibrium"] == "unlabelled"
+        assert row["step_budget_s"] == STEP_DEADLINE_S and row["equilibrium"] == "unlabelled"
         assert row[list(NOISY_COLUMNS)].isna().all()
         assert np.allclose(np.fromstring(row["z"].strip("[]"), sep=","), path.truth[-1], atol=1e-8)
 

@@ -30,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--param", action="append", default=[], metavar="KEY=VALUE", help="method parameter (repeatable)"
     )
     parser.add_argument(
-        "--budget-us", type=float, default=1000.0, help="time budget of one step in microseconds (default 1000)"
+        "--budget-us", dest="deadline_us", type=float, default=1000.0,
+        help="deadline of one step in microseconds (default 1000)"
     )
     parser.add_argument("--out", default=None, help="also write the per-step records to this CSV")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
@@ -44,14 +45,14 @@ def run(args: argparse.Namespace) -> int:
     from problem.robot import load_robot
     from problem.trajectory import TrajectoryError
 
-    if not args.budget_us > 0:
-        raise TrajectoryError(f"--budget-us must be positive, got {args.budget_us}")
+    if not args.deadline_us > 0:
+        raise TrajectoryError(f"--budget-us must be positive, got {args.deadline_us}")
     register_method_files(args)
     given = load_robot(args.robot) if args.robot is not None else None
     method = make_method(args.method, **parse_params(args.param))
     robot, path = load_trajectory(args.trajectory, given)
     records = track(robot, path, method)
-    result = summary(records, args.budget_us * 1e-6)
+    result = summary(records, args.deadline_us * 1e-6)
     if args.out:
         write_steps(records, args.out)
     if args.json:
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{args.method}: {result['steps']} steps, median {result['median_step_s'] * 1e6:.1f} us, "
             f"p99 {result['p99_step_s'] * 1e6:.1f} us, "
-            f"{100 * result['within_budget']:.1f} % within {args.budget_us:g} us; "
+            f"{100 * result['within_budget']:.1f} % within {args.deadline_us:g} us; "
             f"max errors {result['max_position_error']} m, {result['max_orientation_error']} rad; "
             f"jumps {result['jumps']}"
         )

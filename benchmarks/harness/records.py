@@ -9,19 +9,20 @@ history. ``params`` is the method's full resolved configuration, the same whethe
 finished or failed.
 ``robot`` and ``scenario`` name the case's robot and the generator of its case (as the suite file
 says; ``-`` when it does not, the report's label of an unrecorded scenario).
-``RECORD_COLUMNS`` is the public column order of ``runs.csv`` / ``runs.parquet``; columns added
-later come at its end (a folder written before them reads back with them empty).
+The row's columns, in the public order of ``runs.csv`` / ``runs.parquet``, are
+:data:`benchmarks.formats.columns.RECORD_COLUMNS`.
 
 A noisy case's row (:class:`~problem.scenarios.NoisyCase`) also records ``noise_sigma`` and the
 errors of the answer against the noise-free pose, ``nominal_position_error`` and
 ``nominal_orientation_error``: next to ``position_error`` (against the equilibrium of the noisy
 lengths) they show how far the noise alone moves the answer. A tracking run (one run = one
-trajectory, :func:`tracking_row`) records the figures of ``cdpr-bench track --json``: ``steps,
-median_step_s, p99_step_s, within_budget`` (the share of steps within ``step_budget_s``) and
-``jumps``, with ``position_error`` and ``orientation_error`` the largest over its steps. These
-columns are empty in the rows of other runs. A case flagged ambiguous (more than one stable,
-feasible, in-bounds equilibrium) counts as solved when the answer reached any of them
-(:func:`any_equilibrium_reached`); its ``equilibrium`` label says which.
+trajectory, :func:`benchmarks.harness.tracking.tracking_row`) records the figures of
+``cdpr-bench track --json``: ``steps, median_step_s, p99_step_s, within_budget`` (the share of
+steps within the step deadline ``step_budget_s``) and ``jumps``, with ``position_error`` and
+``orientation_error`` the largest over its steps. These columns are empty in the rows of other
+runs. A case flagged ambiguous (more than one stable, feasible, in-bounds equilibrium) counts as
+solved when the answer reached any of them (:func:`any_equilibrium_reached`); its ``equilibrium``
+label says which.
 """
 
 from __future__ import annotations
@@ -44,9 +45,10 @@ HISTORY_POINTS = 48
 
 #: the ``scenario`` of a run whose case file does not name the scenario of its cases
 UNKNOWN_SCENARIO = "-"
-#: the time budget of one tracked step in a suite's tracking run (s): a 1 kHz control loop,
-#: as ``cdpr-bench track --budget-us`` assumes by default
-STEP_BUDGET_S = 1e-3
+#: the deadline of one tracked step in a suite's tracking run (s): a 1 kHz control loop, as
+#: ``cdpr-bench track --budget-us`` assumes by default (the row records it as ``step_budget_s``, and
+#: ``within_budget`` is the share of steps that met it: the public names)
+STEP_DEADLINE_S = 1e-3
 
 
 MethodFactory = Callable[..., Method]
@@ -123,7 +125,7 @@ def base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
     Returns
     -------
     dict
-        Key, parameters (JSON), seed, budget, host, robot, scenario, noise sigma and step budget.
+        Key, parameters (JSON), seed, budget, host, robot, scenario, noise sigma and step deadline.
     """
     return dict(
         case_id=spec.case_id,
@@ -137,7 +139,7 @@ def base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
         robot=spec.robot.name,
         scenario=spec.scenario,
         noise_sigma=spec.noise_sigma,
-        step_budget_s=STEP_BUDGET_S if spec.trajectory is not None else None,
+        step_budget_s=STEP_DEADLINE_S if spec.trajectory is not None else None,
     )
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.formats.atomic import write_atomic
-from benchmarks.harness.records import STEP_BUDGET_S, RunSpec, base_row, nominal_errors
+from benchmarks.harness.records import STEP_DEADLINE_S, RunSpec, base_row, nominal_errors
 from methods.core.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
 from methods.core.local import LocalMethod, Stepper, deterministic_start
 from problem import model, scoring
@@ -38,7 +38,7 @@ from problem.dk import DKProblem
 from problem.robot import Robot
 from problem.trajectory import Trajectory
 
-#: a tracked step that takes longer than this is stopped (s); a control loop's budget is far below
+#: a tracked step that takes longer than this is stopped (s); a control loop's deadline is far below
 STEP_TIME_LIMIT = 1.0
 #: keys of ``cdpr-bench track --json`` (the public contract)
 SUMMARY_KEYS = ("steps", "median_step_s", "p99_step_s", "within_budget", "max_position_error",
@@ -70,17 +70,17 @@ def _worst(errors: list[float]) -> float:
     return float(np.max(np.nan_to_num(np.asarray(errors, dtype=float), nan=math.inf)))
 
 
-def summary(records: list[StepRecord], budget_s: float) -> dict[str, object]:
+def summary(records: list[StepRecord], deadline_s: float) -> dict[str, object]:
     """The JSON object of ``cdpr-bench track`` (keys SUMMARY_KEYS): ``within_budget`` is the
-    fraction of steps whose wall time is at most ``budget_s``; errors and jumps are None when
-    the trajectory has no truth."""
+    fraction of steps whose wall time is at most the step deadline ``deadline_s``; errors and jumps
+    are None when the trajectory has no truth."""
     times = [r.wall_time for r in records]
     known = bool(records) and all(r.position_error is not None for r in records)
     return {
         "steps": len(records),
         "median_step_s": _percentile(times, 50),
         "p99_step_s": _percentile(times, 99),
-        "within_budget": float(np.mean(np.array(times) <= budget_s)) if times else math.nan,
+        "within_budget": float(np.mean(np.array(times) <= deadline_s)) if times else math.nan,
         "max_position_error": _worst([r.position_error for r in records]) if known else None,
         "max_orientation_error": _worst([r.orientation_error for r in records]) if known else None,
         "jumps": sum(bool(r.jump) for r in records) if known else None,
@@ -189,7 +189,7 @@ def write_steps(records: list[StepRecord], out: str | Path) -> Path:
 def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     """Track ``spec.trajectory`` with ``method`` and return the run's row (keys RECORD_COLUMNS but ``equilibrium``).
 
-    The row holds the figures of :func:`summary` at :data:`~benchmarks.harness.records.STEP_BUDGET_S`
+    The row holds the figures of :func:`summary` at :data:`~benchmarks.harness.records.STEP_DEADLINE_S`
     per step; ``position_error`` and ``orientation_error`` are the largest over the steps, ``delta``
     the largest Delta; the residuals, tension error, feasibility and stability are those of the
     answer last tracked against its true equilibrium. ``converged`` (status ``converged``): every
@@ -217,7 +217,7 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     step = stepper(method, spec.robot)
     setup_time = time.perf_counter() - started
     records = track(spec.robot, path, method, step, spec.time_limit)
-    figures = summary(records, STEP_BUDGET_S)
+    figures = summary(records, STEP_DEADLINE_S)
     last, tracked = records[-1].z, len(records)
     scores = scoring.score(spec.robot, last, path.truth[tracked - 1], path.lengths[tracked - 1])
     unsolved = sum(not r.delta < method.tol for r in records)
