@@ -14,8 +14,8 @@ from benchmarks.formats.atomic import OutputError
 from benchmarks.harness.records import compact_history
 from benchmarks.report import build_report
 from benchmarks.report.base import median_iqr
+from benchmarks.report.delta_axes import best_delta_on_grid
 from benchmarks.report.sections.cases import case_table
-from benchmarks.report.sections.convergence import best_delta_on_grid
 from benchmarks.report.sections.profile import performance_ratios
 from benchmarks.report.sections.summary import summary_table
 

@@ -123,6 +123,14 @@ def test_every_import_goes_down_the_layers():
     assert wrong_way(import_graph()) == []
 
 
+def test_a_report_section_imports_no_other_section():
+    """What two sections share is a helper at the top of report/, so a section is one module to read."""
+    graph = import_graph()
+    sections = {name for name in graph if name.startswith("benchmarks.report.sections.")}
+    assert sections, "no report section found"
+    assert {name: sorted(graph[name] & sections) for name in sorted(sections) if graph[name] & sections} == {}
+
+
 @pytest.mark.parametrize(
     ("files", "expected"),
     [

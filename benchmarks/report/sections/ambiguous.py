@@ -16,12 +16,12 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.report.base import Section, new_figure
-from benchmarks.report.sections.robots import draw_platform, draw_robot
-from benchmarks.suites.loading import Suite, load_suite
+from benchmarks.report.robot_drawing import draw_platform, draw_robot
+from benchmarks.report.suite_source import ran_suite
+from benchmarks.suites.loading import Suite
 from problem import model, scoring
 from problem.energy import potential_energy
 from problem.equilibria import Equilibrium, all_equilibria
-from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot
 
@@ -35,22 +35,6 @@ TEXT = (
     "The table gives each equilibrium, its potential energy (the case's stored truth is the lowest) and "
     "the runs that reached it (within the success tolerances), with their methods."
 )
-
-
-def ran_suite(meta: dict) -> Suite | None:
-    """The suite of a results folder, if it can still be read with the cases that ran: the
-    bundled suite of its name or the case file of its command, with the recorded content hash."""
-    recorded = meta.get("suite", {})
-    command = list(meta.get("command", []))
-    given = command[command.index("--suite") + 1] if "--suite" in command[:-1] else None
-    for source in dict.fromkeys(s for s in (recorded.get("name"), given) if s):
-        try:
-            suite = load_suite(source)
-        except CdprError:
-            continue
-        if suite.digest == recorded.get("hash"):
-            return suite
-    return None
 
 
 def _answer(z: object) -> np.ndarray:

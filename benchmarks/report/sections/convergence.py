@@ -4,37 +4,13 @@ Delta so far), held at its last value after the run stopped."""
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pandas as pd
 
 from benchmarks.report.base import Section, history_points, method_order, new_figure, outside_legend
+from benchmarks.report.delta_axes import best_delta_on_grid, finish_delta_axes
 
 GRID_POINTS = 120
-
-
-def best_delta_on_grid(histories: list[np.ndarray], grid: np.ndarray) -> np.ndarray:
-    """(runs, grid) array of each run's best Delta at each nfev (NaN before its first point)."""
-    out = np.full((len(histories), grid.size), np.nan)
-    for row, points in enumerate(histories):
-        if points.size == 0:
-            continue
-        index = np.searchsorted(points[:, 1], grid, side="right") - 1
-        valid = index >= 0
-        out[row, valid] = points[index[valid], 2]
-    return out
-
-
-def finish_delta_axes(ax: Any, xlabel: str) -> None:
-    """Log-log axes of the best Delta against evaluations, with the paper's stop rule Delta = 1e-4
-    as a dotted line."""
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("best Delta so far")
-    ax.axhline(1e-4, color="grey", linestyle=":", linewidth=1)
-    ax.grid(True, which="both", alpha=0.3)
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section:

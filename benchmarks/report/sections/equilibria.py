@@ -13,7 +13,7 @@ import pandas as pd
 from benchmarks.harness.labels import UNLABELLED, named_few, unlabelled_reasons
 from benchmarks.harness.runner import tracks
 from benchmarks.report.base import Section, method_order
-from benchmarks.report.sections.ambiguous import ran_suite
+from benchmarks.report.suite_source import ran_suite
 from benchmarks.suites.loading import Suite
 from problem.equilibria.classify import LABELS
 

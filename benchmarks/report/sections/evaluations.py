@@ -24,7 +24,7 @@ from benchmarks.report.base import (
     method_order,
     new_figure,
 )
-from benchmarks.report.sections.convergence import best_delta_on_grid, finish_delta_axes
+from benchmarks.report.delta_axes import best_delta_on_grid, finish_delta_axes
 
 SUITE_SUFFIX = "-equal-budget"
 GRID_POINTS = 200

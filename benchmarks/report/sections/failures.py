@@ -20,7 +20,7 @@ import pandas as pd
 from benchmarks.harness.labels import named_few
 from benchmarks.report.base import Section, method_order
 from benchmarks.report.groups import with_groups
-from benchmarks.report.sections.jobs import ALL, job_groups, method_standing
+from benchmarks.report.standing import ALL, job_groups, method_standing
 from methods.core.status import CRASHED, ERROR, TIMEOUT
 
 #: a method below this success rate on a job gets a row

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from benchmarks.report.base import Section, method_order
+from benchmarks.report.base import Section
 from benchmarks.report.groups import group_source, with_groups
 from benchmarks.report.intervals import (
     bootstrap_median_interval,
@@ -21,34 +21,10 @@ from benchmarks.report.intervals import (
     rate_with_interval,
     wilson_interval,
 )
+from benchmarks.report.standing import job_groups, method_standing
 
-ALL = "all cases"
 #: fewer successful runs than this give a bootstrap interval too coarse to separate two methods
 MIN_RUNS_TO_SEPARATE = 5
-
-
-def method_standing(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per method of ``runs``: runs, successes, success rate and median wall time of its successful
-    runs, ranked best first (highest rate, then lowest median time, then name)."""
-    rows = []
-    for method in method_order(runs):
-        mine = runs[runs["method"] == method]
-        success = mine["success"].astype(bool)
-        times = mine.loc[success, "wall_time"].astype(float).to_numpy()
-        rows.append(
-            {
-                "method": method,
-                "runs": len(mine),
-                "successes": int(success.sum()),
-                "rate": float(success.mean()) if len(mine) else 0.0,
-                "median_time": float(np.median(times)) if times.size else np.inf,
-                "times": times,
-            }
-        )
-    table = pd.DataFrame(rows)
-    if table.empty:
-        return table
-    return table.sort_values(["rate", "median_time", "method"], ascending=[False, True, True]).reset_index(drop=True)
 
 
 def _separated(best: pd.Series, second: pd.Series) -> str:
@@ -64,13 +40,6 @@ def _separated(best: pd.Series, second: pd.Series) -> str:
         return "too few runs to tell"
     apart = bootstrap_median_interval(best["times"])[1] < bootstrap_median_interval(second["times"])[0]
     return "equal rates: by time" if apart else "no (equal rates, times' intervals overlap)"
-
-
-def job_groups(runs: pd.DataFrame) -> list[tuple[str, str, pd.DataFrame]]:
-    """The jobs of ``runs`` as (robot, scenario, rows): all cases first when there are several,
-    then robot x scenario (one job only is the whole folder, named by its robot and scenario)."""
-    groups = [(str(r), str(s), g) for (r, s), g in runs.groupby(["robot", "scenario"], sort=False)]
-    return groups if len(groups) == 1 else [(ALL, ALL, runs), *groups]
 
 
 def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:

@@ -8,7 +8,7 @@ from typing import Any
 import pandas as pd
 
 from benchmarks.report.base import CONVERGED_MEANING, Section, describe_failures, median_iqr, method_order
-from benchmarks.report.sections.iterations import zero_iteration_note
+from benchmarks.report.iteration_units import zero_iteration_note
 from methods.core.base import TIME_LIMIT
 from methods.core.status import TIMEOUT
 from problem.scoring import ORIENTATION_TOLERANCE, POSITION_TOLERANCE
