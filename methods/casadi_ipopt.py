@@ -34,7 +34,7 @@ from problem import model
 from problem.dk import DKProblem
 from problem.robot import Robot
 
-from .core.base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress, iteration_cap
+from .core.base import CONVERGED, FAILED, MAX_ITERATIONS, Outcome, Param, Progress
 from .core.local import LocalMethod
 
 _STATUS = {
@@ -95,9 +95,9 @@ class CasadiIpopt(LocalMethod):
     name = "casadi-ipopt"
     summary = "IPOPT via CasADi: NLP built once per robot, lengths as parameters, least-squares or equality form"
     iteration_meaning = "IPOPT iterations"
+    default_max_iterations = 500
     cap_param = "max_iterations"
     params = {
-        "max_iterations": iteration_cap(500),
         "formulation": Param(
             "least-squares",
             "minimise Delta with bounds, or r = 0 as equality constraints",

@@ -33,7 +33,6 @@ from .core.base import (
     Outcome,
     Param,
     Progress,
-    iteration_cap,
 )
 from .core.local import START_PARAMS, start_points
 
@@ -54,12 +53,12 @@ class EnergyIpopt(Method):
         "minimum potential energy s.t. |L_i| <= l_i (slack cables allowed), CasADi/IPOPT, tensions from multipliers"
     )
     iteration_meaning = "IPOPT iterations, summed over the starts"
+    default_max_iterations = 500  # a solve needs ~10-40
     cap_param = "max_iterations"
     tolerance = 1e-12
     slack_aware = True
     params = {
         **START_PARAMS,
-        "max_iterations": iteration_cap(500),  # a solve needs ~10-40
         "ipopt_tol": Param(1e-12, "IPOPT's convergence tolerance (> 0)", low=1e-300, high=1.0),
         "tol": Param(
             1e-12,

@@ -35,7 +35,7 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .core.base import MAX_TOLERANCE, Method, Outcome, Param, Progress, iteration_cap
+from .core.base import MAX_TOLERANCE, Method, Outcome, Param, Progress
 from .core.local import random_starts
 
 #: the paper's stop rule Delta < 1e-4
@@ -43,14 +43,11 @@ PAPER_TOLERANCE = MAX_TOLERANCE
 #: the largest population (and elite) a run accepts: a generation of 10,000 chromosomes takes
 #: ~0.02 s of array code here, so a time limit is still honoured within a generation
 MAX_POPULATION = 10_000
-#: the largest generation cap a run accepts
-MAX_GENERATIONS = 10_000_000
 #: the paper's GA settings, shared with the pygad method
 PAPER_SETTINGS = {
     "population": Param(200, "chromosomes per generation", low=2, high=MAX_POPULATION),
     "pc": Param(0.7, "crossover probability", low=0.0, high=1.0),
     "pm": Param(0.1, "mutation probability of each gene", low=0.0, high=1.0),
-    "max_generations": iteration_cap(20000, "generation", high=MAX_GENERATIONS),
 }
 #: how often "distinct" pairing redraws a mate that is the same chromosome
 _REDRAWS = 3
@@ -71,6 +68,7 @@ class PaperGA(Method):
     summary = "the paper's GA: roulette on 1/Delta, two-site crossover of the orientation genes, per-gene mutation"
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
+    default_max_iterations = 20000
     cap_param = "max_generations"
     params = {
         **PAPER_SETTINGS,

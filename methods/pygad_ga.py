@@ -66,6 +66,7 @@ class PyGadGA(Method):
     summary = "PyGAD 3.x with the paper's settings as far as its operators allow (rws, two_points, random mutation)"
     iteration_meaning = "generations"
     tolerance = PAPER_TOLERANCE
+    default_max_iterations = 20000
     cap_param = "max_generations"
     params = {
         **PAPER_SETTINGS,  # as sol_per_pop, crossover_probability, mutation_probability, num_generations

@@ -16,7 +16,7 @@ import numpy as np
 
 from problem.dk import DKProblem
 
-from .core.base import CONVERGED, FAILED, Outcome, Param, Progress, iteration_cap
+from .core.base import CONVERGED, FAILED, Outcome, Param, Progress
 from .core.local import EPS, LocalMethod, metered_callbacks
 
 
@@ -24,9 +24,9 @@ class ScipyLeastSquares(LocalMethod):
     name = "scipy-lsq"
     summary = "scipy.optimize.least_squares with the analytic Jacobian ('trf' with bounds, or 'lm')"
     iteration_meaning = "outer iterations of least_squares (one Jacobian evaluation each)"
+    default_max_iterations = 200  # a converging solve needs ~10-30
     cap_param = "max_iterations"
     params = {
-        "max_iterations": iteration_cap(200),  # a converging solve needs ~10-30
         "algorithm": Param("trf", "least_squares method: 'trf' honours the bounds, 'lm' ignores them", ("trf", "lm")),
         "xtol": Param(1e-15, "tolerance on the step size", low=EPS, high=1.0),
         "ftol": Param(1e-15, "tolerance on the relative decrease of the cost", low=EPS, high=1.0),

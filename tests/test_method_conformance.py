@@ -113,6 +113,28 @@ def test_a_run_hands_the_meter_the_methods_tolerance(paper):
     assert seen == [1e-9]
 
 
+def test_the_iteration_cap_is_set_in_one_place():
+    """Issue 25: ``default_max_iterations`` sets the cap; ``cap_param`` only names the parameter the
+    class adds to show it (after the method's own, or where an inherited one stands)."""
+
+    class Capped(Method):
+        name = "toy-capped"
+        default_max_iterations = 7
+        cap_param = "max_steps"
+        params = {"x": Param(1.0, "a number")}
+
+    class Longer(Capped):
+        default_max_iterations = 9
+        params = {**Capped.params, "y": Param(2.0, "another")}
+
+    assert list(Capped.params) == ["x", "max_steps"] and Capped.params["max_steps"].help.startswith("step cap")
+    assert Capped().max_iterations(base.Budget()) == 7 and Capped(max_steps=3).max_iterations(base.Budget()) == 3
+    assert Capped.resolve_params({}, base.Budget(max_iterations=4))["max_steps"] == 4
+    assert list(Longer.params) == ["x", "max_steps", "y"] and Longer().max_iterations(base.Budget()) == 9
+    with pytest.raises(MethodError, match="max_steps"):
+        Capped(max_steps=-1)
+
+
 def test_every_local_method_gets_the_start_policy_before_its_own_params():
     """Issue 25: a LocalMethod declares only its own ``params``; ``start`` and ``restarts`` come first,
     and a redeclared one keeps its place with its own default."""

@@ -118,24 +118,24 @@ class Param:
         return converted
 
 
-def iteration_cap(default: int, unit: str = "iteration", high: int = MAX_ITERATION_CAP) -> Param:
-    """The parameter a method names as its ``cap_param``: its own iteration cap, replaced by the
-    budget's when that sets one, so that the row's ``params`` show the cap the run applied.
+def iteration_cap(name: str, default: int) -> Param:
+    """The parameter :class:`Method` makes for its ``cap_param``: the method's own iteration cap,
+    replaced by the budget's when that sets one, so that the row's ``params`` show the cap applied.
 
     Parameters
     ----------
+    name : str
+        The parameter's name, ``max_<unit>s`` ("max_generations": a generation cap).
     default : int
-        The cap when the budget sets none.
-    unit : str
-        What one iteration is, for the help line ("generation", ...).
-    high : int
-        The largest cap accepted.
+        The cap when the budget sets none (the method's ``default_max_iterations``).
 
     Returns
     -------
     Param
     """
-    return Param(default, f"{unit} cap when the budget sets none (shows the cap applied)", low=0, high=high)
+    unit = name.removeprefix("max_").removesuffix("s") or "iteration"
+    text = f"{unit} cap when the budget sets none (shows the cap applied)"
+    return Param(default, text, low=0, high=MAX_ITERATION_CAP)
 
 
 def _shown(value: Any, width: int = 40) -> str:
@@ -487,10 +487,12 @@ class Method:
     Subclasses set ``name``, ``summary``, ``iteration_meaning``, ``params`` and
     ``default_max_iterations`` and implement :meth:`run` (and optionally :meth:`setup`).
     ``tolerance`` is the Delta below which an answer counts as solved (a ``tol`` parameter
-    overrides it); ``slack_aware`` judges by the complementarity residual instead of Delta;
-    ``cap_param`` names a parameter (made by :func:`iteration_cap`) that holds the default
-    iteration cap instead of ``default_max_iterations``: the budget's cap replaces its value, so
-    the Solution's and the row's ``params`` show the cap applied.
+    overrides it); ``slack_aware`` judges by the complementarity residual instead of Delta.
+    ``default_max_iterations`` is the one place a method sets its iteration cap; ``cap_param``
+    (e.g. ``"max_iterations"``) also shows it among the parameters: the class adds that
+    parameter (:func:`iteration_cap`, default ``default_max_iterations``), ``--param`` may set
+    it, and the budget's cap replaces its value, so the Solution's and the row's ``params``
+    show the cap applied.
 
     Parameters
     ----------
@@ -506,6 +508,11 @@ class Method:
     default_max_iterations: ClassVar[int] = 1000
     cap_param: ClassVar[str | None] = None
     slack_aware: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.cap_param is not None:  # an inherited one keeps its place, with this class's default
+            cls.params = {**cls.params, cls.cap_param: iteration_cap(cls.cap_param, cls.default_max_iterations)}
 
     def __init__(self, **params: Any):
         self.config = self.resolve_params(params)
