@@ -9,7 +9,8 @@ import pytest
 
 from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.plan import method_entries
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.suites.loading import load_suite
 from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 from benchmarks.formats.columns import KEY_COLUMNS
 from benchmarks.formats.storage import load_runs
-from benchmarks.harness.runner import MethodEntry, method_entries, run_benchmark
+from benchmarks.harness.plan import MethodEntry, method_entries
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.harness.worker import execute
 from benchmarks.suites.loading import Suite, load_suite
 from tests.toy_methods import Midpoint

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from benchmarks.formats.storage import ResultsError
-from benchmarks.harness import runner
+from benchmarks.harness import plan, runner
 from benchmarks.suites.loading import SuiteError, load_budgets, load_suite
 from methods.core.base import Budget, MethodError
 
@@ -45,7 +45,7 @@ def test_a_method_budget_and_a_budgets_file_take_the_same_iteration_caps(tmp_pat
 def test_a_method_budget_a_budgets_file_and_the_override_take_the_same_time_limits(tmp_path, limit, accepted):
     assert _accepts(lambda: Budget(time_limit=limit), MethodError) is accepted
     assert _accepts(lambda: _file_budget(tmp_path, "time_limit", limit), SuiteError) is accepted
-    assert _accepts(lambda: runner.check_budget_overrides(None, limit), ResultsError) is accepted
+    assert _accepts(lambda: plan.check_budget_overrides(None, limit), ResultsError) is accepted
 
 
 def test_a_budgets_file_may_cap_a_method_at_zero_iterations(tmp_path):
@@ -61,8 +61,8 @@ def test_the_refusal_names_the_file_table_and_key(tmp_path):
 def test_run_suite_checks_the_overrides_once(monkeypatch, tmp_path):
     """``--repeats`` / ``--time-limit`` are checked once per run, where they are applied."""
     calls = []
-    checked = runner.check_budget_overrides
-    monkeypatch.setattr(runner, "check_budget_overrides", lambda *args: calls.append(args) or checked(*args))
+    checked = plan.check_budget_overrides
+    monkeypatch.setattr(plan, "check_budget_overrides", lambda *args: calls.append(args) or checked(*args))
     monkeypatch.setattr(runner, "run_benchmark", lambda suite, entries, out, **kwargs: out)
     runner.run_suite(load_suite("quick"), ["scipy-lsq"], out=tmp_path / "out", repeats=2, time_limit=5.0)
     assert calls == [(2, 5.0)]

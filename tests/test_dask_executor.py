@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from benchmarks.formats.storage import load_runs
-from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.plan import method_entries
+from benchmarks.harness.runner import run_benchmark
 from tests.toy_methods import BROKEN_RUN_METHODS, KILL_GRACE, TIME_LIMIT, comparable_rows
 
 pytest.importorskip("distributed")

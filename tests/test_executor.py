@@ -11,7 +11,7 @@ from multiprocessing.connection import wait
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from benchmarks.harness.executors.local import IsolatedWorker, LocalExecutor
-from benchmarks.harness.runner import method_entries, plan_runs
+from benchmarks.harness.plan import method_entries, plan_runs
 from benchmarks.harness.worker import THREADS_PER_RUN, limit_threads
 from methods.core.status import CRASHED
 from tests.toy_methods import KILL_GRACE, Crashes, Midpoint, SecondMidpoint

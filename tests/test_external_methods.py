@@ -22,7 +22,8 @@ import pytest
 from benchmarks.cli import main
 from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.plan import method_entries
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.suites.loading import load_suite
 from methods.core import registry
 from methods.core.base import CONVERGED, MAX_ITERATIONS, Budget, MethodError

@@ -36,8 +36,8 @@ from benchmarks.formats.storage import (
     read_meta,
     write_meta,
 )
+from benchmarks.harness.plan import method_entries, plan_runs
 from benchmarks.harness.records import failure_row
-from benchmarks.harness.runner import method_entries, plan_runs
 from benchmarks.suites.loading import load_suite
 from tests.store_kit import bench, small_suite, toy_entries
 from tests.toy_methods import Midpoint, comparable_rows

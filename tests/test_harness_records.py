@@ -19,8 +19,9 @@ from benchmarks.formats.cells import CaseFileError
 from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
 from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.plan import method_entries, plan_runs
 from benchmarks.harness.records import any_equilibrium_reached, failure_row, solution_row
-from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.report import build_report
 from benchmarks.suites.loading import load_suite
 from methods.core.base import CONVERGED, FAILED, Budget, Method, Outcome

@@ -15,8 +15,8 @@ import pandas as pd
 
 from benchmarks.formats.columns import KEY_COLUMNS
 from benchmarks.formats.storage import RunStore, load_runs, read_csv
+from benchmarks.harness.plan import method_entries, plan_runs
 from benchmarks.harness.records import failure_row
-from benchmarks.harness.runner import method_entries, plan_runs
 from benchmarks.suites.loading import load_suite
 from tests.toy_methods import Midpoint, comparable_rows
 

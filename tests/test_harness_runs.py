@@ -15,7 +15,8 @@ import pytest
 from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
 from benchmarks.formats.storage import ResultsError
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.runner import method_entries, plan_runs, run_benchmark
+from benchmarks.harness.plan import method_entries, plan_runs
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.harness.seeds import run_seed
 from benchmarks.harness.worker import execute
 from benchmarks.report import build_report

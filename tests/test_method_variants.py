@@ -12,7 +12,7 @@ import json
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.harness.runner import method_entries, plan_runs
+from benchmarks.harness.plan import method_entries, plan_runs
 from benchmarks.suites.loading import load_budgets, load_suite, suites_folder, with_method_variants
 from methods.core.base import MethodError
 from methods.core.registry import parse_method_list

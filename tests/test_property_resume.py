@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchmarks.formats.storage import DROPPED_CSV, META_JSON, RUNS_CSV, load_runs
-from benchmarks.harness.runner import plan_runs
+from benchmarks.harness.plan import plan_runs
 from methods.core.status import RUN_STATUSES
 from tests.property_kit import bounded, examples, outcome
 from tests.store_kit import bench, keys_of, small_suite, toy_entries

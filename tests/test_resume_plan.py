@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.formats.storage import DROPPED_CSV, META_JSON, RUNS_CSV, ResultsError, load_runs
-from benchmarks.harness.runner import plan_runs
+from benchmarks.harness.plan import plan_runs
 from tests.store_kit import bench, keys_of, small_suite, toy_entries
 from tests.toy_methods import Midpoint, SecondMidpoint
 

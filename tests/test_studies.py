@@ -10,7 +10,7 @@ from scipy.stats import binomtest
 
 from benchmarks.cli import main
 from benchmarks.formats.storage import ResultsError, RunStore, load_runs
-from benchmarks.harness.runner import plan_runs
+from benchmarks.harness.plan import plan_runs
 from benchmarks.harness.worker import execute
 from benchmarks.studies.observed_ga import read_observation
 from benchmarks.studies.parameter_studies import STUDIES, StudyError, run_study, study_entries, study_suite

@@ -172,7 +172,7 @@ def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tm
 
 
 def test_the_standard_suite_runs_every_local_method_from_both_start_policies():
-    from benchmarks.harness.runner import method_entries
+    from benchmarks.harness.plan import method_entries
     from benchmarks.suites.loading import load_suite
     from methods.core.registry import available_methods, method_class
 

@@ -20,8 +20,9 @@ from benchmarks.formats.columns import NOISY_COLUMNS
 from benchmarks.formats.storage import ResultsError, load_runs
 from benchmarks.formats.trajectory_file import write_trajectory
 from benchmarks.harness.executors.local import LocalExecutor
+from benchmarks.harness.plan import method_entries
 from benchmarks.harness.records import STEP_DEADLINE_S
-from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.harness.tracking import summary, track
 from benchmarks.report import build_report
 from benchmarks.suites.generate_tracking import regenerate_tracking_suite

@@ -27,14 +27,8 @@ from typing import Any
 
 from benchmarks.formats.storage import load_runs, read_meta, write_atomic
 from benchmarks.harness.executors.local import LocalExecutor
-from benchmarks.harness.runner import (
-    BenchmarkInterrupted,
-    MethodEntry,
-    check_budget_overrides,
-    check_entries,
-    default_out_folder,
-    run_benchmark,
-)
+from benchmarks.harness.plan import MethodEntry, check_budget_overrides, check_entries
+from benchmarks.harness.runner import BenchmarkInterrupted, default_out_folder, run_benchmark
 from benchmarks.suites.loading import MethodBudget, Suite
 from methods.core.registry import method_class, parse_params
 

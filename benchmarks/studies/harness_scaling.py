@@ -20,7 +20,8 @@ from typing import Any
 
 from benchmarks.formats.storage import ResultsError, read_meta, write_meta
 from benchmarks.harness.executors import make_executor
-from benchmarks.harness.runner import method_entries, run_benchmark
+from benchmarks.harness.plan import method_entries
+from benchmarks.harness.runner import run_benchmark
 from benchmarks.suites.loading import load_suite
 
 DEFAULT_CASES = (10, 30, 100)

@@ -29,7 +29,7 @@ from problem.errors import CdprError
 
 if TYPE_CHECKING:
     from benchmarks.harness.executors import Executor
-    from benchmarks.harness.runner import MethodEntry
+    from benchmarks.harness.plan import MethodEntry
     from benchmarks.suites.loading import Suite
     from problem.robot import Robot
 
@@ -92,7 +92,7 @@ def study_entries(
     study: Study, seeds: int, max_generations: int, time_limit: float, observe_at: int
 ) -> list[MethodEntry]:
     """One grid point per value of the study's parameter, all with the seeds 0..seeds-1."""
-    from benchmarks.harness.runner import MethodEntry, check_entries
+    from benchmarks.harness.plan import MethodEntry, check_entries
     from benchmarks.studies.observed_ga import ObservedGA
     from benchmarks.suites.loading import MethodBudget
     from methods.paper_ga import PaperGA
@@ -154,7 +154,8 @@ def run_study(
         The results folder.
     """
     from benchmarks.harness.executors.local import LocalExecutor
-    from benchmarks.harness.runner import check_budget_overrides, default_out_folder, run_benchmark
+    from benchmarks.harness.plan import check_budget_overrides
+    from benchmarks.harness.runner import default_out_folder, run_benchmark
     from problem.robot import load_robot
 
     if name not in STUDIES:

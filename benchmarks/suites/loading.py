@@ -59,7 +59,7 @@ class SuiteError(CdprError):
 class MethodBudget:
     """How one method runs on a suite: repeats (seeds), iteration cap, wall-time limit, parameters,
     and ``variants``: parameter sets the method runs with one after the other, each as an entry of
-    its own (``name[key=value]``, :class:`benchmarks.harness.runner.MethodEntry`; an empty set is the
+    its own (``name[key=value]``, :class:`benchmarks.harness.plan.MethodEntry`; an empty set is the
     plain entry ``name``, as :func:`with_method_variants` lists it); a variant applies to a
     method that has all its parameters, and a method that no variant fits runs once, plain."""
 

@@ -8,7 +8,7 @@ name is taken is refused. An unknown name, or parameter, is refused naming the n
 
 A method list on the command line (``--methods``) may give a method variants of its parameters,
 ``name[key=value,...]`` (:func:`parse_method_list`): each is a run entry of its own, labelled as
-the suites' ``variants`` are (:class:`benchmarks.harness.runner.MethodEntry`)."""
+the suites' ``variants`` are (:class:`benchmarks.harness.plan.MethodEntry`)."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pandas as pd
 
 from benchmarks.harness.labels import UNLABELLED, named_few, unlabelled_reasons
-from benchmarks.harness.runner import tracks
+from benchmarks.harness.plan import tracks
 from benchmarks.report.base import Section, method_order
 from benchmarks.report.suite_source import ran_suite
 from benchmarks.suites.loading import Suite
