@@ -23,7 +23,9 @@ from benchmarks.commands._options import INTERRUPTED
 from problem.errors import CdprError
 
 #: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
-COMMANDS = ("poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track")
+COMMANDS = (
+    "poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track", "lengths"
+)
 
 
 def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:

@@ -10,12 +10,18 @@ corrections to the printed paper):
 * Moment balance about the platform origin X:  M = sum_i b_i x (f_i L_i / l_i) + (R c) x G,
   which is the paper's moment about the centre of gravity when c = 0.
 * Residual r = [l_1 - l_1g, ..., l_n - l_ng, F, M]; Delta = r . r.
+
+Real cables (:mod:`problem.cables`) change two things only: the length l_i and the pull
+direction u_i of a cable on a swivel pulley, and the length row of an elastic cable
+(l_i / (1 + f_i / EA_i) - l_ig). The analytic :func:`jacobian` is that of ideal cables to point
+anchors; :mod:`problem.model` differentiates the other models' residual by CasADi's AD.
 """
 
 from __future__ import annotations
 
 from typing import Any, Sequence
 
+from . import cables
 from .robot import Robot
 
 Vec = tuple[Any, Any, Any]
@@ -81,13 +87,14 @@ def rotation_derivatives(ops, theta, phi, psi) -> tuple[Mat, Mat, Mat, Mat]:
 
 
 def _geometry(ops, robot: Robot, pose: Sequence[Any], rot: Mat) -> tuple[Vec, Vec, Any, Vec]:
-    """Attachment vectors b_i = R B_i, cable vectors L_i, lengths l_i, unit vectors u_i."""
+    """Attachment vectors b_i = R B_i, cable vectors L_i = P_i - X - b_i, (stretched) lengths
+    l_i and unit pull directions u_i (towards the anchor, or a pulley's leave point)."""
     attach = tuple(ops.cables(robot.attachments[:, k]) for k in range(3))
     anchor = tuple(ops.cables(robot.anchors[:, k]) for k in range(3))
     b = _matvec(rot, attach)  # type: ignore[arg-type]
     cable = tuple(anchor[k] - pose[k] - b[k] for k in range(3))
-    length = ops.sqrt(_dot(cable, cable))  # type: ignore[arg-type]
-    unit = tuple(cable[k] / length for k in range(3))
+    attached = tuple(pose[k] + b[k] for k in range(3))
+    length, unit = cables.pull_directions(ops, robot, cable, attached)
     return b, cable, length, unit  # type: ignore[return-value]
 
 
@@ -98,7 +105,8 @@ def _gravity_moment(robot: Robot, cog_world: Vec) -> Vec:
 
 
 def cable_lengths(ops, robot: Robot, pose: Sequence[Any]) -> Any:
-    """Inverse kinematics: the cable lengths l_i for pose = (X, Y, Z, theta, phi, psi)."""
+    """Inverse kinematics: the cable lengths l_i for pose = (X, Y, Z, theta, phi, psi); for elastic
+    cables the stretched lengths (:func:`given_lengths` are the paid-out ones)."""
     rot = rotation(ops, *pose[3:6])
     return _geometry(ops, robot, pose, rot)[2]
 
@@ -107,8 +115,21 @@ def squared_cable_lengths(ops, robot: Robot, pose: Sequence[Any]) -> Any:
     """|L_i|^2 without the square root: smooth everywhere, the constraint of the
     potential-energy formulation |L_i|^2 <= l_i^2 (problem.energy)."""
     rot = rotation(ops, *pose[3:6])
-    cable = _geometry(ops, robot, pose, rot)[1]
-    return _dot(cable, cable)  # type: ignore[arg-type]
+    _, cable, length, _ = _geometry(ops, robot, pose, rot)
+    return length * length if robot.pulleys is not None else _dot(cable, cable)  # type: ignore[arg-type]
+
+
+def attachment_points(ops, robot: Robot, pose: Sequence[Any]) -> Vec:
+    """A_i = X + R B_i, the attachment points in the world frame (per-cable components)."""
+    rot = rotation(ops, *pose[3:6])
+    b = _matvec(rot, tuple(ops.cables(robot.attachments[:, k]) for k in range(3)))  # type: ignore[arg-type]
+    return tuple(pose[k] + b[k] for k in range(3))  # type: ignore[return-value]
+
+
+def given_lengths(ops, robot: Robot, pose: Sequence[Any], tensions: Any) -> Any:
+    """The paid-out (unstrained) lengths at pose with cable tensions ``tensions``: the lengths a
+    direct-kinematics problem is given (:func:`cables.given_length`)."""
+    return cables.given_length(ops, robot, cable_lengths(ops, robot, pose), tensions)
 
 
 def wrench_matrix(ops, robot: Robot, pose: Sequence[Any]) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
@@ -131,11 +152,12 @@ def residual(ops, robot: Robot, pose: Sequence[Any], tensions: Any, lengths: Any
     arm = _cross(b, fu)  # type: ignore[arg-type]
     grav = _gravity_moment(robot, cog)
     moment = tuple(ops.cable_sum(arm[k]) + grav[k] for k in range(3))
-    return ops.residual(length - lengths, (*force, *moment))
+    return ops.residual(cables.given_length(ops, robot, length, tensions) - lengths, (*force, *moment))
 
 
 def jacobian(ops, robot: Robot, pose: Sequence[Any], tensions: Any) -> Any:
-    """Analytic d r / d z, z = [X, Y, Z, theta, phi, psi, f_1..f_n] (shape (n + 6) x (6 + n)).
+    """Analytic d r / d z, z = [X, Y, Z, theta, phi, psi, f_1..f_n] (shape (n + 6) x (6 + n)), of
+    ideal cables to point anchors (the other models: :mod:`problem.model` uses AD).
 
     With dL_i/dq_j known (-e_j for position, -dR/dalpha B_i for angles):
     dl_i = u_i . dL_i, du_i = (dL_i - u_i dl_i) / l_i, dF = sum f_i du_i,

@@ -15,3 +15,7 @@ class LengthsError(CdprError):
 
 class PoseGenerationError(CdprError):
     """The random feasible pose generator was given bad arguments or could not find poses."""
+
+
+class PoseError(CdprError):
+    """A pose or cable tensions given as input are malformed, or the pose is no equilibrium."""

@@ -11,7 +11,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import equations
+from . import cables, equations
 from .compiled import Kernel, c_name, thread_kernel
 from .ops import CasadiOps, NumpyOps
 from .robot import Robot
@@ -38,10 +38,13 @@ def residuals(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
 
 
 def jacobians(robot: Robot, z: np.ndarray) -> np.ndarray:
-    """Analytic Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n) (it does not depend on
-    the given lengths)."""
+    """Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n) (it does not depend on the given
+    lengths): analytic for ideal cables, else CasADi's AD of the residual, row by row."""
     batch, single = _as_batch(z, robot.n_unknowns)
-    jac = equations.jacobian(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
+    if cables.is_ideal(robot):
+        jac = equations.jacobian(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
+    else:
+        jac = np.stack([jacobian_at(robot, row) for row in batch])
     return jac[0] if single else jac
 
 
@@ -129,6 +132,25 @@ def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
     return lengths[0] if single else lengths
 
 
+def given_lengths(robot: Robot, z: np.ndarray) -> np.ndarray:
+    """Paid-out lengths at z = [pose, tensions] (shape (6 + n,) or (N, 6 + n)): the inverse
+    kinematics of the robot's cable model (elastic cables need the tensions; others ignore them)."""
+    batch, single = _as_batch(z, robot.n_unknowns)
+    lengths = equations.given_lengths(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
+    return lengths[0] if single else lengths
+
+
+def pulley_angles(robot: Robot, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Swivel angles sigma and wrap angles beta (rad, shape (n,)) at one pose, or None for a robot
+    without pulleys."""
+    if robot.pulleys is None:
+        return None
+    batch, _ = _as_batch(pose, 6)
+    attached = equations.attachment_points(NumpyOps, robot, _pose_components(batch))
+    geometry = cables.pulley_geometry(NumpyOps, robot.pulleys, attached)
+    return geometry["swivel"][0], geometry["wrap"][0]
+
+
 @lru_cache(maxsize=1)
 def _rotation_function() -> ca.Function:
     """R(angles) as a CasADi Function, for single rotations (see :func:`rotation_matrix`)."""
@@ -180,7 +202,11 @@ class CasadiModel:
         tensions = self.z[6:].T
         self.residual_expr = equations.residual(CasadiOps, robot, pose, tensions, self.lengths.T)
         self.residual = _dense_function("residual", [self.z, self.lengths], self.residual_expr)
-        self.jacobian = _dense_function("jacobian", [self.z], equations.jacobian(CasadiOps, robot, pose, tensions))
+        if cables.is_ideal(robot):
+            jacobian = equations.jacobian(CasadiOps, robot, pose, tensions)
+        else:
+            jacobian = ca.jacobian(self.residual_expr, self.z)
+        self.jacobian = _dense_function("jacobian", [self.z], jacobian)
         self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
         self.squared_lengths_expr = equations.squared_cable_lengths(CasadiOps, robot, pose).T
         # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)

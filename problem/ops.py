@@ -20,6 +20,7 @@ class NumpyOps:
     sin = staticmethod(np.sin)
     cos = staticmethod(np.cos)
     sqrt = staticmethod(np.sqrt)
+    atan2 = staticmethod(np.arctan2)
 
     @staticmethod
     def cables(values: np.ndarray) -> np.ndarray:
@@ -58,6 +59,7 @@ class CasadiOps:
     sin = staticmethod(ca.sin)
     cos = staticmethod(ca.cos)
     sqrt = staticmethod(ca.sqrt)
+    atan2 = staticmethod(ca.atan2)
 
     @staticmethod
     def cables(values: np.ndarray) -> ca.DM:

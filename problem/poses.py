@@ -270,7 +270,7 @@ def generate_poses(
                 start[solved] = rng.uniform(lo[solved], hi[solved])
             candidate = equilibrium_at(robot, start, solved)
             if _acceptable(robot, candidate, statics, tension_margin):
-                lengths = model.inverse_kinematics(robot, candidate[:6])
+                lengths = model.given_lengths(robot, candidate)  # elastic: the unstrained lengths
                 cases.append(Case(f"{robot.name}-s{seed}-{len(cases):04d}", lengths, candidate))
                 break
     if len(cases) < count:

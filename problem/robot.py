@@ -23,6 +23,19 @@ Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robo
     position_max = [x, y, z]
     theta_min, theta_max, phi_min, ...   # default: half the angle bounds
 
+    [cables]                             # optional; without it the cables are ideal
+    model = "elastic"                    # "ideal" | "elastic" (problem/cables.py, docs/model.md)
+    stiffness = 2.0e5                    # elastic: axial stiffness EA > 0 (N), one number or n
+
+    [[pulleys]]                          # optional, n tables in cable order; then leave out 'anchors'
+    point = [x, y, z]                    # D, where the cable enters the groove (world)
+    axis = [x, y, z]                     # unit (to 1e-9): the direction the cable runs in reaching D
+    reference = [x, y, z]                # unit, orthogonal to axis: the swivel angle's zero
+    radius = 0.03                        # >= 0, below half the smallest gap between two points D
+
+The pulleys' points D are the robot's ``anchors`` (the geometry checks below apply to them).
+The sagging model's key ``weight`` is known but refused: that model is not implemented yet.
+
 Every other number must be finite with magnitude at most ``MAX_MAGNITUDE`` (1e6: m, N), so
 that squares and products stay finite. The geometry must not be degenerate: the n anchors are
 n distinct points (no two closer than ``MIN_SEPARATION``, 1e-6 m), and so are the n
@@ -50,9 +63,10 @@ from typing import Any
 
 import numpy as np
 
+from .cables import IDEAL, MODELS, CableModel, Pulleys, is_ideal
 from .errors import RobotFileError
 from .input_files import read_text
-from .keys import check_keys, missing_key_message
+from .keys import check_keys, did_you_mean, missing_key_message
 
 MIN_CABLES = 3
 MAX_CABLES = 6
@@ -66,7 +80,11 @@ MIN_MASS_OR_GRAVITY = 1e-6
 MIN_SEPARATION = 1e-6
 #: the keys of each table of a robot file (schema: module docstring), the required ones first
 TOP_REQUIRED = ("name", "mass", "anchors", "attachments", "bounds")
-TOP_KEYS = (*TOP_REQUIRED, "description", "gravity", "center_of_gravity", "sampling")
+TOP_KEYS = (*TOP_REQUIRED, "description", "gravity", "center_of_gravity", "sampling", "cables", "pulleys")
+CABLES_KEYS = ("model", "stiffness", "weight")
+PULLEY_KEYS = ("point", "axis", "reference", "radius")
+#: how far from unit length a pulley's axis or reference, and from orthogonal the pair, may be
+UNIT_TOLERANCE = 1e-9
 BOUNDS_KEYS = ("position_min", "position_max", "angle_min", "angle_max", "tension_max", "tension_min")
 BOUNDS_REQUIRED = BOUNDS_KEYS[:5]
 SAMPLING_KEYS = ("position_min", "position_max", *(f"{a}_{end}" for a in ANGLE_NAMES for end in ("min", "max")))
@@ -125,6 +143,9 @@ class Robot:
         Platform mass (kg) and gravity (m/s^2, along -Z).
     center_of_gravity
         Centre of gravity c in the platform frame, shape (3,), m.
+    cables, pulleys
+        The cable model (:mod:`problem.cables`; ideal by default) and the swivel pulleys, or None
+        for point anchors.
     bounds
         Box of the unknowns z.
     sampling_position_min, sampling_position_max, sampling_angles
@@ -143,6 +164,8 @@ class Robot:
     sampling_position_max: np.ndarray
     sampling_angles: dict[str, tuple[float, float]] = field(default_factory=dict)
     description: str = ""
+    cables: CableModel = IDEAL
+    pulleys: Pulleys | None = None
 
     @property
     def n_cables(self) -> int:
@@ -250,6 +273,83 @@ def _check_table(data: dict, known: tuple[str, ...], required: tuple[str, ...], 
     check_keys(data, known, where, RobotFileError)
 
 
+def _pulleys(data: dict, n: int, where: str) -> Pulleys | None:
+    """The ``[[pulleys]]`` tables (schema: module docstring), or None when there are none."""
+    if "pulleys" not in data:
+        return None
+    tables = data["pulleys"]
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise RobotFileError(f"{where}: 'pulleys' must be [[pulleys]] tables, one per cable")
+    if len(tables) != n:
+        raise RobotFileError(f"{where}: {len(tables)} [[pulleys]] tables for {n} cables; give one per cable")
+    rows = []
+    for i, table in enumerate(tables, start=1):
+        pw = f"{where} [[pulleys]] {i}"
+        _check_table(table, PULLEY_KEYS, PULLEY_KEYS, pw)
+        axis, reference = _field_vector(table, "axis", pw), _field_vector(table, "reference", pw)
+        for key, vector in (("axis", axis), ("reference", reference)):
+            if abs(np.linalg.norm(vector) - 1) > UNIT_TOLERANCE:
+                raise RobotFileError(f"{pw}: field '{key}' must be a unit vector (to 1e-9), has length "
+                                     f"{np.linalg.norm(vector):.12g}")
+        if abs(axis @ reference) > UNIT_TOLERANCE:
+            raise RobotFileError(f"{pw}: field 'reference' must be orthogonal to 'axis' (to 1e-9), "
+                                 f"their dot product is {axis @ reference:.3g}")
+        radius = _field_number(table, "radius", pw)
+        if radius < 0:
+            raise RobotFileError(f"{pw}: field 'radius' must be >= 0, got {radius!r}")
+        rows.append((_field_vector(table, "point", pw), axis, reference, radius))
+    points = np.array([row[0] for row in rows])
+    _check_points(points, "point", f"{where} [[pulleys]]")
+    radii = np.array([row[3] for row in rows])
+    frame = np.min(np.linalg.norm(points[:, None] - points[None], axis=2)[np.triu_indices(n, 1)])
+    if np.any(radii >= frame / 2):
+        i = int(np.argmax(radii >= frame / 2))
+        raise RobotFileError(f"{where} [[pulleys]] {i + 1}: field 'radius' {float(radii[i])!r} reaches beyond the "
+                             f"frame (it must be below half the smallest gap between two pulleys, {frame / 2:.6g} m)")
+    return Pulleys(points, np.array([row[1] for row in rows]), np.array([row[2] for row in rows]), radii)
+
+
+def _cable_model(data: dict, n: int, where: str) -> CableModel:
+    """The ``[cables]`` table (schema: module docstring); ideal cables when it is absent."""
+    table = data.get("cables", {})
+    if not isinstance(table, dict):
+        raise RobotFileError(f"{where}: 'cables' must be a table")
+    cw = f"{where} [cables]"
+    _check_table(table, CABLES_KEYS, (), cw)
+    name = table.get("model", "ideal")
+    if name == "sagging":
+        known = ", ".join(MODELS)
+        raise RobotFileError(f"{cw}: field 'model': the sagging model is not implemented yet (known: {known})")
+    if name not in MODELS:
+        hint = did_you_mean(name, MODELS) if isinstance(name, str) else ""
+        raise RobotFileError(f"{cw}: field 'model' must be one of {', '.join(MODELS)}, got {_shown(name)}{hint}")
+    if "weight" in table:
+        raise RobotFileError(f"{cw}: field 'weight' belongs to the sagging model, which is not implemented yet")
+    if name == "ideal":
+        if "stiffness" in table:
+            raise RobotFileError(f"{cw}: field 'stiffness' needs model = \"elastic\" (ideal cables do not stretch)")
+        return IDEAL
+    if "stiffness" not in table:
+        raise RobotFileError(missing_key_message("stiffness", table, CABLES_KEYS, cw))
+    value = table["stiffness"]
+    stiffness = _field_vector(table, "stiffness", cw, length=n) if isinstance(value, list) else \
+        np.full(n, _field_number(table, "stiffness", cw))
+    if np.any(stiffness <= 0):
+        raise RobotFileError(f"{cw}: field 'stiffness' must be > 0 (an axial stiffness EA in N), got {_shown(value)}")
+    return CableModel("elastic", stiffness)
+
+
+def _anchor_rows(data: dict, where: str) -> tuple[np.ndarray, Pulleys | None]:
+    """The anchors, from ``anchors`` or from the pulleys' points (exactly one of them given)."""
+    if "pulleys" not in data:
+        return _field_rows(data, "anchors", where), None
+    if "anchors" in data:
+        raise RobotFileError(f"{where}: give either 'anchors' or [[pulleys]] (a pulley replaces its cable's anchor)")
+    n = len(data["attachments"]) if isinstance(data.get("attachments"), list) else 0
+    pulleys = _pulleys(data, n, where)
+    return pulleys.points, pulleys
+
+
 def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     """Build and validate a :class:`Robot` from parsed TOML data (schema: module docstring).
 
@@ -272,12 +372,13 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     """
     if not isinstance(data, dict):
         raise RobotFileError(f"{where}: expected a table of fields")
-    _check_table(data, TOP_KEYS, TOP_REQUIRED, where)
+    required = tuple(k for k in TOP_REQUIRED if k != "anchors" or "pulleys" not in data)
+    _check_table(data, TOP_KEYS, required, where)
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise RobotFileError(f"{where}: field 'name' must be a non-empty string")
-    anchors = _field_rows(data, "anchors", where)
     attachments = _field_rows(data, "attachments", where)
+    anchors, pulleys = _anchor_rows(data, where)
     if attachments.shape != anchors.shape:
         raise RobotFileError(
             f"{where}: field 'attachments' has {len(attachments)} rows but 'anchors' has {len(anchors)}"
@@ -349,6 +450,8 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         sampling_position_max=smax,
         sampling_angles=angles,
         description=description,
+        cables=_cable_model(data, n, where),
+        pulleys=pulleys,
     )
 
 
@@ -414,6 +517,21 @@ def bundled_robot_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def ideal_robot_names() -> list[str]:
+    """The bundled robots with ideal cables to point anchors, sorted.
+
+    The all-solutions oracle, its shipped start systems and the standard suite cover these only
+    (the real prototypes' pulley and elastic variants are the others, :mod:`problem.cables`).
+
+    Returns
+    -------
+    list of str
+        Those of :func:`bundled_robot_names` whose robot has no ``[cables]`` model but ideal and no
+        ``[[pulleys]]``.
+    """
+    return [name for name in bundled_robot_names() if is_ideal(load_robot(name))]
+
+
 def robot_digest(robot: Robot) -> str:
     """SHA-256 of a robot's content: every number of the model, its bounds and sampling, and its name.
 
@@ -441,4 +559,10 @@ def robot_digest(robot: Robot) -> str:
         sampling=[robot.sampling_position_min.tolist(), robot.sampling_position_max.tolist()],
         angles={k: list(v) for k, v in sorted(robot.sampling_angles.items())},
     )
+    # only real cables add keys, so an ideal robot's hash is what it always was
+    if robot.cables.elastic:
+        content["stiffness"] = robot.cables.stiffness.tolist()
+    if robot.pulleys is not None:
+        p = robot.pulleys
+        content["pulleys"] = [p.axes.tolist(), p.references.tolist(), p.radii.tolist()]
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()

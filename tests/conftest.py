@@ -19,7 +19,7 @@ import pytest  # noqa: E402
 from hypothesis import HealthCheck, settings  # noqa: E402
 
 from problem.poses import paper_case  # noqa: E402
-from problem.robot import bundled_robot_names, load_robot  # noqa: E402
+from problem.robot import ideal_robot_names, load_robot  # noqa: E402
 from tests.property_kit import DEFAULT_MAX_EXAMPLES, OUTCOMES  # noqa: E402
 
 _PROFILE = dict(deadline=None, derandomize=True, database=None, print_blob=True,
@@ -45,9 +45,11 @@ def paper():
     return load_robot("paper")
 
 
-@pytest.fixture(scope="session", params=bundled_robot_names())
+@pytest.fixture(scope="session", params=ideal_robot_names())
 def any_robot(request):
-    """Every bundled robot in turn (3, 4 and 6 cables)."""
+    """Every bundled robot with ideal cables to point anchors in turn (3, 4, 5 and 6 cables): the
+    tests using it check the ideal model's analytic Jacobian, the oracle and energy-ipopt's start,
+    which the pulley and elastic robots do not have yet (their tests: tests/test_cables.py)."""
     return load_robot(request.param)
 
 

@@ -32,7 +32,7 @@ from methods.core.external_protocol import CRASHED, ERROR, TIMEOUT, ExternalProg
 from methods.core.method_files import METHODS_PATH_VARIABLE, read_method_file
 from problem import model
 from problem.dk import DKProblem
-from problem.robot import bundled_robot_names, load_robot
+from problem.robot import ideal_robot_names, load_robot
 from tests import conformance
 from tests.paper_reference import EXACT_EQUILIBRIUM, PAPER_LENGTHS
 
@@ -233,7 +233,9 @@ def _python_example():
     return module
 
 
-@pytest.mark.parametrize("robot_name", bundled_robot_names())
+# the ideal robots only: the protocol's request does not carry a cable model or pulleys yet, so the
+# example writes ideal cables to point anchors (docs/model.md, "Cable models")
+@pytest.mark.parametrize("robot_name", ideal_robot_names())
 def test_the_python_example_writes_the_same_equations_as_the_model(robot_name):
     example, robot = _python_example(), load_robot(robot_name)
     rng = np.random.default_rng(5)

@@ -36,6 +36,7 @@ from functools import cached_property
 import numpy as np
 
 from .. import model
+from ..cables import is_ideal
 from ..errors import CdprError
 from ..robot import Robot
 
@@ -154,10 +155,13 @@ def is_spatial(robot: Robot) -> bool:
 
 
 def check_supported(robot: Robot) -> None:
-    """Raise :class:`UnsupportedRobotError` unless the robot has 3 to 6 cables (any attachment
-    geometry is covered)."""
+    """Raise :class:`UnsupportedRobotError` unless the robot has 3 to 6 ideal cables to point
+    anchors (any attachment geometry is covered): the polynomial system is that of ideal cables,
+    and would give wrong answers for pulleys or elastic cables (:mod:`problem.cables`)."""
     if not 3 <= robot.n_cables <= 6:
         raise UnsupportedRobotError(f"robot '{robot.name}': the all-solutions oracle covers 3 to 6 cables")
+    if not is_ideal(robot):
+        raise UnsupportedRobotError(f"robot '{robot.name}': the oracle supports ideal cables only")
 
 
 def _quad(a: np.ndarray, b: np.ndarray) -> np.ndarray:
