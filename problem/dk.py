@@ -44,12 +44,16 @@ class EvaluationCounts:
 @dataclass(frozen=True)
 class _Reach:
     """What the reachability checks need of a robot, computed once per robot: each cable's
-    nearest and farthest span over the position box, anchor gaps and attachment spreads."""
+    nearest and farthest span over the position box, anchor gaps and attachment spreads, and how
+    much longer than its given length a cable's straight run from its anchor to its attachment
+    can be (``span_factor`` times it plus ``span_extra``: 1 and 0 for ideal cables)."""
 
     nearest: np.ndarray
     farthest: np.ndarray
     gap: np.ndarray
     spread: np.ndarray
+    span_factor: np.ndarray
+    span_extra: np.ndarray
 
 
 @lru_cache(maxsize=64)
@@ -62,7 +66,13 @@ def _reach(robot: Robot) -> _Reach:
     farthest = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1) + reach
     gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=2)
     spread = np.linalg.norm(attachments[:, None] - attachments[None], axis=2)
-    return _Reach(nearest, farthest, gap, spread)
+    # a pulley's paid-out length lies within |A - D| - 2 r and |A - D| + (1 + 2 pi) r (free span
+    # from the roller, plus at most a full turn); an elastic cable's is shorter than its stretched
+    # length by at most the factor 1 + f_max / EA
+    radii = np.zeros(robot.n_cables) if robot.pulleys is None else robot.pulleys.radii
+    factor = 1 + robot.tension_max / robot.cables.stiffness if robot.cables.elastic else np.ones(robot.n_cables)
+    nearest, farthest = (nearest - 2 * radii) / factor, farthest + (1 + 2 * np.pi) * radii
+    return _Reach(nearest, farthest, gap, spread, factor, 2 * radii)
 
 
 def validate_lengths(robot: Robot, lengths: Any) -> np.ndarray:
@@ -111,7 +121,8 @@ def validate_lengths(robot: Robot, lengths: Any) -> np.ndarray:
             f"cable length l{i + 1} = {arr[i]:g} m is unreachable: with the platform in its position box "
             f"the cable spans {max(reach.nearest[i], 0.0):.4g} to {reach.farthest[i]:.4g} m"
         )
-    too_short = np.argwhere(np.triu(arr[:, None] + arr[None] + reach.spread < reach.gap - 1e-9, k=1))
+    run = arr * reach.span_factor + reach.span_extra  # the longest straight run each cable can have
+    too_short = np.argwhere(np.triu(run[:, None] + run[None] + reach.spread < reach.gap - 1e-9, k=1))
     if too_short.size:
         i, j = too_short[0]
         raise LengthsError(

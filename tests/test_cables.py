@@ -22,6 +22,7 @@ from benchmarks.cli import main
 from methods.core.registry import make_method
 from problem import model
 from problem.cables import CableModel
+from problem.dk import DKProblem
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.errors import RobotFileError
 from problem.poses import generate_poses
@@ -245,3 +246,16 @@ def test_lengths_command_refuses_bad_input_in_one_line(capsys, args, message):
     assert main(["lengths", *args, "--json"]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err
+
+
+def test_reachable_lengths_of_a_stretching_cable_are_accepted():
+    """A soft elastic cable near its pulley pays out less than the geometric nearest span (0.21 m
+    here): the reach check allows for the stretch (and the pulley's arc) instead of refusing it."""
+    text = resources.files("problem").joinpath("robots/irma4u-elastic.toml").read_text()
+    data = tomllib.loads(text)
+    data["cables"]["stiffness"] = 1000.0
+    robot = robot_from_dict(data)
+    z = np.r_[0.8, 0.9, 1.5, 0.0, 0.0, 0.0, 500.0, 500.0, 500.0, 500.0]
+    lengths = model.given_lengths(robot, z)
+    assert lengths[1] < 0.2
+    np.testing.assert_array_equal(DKProblem(robot, lengths).lengths, lengths)
