@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from problem import model
+from problem.compiled import c_name
 from problem.dk import DKProblem
 from problem.robot import Robot
 
@@ -123,7 +124,7 @@ class CasadiIpopt(LocalMethod):
             "ipopt.max_iter": 1_000_000,
             "iteration_callback": self._watch,
         }
-        self._solver = ca.nlpsol(f"dk_{robot.name}", "ipopt", nlp, options)
+        self._solver = ca.nlpsol(c_name("dk", robot.name), "ipopt", nlp, options)
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         self._watch.progress, self._watch.at_start = progress, True

@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 
 from problem import model
+from problem.compiled import c_name
 from problem.dk import DKProblem
 from problem.robot import Robot
 
@@ -82,7 +83,7 @@ class CasadiRootfinder(LocalMethod):
             options = {"error_on_fail": False, "abstol": self.config["abstol"], "max_iter": max_iter}
             if self.config["plugin"] == "kinsol":
                 options["disable_internal_warnings"] = True  # KINSOL's failure flags are in the status
-            name = f"dk_root_{self._robot.name}_{max_iter}"
+            name = c_name("dk_root", self._robot.name, str(max_iter))
             self._solvers[max_iter] = ca.rootfinder(name, self.config["plugin"], self._residual, options)
         return self._solvers[max_iter]
 

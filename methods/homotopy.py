@@ -41,8 +41,10 @@ class Homotopy(Method):
     def setup(self, robot: Robot) -> None:
         """Load every start system (and refuse a robot without stored ones: computing them takes
         minutes, see ``python3 -m problem.equilibria.regenerate``)."""
+        from problem.equilibria.polynomial import check_supported
         from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
 
+        check_supported(robot)  # ideal cables only: the stored roots are of the ideal model
         missing = [c for c in cable_subsets(robot) if not has_start_system(robot, c)]
         if missing:
             raise MethodError(

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from . import model
+from .compiled import c_name
 from .robot import Robot
 
 #: a cable shorter than its given length by more than this (m) counts as slack and carries no tension
@@ -146,7 +147,7 @@ class EnergyNLP:
                 "ipopt.max_iter": max_iter,
                 "ipopt.max_wall_time": max_wall_time,
             }
-            self._solvers[key] = ca.nlpsol(f"energy_{self.robot.name}", "ipopt", self._nlp, options)
+            self._solvers[key] = ca.nlpsol(c_name("energy", self.robot.name), "ipopt", self._nlp, options)
         return self._solvers[key]
 
     def solve(

@@ -259,3 +259,17 @@ def test_reachable_lengths_of_a_stretching_cable_are_accepted():
     lengths = model.given_lengths(robot, z)
     assert lengths[1] < 0.2
     np.testing.assert_array_equal(DKProblem(robot, lengths).lengths, lengths)
+
+
+@pytest.mark.parametrize("method", ["casadi-ipopt", "casadi-rootfinder", "energy-ipopt"])
+def test_a_robot_name_with_a_hyphen_builds_its_solvers(method, the_paper_case):
+    """CasADi refuses a Function named 'dk_irma4u-elastic'; the solvers' names go through c_name."""
+    text = resources.files("problem").joinpath("robots/paper.toml").read_text()
+    robot = robot_from_dict({**tomllib.loads(text), "name": "paper-copy"})
+    solution = make_method(method).solve(DKProblem(robot, the_paper_case.lengths), seed=0)
+    assert solution.converged
+
+
+def test_homotopy_refuses_real_cables():
+    with pytest.raises(UnsupportedRobotError, match="the oracle supports ideal cables only"):
+        make_method("homotopy").setup(load_robot("irma4u"))
