@@ -79,6 +79,16 @@ def is_ideal(robot: Any) -> bool:
     return robot.pulleys is None and not robot.cables.elastic
 
 
+def with_cables(cables: CableModel, pulleys: Pulleys | None, keep: list[int]) -> dict[str, Any]:
+    """The ``cables`` and ``pulleys`` fields of a robot that keeps only the cables ``keep`` (a
+    sub-robot of taut cables, :mod:`problem.slack`), for :func:`dataclasses.replace`."""
+    stiffness = None if cables.stiffness is None else cables.stiffness[keep]
+    kept = None if pulleys is None else Pulleys(
+        pulleys.points[keep], pulleys.axes[keep], pulleys.references[keep], pulleys.radii[keep]
+    )
+    return dict(cables=CableModel(cables.model, stiffness), pulleys=kept)
+
+
 def _dot(a: tuple, b: tuple) -> Any:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 

@@ -19,6 +19,7 @@ import re
 import numpy as np
 
 from . import model
+from .cables import with_cables
 from .errors import PoseGenerationError
 from .poses import Case, check_count_and_seed, generate_poses
 from .robot import Bounds, Robot
@@ -34,7 +35,8 @@ def slack_cable_of(case_id: str) -> int | None:
 
 
 def without_cable(robot: Robot, index: int) -> Robot:
-    """The same robot with cable ``index`` (0-based) removed: anchors, attachments and bounds."""
+    """The same robot with cable ``index`` (0-based) removed: anchors, attachments, bounds, and
+    the cable model's pulleys and stiffnesses."""
     keep = [i for i in range(robot.n_cables) if i != index]
     columns = list(range(6)) + [6 + i for i in keep]
     bounds = Bounds(robot.bounds.lower[columns], robot.bounds.upper[columns])
@@ -44,6 +46,7 @@ def without_cable(robot: Robot, index: int) -> Robot:
         anchors=robot.anchors[keep],
         attachments=robot.attachments[keep],
         bounds=bounds,
+        **with_cables(robot.cables, robot.pulleys, keep),
     )
 
 
@@ -93,9 +96,9 @@ def generate_slack_cases(
     for k in range(count):
         slack = k % n
         taut = equilibria[slack][k // n].truth
-        lengths = model.inverse_kinematics(robot, taut[:6])
-        lengths[slack] += rng.uniform(*extra)
         tensions = np.insert(taut[6:], slack, 0.0)
+        lengths = model.given_lengths(robot, np.concatenate([taut[:6], tensions]))  # elastic: unstrained
+        lengths[slack] += rng.uniform(*extra)
         case_id = f"{robot.name}-slack{slack + 1}-s{seed}-{k:04d}"
         cases.append(Case(case_id, lengths, np.concatenate([taut[:6], tensions])))
     return cases

@@ -27,6 +27,7 @@ from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.errors import RobotFileError
 from problem.poses import generate_poses
 from problem.robot import load_robot, robot_from_dict
+from problem.slack import generate_slack_cases, slack_cable_of
 from problem.statics import TensionSolver
 
 REAL = ("irma4u", "grab3", "irma4u-elastic", "grab3-elastic")
@@ -273,3 +274,16 @@ def test_a_robot_name_with_a_hyphen_builds_its_solvers(method, the_paper_case):
 def test_homotopy_refuses_real_cables():
     with pytest.raises(UnsupportedRobotError, match="the oracle supports ideal cables only"):
         make_method("homotopy").setup(load_robot("irma4u"))
+
+
+@pytest.mark.parametrize("name", ["irma4u", "irma4u-elastic"])
+def test_slack_cases_of_real_cables(name):
+    """The taut sub-robot keeps its cables' pulleys and stiffnesses (it crashed on a 3 x 4
+    mismatch): the taut cables' lengths satisfy the model, the slack one is longer than its span."""
+    robot = load_robot(name)
+    for case in generate_slack_cases(robot, 2, seed=1):
+        slack = slack_cable_of(case.case_id)
+        taut = [i for i in range(robot.n_cables) if i != slack]
+        rows = np.r_[taut, robot.n_cables + np.arange(6)]
+        assert np.max(np.abs(model.residuals(robot, case.truth, case.lengths)[rows])) < 1e-8
+        assert case.lengths[slack] > model.inverse_kinematics(robot, case.truth[:6])[slack]
