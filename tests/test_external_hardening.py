@@ -108,9 +108,15 @@ def _with(**fields) -> str:
         (_with(solve_time=None).replace("null", "Infinity"), "solve_time"),
         (_with(solve_time=None).replace("null", "NaN"), "solve_time"),
         (_with(history=None).replace("null", "[1.0, NaN]"), "history"),
+        # integers beyond a float's range (JSON has them): math.isfinite and float() raised OverflowError
+        (_with(iterations=None).replace("null", "1" + "0" * 400), "iterations"),
+        (_with(solve_time=None).replace("null", "1" + "0" * 400), "solve_time"),
+        (_with(history=None).replace("null", "[1" + "0" * 400 + "]"), "history"),
+        (_with(z=[None] * N_UNKNOWNS).replace("null", "1" + "0" * 400, 1), "z"),
     ],
     ids=["inf", "1e999", "nan", "nfev-inf", "1e300-int", "above-the-cap", "negative", "fraction", "bool",
-         "nfev-above-its-cap", "solve-time-inf", "solve-time-nan", "history-nan"],
+         "nfev-above-its-cap", "solve-time-inf", "solve-time-nan", "history-nan", "1e400-int",
+         "solve-time-1e400-int", "history-1e400-int", "z-1e400-int"],
 )
 def test_a_counter_that_is_not_a_finite_integer_within_its_cap_is_a_protocol_error(line, field):
     with pytest.raises(ProgramFailure, match=f"answer field '{field}'") as caught:

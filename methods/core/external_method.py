@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import copyreg
 import math
+import sys
 import time
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
@@ -111,6 +112,18 @@ def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _float(value: Any) -> bool:
+    """A JSON number a float can hold (NaN and Infinity included; an integer beyond 1.8e308 is not)."""
+    return isinstance(value, float) or (_number(value) and abs(value) <= sys.float_info.max)
+
+
+def _non_negative(value: Any) -> bool:
+    """A JSON number from 0 to the largest float: NaN and Infinity fail the comparison, and so does
+    an integer too large for a float (JSON has them: ``1`` followed by 400 zeros), which
+    ``math.isfinite`` or ``float`` would raise OverflowError on."""
+    return _number(value) and 0 <= value <= sys.float_info.max
+
+
 def _shown(value: Any) -> str:
     """The start of ``value``'s repr for an error message, also for a value nested too deeply to print."""
     try:
@@ -124,7 +137,7 @@ def _count(answer: dict[str, Any], key: str, cap: int, default: int | None = Non
     most ``cap``; anything else (Infinity, NaN, 1e999, a count beyond the cap) is a protocol
     error rather than a number the run would store."""
     value = answer.get(key, default)
-    if not (_number(value) and math.isfinite(value) and 0 <= value <= cap and value == int(value)):
+    if not (_non_negative(value) and value <= cap and value == int(value)):
         what = f"answer field '{key}' must be an integer from 0 to {cap}, got {_shown(value)}"
         raise ProgramFailure(ERROR, what)
     return int(value)
@@ -166,7 +179,7 @@ def parse_answer(answer: dict[str, Any], n_unknowns: int, max_iterations: int) -
         Status ``error``, naming the field that is missing or malformed.
     """
     z = answer.get("z")
-    if not isinstance(z, list) or len(z) != n_unknowns or not all(v is None or _number(v) for v in z):
+    if not isinstance(z, list) or len(z) != n_unknowns or not all(v is None or _float(v) for v in z):
         raise ProgramFailure(ERROR, f"answer field 'z' must be a list of {n_unknowns} numbers, got {_shown(z)}")
     status = answer.get("status")
     if status not in ANSWER_STATUSES:
@@ -174,10 +187,10 @@ def parse_answer(answer: dict[str, Any], n_unknowns: int, max_iterations: int) -
         raise ProgramFailure(ERROR, f"answer field 'status' must be one of {known}, got {_shown(status)}")
     iterations = _count(answer, "iterations", max_iterations)
     history = answer.get("history", [])
-    if not isinstance(history, list) or not all(_number(v) and v >= 0 for v in history):  # NaN fails v >= 0
+    if not isinstance(history, list) or not all(_non_negative(v) for v in history):
         raise ProgramFailure(ERROR, f"answer field 'history' must be a list of Deltas (>= 0), got {_shown(history)}")
     solve_time = answer.get("solve_time", math.nan)
-    if "solve_time" in answer and not (_number(solve_time) and 0 <= solve_time < math.inf):
+    if "solve_time" in answer and not _non_negative(solve_time):
         what = f"answer field 'solve_time' must be a finite, non-negative number, got {_shown(solve_time)}"
         raise ProgramFailure(ERROR, what)
     return {
