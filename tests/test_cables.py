@@ -287,3 +287,16 @@ def test_slack_cases_of_real_cables(name):
         rows = np.r_[taut, robot.n_cables + np.arange(6)]
         assert np.max(np.abs(model.residuals(robot, case.truth, case.lengths)[rows])) < 1e-8
         assert case.lengths[slack] > model.inverse_kinematics(robot, case.truth[:6])[slack]
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_numpy_casadi_and_compiled_paths_agree(name):
+    """The one source gives the same residual through numpy batches, the CasADi graph and the
+    compiled batched Delta (what the GAs use)."""
+    robot = load_robot(name)
+    z = _with_tensions(robot, _random_poses(robot, 30, seed=9), seed=9)
+    lengths = model.given_lengths(robot, z[0])
+    batch = model.residuals(robot, z, lengths)
+    for row, expected in zip(z[:5], batch[:5], strict=True):
+        np.testing.assert_allclose(model.residual_at(robot, row, lengths), expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(model.compiled_deltas(robot, z, lengths), model.deltas(robot, z, lengths), rtol=1e-12)
