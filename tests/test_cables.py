@@ -242,6 +242,7 @@ def test_lengths_command(capsys):
     (["--robot", "paper", "--pose", "1", "1", "1", "0", "0", "0", "--tensions", "1", "2"], "2 values"),
     (["--robot", "paper", "--pose", "1", "1", "1", "0", "0", "nan"], "6 finite numbers"),
     (["--robot", "paper", "--pose", "1", "1", "1", "0", "0", "0", "--tensions", "1", "2", "-3", "4"], ">= 0"),
+    (["--robot", "irma4u", "--pose", "0.99", "-1.08", "1.563", "0", "0", "0"], "inside its pulley's roller"),
 ])
 def test_lengths_command_refuses_bad_input_in_one_line(capsys, args, message):
     assert main(["lengths", *args, "--json"]) == 2

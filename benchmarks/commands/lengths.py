@@ -67,9 +67,16 @@ def lengths_record(robot, pose, tensions: list[float] | None) -> dict[str, objec
     elif robot.cables.elastic:
         tensions = _static_tensions(robot, pose)
     z = np.concatenate([pose, tensions if tensions is not None else np.zeros(robot.n_cables)])
-    angles = model.pulley_angles(robot, pose)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a NaN length is refused below, in one line
+        angles = model.pulley_angles(robot, pose)
+        lengths = model.given_lengths(robot, z)
+    if not np.all(np.isfinite(lengths)):
+        from problem.errors import PoseError
+
+        i = int(np.flatnonzero(~np.isfinite(lengths))[0])
+        raise PoseError(f"--pose puts attachment {i + 1} inside its pulley's roller (no free span)")
     return {
-        "lengths": model.given_lengths(robot, z).tolist(),
+        "lengths": lengths.tolist(),
         "swivel": None if angles is None else angles[0].tolist(),
         "wrap": None if angles is None else angles[1].tolist(),
     }
