@@ -27,6 +27,7 @@ import dataclasses
 from pathlib import Path
 
 from benchmarks.formats.casefile import write_cases
+from benchmarks.suites.generator_command import run_generator
 from benchmarks.suites.loading import suites_folder
 from problem.poses import Case, paper_case
 from problem.robot import Robot, load_robot
@@ -91,4 +92,6 @@ def write_standard_suite(path: Path | None = None) -> Path:
 
 
 if __name__ == "__main__":
-    print(f"wrote {write_standard_suite()}")
+    run_generator("python3 -m benchmarks.suites.generate_standard",
+                  "Rewrite benchmarks/suites/standard.csv from its seeds (the committed suite).",
+                  lambda: [write_standard_suite()])

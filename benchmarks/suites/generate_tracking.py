@@ -18,6 +18,7 @@ from pathlib import Path
 
 from benchmarks.formats.casefile import TrackingCase, write_cases
 from benchmarks.formats.trajectory_file import write_trajectory
+from benchmarks.suites.generator_command import run_generator
 from benchmarks.suites.loading import SUITE_SEED, suites_folder
 from problem.poses import generate_poses
 from problem.robot import load_robot
@@ -62,4 +63,6 @@ def regenerate_tracking_suite(folder: Path | None = None) -> Path:
 
 
 if __name__ == "__main__":
-    print(f"wrote {regenerate_tracking_suite()}")
+    run_generator("python3 -m benchmarks.suites.generate_tracking",
+                  "Rewrite benchmarks/suites/tracking.csv and its trajectories from their seeds (the committed suite).",
+                  lambda: [regenerate_tracking_suite()])
