@@ -209,3 +209,10 @@ def test_an_oversized_budgets_file_is_refused(tmp_path):
     path.write_text("[file]\n" + "# padding\n" * 200_000)
     with pytest.raises(SuiteError, match="is larger than 1048576 bytes"):
         load_budgets("file", path)
+
+
+def test_a_misspelled_solve_parameter_names_the_nearest_one():
+    from methods.core.registry import method_class
+
+    with pytest.raises(MethodError, match=r"no parameter 'strat' \(did you mean 'start'\?\)"):
+        method_class("newton").resolve_params({"strat": "random"})

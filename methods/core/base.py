@@ -20,6 +20,7 @@ import numpy as np
 from problem import model
 from problem.dk import DKProblem
 from problem.errors import CdprError
+from problem.keys import did_you_mean
 from problem.robot import Robot
 from problem.scoring import Verdict, verdict
 from problem.unknowns import UnknownsView
@@ -542,7 +543,10 @@ class Method:
         unknown = sorted(set(params) - set(cls.params))
         if unknown:
             known = ", ".join(cls.params) or "none"
-            raise MethodError(f"method '{cls.name}' has no parameter {', '.join(map(repr, unknown))} (known: {known})")
+            hint = did_you_mean(unknown[0], cls.params)
+            raise MethodError(
+                f"method '{cls.name}' has no parameter {', '.join(map(repr, unknown))}{hint} (known: {known})"
+            )
         config = {key: spec.default for key, spec in cls.params.items()}
         config.update({key: cls.params[key].convert(key, value) for key, value in params.items()})
         if cls.cap_param is not None and budget is not None and budget.max_iterations is not None:
