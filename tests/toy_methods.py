@@ -12,7 +12,8 @@ import time
 import numpy as np
 
 from benchmarks.formats.columns import KEY_COLUMNS
-from methods.core.base import CONVERGED, Method, Outcome, Param
+from methods.core.base import CONVERGED, FAILED, Method, Outcome, Param
+from methods.newton import Newton
 
 
 class Midpoint(Method):
@@ -74,6 +75,21 @@ class SecondMidpoint(Midpoint):
     name = "toy-midpoint-2"
 
 
+class Choosy(Newton):
+    """Newton on the cases whose first cable is at least CHOOSY_LENGTH long; gives up on the others, so
+    its success rate on a suite is known from the suite's lengths alone."""
+
+    name = "toy-choosy"
+    summary = "newton on cases whose first cable is long, gives up on the others (test method)"
+
+    def run(self, problem, rng, progress):
+        if problem.lengths[0] >= CHOOSY_LENGTH:
+            return super().run(problem, rng, progress)
+        return Outcome((problem.bounds.lower + problem.bounds.upper) / 2, FAILED, "first cable too short: not tried")
+
+
+#: the first cable's length from which toy-choosy tries a case
+CHOOSY_LENGTH = 2.5
 #: the benchmark the shared ``broken_run`` fixture (tests/harness_fixtures.py) runs
 BROKEN_RUN_METHODS = [Midpoint, Raises, ReturnsNan, Hangs, Crashes]
 TIME_LIMIT = 0.3

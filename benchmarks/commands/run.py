@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from benchmarks.commands._options import INTERRUPTED, add_method_file_argument, register_method_files
@@ -98,7 +99,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="label each run with the equilibrium of its case it reached (default: on; --no-labels leaves the "
         "equilibrium column unlabelled and starts no oracle process)",
     )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="write the report beside the bundled reference run of the suite (standard: results/standard-v2), "
+        "when its cases and robots are the suite's; its methods are not re-run",
+    )
     add_method_file_argument(parser)
+
+
+def comparison_folders(folder: Path) -> list[Path]:
+    """The reference run a ``--compare`` report merges with ``folder``'s runs: none (said in one line)
+    when the suite has no bundled reference run or its cases have changed since."""
+    from benchmarks.formats.storage import read_meta
+    from benchmarks.report.merge import reference_folder
+
+    suite = read_meta(folder)["suite"]
+    reference = reference_folder(suite["name"], suite["hash"])
+    if reference is None:
+        print(f"cdpr-bench run: no reference run matches suite '{suite['name']}' (sha256 {suite['hash'][:16]}); "
+              "the report shows this folder alone", file=sys.stderr)  # fmt: skip
+        return []
+    return [reference]
 
 
 def chosen_suite(args: argparse.Namespace) -> tuple[Suite, list[str] | None]:
@@ -145,6 +167,6 @@ def run(args: argparse.Namespace) -> int:
     except BenchmarkInterrupted as stop:
         print(f"cdpr-bench run: {stop.advice(args.argv)}", file=sys.stderr)
         return INTERRUPTED
-    written = build_report(folder)
+    written = build_report(folder, comparison_folders(folder) if args.compare else ())
     print(f"results in {folder}; report: {written['html']}")
     return 0

@@ -40,6 +40,7 @@ from typing import Any
 from tqdm import tqdm
 
 from benchmarks.formats.storage import META_JSON, ResultsError, RunStore, read_meta, write_meta
+from benchmarks.harness.calibration import calibrate
 from benchmarks.harness.environment import environment
 from benchmarks.harness.executors import Executor
 from benchmarks.harness.executors.local import LocalExecutor
@@ -126,6 +127,7 @@ def _fresh_meta(suite: Suite, entries: Sequence[MethodEntry], command: list[str]
         methods={e.label: e.describe() for e in entries},
         executor=executor.describe(),
         environment=environment(),
+        calibration=calibrate(),  # before the runs, and not counted in any of them
         started=_now(),
         finished=None,
         resumed=[],
@@ -180,7 +182,9 @@ def _check_fields(table: dict[str, Any], shape: dict[str, type], where: str) -> 
 
 
 #: the other fields meta.json of a run holds (what a misspelled field is compared with)
-_META_OTHER_KEYS = ("command", "executor", "environment", "started", "finished", "cases", "robot", "robots")
+_META_OTHER_KEYS = (
+    "command", "executor", "environment", "calibration", "started", "finished", "cases", "robot", "robots"
+)
 
 
 def _json_type(value: Any) -> str:

@@ -42,6 +42,19 @@ def _separated(best: pd.Series, second: pd.Series) -> str:
     return "equal rates: by time" if apart else "no (equal rates, times' intervals overlap)"
 
 
+def _origin_columns(runs: pd.DataFrame) -> list[str]:
+    """The origin columns a merged table shows: the folder when several, the machine when those differ too."""
+    if "origin" not in runs.columns or runs["origin"].nunique() < 2:
+        return []
+    return ["origin"] + (["origin_machine"] if runs["origin_machine"].nunique() > 1 else [])
+
+
+def _origin_of(mine: pd.DataFrame, method: str, columns: list[str], prefix: str) -> dict[str, Any]:
+    """Where ``method``'s runs of the job come from, under the table's names of ``columns``."""
+    first = mine.loc[mine["method"] == method].iloc[0]
+    return {f"{prefix}{column.replace('origin_', '')}": first[column] for column in columns}
+
+
 def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per job (all cases first when there are several, then robot x scenario): the recommended method with its
     success rate and median time to success and the runner-up's.
@@ -49,7 +62,10 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
     Parameters
     ----------
     runs : pandas.DataFrame
-        Rows with ``robot`` and ``scenario`` columns (:func:`benchmarks.report.groups.with_groups`).
+        Rows with ``robot`` and ``scenario`` columns (:func:`benchmarks.report.groups.with_groups`); rows merged
+        from several folders (:func:`benchmarks.report.merge.merge_folders`) add where the winner's and the
+        runner-up's runs come from (``its origin``; ``its machine`` when the machines differ, since the median
+        times are then of different machines).
 
     Returns
     -------
@@ -57,6 +73,7 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
         The table, empty when there are no runs.
     """
     rows: list[dict[str, Any]] = []
+    origins = _origin_columns(runs)
     for robot, scenario, mine in job_groups(runs):
         standing = method_standing(mine)
         if standing.empty:
@@ -69,7 +86,7 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
             "use": best["method"],
             "success [95% CI]": rate_with_interval(best["successes"], best["runs"]),
             "median time to success (s) [95% CI]": median_with_interval(best["times"]),
-        }
+        } | _origin_of(mine, best["method"], origins, "its ")
         if len(standing) > 1:
             second = standing.iloc[1]
             row |= {
@@ -77,7 +94,7 @@ def jobs_table(runs: pd.DataFrame) -> pd.DataFrame:
                 "its success": rate_with_interval(second["successes"], second["runs"]),
                 "its median time (s)": median_with_interval(second["times"]),
                 "ahead": _separated(best, second),
-            }
+            } | _origin_of(mine, second["method"], origins, "runner-up's ")
         rows.append(row)
     return pd.DataFrame(rows)
 
