@@ -4,9 +4,9 @@
 start a trajectory: the row is the trajectory's step 0 (lengths and truth) and names its file,
 ``tracking/<case_id>.csv`` next to it, with the file's content hash. Each trajectory is a smooth
 rest-to-rest move between two random cases of its robot (:func:`problem.trajectory.case_to_case`,
-the poses blended), sampled at :data:`RATE` for :data:`SECONDS`: MOVES lists them. The trajectory
-files name no robot (the suite's rows do, and the results in ``results/tracking`` were run with
-these bytes, whose hashes the suite file records). Regenerate with::
+the poses blended), sampled at :data:`RATE` for :data:`SECONDS`: MOVES lists them. Each trajectory
+file names its robot as the suite's rows do, so ``cdpr-bench track --trajectory`` reads one alone
+without ``--robot``. Regenerate with::
 
     python3 -m benchmarks.suites.generate_tracking
 """
@@ -54,7 +54,7 @@ def regenerate_tracking_suite(folder: Path | None = None) -> Path:
         path = case_to_case(robot, pool[start], pool[end], RATE, SECONDS)
         case_id = f"{name}-track-s{SUITE_SEED}-{start}to{end}"
         source = f"{SUITE}/{case_id}.csv"
-        written = write_trajectory(path, folder / source)
+        written = write_trajectory(path, folder / source, robot, name)
         digest = hashlib.sha256(written.read_bytes()).hexdigest()
         cases.append(TrackingCase(case_id, path.lengths[0], path.truth[0], trajectory=path, source=source,
                                   digest=digest))
