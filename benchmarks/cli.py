@@ -22,9 +22,11 @@ from pathlib import Path
 from benchmarks.commands._options import INTERRUPTED
 from problem.errors import CdprError
 
-#: sub-command modules in benchmarks/commands, in the order ``--help`` lists them
+#: sub-command modules in benchmarks/commands, in the order ``--help`` lists them; a module's command is
+#: its name with '-' for '_' (model_cost: ``cdpr-bench model-cost``)
 COMMANDS = (
-    "poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track", "lengths"
+    "poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track", "lengths",
+    "model_cost",
 )
 
 
@@ -103,7 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: 0 done, 1 a command's own failure verdict, 2 bad input, 130 interrupted.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    chosen = argv[:1] if argv and argv[0] in COMMANDS else ()
+    module = argv[0].replace("-", "_") if argv else ""
+    chosen = [module] if module in COMMANDS else ()
     args = build_parser(chosen).parse_args(argv)
     args.argv = ["cdpr-bench", *argv]  # recorded by commands that store results
     try:
