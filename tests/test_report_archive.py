@@ -11,6 +11,7 @@ import shutil
 import pytest
 
 from benchmarks.cli import main
+from benchmarks.commands.run import comparison_folders
 from benchmarks.formats.storage import load_runs, read_meta
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.plan import method_entries
@@ -131,6 +132,13 @@ def test_every_run_records_a_calibration_and_the_report_scales_times_by_its_rati
     merged, meta = merge_folders([new, uncalibrated])
     row = origins_table(merged, meta["origins"]).set_index("method").loc["newton"]
     assert row["time ratio"] == NOT_CALIBRATED and row["median wall time, calibrated (s)"] == NOT_CALIBRATED
+
+
+def test_compare_without_a_reference_run_says_so_in_one_line_and_reports_the_folder_alone(folders, capsys):
+    _, new, _ = folders
+    assert comparison_folders(new) == []
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "no reference run matches suite 'quick'" in error
 
 
 def test_compare_finds_the_bundled_reference_run_only_for_the_current_suite():
