@@ -13,7 +13,8 @@ import pytest
 from benchmarks.cli import main
 from benchmarks.studies import ideal_cost
 from problem import model
-from problem.robot import load_robot
+from problem.errors import CdprError
+from problem.robot import bundled_robot_names, load_robot
 
 COUNT, SEED = 3, 0
 
@@ -108,3 +109,13 @@ def test_model_cost_refuses_bad_input_in_one_line(argv, named, tmp_path, capsys)
     assert main(["model-cost", "--count", "1", "--out", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and named in err
+
+
+def test_sagging_robots_are_refused_in_one_line():
+    """Their unknowns are each cable's H and V, not the twin's tensions: not compared (yet), and not by default."""
+    sagging = [name for name in bundled_robot_names() if load_robot(name).n_unknowns > 6 + load_robot(name).n_cables]
+    if not sagging:
+        pytest.skip("no bundled sagging robot")
+    assert not set(sagging) & set(ideal_cost.real_robot_names())
+    with pytest.raises(CdprError, match="sagging"):
+        ideal_cost.robot_rows(load_robot(sagging[0]), 1, SEED)

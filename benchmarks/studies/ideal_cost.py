@@ -51,8 +51,21 @@ COLUMNS = (
 
 
 def real_robot_names() -> list[str]:
-    """The bundled robots whose cables are not ideal (pulleys, elastic or sagging cables)."""
-    return [name for name in bundled_robot_names() if not is_ideal(load_robot(name))]
+    """The bundled robots whose cables are not ideal and whose unknowns are the ideal twin's (pulleys,
+    elastic cables; see :func:`check_comparable`)."""
+    robots = [load_robot(name) for name in bundled_robot_names()]
+    return [robot.name for robot in robots if not is_ideal(robot) and robot.n_unknowns == ideal_twin(robot).n_unknowns]
+
+
+def check_comparable(robot: Robot, twin: Robot) -> None:
+    """Refuse, in one line, a robot whose unknowns are not its twin's pose and tensions.
+
+    The ideal solve starts at the true pose and tensions; sagging cables' unknowns are each
+    cable's horizontal and vertical force instead of its tension, which this study does not map yet.
+    """
+    if robot.n_unknowns != twin.n_unknowns:
+        raise CdprError(f"model-cost: robot '{robot.name}' has {robot.n_unknowns} unknowns, not the ideal model's "
+                        f"{twin.n_unknowns} (sagging cables are not compared yet)")
 
 
 def cable_model_name(robot: Robot) -> str:
@@ -143,6 +156,7 @@ def robot_rows(robot: Robot, count: int, seed: int, load: float = 1.0) -> list[d
     """
     loaded = with_load(robot, load)
     twin = ideal_twin(loaded)
+    check_comparable(loaded, twin)
     step = method_class("scipy-lsq")(algorithm="lm").stepper(twin)
     home = home_pose(loaded)
     offsets = home_offsets(loaded, twin, home)
@@ -162,8 +176,20 @@ def study_rows(names: list[str], count: int, seed: int, loads: tuple[float, ...]
     return [row for robot in robots for load in loads for row in robot_rows(robot, count, seed, load)]
 
 
+def _usable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows whose ideal answer is an equilibrium of the ideal model inside the bounds.
+
+    The others are roots with a negative tension (or beyond an angle's bound): near such a case the
+    ideal model with every cable taut has no admissible equilibrium (it would slacken a cable), so
+    their pose errors are not the ideal model's answer and are counted apart.
+    """
+    return [row for row in rows if row["in_bounds"] and row["residual"] < ROOT_TOLERANCE]
+
+
 def _stats(rows: list[dict[str, Any]]) -> str:
-    """'median / max' of the position (mm) and orientation (mrad) errors of ``rows``, as table cells."""
+    """'median | max' of the position (mm) and orientation (mrad) errors of ``rows``, as table cells."""
+    if not rows:
+        return "- | - | - | -"
     mm = np.array([row["position_error_mm"] for row in rows])
     mrad = np.array([row["orientation_error_mrad"] for row in rows])
     return f"{np.median(mm):.3g} | {mm.max():.3g} | {np.median(mrad):.3g} | {mrad.max():.3g}"
@@ -181,12 +207,14 @@ def _groups(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> dict[tuple, li
 def load_table(rows: list[dict[str, Any]]) -> list[str]:
     """Markdown lines: the errors per robot, load and calibration, with the home pose's own error."""
     home = {(r["robot"], r["load"], r["calibration"]): r for r in rows if r["case"] == "home"}
-    lines = ["| robot | model | load | lengths | cases | ideal roots | median mm | max mm | median mrad | max mrad "
-             "| at home mm / mrad |", "|" + "---|" * 11]
+    lines = ["| robot | model | load | lengths | cases | ideal roots | in bounds | median mm | max mm | median mrad "
+             "| max mrad | at home mm / mrad |", "|" + "---|" * 12]
     for (robot, cables, load, calibration), group in _groups(rows, ("robot", "model", "load", "calibration")).items():
         roots = sum(row["residual"] < ROOT_TOLERANCE for row in group)
         at_home = home[(robot, load, calibration)]
-        lines.append(f"| {robot} | {cables} | {load:g} | {calibration} | {len(group)} | {roots} | {_stats(group)} | "
+        usable = _usable(group)
+        lines.append(f"| {robot} | {cables} | {load:g} | {calibration} | {len(group)} | {roots} | {len(usable)} | "
+                     f"{_stats(usable)} | "
                      f"{at_home['position_error_mm']:.3g} / {at_home['orientation_error_mrad']:.3g} |")
     return lines
 
@@ -194,15 +222,16 @@ def load_table(rows: list[dict[str, Any]]) -> list[str]:
 def length_table(rows: list[dict[str, Any]], bins: int = 3) -> list[str]:
     """Markdown lines: the errors at load 1 per robot and calibration, in ``bins`` equal-count bins of
     the case's mean cable length (shortest first)."""
-    lines = ["| robot | lengths | mean length (m) | cases | median mm | max mm | median mrad | max mrad |",
-             "|" + "---|" * 8]
+    lines = ["| robot | lengths | mean length (m) | cases | in bounds | median mm | max mm | median mrad | max mrad |",
+             "|" + "---|" * 9]
     for (robot, calibration), group in _groups([r for r in rows if r["load"] == 1.0], ("robot", "calibration")).items():
         ordered = sorted(group, key=lambda row: row["mean_length_m"])
         for part in np.array_split(np.arange(len(ordered)), bins):
             chunk = [ordered[i] for i in part]
             if chunk:
                 span = f"{chunk[0]['mean_length_m']:.2f}-{chunk[-1]['mean_length_m']:.2f}"
-                lines.append(f"| {robot} | {calibration} | {span} | {len(chunk)} | {_stats(chunk)} |")
+                usable = _usable(chunk)
+                lines.append(f"| {robot} | {calibration} | {span} | {len(chunk)} | {len(usable)} | {_stats(usable)} |")
     return lines
 
 
@@ -222,7 +251,10 @@ def write_results(rows: list[dict[str, Any]], folder: Path, facts: dict[str, str
              "model's true poses: position (mm) and rotation angle (mrad). `raw`: the full model's lengths as they "
              "are; `home`: with per-cable offsets calibrated at the home pose (the full model's equilibrium at the "
              "centre of the robot's sampling box). 'ideal roots': answers whose ideal residual is below "
-             f"{ROOT_TOLERANCE:g}.", "", "## By load (factor on the platform mass)", ""]
+             f"{ROOT_TOLERANCE:g}; 'in bounds': those roots inside the bounds (tensions >= 0), over which the "
+             "errors are taken: the other roots have a negative tension, where the ideal model with every cable "
+             "taut has no admissible equilibrium near the truth (it would slacken a cable).",
+             "", "## By load (factor on the platform mass)", ""]
     body = load_table(rows) + ["", "## By mean cable length (load 1)", ""] + length_table(rows)
     summary = folder / "ideal-cost.md"
     write_atomic(summary, "\n".join(header + notes + body) + "\n")
