@@ -28,13 +28,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results/ideal-cost", help="results folder (default results/ideal-cost)")
 
 
-def _facts(args: argparse.Namespace, seconds: float) -> dict[str, str]:
-    """What the markdown's header records: command, commit, machine, load and time."""
+def _facts(args: argparse.Namespace, names: list[str], seconds: float) -> dict[str, str]:
+    """What the markdown's header records: command, commit, machine, load, time and the home poses."""
     import datetime
     import os
     import platform
 
     from benchmarks.harness.environment import cpu_model, git_commit
+    from benchmarks.studies.ideal_cost import describe_homes
 
     load = ", ".join(f"{value:.2f}" for value in os.getloadavg())
     return {
@@ -44,6 +45,7 @@ def _facts(args: argparse.Namespace, seconds: float) -> dict[str, str]:
         "load average (1, 5, 15 min) at the end": load,
         "finished (UTC)": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S"),
         "wall time": f"{seconds:.1f} s",
+        "home poses (load 1; the full model's equilibrium at the sampling box's centre)": describe_homes(names),
     }
 
 
@@ -57,6 +59,6 @@ def run(args: argparse.Namespace) -> int:
     names = args.robots if args.robots is not None else real_robot_names()
     loads = tuple(args.loads) if args.loads is not None else LOADS
     rows = study_rows(names, args.count, args.seed, loads)
-    table, summary = write_results(rows, Path(args.out), _facts(args, time.perf_counter() - began))
+    table, summary = write_results(rows, Path(args.out), _facts(args, names, time.perf_counter() - began))
     print(f"{len(rows)} rows in {table}; tables: {summary}")
     return 0

@@ -109,6 +109,13 @@ def home_pose(robot: Robot) -> np.ndarray:
     return equilibrium_at(robot, start, solved)
 
 
+def describe_homes(names: list[str]) -> str:
+    """Each named robot's home pose at load 1, as 'name (X, Y, Z m; theta, phi, psi rad)' items."""
+    homes = {name: home_pose(load_robot(name))[:6] for name in names}
+    return "; ".join(f"{name} ({', '.join(f'{v:.4g}' for v in pose[:3])} m; {', '.join(f'{v:.3g}' for v in pose[3:])}"
+                     " rad)" for name, pose in homes.items())
+
+
 def home_offsets(robot: Robot, twin: Robot, home: np.ndarray) -> np.ndarray:
     """Per-cable offsets calibrated at ``home``: the full model's lengths minus the ideal twin's, at that pose."""
     return model.given_lengths(robot, home) - model.inverse_kinematics(twin, home[:6])
