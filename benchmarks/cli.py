@@ -26,7 +26,7 @@ from problem.errors import CdprError
 #: its name with '-' for '_' (model_cost: ``cdpr-bench model-cost``)
 COMMANDS = (
     "poses", "run", "report", "methods", "solve", "scaling", "study", "equilibria", "trajectory", "track", "lengths",
-    "model_cost",
+    "model_cost", "instances",
 )
 
 

@@ -45,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
-def _solution(root: Equilibrium) -> dict[str, object]:
+def solution_record(root: Equilibrium) -> dict[str, object]:
+    """One equilibrium as the JSON object of ``solutions`` (also in an instance line, ``cdpr-bench instances``)."""
     return {
         "position": root.position.tolist(),
         "euler": root.euler.tolist(),
@@ -100,7 +101,7 @@ def record(robot: Robot, result: EquilibriumSet, source: str | None = None) -> d
     is the robot as given on the command line (default: its name), for the remedies it names."""
     taut = result.taut_certificate
     return {
-        "solutions": [_solution(s) for s in result.solutions],
+        "solutions": [solution_record(s) for s in result.solutions],
         "complex_count": result.complex_count,
         "real_count": result.real_count,
         "paths_tracked": taut.paths_tracked,
