@@ -56,7 +56,9 @@ def folders(suite, tmp_path_factory):
 
 
 def _decided(runs, meta):
-    return jobs_table(with_groups(runs, meta))[DECIDED].reset_index(drop=True)
+    """The decided columns of the jobs table, its rows in job order (a table lists its jobs in the order
+    their first rows finished, which parallel runs do not fix)."""
+    return jobs_table(with_groups(runs, meta))[DECIDED].sort_values(["robot", "scenario"]).reset_index(drop=True)
 
 
 def test_the_merged_jobs_table_is_the_full_runs(folders, suite):
