@@ -72,7 +72,7 @@ def test_each_equilibrium_holds_its_cables_at_their_lengths_and_its_energy_and_r
 
 
 def test_the_generating_pose_is_one_labelled_root_and_the_count_is_certified(instances):
-    _, cases = instances
+    folder, cases = instances
     for case in cases:
         generating = [root for root in case["equilibria"] if root["label"] == "generating"]
         assert len(generating) == 1
@@ -82,6 +82,8 @@ def test_the_generating_pose_is_one_labelled_root_and_the_count_is_certified(ins
         for subset in case["certificates"]["subsets"]:  # a degenerate subset (paper: cables 1, 3) has no isolated root
             assert subset["degenerate_system"] or subset["trace_test_passed"], subset["taut_cables"]
             assert subset["degenerate_system"] or subset["start_roots_verified"] == subset["paths_tracked"]
+    readme = (folder / "README.md").read_text()
+    assert f"{len(cases)} of the {len(cases)} cases have a count certified complete" in readme
 
 
 def test_a_compressed_set_reads_back_as_the_plain_one(instances, tmp_path):

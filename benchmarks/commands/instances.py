@@ -23,7 +23,7 @@ HELP = "write a suite's certified instance set: every equilibrium of each case, 
 README = """# The certified instance set of suite {suite}
 
 `{file}` holds {count} lines, one per case of suite `{suite}` (sha256 {digest}), written by
-`cdpr-bench instances --suite {suite}`. Each line is one JSON object (schema: `{schema}`,
+`cdpr-bench instances --suite {suite}{compress}`. Each line is one JSON object (schema: `{schema}`,
 JSON Schema 2020-12; format `{format}`):
 
 * `case_id`, `scenario`, `lengths` (m), `truth`: the generating pose and tensions
@@ -40,6 +40,9 @@ JSON Schema 2020-12; format `{format}`):
   of the all-taut system, `complete`, `degenerate`, and per taut-cable subset in `subsets` the
   msolve count of its start roots (`start_roots_verified`) and the trace test
   (`trace_test_passed`, `trace_deviation`), which together certify the count complete.
+
+{complete} of the {count} cases have a count certified complete (`certificates.complete`); for the others
+each uncertified subset's `incomplete_reason` says why.
 
 Read it with `benchmarks.formats.instances.read_instances(folder)` (one dict per case; a
 `.gz` file is read as it is).
@@ -112,10 +115,12 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.suites.loading import load_suite
 
     suite = load_suite(args.suite, args.robot)
-    lines = [
-        json.dumps(case_record(suite.robot_of(case.case_id), case, suite.scenarios.get(case.case_id, UNKNOWN_SCENARIO)))
+    records = [
+        case_record(suite.robot_of(case.case_id), case, suite.scenarios.get(case.case_id, UNKNOWN_SCENARIO))
         for case in suite.cases
     ]
+    lines = [json.dumps(line) for line in records]
+    complete = sum(bool(line["certificates"]["complete"]) for line in records)
     out = Path(args.out)
     with writing(out):
         out.mkdir(parents=True, exist_ok=True)
@@ -124,7 +129,14 @@ def run(args: argparse.Namespace) -> int:
     write_atomic(out / name, gzip.compress(text, mtime=0) if args.compress else text)  # mtime 0: the same bytes
     write_atomic(out / SCHEMA_FILE, json.dumps(SCHEMA, indent=2) + "\n")
     readme = README.format(
-        suite=suite.name, file=name, count=len(lines), digest=suite.digest, schema=SCHEMA_FILE, format=FORMAT
+        suite=suite.name,
+        file=name,
+        count=len(lines),
+        digest=suite.digest,
+        schema=SCHEMA_FILE,
+        format=FORMAT,
+        complete=complete,
+        compress=" --compress" if args.compress else "",
     )
     write_atomic(out / "README.md", readme)
     print(f"wrote {len(lines)} cases to {out / name}")
