@@ -1,6 +1,8 @@
 """Random feasible poses: truths are equilibria, within limits, stable; seeds reproduce."""
 
+import csv
 import dataclasses
+import io
 import subprocess
 import sys
 
@@ -14,6 +16,7 @@ from problem.errors import PoseGenerationError
 from problem.poses import MAX_CASES, Case, check_tension_margin, generate_poses
 from problem.slack import generate_slack_cases
 from problem.truth import TRUTH_TOLERANCE
+from tests.regenerated import assert_same_row
 
 
 def test_every_generated_case_is_a_stable_feasible_equilibrium(any_robot):
@@ -42,11 +45,22 @@ def _poses_csv(tmp_path, name: str, seed: int) -> bytes:
     return out.read_bytes()
 
 
-def test_the_same_seed_gives_an_identical_csv(tmp_path):
-    # Separate processes: inside one long-lived process (this test session) earlier unrelated
-    # numerical work was seen to change a later result in its last bit (see README, Reproducibility).
-    first, second = _poses_csv(tmp_path, "a.csv", 21), _poses_csv(tmp_path, "b.csv", 21)
-    assert first == second and first != _poses_csv(tmp_path, "c.csv", 22)
+def _poses_rows(tmp_path, name: str, seed: int) -> list[dict[str, str]]:
+    """The rows of :func:`_poses_csv`'s file."""
+    return list(csv.DictReader(io.StringIO(_poses_csv(tmp_path, name, seed).decode())))
+
+
+def test_the_same_seed_gives_the_same_cases(tmp_path):
+    """Two processes, one seed: the same cases, every number to the accuracy of the data (the
+    last bit may differ, README, Reproducibility; seen once in a full test run at load 1), and
+    another seed other cases."""
+    first, second = (_poses_rows(tmp_path, name, 21) for name in ("a.csv", "b.csv"))
+    assert [row["case_id"] for row in first] == [row["case_id"] for row in second]
+    for mine, theirs in zip(first, second, strict=True):
+        assert_same_row(mine, theirs, mine["case_id"])
+    other = _poses_rows(tmp_path, "c.csv", 22)
+    assert {row["case_id"] for row in other}.isdisjoint(row["case_id"] for row in first)
+    assert all(row["l1"] != mine["l1"] for row, mine in zip(other, first, strict=True))
 
 
 def test_csv_round_trip_is_exact(tmp_path, any_robot):
