@@ -101,10 +101,10 @@ class Param:
             else:
                 converted = kind(value)
         except OverflowError:  # float() of an int beyond the float range
-            raise MethodError(f"parameter '{name}' must be finite, got {_shown(value)}") from None
+            raise MethodError(f"parameter '{name}' must be finite, got {shown_value(value)}") from None
         except (TypeError, ValueError):
-            raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {_shown(value)}") from None
-        shown = _shown(value)
+            raise MethodError(f"parameter '{name}' must be of type {kind.__name__}, got {shown_value(value)}") from None
+        shown = shown_value(value)
         if self.choices is not None and converted not in self.choices:
             raise MethodError(f"parameter '{name}' must be one of {', '.join(map(str, self.choices))}, got {shown}")
         if kind is float and not math.isfinite(converted):
@@ -139,12 +139,15 @@ def iteration_cap(name: str, default: int) -> Param:
     return Param(default, text, low=0, high=MAX_ITERATION_CAP)
 
 
-def _shown(value: Any, width: int = 40) -> str:
-    """``repr(value)`` cut to ``width`` characters, so that an error stays one short line."""
+def shown_value(value: Any, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters, so that an error stays one short line, also for
+    a value that has no repr to print (a decoded JSON answer nested too deeply, a huge integer)."""
     try:
         text = repr(value)
     except ValueError:  # an int beyond Python's limit of digits for a conversion to text
         return f"an integer of {value.bit_length()} bits"
+    except RecursionError:
+        return "a value nested too deeply to print"
     return text if len(text) <= width else f"{text[: width - 3]}... ({len(text)} characters)"
 
 
@@ -167,7 +170,7 @@ def check_seed(seed: Any) -> int:
         The seed is not an integer, is negative or does not fit in 63 bits.
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
-        raise MethodError(f"seed must be an integer from 0 to 2**63 - 1, got {_shown(seed)}")
+        raise MethodError(f"seed must be an integer from 0 to 2**63 - 1, got {shown_value(seed)}")
     return int(seed)
 
 

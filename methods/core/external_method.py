@@ -51,6 +51,7 @@ from .base import (
     Outcome,
     Progress,
     Solution,
+    shown_value,
 )
 from .external_protocol import ERROR, ExternalProgram, ProgramFailure, one_line
 from .local import START_PARAMS, LocalMethod, deterministic_start
@@ -125,11 +126,8 @@ def _non_negative(value: Any) -> bool:
 
 
 def _shown(value: Any) -> str:
-    """The start of ``value``'s repr for an error message, also for a value nested too deeply to print."""
-    try:
-        return repr(value)[:SHOWN_CHARS]
-    except RecursionError:
-        return "a value nested too deeply to print"
+    """An answer's value for an error message: :func:`shown_value` at SHOWN_CHARS characters."""
+    return shown_value(value, SHOWN_CHARS)
 
 
 def _count(answer: dict[str, Any], key: str, cap: int, default: int | None = None) -> int:
