@@ -14,6 +14,8 @@ import shutil
 import subprocess
 import sys
 import time
+import tomllib
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -233,8 +235,8 @@ def _python_example():
     return module
 
 
-# the ideal robots only: the protocol's request does not carry a cable model or pulleys yet, so the
-# example writes ideal cables to point anchors (docs/model.md, "Cable models")
+# the ideal robots only: the example writes ideal cables to point anchors and refuses the other
+# models the request names (the test after this one)
 @pytest.mark.parametrize("robot_name", ideal_robot_names())
 def test_the_python_example_writes_the_same_equations_as_the_model(robot_name):
     example, robot = _python_example(), load_robot(robot_name)
@@ -245,6 +247,37 @@ def test_the_python_example_writes_the_same_equations_as_the_model(robot_name):
         residual, jacobian = example.equations(z, robot_request(robot, robot.bounds), lengths)
         np.testing.assert_allclose(residual, model.residual_at(robot, z, lengths), atol=1e-12)
         np.testing.assert_allclose(jacobian, model.jacobian_at(robot, z), atol=1e-12)
+
+
+@pytest.mark.parametrize("robot_name", ["irma4u", "grab3-elastic"])
+def test_the_request_carries_the_robot_files_cable_model_and_pulleys(robot_name):
+    """The request's cables and pulleys are the robot file's own tables (read here with tomllib),
+    so a program sees the physics it is asked to solve."""
+    robot = load_robot(robot_name)
+    request = json.loads(json.dumps(robot_request(robot, robot.bounds)))  # what the pipe carries
+    text = tomllib.loads(resources.files("problem").joinpath("robots", f"{robot_name}.toml").read_text())
+
+    def flat(pulleys: list[dict]) -> list[list[float]]:
+        return [[*p["point"], *p["axis"], *p["reference"], p["radius"]] for p in pulleys]
+
+    np.testing.assert_allclose(flat(request["pulleys"]), flat(text["pulleys"]), rtol=1e-12)
+    cables = text.get("cables", {"model": "ideal"})
+    assert request["cables"]["model"] == cables["model"]
+    stiffness = request["cables"]["stiffness"]
+    if cables["model"] == "ideal":
+        assert stiffness is None
+    else:
+        np.testing.assert_allclose(stiffness, np.broadcast_to(cables["stiffness"], robot.n_cables))
+
+
+def test_the_python_example_refuses_a_model_it_does_not_know():
+    robot = load_robot("irma4u")
+    start = robot.bounds.lower + robot.bounds.width / 2
+    answer = _python_example().solve({"robot": robot_request(robot, robot.bounds), "lengths": [1.5] * 4,
+                                      "start": start.tolist(), "seed": 1, "max_iterations": 10,
+                                      "time_limit": None, "params": {}})
+    assert (answer["status"], answer["iterations"]) == ("failed", 0)
+    assert "ideal cables to point anchors only" in answer["message"]
 
 
 def _solves_the_paper_case(name: str, paper) -> None:

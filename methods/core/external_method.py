@@ -8,6 +8,7 @@ each start of the shared start policy (:mod:`methods.core.local`) is one request
 protocol of :mod:`methods.core.external_protocol`::
 
     request: {"robot": {"anchors", "attachments", "mass", "gravity", "center_of_gravity",
+                        "cables": {"model", ...}, "pulleys": [...] | null,
                         "bounds": {"lower", "upper"}},
               "lengths": [...], "start": [...], "seed": S, "max_iterations": N | null,
               "time_limit": T | null, "params": {...}}
@@ -39,6 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from problem import model
+from problem.cables import Pulleys
 from problem.dk import DKProblem
 from problem.robot import Bounds, Robot
 
@@ -90,14 +92,17 @@ def robot_request(robot: Robot, bounds: Bounds) -> dict[str, Any]:
     Parameters
     ----------
     robot
-        The robot (geometry, mass, gravity, centre of gravity).
+        The robot (geometry, mass, gravity, centre of gravity, cable model, pulleys).
     bounds
         The box of z the run uses.
 
     Returns
     -------
     dict
-        Plain lists and floats in SI units, as the protocol spells them.
+        Plain lists and floats in SI units, as the protocol spells them: ``cables`` names the
+        cable model and its per-cable parameters (``null`` where the model has none), ``pulleys``
+        is one object per cable (``point``, ``axis``, ``reference``, ``radius``) or ``null`` for
+        point anchors, so a program can refuse a model it does not implement.
     """
     return {
         "anchors": robot.anchors.tolist(),
@@ -105,8 +110,25 @@ def robot_request(robot: Robot, bounds: Bounds) -> dict[str, Any]:
         "mass": float(robot.mass),
         "gravity": float(robot.gravity),
         "center_of_gravity": robot.center_of_gravity.tolist(),
+        "cables": _plain_fields(robot.cables),
+        "pulleys": None if robot.pulleys is None else _pulleys_request(robot.pulleys),
         "bounds": {"lower": bounds.lower.tolist(), "upper": bounds.upper.tolist()},
     }
+
+
+def _pulleys_request(pulleys: Pulleys) -> list[dict[str, Any]]:
+    """One object per cable, in cable order, as the robot file's ``[[pulleys]]`` tables spell it."""
+    return [
+        {"point": point.tolist(), "axis": axis.tolist(), "reference": reference.tolist(), "radius": float(radius)}
+        for point, axis, reference, radius in zip(pulleys.points, pulleys.axes, pulleys.references, pulleys.radii, strict=True)
+    ]
+
+
+def _plain_fields(record: Any) -> dict[str, Any]:
+    """A dataclass's fields as JSON values (arrays as lists, absent parameters as None), so every
+    parameter a cable model gains reaches the request without another line here."""
+    values = {field.name: getattr(record, field.name) for field in fields(record)}
+    return {name: value.tolist() if isinstance(value, np.ndarray) else value for name, value in values.items()}
 
 
 def _number(value: Any) -> bool:

@@ -63,6 +63,9 @@ def solve(request):
     limit, or when mu is so large that no step helps any more (failed)."""
     clock = time.perf_counter()
     robot, lengths = request["robot"], np.array(request["lengths"])
+    if robot["cables"]["model"] != "ideal" or robot["pulleys"] is not None:
+        return {"z": request["start"], "iterations": 0, "status": "failed",
+                "message": "python-lm knows ideal cables to point anchors only"}
     lower, upper = np.array(robot["bounds"]["lower"]), np.array(robot["bounds"]["upper"])
     cap = request["max_iterations"] if request["max_iterations"] is not None else 200
     limit = request["time_limit"] if request["time_limit"] is not None else math.inf
