@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from . import model
+from . import model, sensors
 from .errors import LengthsError
 from .robot import Bounds, Robot
 
@@ -138,6 +138,12 @@ class DKProblem:
     Methods see only this object: the robot, the given lengths and the bounds, never the truth.
     Every evaluation through it is counted (``nfev``, ``njev``).
 
+    With ``measurements`` (sensors beyond the lengths, :mod:`problem.sensors`) the problem is
+    the over-determined estimation problem: :meth:`residual` and :meth:`jacobian` (and the batch
+    ones and Delta) are those of the weighted residual r_w of :func:`problem.sensors.weighted_residual`
+    (every reading's difference over its sigma, then the balance weighted as exact), M + 6
+    rows; a method minimises r_w . r_w. Without them everything is the square problem above.
+
     Parameters
     ----------
     robot : Robot
@@ -146,13 +152,27 @@ class DKProblem:
         The given cable lengths (checked by :func:`validate_lengths`).
     bounds : Bounds, optional
         The box of admissible answers; default: the robot's.
+    measurements : problem.sensors.Measurements, optional
+        The other sensors' readings and every reading's sigma (the lengths' included).
     """
 
-    def __init__(self, robot: Robot, lengths: Any, bounds: Bounds | None = None):
+    def __init__(
+        self, robot: Robot, lengths: Any, bounds: Bounds | None = None,
+        measurements: sensors.Measurements | None = None,
+    ):
         self.robot = robot
         self.lengths = validate_lengths(robot, lengths)
         self.bounds = bounds if bounds is not None else robot.bounds
         self.counts = EvaluationCounts()
+        if measurements is not None:
+            sensors.check_robot(robot, measurements.sensors)
+        self.measurements = measurements
+
+    @property
+    def residual_size(self) -> int:
+        """Rows of :meth:`residual`: n + 6, or M + 6 with measurements."""
+        m = self.measurements
+        return self.n_cables + 6 if m is None else m.size(self.n_cables) + 6
 
     @property
     def n_cables(self) -> int:
@@ -187,9 +207,12 @@ class DKProblem:
         Returns
         -------
         numpy.ndarray
-            r(z), shape (n + 6,): length residuals, force balance, moment balance.
+            r(z), shape (n + 6,): length residuals, force balance, moment balance (with
+            measurements r_w(z), shape (M + 6,)).
         """
         self.counts.residual_calls += 1
+        if self.measurements is not None:
+            return sensors.weighted_residuals(self.robot, z, self.lengths, self.measurements)
         return model.residual_at(self.robot, z, self.lengths)
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
@@ -203,9 +226,11 @@ class DKProblem:
         Returns
         -------
         numpy.ndarray
-            dr/dz, shape (n + 6, 6 + n).
+            dr/dz, shape (n + 6, 6 + n) (with measurements dr_w/dz, shape (M + 6, 6 + n), by AD).
         """
         self.counts.jacobian_calls += 1
+        if self.measurements is not None:
+            return sensors.weighted_jacobian(self.robot, z, self.lengths, self.measurements)
         return model.jacobian_at(self.robot, z)
 
     def _count_rows(self, population: np.ndarray, jacobians: bool = False) -> np.ndarray:
@@ -228,8 +253,10 @@ class DKProblem:
         Returns
         -------
         numpy.ndarray
-            Shape (N, n + 6); counted as N evaluations.
+            Shape (N, n + 6) (with measurements (N, M + 6)); counted as N evaluations.
         """
+        if self.measurements is not None:
+            return sensors.weighted_residuals(self.robot, self._count_rows(population), self.lengths, self.measurements)
         return model.residuals(self.robot, self._count_rows(population), self.lengths)
 
     def batch_jacobian(self, population: np.ndarray) -> np.ndarray:
@@ -243,8 +270,12 @@ class DKProblem:
         Returns
         -------
         numpy.ndarray
-            Shape (N, n + 6, 6 + n); counted as N Jacobian evaluations.
+            Shape (N, n + 6, 6 + n) (with measurements (N, M + 6, 6 + n)); counted as N
+            Jacobian evaluations.
         """
+        if self.measurements is not None:
+            rows = self._count_rows(population, jacobians=True)
+            return np.stack([sensors.weighted_jacobian(self.robot, z, self.lengths, self.measurements) for z in rows])
         return model.jacobians(self.robot, self._count_rows(population, jacobians=True))
 
     def batch_delta(self, population: np.ndarray) -> np.ndarray:
@@ -259,8 +290,13 @@ class DKProblem:
         Returns
         -------
         numpy.ndarray
-            Shape (N,), non-finite values as inf; counted like :meth:`batch_residual`.
+            Shape (N,), non-finite values as inf; counted like :meth:`batch_residual` (with
+            measurements r_w . r_w, by numpy).
         """
+        if self.measurements is not None:
+            r = self.batch_residual(population)
+            d = np.einsum("ij,ij->i", r, r)
+            return np.where(np.isfinite(d), d, np.inf)
         d = model.compiled_deltas(self.robot, self._count_rows(population), self.lengths)
         return np.where(np.isfinite(d), d, np.inf)
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import model
+from . import model, sensors
 from .energy import complementarity_residual
 from .robot import Bounds, Robot
 
@@ -192,6 +192,7 @@ def verdict(
     *,
     slack_aware: bool = False,
     bounds: Bounds | None = None,
+    measurements: sensors.Measurements | None = None,
 ) -> Verdict:
     """Judge the answer ``z`` for the cable ``lengths``: its residual is evaluated once.
 
@@ -211,6 +212,10 @@ def verdict(
         tension is an answer) instead of the all-taut residual.
     bounds : Bounds, optional
         The bounds the answer must respect; default: the robot's.
+    measurements : problem.sensors.Measurements, optional
+        Other sensors' readings: the answer of the weighted estimation problem is judged by
+        :func:`problem.sensors.first_order_decrease` (what a Gauss-Newton step could still take
+        off its chi-square), not by Delta, which noisy readings keep from 0.
 
     Returns
     -------
@@ -223,7 +228,9 @@ def verdict(
     r = model.residual_at(robot, z, lengths)
     delta = float(r @ r)
     n = robot.n_cables
-    if slack_aware:
+    if measurements is not None:
+        judged_delta = sensors.first_order_decrease(robot, z, lengths, measurements)
+    elif slack_aware:
         judged = complementarity_residual(robot, z, lengths, residual=r)
         judged_delta = float(judged @ judged)
     else:

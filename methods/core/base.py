@@ -614,7 +614,8 @@ class Method:
         Verdict
             :func:`problem.scoring.verdict` with ``tol`` and ``slack_aware``.
         """
-        return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=self.slack_aware, bounds=problem.bounds)
+        return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=self.slack_aware, bounds=problem.bounds,
+                       measurements=getattr(problem, "measurements", None))
 
     def stalled_status(self, problem: DKProblem, z: np.ndarray, progress: Progress) -> str:
         """The status of an answer where the solver stopped because it can make no further progress
