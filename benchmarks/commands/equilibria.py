@@ -7,7 +7,10 @@ feasible, in_bounds, stable, taut``, plus ``stability, residual, condition_numbe
 max_condition_number, complete, degenerate, message`` and one entry per taut-cable subset in
 ``subsets`` (with its start system's trace-test verdict and, for a degenerate subset or one not
 certified complete, why: ``degenerate_reason``, ``incomplete_reason``).
-``taut`` has one flag per cable. Degenerate lengths (equilibria not isolated, e.g.
+``taut`` has one flag per cable. ``--certify`` adds to each solution its interval certificate
+(``certificate``: ``test``, ``unique``, ``radius``, ``position_radius``, ``rotation_radius``,
+``tension_radius``, ``reason``; :mod:`problem.equilibria.interval_certificate`) and to the object
+``roots_certified`` and ``roots_distinct``. Degenerate lengths (equilibria not isolated, e.g.
 perfectly symmetric ones) are reported with a message and exit code 1.
 """
 
@@ -20,6 +23,7 @@ import sys
 
 from problem.dk import validate_lengths
 from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
+from problem.equilibria.interval_certificate import certify_equilibria, distinct, radii_record
 from problem.equilibria.polynomial import check_supported
 from problem.equilibria.startdata import (
     MAX_SLACK,
@@ -43,6 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", default=None, help="robot TOML file or bundled name (default: paper)")
     parser.add_argument("--no-slack", action="store_true", help="only the all-taut system (skip 1 or 2 slack cables)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    parser.add_argument("--certify", action="store_true",
+                        help="prove each root by Krawczyk's interval test: a small box holding exactly one exact root")
 
 
 def solution_record(root: Equilibrium) -> dict[str, object]:
@@ -96,12 +102,26 @@ def _incomplete_reason(cert: Certificate, source: str = "ROBOT") -> str:
     return "the start roots did not pass the trace test, so some may be missing" + remedy
 
 
-def record(robot: Robot, result: EquilibriumSet, source: str | None = None) -> dict[str, object]:
+def interval_certificates(robot: Robot, result: EquilibriumSet, solutions: list[dict]) -> dict[str, object]:
+    """Put each root's interval certificate into its JSON object (``solutions``, in the order of
+    ``result.solutions``) and return the set's keys: how many roots are certified, and whether
+    they are distinct (disjoint boxes within each taut-cable subset)."""
+    found = certify_equilibria(robot, result.lengths, result.solutions)
+    for solution, certificate in zip(solutions, found, strict=True):
+        solution["certificate"] = radii_record(robot, result.lengths, certificate)
+    return {"roots_certified": sum(c.unique for c in found), "roots_distinct": distinct(result.solutions, found)}
+
+
+def record(robot: Robot, result: EquilibriumSet, source: str | None = None,
+           certify: bool = False) -> dict[str, object]:
     """The JSON object of the public contract (extra keys may be added, never renamed); ``source``
-    is the robot as given on the command line (default: its name), for the remedies it names."""
+    is the robot as given on the command line (default: its name), for the remedies it names;
+    ``certify`` adds the interval certificates (:func:`interval_certificates`)."""
     taut = result.taut_certificate
+    solutions = [solution_record(s) for s in result.solutions]
+    certified = interval_certificates(robot, result, solutions) if certify else {}
     return {
-        "solutions": [solution_record(s) for s in result.solutions],
+        "solutions": solutions,
         "complex_count": result.complex_count,
         "real_count": result.real_count,
         "paths_tracked": taut.paths_tracked,
@@ -114,23 +134,34 @@ def record(robot: Robot, result: EquilibriumSet, source: str | None = None) -> d
         "degenerate": result.degenerate,
         "message": result.message,
         "subsets": [_subset(robot, c, source or robot.name) for c in result.certificates],
-    }
+    } | certified
 
 
-def _table(result: EquilibriumSet, source: str) -> str:
+def _certificate_text(certificate: dict[str, object] | None) -> str:
+    """A root's interval certificate in words ('' without --certify)."""
+    if certificate is None:
+        return ""
+    if not certificate["unique"]:
+        return f"; not certified: {certificate['reason']}"
+    return (f"; certified ({certificate['test']}): one exact root within {certificate['position_radius']:.1e} m, "
+            f"{certificate['rotation_radius']:.1e} in R, {certificate['tension_radius']:.1e} N")
+
+
+def _table(result: EquilibriumSet, source: str, data: dict[str, object]) -> str:
+    """The text answer; ``data`` is the JSON object, whose interval certificates (--certify) it shows."""
     numbers = lambda values: " ".join(f"{v:8.4f}" for v in values)  # noqa: E731
     lines = [
         f"{result.complex_count} finite complex roots, {result.real_count} real (all cables taut); "
         f"{len(result.physical)} stable, feasible and in bounds",
         f"{'position (m)':>26}  {'euler (rad)':>26}  tensions (N)",
     ]
-    for s in result.solutions:
+    for s, solution in zip(result.solutions, data["solutions"], strict=True):
         flags = ", ".join(
             name for name, on in (("feasible", s.feasible), ("in bounds", s.in_bounds), (s.stability, True)) if on
         )
         slack = [i + 1 for i, t in enumerate(s.taut) if not t]
         lines.append(f"{numbers(s.position)}  {numbers(s.euler)}  {numbers(s.tensions)}  {flags}"
-                     + (f", slack {slack}" if slack else ""))
+                     + (f", slack {slack}" if slack else "") + _certificate_text(solution.get("certificate")))
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
     lines += [
@@ -138,6 +169,9 @@ def _table(result: EquilibriumSet, source: str) -> str:
         for c in result.certificates
         if not c.start_complete
     ]
+    if "roots_certified" in data:
+        lines.append(f"interval certificates (Krawczyk): {data['roots_certified']} of {len(result.solutions)} roots "
+                     f"proven real and isolated; distinct: {data['roots_distinct']}")
     return "\n".join(lines)
 
 
@@ -158,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
     lengths = validate_lengths(robot, args.lengths)
     _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)
-    print(json.dumps(record(robot, result, args.robot)) if args.json else _table(result, args.robot or robot.name))
+    data = record(robot, result, args.robot, certify=args.certify)
+    print(json.dumps(data) if args.json else _table(result, args.robot or robot.name, data))
     if result.degenerate:
         print(f"cdpr-bench equilibria: {result.message}", file=sys.stderr)
         return 1
