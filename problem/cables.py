@@ -1,4 +1,4 @@
-"""Real cables: swivel pulleys and elastic cables, written once against the ops namespace.
+"""Real cables: swivel pulleys, elastic and sagging cables, written once against the ops namespace.
 
 A robot without ``[cables]`` or ``[[pulleys]]`` has ideal cables to point anchors and never
 reaches this module's geometry (its equations stay those of :mod:`problem.equations`, to the
@@ -13,6 +13,13 @@ bit). The models (docs/model.md, "Cable models"):
   With r = 0, T = D and l = |A - D|: the point anchor.
 * **Elastic**: the given (paid-out, unstrained) length is l_given = l_stretched / (1 + f / EA),
   l_stretched the geometric length above; EA = inf is the ideal cable.
+* **Sagging** (Irvine's elastic catenary, point anchors): each cable carries a horizontal force
+  H >= 0 and a vertical force V at its anchor end. With w the weight per unstrained metre (N/m),
+  L0 the given (unstrained) length and (h, v) the anchor's horizontal distance and height above
+  the attachment, h = H L0 / EA + (H / w) [asinh(V / H) - asinh((V - w L0) / H)] and
+  v = (V L0 - w L0^2 / 2) / EA + (1 / w) [sqrt(H^2 + V^2) - sqrt(H^2 + (V - w L0)^2)]; the cable
+  pulls the platform with H towards the anchor horizontally and V - w L0 upwards, so its tension
+  at the attachment is sqrt(H^2 + (V - w L0)^2).
 
 Every function works on components (see :mod:`problem.ops`): a per-cable value is one entry per
 candidate and cable, so numpy batches and CasADi graphs come from this one source.
@@ -27,7 +34,7 @@ from typing import Any
 import numpy as np
 
 #: the cable models a robot file may name in ``[cables] model``
-MODELS = ("ideal", "elastic")
+MODELS = ("ideal", "elastic", "sagging")
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,16 +66,23 @@ class Pulleys:
 
 @dataclass(frozen=True, eq=False)
 class CableModel:
-    """The physics of a robot's cables: ``model`` ("ideal" or "elastic") and, for elastic
-    cables, each cable's axial stiffness EA (N), shape (n,)."""
+    """The physics of a robot's cables: ``model`` ("ideal", "elastic" or "sagging"), each cable's
+    axial stiffness EA (N), shape (n,), for elastic and sagging cables, and each cable's mass per
+    unstrained metre (kg/m), shape (n,), for sagging ones."""
 
     model: str = "ideal"
     stiffness: np.ndarray | None = None
+    weight: np.ndarray | None = None
 
     @property
     def elastic(self) -> bool:
-        """Whether the given lengths are unstrained lengths of stretching cables."""
+        """Whether the given lengths are unstrained lengths of straight stretching cables."""
         return self.model == "elastic"
+
+    @property
+    def sagging(self) -> bool:
+        """Whether the cables are elastic catenaries, with unknowns H and V per cable."""
+        return self.model == "sagging"
 
 
 IDEAL = CableModel()
@@ -76,17 +90,18 @@ IDEAL = CableModel()
 
 def is_ideal(robot: Any) -> bool:
     """Whether ``robot`` has inextensible cables to point anchors (today's equations, bit for bit)."""
-    return robot.pulleys is None and not robot.cables.elastic
+    return robot.pulleys is None and robot.cables.model == "ideal"
 
 
 def with_cables(cables: CableModel, pulleys: Pulleys | None, keep: list[int]) -> dict[str, Any]:
     """The ``cables`` and ``pulleys`` fields of a robot that keeps only the cables ``keep`` (a
     sub-robot of taut cables, :mod:`problem.slack`), for :func:`dataclasses.replace`."""
     stiffness = None if cables.stiffness is None else cables.stiffness[keep]
+    weight = None if cables.weight is None else cables.weight[keep]
     kept = None if pulleys is None else Pulleys(
         pulleys.points[keep], pulleys.axes[keep], pulleys.references[keep], pulleys.radii[keep]
     )
-    return dict(cables=CableModel(cables.model, stiffness), pulleys=kept)
+    return dict(cables=CableModel(cables.model, stiffness, weight), pulleys=kept)
 
 
 def _dot(a: tuple, b: tuple) -> Any:
@@ -170,3 +185,38 @@ def given_length(ops, robot: Any, stretched: Any, tensions: Any) -> Any:
     if not robot.cables.elastic:
         return stretched
     return stretched / (1 + tensions / ops.cables(robot.cables.stiffness))
+
+
+def catenary_span(ops, horizontal: Any, vertical: Any, length: Any, stiffness: Any, weight: Any) -> tuple[Any, Any]:
+    """Irvine's elastic catenary: where a cable's anchor end lies relative to its attachment.
+
+    Parameters
+    ----------
+    ops
+        The ops namespace.
+    horizontal, vertical
+        H > 0 and V, the force the anchor exerts on the cable (N), per cable.
+    length
+        L0, the unstrained length (m), per cable.
+    stiffness
+        EA (N), per cable.
+    weight
+        w, the weight per unstrained metre (N/m, > 0), per cable.
+
+    Returns
+    -------
+    h, v
+        The anchor's horizontal distance from the attachment and its height above it (m).
+    """
+    low = vertical - weight * length  # the vertical force at the attachment end
+    h = horizontal * length / stiffness + horizontal / weight * (
+        ops.asinh(vertical / horizontal) - ops.asinh(low / horizontal))
+    top, bottom = ops.sqrt(horizontal * horizontal + vertical * vertical), ops.sqrt(horizontal * horizontal + low * low)
+    v = (vertical * length - weight * length * length / 2) / stiffness + (top - bottom) / weight
+    return h, v
+
+
+def attachment_tension(ops, horizontal: Any, vertical: Any, length: Any, weight: Any) -> Any:
+    """A sagging cable's tension at the attachment, sqrt(H^2 + (V - w L0)^2) (N)."""
+    low = vertical - weight * length
+    return ops.sqrt(horizontal * horizontal + low * low)

@@ -70,7 +70,9 @@ def _reach(robot: Robot) -> _Reach:
     # from the roller, plus at most a full turn); an elastic cable's is shorter than its stretched
     # length by at most the factor 1 + f_max / EA
     radii = np.zeros(robot.n_cables) if robot.pulleys is None else robot.pulleys.radii
-    factor = 1 + robot.tension_max / robot.cables.stiffness if robot.cables.elastic else np.ones(robot.n_cables)
+    # (sagging cables stretch the same way; their sag only lengthens the cable a chord needs)
+    stretching = robot.cables.stiffness is not None
+    factor = 1 + robot.tension_max / robot.cables.stiffness if stretching else np.ones(robot.n_cables)
     nearest, farthest = (nearest - 2 * radii) / factor, farthest + (1 + 2 * np.pi) * radii
     return _Reach(nearest, farthest, gap, spread, factor, 2 * radii)
 
@@ -231,7 +233,7 @@ class DKProblem:
         self.counts.jacobian_calls += 1
         if self.measurements is not None:
             return sensors.weighted_jacobian(self.robot, z, self.lengths, self.measurements)
-        return model.jacobian_at(self.robot, z)
+        return model.jacobian_at(self.robot, z, self.lengths)
 
     def _count_rows(self, population: np.ndarray, jacobians: bool = False) -> np.ndarray:
         """``population`` as a 2-D array, its rows counted as residual (or Jacobian) evaluations."""
@@ -276,7 +278,7 @@ class DKProblem:
         if self.measurements is not None:
             rows = self._count_rows(population, jacobians=True)
             return np.stack([sensors.weighted_jacobian(self.robot, z, self.lengths, self.measurements) for z in rows])
-        return model.jacobians(self.robot, self._count_rows(population, jacobians=True))
+        return model.jacobians(self.robot, self._count_rows(population, jacobians=True), self.lengths)
 
     def batch_delta(self, population: np.ndarray) -> np.ndarray:
         """Delta = r . r for every row of a population, by the compiled batched Delta

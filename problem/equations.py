@@ -13,7 +13,8 @@ corrections to the printed paper):
 
 Real cables (:mod:`problem.cables`) change two things only: the length l_i and the pull
 direction u_i of a cable on a swivel pulley, and the length row of an elastic cable
-(l_i / (1 + f_i / EA_i) - l_ig). The analytic :func:`jacobian` is that of ideal cables to point
+(l_i / (1 + f_i / EA_i) - l_ig). Sagging cables have their own residual, two span rows per cable
+(:func:`sagging_residual`). The analytic :func:`jacobian` is that of ideal cables to point
 anchors; :mod:`problem.model` differentiates the other models' residual by CasADi's AD.
 """
 
@@ -142,17 +143,51 @@ def wrench_matrix(ops, robot: Robot, pose: Sequence[Any]) -> tuple[tuple[Any, ..
     return (*unit, *_cross(b, unit)), w_g
 
 
-def residual(ops, robot: Robot, pose: Sequence[Any], tensions: Any, lengths: Any) -> Any:
-    """r = [l_i - l_i,given (n), F (3), M (3)] for the given components."""
-    rot = rotation(ops, *pose[3:6])
-    b, _, length, unit = _geometry(ops, robot, pose, rot)
-    fu = tuple(tensions * unit[k] for k in range(3))
+def _balance(ops, robot: Robot, rot: Mat, b: Vec, fu: Vec) -> tuple[Any, ...]:
+    """F (3) and M (3) about X when the cables pull the platform with forces ``fu`` at b_i."""
     force = (ops.cable_sum(fu[0]), ops.cable_sum(fu[1]), ops.cable_sum(fu[2]) - robot.weight)
     cog = _matvec(rot, tuple(float(c) for c in robot.center_of_gravity))  # type: ignore[arg-type]
-    arm = _cross(b, fu)  # type: ignore[arg-type]
+    arm = _cross(b, fu)
     grav = _gravity_moment(robot, cog)
     moment = tuple(ops.cable_sum(arm[k]) + grav[k] for k in range(3))
-    return ops.residual(cables.given_length(ops, robot, length, tensions) - lengths, (*force, *moment))
+    return (*force, *moment)
+
+
+def residual(ops, robot: Robot, pose: Sequence[Any], tensions: Any, lengths: Any) -> Any:
+    """r = [l_i - l_i,given (n), F (3), M (3)] for the given components; sagging cables
+    (``tensions`` holding H_1..H_n, V_1..V_n): :func:`sagging_residual`."""
+    rot = rotation(ops, *pose[3:6])
+    if robot.cables.sagging:
+        return sagging_residual(ops, robot, pose, rot, tensions, lengths)
+    b, _, length, unit = _geometry(ops, robot, pose, rot)
+    fu = tuple(tensions * unit[k] for k in range(3))
+    wrench = _balance(ops, robot, rot, b, fu)  # type: ignore[arg-type]
+    return ops.residual(cables.given_length(ops, robot, length, tensions) - lengths, wrench)
+
+
+def sagging_residual(ops, robot: Robot, pose: Sequence[Any], rot: Mat, forces: Any, lengths: Any) -> Any:
+    """r = [h_i - |L_i,xy| (n), v_i - L_i,z (n), F (3), M (3)] of elastic catenaries.
+
+    ``forces`` holds each cable's H_i then each V_i (:func:`cables.catenary_span`); cable i pulls
+    the platform with H_i along the horizontal part of L_i = P_i - A_i and V_i - w_i L0_i upwards.
+    The pull's direction is singular when an anchor is straight above its attachment (|L_i,xy| = 0).
+    """
+    b, cable, _, _ = _geometry(ops, robot, pose, rot)
+    horizontal, vertical = ops.split(forces, robot.n_cables)
+    weight = ops.cables(robot.cable_weights)
+    reach = ops.sqrt(cable[0] * cable[0] + cable[1] * cable[1])
+    h, v = cables.catenary_span(ops, horizontal, vertical, lengths, ops.cables(robot.cables.stiffness), weight)
+    fu = (horizontal * cable[0] / reach, horizontal * cable[1] / reach, vertical - weight * lengths)
+    return ops.residual(ops.join(h - reach, v - cable[2]), _balance(ops, robot, rot, b, fu))
+
+
+def attachment_tensions(ops, robot: Robot, tensions: Any, lengths: Any) -> Any:
+    """Each cable's tension where it meets the platform: ``tensions`` themselves, or for sagging
+    cables (``tensions`` = H then V) sqrt(H^2 + (V - w L0)^2)."""
+    if not robot.cables.sagging:
+        return tensions
+    horizontal, vertical = ops.split(tensions, robot.n_cables)
+    return cables.attachment_tension(ops, horizontal, vertical, lengths, ops.cables(robot.cable_weights))
 
 
 def jacobian(ops, robot: Robot, pose: Sequence[Any], tensions: Any) -> Any:

@@ -1,7 +1,8 @@
 """Numeric front-ends of :mod:`problem.equations`: numpy batches and compiled CasADi functions.
 
-``z`` is ``[X, Y, Z, theta, phi, psi, f_1..f_n]``; every numpy function here accepts one vector
-``(6 + n,)`` or a batch ``(N, 6 + n)`` and returns the matching shape.
+``z`` is ``[X, Y, Z, theta, phi, psi, f_1..f_n]`` (sagging cables: ``[..., H_1..H_n, V_1..V_n]``, and
+the residual has as many rows, :func:`problem.equations.sagging_residual`); every numpy function
+here accepts one vector ``(n_unknowns,)`` or a batch ``(N, n_unknowns)`` and returns the matching shape.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import brentq
 
 from . import cables, equations
 from .compiled import Kernel, c_name, thread_kernel
@@ -37,14 +39,15 @@ def residuals(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return r[0] if single else r
 
 
-def jacobians(robot: Robot, z: np.ndarray) -> np.ndarray:
+def jacobians(robot: Robot, z: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
     """Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n) (it does not depend on the given
-    lengths): analytic for ideal cables, else CasADi's AD of the residual, row by row."""
+    lengths, except for sagging cables, which need them): analytic for ideal cables, else
+    CasADi's AD of the residual, row by row."""
     batch, single = _as_batch(z, robot.n_unknowns)
     if cables.is_ideal(robot):
         jac = equations.jacobian(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
     else:
-        jac = np.stack([jacobian_at(robot, row) for row in batch])
+        jac = np.stack([jacobian_at(robot, row, lengths) for row in batch])
     return jac[0] if single else jac
 
 
@@ -80,10 +83,11 @@ def residual_at(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return evaluate_at(robot, "residual", z, lengths)[0]
 
 
-def jacobian_at(robot: Robot, z: np.ndarray) -> np.ndarray:
+def jacobian_at(robot: Robot, z: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
     """Analytic Jacobian at one point from the CasADi graph (about 100x faster than the numpy
-    path for a single vector)."""
-    return evaluate_at(robot, "jacobian", z)[0]
+    path for a single vector); sagging robots need the given ``lengths``, others ignore them."""
+    given = (lengths,) if robot.cables.sagging else ()
+    return evaluate_at(robot, "jacobian", z, *given)[0]
 
 
 def deltas(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray | float:
@@ -134,10 +138,57 @@ def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
 
 def given_lengths(robot: Robot, z: np.ndarray) -> np.ndarray:
     """Paid-out lengths at z = [pose, tensions] (shape (6 + n,) or (N, 6 + n)): the inverse
-    kinematics of the robot's cable model (elastic cables need the tensions; others ignore them)."""
+    kinematics of the robot's cable model (elastic cables need the tensions; ideal ones ignore
+    them; sagging cables: :func:`sagging_lengths`)."""
     batch, single = _as_batch(z, robot.n_unknowns)
-    lengths = equations.given_lengths(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
+    if robot.cables.sagging:
+        lengths = np.stack([sagging_lengths(robot, row) for row in batch])
+    else:
+        lengths = equations.given_lengths(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
     return lengths[0] if single else lengths
+
+
+def sagging_lengths(robot: Robot, z: np.ndarray) -> np.ndarray:
+    """Unstrained lengths L0 of sagging cables at z = [pose, H (n), V (n)], shape (n,).
+
+    The catenary's horizontal span h grows strictly with L0 at fixed H > 0 and V (dh/dL0 =
+    H / EA + H / T_attachment), so each L0 is the one root of h(L0) = |L_i,xy| (bracketed, to
+    machine precision); at an equilibrium the vertical span agrees too (the residual's v rows)."""
+    n = robot.n_cables
+    cable = robot.anchors - attachment_world(robot, z[:6])
+    reach = np.hypot(cable[:, 0], cable[:, 1])
+    return np.array([
+        _catenary_length(z[6 + i], z[6 + n + i], robot.cables.stiffness[i], robot.cable_weights[i], reach[i],
+                         float(np.linalg.norm(cable[i])))
+        for i in range(n)
+    ])
+
+
+def _catenary_length(horizontal: float, vertical: float, stiffness: float, weight: float, reach: float,
+                     chord: float) -> float:
+    """The L0 whose catenary spans ``reach`` horizontally under forces H, V (see :func:`sagging_lengths`)."""
+    def gap(length: float) -> float:
+        return float(cables.catenary_span(NumpyOps, horizontal, vertical, length, stiffness, weight)[0] - reach)
+
+    top = 2 * max(chord, 1e-9)
+    while gap(top) < 0:  # a long sag: h grows without bound in L0, so doubling brackets the root
+        top *= 2
+    return float(brentq(gap, 0.0, top, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+
+
+def attachment_world(robot: Robot, pose: np.ndarray) -> np.ndarray:
+    """Attachment points A_i = X + R B_i in the world frame at one pose, shape (n, 3)."""
+    batch, _ = _as_batch(pose, 6)
+    attached = equations.attachment_points(NumpyOps, robot, _pose_components(batch))
+    return np.stack([np.ravel(a) for a in attached], axis=1)
+
+
+def attachment_tensions(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Each cable's tension at the platform, shape (n,) or (N, n): z's tensions, or for sagging
+    cables sqrt(H^2 + (V - w L0)^2) at the given lengths L0."""
+    batch, single = _as_batch(z, robot.n_unknowns)
+    tensions = equations.attachment_tensions(NumpyOps, robot, batch[:, 6:], np.asarray(lengths, dtype=float))
+    return tensions[0] if single else tensions
 
 
 def pulley_angles(robot: Robot, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -196,7 +247,7 @@ class CasadiModel:
     def __init__(self, robot: Robot):
         n = robot.n_cables
         self.robot = robot
-        self.z = ca.SX.sym("z", 6 + n)
+        self.z = ca.SX.sym("z", robot.n_unknowns)
         self.lengths = ca.SX.sym("l", n)
         pose = [self.z[k] for k in range(6)]
         tensions = self.z[6:].T
@@ -206,7 +257,12 @@ class CasadiModel:
             jacobian = equations.jacobian(CasadiOps, robot, pose, tensions)
         else:
             jacobian = ca.jacobian(self.residual_expr, self.z)
-        self.jacobian = _dense_function("jacobian", [self.z], jacobian)
+        # a sagging cable's catenary depends on its given length, and so does the Jacobian
+        given = [self.lengths] if robot.cables.sagging else []
+        self.jacobian = _dense_function("jacobian", [self.z, *given], jacobian)
+        # dr/dL0: the given lengths are unknowns when sagging equilibria are generated (problem.sagging)
+        self.length_sensitivity = _dense_function(
+            "length_sensitivity", [self.z, self.lengths], ca.jacobian(self.residual_expr, self.lengths))
         self.cable_lengths_expr = equations.cable_lengths(CasadiOps, robot, pose).T
         self.squared_lengths_expr = equations.squared_cable_lengths(CasadiOps, robot, pose).T
         # Potential of the Lagrangian whose reduced Hessian decides stability (problem.scoring)

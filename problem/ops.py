@@ -21,11 +21,22 @@ class NumpyOps:
     cos = staticmethod(np.cos)
     sqrt = staticmethod(np.sqrt)
     atan2 = staticmethod(np.arctan2)
+    asinh = staticmethod(np.arcsinh)
 
     @staticmethod
     def cables(values: np.ndarray) -> np.ndarray:
         """A per-cable constant (one value per cable)."""
         return np.asarray(values, dtype=float)
+
+    @staticmethod
+    def split(values: Any, n: int) -> tuple[Any, Any]:
+        """Two per-cable quantities packed side by side (2n entries per candidate), apart."""
+        return values[..., :n], values[..., n:]
+
+    @staticmethod
+    def join(first: Any, second: Any) -> np.ndarray:
+        """Two per-cable quantities side by side (2n entries per candidate)."""
+        return np.concatenate(np.broadcast_arrays(first, second), axis=-1)
 
     @staticmethod
     def cable_sum(values: Any) -> Any:
@@ -60,10 +71,19 @@ class CasadiOps:
     cos = staticmethod(ca.cos)
     sqrt = staticmethod(ca.sqrt)
     atan2 = staticmethod(ca.atan2)
+    asinh = staticmethod(ca.asinh)
 
     @staticmethod
     def cables(values: np.ndarray) -> ca.DM:
         return ca.DM(np.asarray(values, dtype=float)).T
+
+    @staticmethod
+    def split(values: Any, n: int) -> tuple[Any, Any]:
+        return values[:, :n], values[:, n:]
+
+    @staticmethod
+    def join(first: Any, second: Any) -> ca.SX:
+        return ca.horzcat(first, second)
 
     @staticmethod
     def cable_sum(values: Any) -> Any:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from . import model, scoring
+from . import model, sagging, scoring
 from .equilibria import is_ambiguous
 from .errors import PoseGenerationError
 from .robot import ANGLE_NAMES, Robot, load_robot
@@ -158,6 +158,54 @@ def _acceptable(robot: Robot, z: np.ndarray, statics: TensionSolver, margin: flo
     return certificate.certified and np.allclose(certificate.tensions, z[6:], atol=1e-5 * max(1.0, span))
 
 
+def _acceptable_sagging(robot: Robot, z: np.ndarray, lengths: np.ndarray, margin: float) -> bool:
+    """:func:`_acceptable` for sagging cables: the whole residual (spans and balance) vanishes, the
+    angles lie inside their bounds, each cable's tension at the attachment and its horizontal force H
+    keep ``margin`` of the tension range clear of both limits, and the equilibrium is stable and
+    well-conditioned (the cvxpy statics of straight cables does not apply)."""
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(lengths)) and np.all(lengths > 0)):
+        return False
+    if np.linalg.norm(model.residual_at(robot, z, lengths)) > BALANCE_TOLERANCE * max(1.0, robot.weight):
+        return False
+    lo, hi = robot.bounds.lower, robot.bounds.upper
+    if np.any(z[3:6] <= lo[3:6]) or np.any(z[3:6] >= hi[3:6]) or not robot.bounds.contains(z, 0.0):
+        return False
+    span = robot.tension_max - robot.tension_min
+    pulls = np.concatenate([model.attachment_tensions(robot, z, lengths), z[6 : 6 + robot.n_cables]])
+    if np.any(pulls < robot.tension_min + margin * span) or np.any(pulls > robot.tension_max - margin * span):
+        return False
+    stab = scoring.stability(robot, z, lengths=lengths)
+    if not stab.stable or stab.min_eigenvalue < MIN_STABILITY_EIGENVALUE:
+        return False
+    return bool(np.linalg.cond(model.jacobian_at(robot, z, lengths)) <= MAX_CONDITION)
+
+
+def _sagging_case(robot: Robot, twin: Robot, start: np.ndarray, solved: list[int],
+                  margin: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """A sagging equilibrium with the sampled coordinates of ``start`` (shape (6 + n,), straight
+    cables' layout) and its unstrained lengths, or None: the straight cables' equilibrium of the
+    ideal ``twin`` starts the whole solve (:func:`problem.sagging.equilibrium_at`)."""
+    straight = equilibrium_at(twin, start, solved)
+    pose = np.concatenate([straight[:6], np.zeros(2 * robot.n_cables)])
+    try:
+        with np.errstate(all="ignore"):
+            z, lengths = sagging.equilibrium_at(robot, pose, [k for k in solved if k < 6], straight[6:])
+    except ValueError:  # a start whose residual is not finite (a straight tension far from the box)
+        return None
+    return (lengths, z) if _acceptable_sagging(robot, z, lengths, margin) else None
+
+
+def _case_at(robot: Robot, twin: Robot | None, start: np.ndarray, solved: list[int], statics: TensionSolver | None,
+             margin: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The given lengths and the equilibrium solved from ``start``, or None when it is not kept."""
+    if twin is not None:
+        return _sagging_case(robot, twin, start, solved, margin)
+    candidate = equilibrium_at(robot, start, solved)
+    if not _acceptable(robot, candidate, statics, margin):
+        return None
+    return model.given_lengths(robot, candidate), candidate  # elastic: the unstrained lengths
+
+
 def check_count_and_seed(count: int, seed: int) -> None:
     """Refuse a case count outside [0, MAX_CASES] or a seed that is not a non-negative integer.
 
@@ -251,7 +299,9 @@ def generate_poses(
     rng = np.random.default_rng(seed)
     n = robot.n_cables
     sampled, solved = _solved_indices(n)
-    statics = TensionSolver(robot)
+    # sagging cables start from straight ones: the ideal twin's equilibria (problem.sagging)
+    twin = sagging.ideal_twin(robot) if robot.cables.sagging else None
+    statics = None if twin is not None else TensionSolver(robot)
     max_attempts = max_attempts if max_attempts is not None else 200 * max(count, 1)
     lo, hi = robot.bounds.lower, robot.bounds.upper
     level = np.concatenate([np.zeros(3), np.full(n, robot.weight / n)])
@@ -268,10 +318,9 @@ def generate_poses(
             start[solved] = level[[i - 3 for i in solved]]
             if attempt:
                 start[solved] = rng.uniform(lo[solved], hi[solved])
-            candidate = equilibrium_at(robot, start, solved)
-            if _acceptable(robot, candidate, statics, tension_margin):
-                lengths = model.given_lengths(robot, candidate)  # elastic: the unstrained lengths
-                cases.append(Case(f"{robot.name}-s{seed}-{len(cases):04d}", lengths, candidate))
+            found = _case_at(robot, twin, start, solved, statics, tension_margin)
+            if found is not None:
+                cases.append(Case(f"{robot.name}-s{seed}-{len(cases):04d}", *found))
                 break
     if len(cases) < count:
         raise PoseGenerationError(

@@ -24,8 +24,9 @@ Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robo
     theta_min, theta_max, phi_min, ...   # default: half the angle bounds
 
     [cables]                             # optional; without it the cables are ideal
-    model = "elastic"                    # "ideal" | "elastic" (problem/cables.py, docs/model.md)
-    stiffness = 2.0e5                    # elastic: axial stiffness EA > 0 (N), one number or n
+    model = "elastic"                    # "ideal" | "elastic" | "sagging" (problem/cables.py, docs/model.md)
+    stiffness = 2.0e5                    # elastic, sagging: axial stiffness EA > 0 (N), one number or n
+    weight = 0.006                       # sagging: mass per unstrained metre > 0 (kg/m), one number or n
 
     [[pulleys]]                          # optional, n tables in cable order; then leave out 'anchors'
     point = [x, y, z]                    # D, where the cable enters the groove (world)
@@ -34,7 +35,7 @@ Schema of a robot file (all lengths in m, angles in rad, forces in N; see ``robo
     radius = 0.03                        # >= 0, below half the smallest gap between two points D
 
 The pulleys' points D are the robot's ``anchors`` (the geometry checks below apply to them).
-The sagging model's key ``weight`` is known but refused: that model is not implemented yet.
+Sagging cables run to point anchors: a sagging robot has ``anchors`` and no ``[[pulleys]]``.
 
 Every other number must be finite with magnitude at most ``MAX_MAGNITUDE`` (1e6: m, N), so
 that squares and products stay finite. The geometry must not be degenerate: the n anchors are
@@ -46,8 +47,10 @@ A file must be UTF-8 text of at most 1 MiB (:mod:`problem.input_files`). A key t
 (``centre_of_gravity``, ``psi_mn``) is refused, naming the nearest known key, never ignored: the
 default it would leave in place changes the physics.
 
-The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, f_1 .. f_n]``;
-``Bounds.lower``/``Bounds.upper`` are its box.
+The unknown vector of the direct kinematics is ``z = [X, Y, Z, theta, phi, psi, f_1 .. f_n]``,
+or for sagging cables ``z = [X, Y, Z, theta, phi, psi, H_1 .. H_n, V_1 .. V_n]`` (each cable's
+horizontal and vertical force at its anchor, :mod:`problem.cables`); ``Bounds.lower``/``Bounds.upper``
+are its box.
 """
 
 from __future__ import annotations
@@ -83,6 +86,8 @@ TOP_REQUIRED = ("name", "mass", "anchors", "attachments", "bounds")
 TOP_KEYS = (*TOP_REQUIRED, "description", "gravity", "center_of_gravity", "sampling", "cables", "pulleys")
 CABLES_KEYS = ("model", "stiffness", "weight")
 PULLEY_KEYS = ("point", "axis", "reference", "radius")
+#: a sagging cable's horizontal force H is at least this fraction of tension_max (H = 0 is singular)
+MIN_HORIZONTAL_FORCE = 1e-6
 #: how far from unit length a pulley's axis or reference, and from orthogonal the pair, may be
 UNIT_TOLERANCE = 1e-9
 BOUNDS_KEYS = ("position_min", "position_max", "angle_min", "angle_max", "tension_max", "tension_min")
@@ -174,8 +179,13 @@ class Robot:
 
     @property
     def n_unknowns(self) -> int:
-        """Length 6 + n of the unknown vector z."""
-        return 6 + self.n_cables
+        """Length of the unknown vector z: 6 + n, or 6 + 2n for sagging cables (H and V each)."""
+        return 6 + (2 if self.cables.sagging else 1) * self.n_cables
+
+    @property
+    def cable_weights(self) -> np.ndarray:
+        """Sagging cables' weight per unstrained metre w = mass per metre x g (N/m), shape (n,)."""
+        return self.cables.weight * self.gravity
 
     @property
     def weight(self) -> float:
@@ -317,26 +327,55 @@ def _cable_model(data: dict, n: int, where: str) -> CableModel:
     cw = f"{where} [cables]"
     _check_table(table, CABLES_KEYS, (), cw)
     name = table.get("model", "ideal")
-    if name == "sagging":
-        known = ", ".join(MODELS)
-        raise RobotFileError(f"{cw}: field 'model': the sagging model is not implemented yet (known: {known})")
     if name not in MODELS:
         hint = did_you_mean(name, MODELS) if isinstance(name, str) else ""
         raise RobotFileError(f"{cw}: field 'model' must be one of {', '.join(MODELS)}, got {_shown(name)}{hint}")
-    if "weight" in table:
-        raise RobotFileError(f"{cw}: field 'weight' belongs to the sagging model, which is not implemented yet")
+    if "weight" in table and name != "sagging":
+        raise RobotFileError(f"{cw}: field 'weight' needs model = \"sagging\" (only sagging cables have weight)")
     if name == "ideal":
         if "stiffness" in table:
             raise RobotFileError(f"{cw}: field 'stiffness' needs model = \"elastic\" (ideal cables do not stretch)")
         return IDEAL
-    if "stiffness" not in table:
-        raise RobotFileError(missing_key_message("stiffness", table, CABLES_KEYS, cw))
-    value = table["stiffness"]
-    stiffness = _field_vector(table, "stiffness", cw, length=n) if isinstance(value, list) else \
-        np.full(n, _field_number(table, "stiffness", cw))
-    if np.any(stiffness <= 0):
-        raise RobotFileError(f"{cw}: field 'stiffness' must be > 0 (an axial stiffness EA in N), got {_shown(value)}")
-    return CableModel("elastic", stiffness)
+    stiffness = _per_cable(table, "stiffness", n, cw, "an axial stiffness EA in N")
+    if name == "elastic":
+        return CableModel("elastic", stiffness)
+    return CableModel("sagging", stiffness, _per_cable(table, "weight", n, cw, "a mass per metre in kg/m"))
+
+
+def _per_cable(table: dict, key: str, n: int, where: str, meaning: str) -> np.ndarray:
+    """A required positive field of ``[cables]`` given as one number or one per cable."""
+    if key not in table:
+        raise RobotFileError(missing_key_message(key, table, CABLES_KEYS, where))
+    value = table[key]
+    values = _field_vector(table, key, where, length=n) if isinstance(value, list) else \
+        np.full(n, _field_number(table, key, where))
+    if np.any(values <= 0):
+        raise RobotFileError(f"{where}: field '{key}' must be > 0 ({meaning}), got {_shown(value)}")
+    return values
+
+
+def _farthest_span(anchors: np.ndarray, attachments: np.ndarray, pmin: np.ndarray, pmax: np.ndarray) -> np.ndarray:
+    """Each cable's longest straight run from its anchor to its attachment over the position box (m)."""
+    corners = np.array(np.meshgrid(*zip(pmin, pmax, strict=True))).reshape(3, -1).T
+    run = np.max(np.linalg.norm(corners[None] - anchors[:, None], axis=2), axis=1)
+    return run + np.linalg.norm(attachments, axis=1)
+
+
+def _unknowns_box(pose_lo: np.ndarray, pose_hi: np.ndarray, tensions: tuple[float, float], cables: CableModel,
+                  farthest: np.ndarray, gravity: float) -> Bounds:
+    """The box of z: the pose, then per cable its tension f in [f_min, f_max] or, for sagging
+    cables, H in [f_min, f_max] (H <= the attachment tension) and V in [-(f_max + w L), f_max + w L],
+    with L twice the cable's farthest straight run: the anchor's vertical force is the attachment's
+    plus the cable's weight, and a cable sagging twice its run is beyond any taut equilibrium.
+    H's lower end is at least MIN_HORIZONTAL_FORCE f_max, since h and v divide by H."""
+    fmin, fmax = tensions
+    n = len(farthest)
+    if not cables.sagging:
+        return Bounds(np.concatenate([pose_lo, np.full(n, fmin)]), np.concatenate([pose_hi, np.full(n, fmax)]))
+    vmax = fmax + cables.weight * gravity * 2 * farthest
+    h_min = max(fmin, MIN_HORIZONTAL_FORCE * fmax)  # the catenary is singular at H = 0
+    return Bounds(np.concatenate([pose_lo, np.full(n, h_min), -vmax]),
+                  np.concatenate([pose_hi, np.full(n, fmax), vmax]))
 
 
 def _anchor_rows(data: dict, where: str) -> tuple[np.ndarray, Pulleys | None]:
@@ -411,10 +450,12 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
     if fmin >= fmax:
         raise RobotFileError(f"{bw}: field 'tension_min' must be below 'tension_max'")
     n = len(anchors)
-    bounds = Bounds(
-        lower=np.concatenate([pmin, amin, np.full(n, fmin)]),
-        upper=np.concatenate([pmax, amax, np.full(n, fmax)]),
-    )
+    cable_model = _cable_model(data, n, where)
+    if cable_model.sagging and pulleys is not None:
+        raise RobotFileError(f"{where} [cables]: field 'model': sagging cables run to point anchors; "
+                             "give 'anchors' instead of [[pulleys]]")
+    bounds = _unknowns_box(np.concatenate([pmin, amin]), np.concatenate([pmax, amax]), (fmin, fmax), cable_model,
+                           _farthest_span(anchors, attachments, pmin, pmax), gravity)
 
     sampling = data.get("sampling", {})
     if not isinstance(sampling, dict):
@@ -450,7 +491,7 @@ def robot_from_dict(data: dict, where: str = "robot") -> Robot:
         sampling_position_max=smax,
         sampling_angles=angles,
         description=description,
-        cables=_cable_model(data, n, where),
+        cables=cable_model,
         pulleys=pulleys,
     )
 
@@ -562,6 +603,8 @@ def robot_digest(robot: Robot) -> str:
     # only real cables add keys, so an ideal robot's hash is what it always was
     if robot.cables.elastic:
         content["stiffness"] = robot.cables.stiffness.tolist()
+    if robot.cables.sagging:
+        content["sagging"] = [robot.cables.stiffness.tolist(), robot.cables.weight.tolist()]
     if robot.pulleys is not None:
         p = robot.pulleys
         content["pulleys"] = [p.axes.tolist(), p.references.tolist(), p.radii.tolist()]

@@ -10,9 +10,18 @@ Two words, two meanings, used everywhere:
   known truth has it.
 
 Orientation is compared by the rotation angle of R_true^T R, so Euler aliases score 0.
-Stability: the Hessian of the Lagrangian m g z_G(q) + sum_i f_i l_i(q) (q = the 6 pose
-coordinates) restricted to the null space of the n x 6 length Jacobian dl/dq must be positive
-definite (a strict minimum of potential energy at fixed cable lengths).
+Stability, in each cable model's own physics (docs/model.md, "Stability"):
+
+* inextensible cables (ideal, or on pulleys): the Hessian of the Lagrangian m g z_G(q) + sum_i
+  f_i l_i(q) (q = the 6 pose coordinates) restricted to the null space of the n x 6 length
+  Jacobian dl/dq must be positive definite (a strict minimum of potential energy at fixed cable
+  lengths);
+* elastic and sagging cables: the pose is free, and the Hessian of the total potential energy
+  U(q) (platform, plus each cable's elastic and, sagging, gravitational energy at its given
+  unstrained length) must be positive definite. It is -T(q)^T dW/dq, W the wrench rows of the
+  residual with each cable's forces eliminated through its own rows (the Schur complement of
+  the residual's Jacobian) and T(q) the map from q's rates to (velocity, angular velocity): at
+  an equilibrium dU/dq = -T^T W vanishes, so this is U's Hessian exactly (:func:`energy_hessian`).
 """
 
 from __future__ import annotations
@@ -22,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import model, sensors
+from . import equations, model, sensors
 from .energy import complementarity_residual
+from .ops import NumpyOps
 from .robot import Bounds, Robot
 
 #: ``success`` tolerances against the true pose: position (m) and orientation (rad)
@@ -124,7 +134,13 @@ def is_feasible(robot: Robot, z: np.ndarray, tol: float = BOUNDS_TOLERANCE) -> b
         Finite and inside the bounds (position box, angle limits, tension limits, so tensions >= 0).
     """
     z = np.asarray(z, dtype=float)
-    return bool(np.all(np.isfinite(z)) and robot.bounds.contains(z, tol) and np.all(z[6:] >= -tol))
+    return bool(np.all(np.isfinite(z)) and robot.bounds.contains(z, tol) and np.all(pulls(robot, z) >= -tol))
+
+
+def pulls(robot: Robot, z: np.ndarray) -> np.ndarray:
+    """The entries of z that no cable may make negative: the tensions, or a sagging robot's
+    horizontal forces H (its vertical forces V may have either sign), shape (n,)."""
+    return np.asarray(z)[6 : 6 + robot.n_cables]
 
 
 def at_true_pose(position: float, orientation: float) -> bool:
@@ -227,7 +243,6 @@ def verdict(
         return Verdict(math.inf, math.inf, math.nan, math.nan, False, False, tol)
     r = model.residual_at(robot, z, lengths)
     delta = float(r @ r)
-    n = robot.n_cables
     if measurements is not None:
         judged_delta = sensors.first_order_decrease(robot, z, lengths, measurements)
     elif slack_aware:
@@ -236,14 +251,14 @@ def verdict(
     else:
         judged_delta = delta
     inside = (robot.bounds if bounds is None else bounds).contains(z, BOUNDS_TOLERANCE)
-    lengths_part, wrench_part = r[:n], r[n:]
+    lengths_part, wrench_part = r[:-6], r[-6:]  # sagging cables have two span rows per cable
     return Verdict(
         delta=delta,
         judged_delta=judged_delta,
         length_residual=math.sqrt(lengths_part @ lengths_part),
         wrench_residual=math.sqrt(wrench_part @ wrench_part),
         in_bounds=bool(inside),
-        tensions_admissible=bool(np.all(z[6:] >= 0.0)),
+        tensions_admissible=bool(np.all(pulls(robot, z) >= 0.0)),
         tolerance=float(tol),
     )
 
@@ -264,7 +279,7 @@ class Stability:
         return self.classification == STABLE
 
 
-def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
+def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8, lengths: np.ndarray | None = None) -> Stability:
     """Classify an equilibrium by its reduced Hessian (see the module docstring).
 
     Parameters
@@ -272,9 +287,12 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
     robot : Robot
         The robot.
     z : numpy.ndarray
-        The equilibrium [X, angles, tensions], shape (6 + n,).
+        The equilibrium [X, angles, tensions] (sagging: [X, angles, H, V]), shape (n_unknowns,).
     tol : float
         Eigenvalues within ``tol`` (relative to the Hessian's scale) of zero are degenerate.
+    lengths : numpy.ndarray, optional
+        The given (unstrained) lengths of elastic and sagging cables, whose energy depends on
+        them; default: the lengths z itself implies (:func:`problem.model.given_lengths`).
 
     Returns
     -------
@@ -284,6 +302,8 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
         stability can be judged and LAPACK's SVD would not converge).
     """
     z = np.asarray(z, dtype=float)
+    if robot.cables.model != "ideal":
+        return _energy_stability(robot, z, tol, lengths)
     with np.errstate(all="ignore"):
         (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
         (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
@@ -301,6 +321,48 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> Stability:
     scale = tol * max(1.0, float(np.max(np.abs(hess))))
     verdict = STABLE if eig > scale else UNSTABLE if eig < -scale else DEGENERATE
     return Stability(eig, verdict, null)
+
+
+def _rate_map(angles: np.ndarray) -> np.ndarray:
+    """T(q): column j is the platform's (velocity, angular velocity) per unit rate of q_j, (6, 6).
+
+    The angular velocity of an Euler rate is the axial vector of dR/dalpha R^T."""
+    rot, *drot = (np.array(m, dtype=float) for m in equations.rotation_derivatives(NumpyOps, *angles))
+    rate = np.eye(6)
+    for j, d in enumerate(drot):
+        spin = d @ rot.T
+        rate[3:, 3 + j] = (spin[2, 1], spin[0, 2], spin[1, 0])
+    return rate
+
+
+def energy_hessian(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Hessian (6, 6) in q of the total potential energy of an elastic or sagging robot at fixed
+    given lengths, at an equilibrium z (see the module docstring).
+
+    The residual's first n_unknowns - 6 rows are the cables' own (length or span) rows, its last 6
+    the wrench W; eliminating the forces through the cable rows gives dW/dq = J_wq - J_wf J_cf^-1 J_cq.
+    """
+    jac = model.jacobian_at(robot, z, lengths)
+    cable_q, cable_f, wrench_q, wrench_f = jac[:-6, :6], jac[:-6, 6:], jac[-6:, :6], jac[-6:, 6:]
+    d_wrench = wrench_q - wrench_f @ np.linalg.solve(cable_f, cable_q)
+    hess = -_rate_map(z[3:6]).T @ d_wrench
+    return (hess + hess.T) / 2  # symmetric at an equilibrium, to rounding
+
+
+def _energy_stability(robot: Robot, z: np.ndarray, tol: float, lengths: np.ndarray | None) -> Stability:
+    """:func:`stability` of elastic and sagging cables: every pose motion is free (6 x 6 null space)."""
+    free = np.eye(6)
+    with np.errstate(all="ignore"):
+        try:
+            given = model.given_lengths(robot, z) if lengths is None else np.asarray(lengths, dtype=float)
+            hess = energy_hessian(robot, z, given)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            return Stability(float("nan"), DEGENERATE, free)
+    if not np.all(np.isfinite(hess)):
+        return Stability(float("nan"), DEGENERATE, free)
+    eig = float(np.min(np.linalg.eigvalsh(hess)))
+    scale = tol * max(1.0, float(np.max(np.abs(hess))))
+    return Stability(eig, STABLE if eig > scale else UNSTABLE if eig < -scale else DEGENERATE, free)
 
 
 def score(

@@ -38,7 +38,7 @@ def truth_mismatch(robot: Robot, lengths: np.ndarray, truth: np.ndarray) -> str 
     n = robot.n_cables
     residual = model.residual_at(robot, truth, lengths)
     excess = residual[:n]  # distance at the true pose minus the given length
-    slack = truth[6:] == 0.0
+    slack = truth[6 : 6 + n] == 0.0  # sagging robots: H = 0 (their V rows come after, in the balance's norm)
     wrong = ~(np.abs(excess) <= TRUTH_TOLERANCE) & ~(slack & (excess <= TRUTH_TOLERANCE))
     if wrong.any():
         i = int(np.flatnonzero(wrong)[0])

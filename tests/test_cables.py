@@ -212,7 +212,7 @@ def test_bad_cable_models_are_refused_naming_the_field(paper):
         (dict(model="elastic", stiffness=-2.0e5), "'stiffness' must be > 0"),
         (dict(model="elastic"), "field 'stiffness' is missing"),
         (dict(model="elastc", stiffness=2.0e5), "did you mean 'elastic'"),
-        (dict(model="sagging", stiffness=2.0e5), "sagging model is not implemented yet"),
+        (dict(model="sagging", stiffness=2.0e5), "field 'weight' is missing"),
         (dict(model="elastic", stifness=2.0e5), "unknown key 'stifness' \\(did you mean 'stiffness'\\?\\)"),
         (dict(model="ideal", stiffness=2.0e5), "'stiffness' needs model"),
         (dict(model="elastic", stiffness=[1.0, 2.0]), "'stiffness' must be a list of 4 numbers"),
