@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.formats.instances import SCHEMA, SCHEMA_FILE, InstanceFileError, read_instances
+from benchmarks.formats.instances import SCHEMA, SCHEMA_FILE, InstanceFileError, certified_roots, read_instances
 from problem.robot import robot_digest, robot_from_dict
 
 QUICK = "benchmarks/suites/quick.csv"
@@ -84,6 +84,31 @@ def test_the_generating_pose_is_one_labelled_root_and_the_count_is_certified(ins
             assert subset["degenerate_system"] or subset["start_roots_verified"] == subset["paths_tracked"]
     readme = (folder / "README.md").read_text()
     assert f"{len(cases)} of the {len(cases)} cases have a count certified complete" in readme
+
+
+def test_every_equilibrium_carries_an_interval_certificate_whose_box_fits_its_cable_lengths(instances):
+    """The exact root lies within the certificate's radii of the stored pose, and the exact root holds its taut
+    cables at their lengths exactly: so the stored pose misses them by at most what the radii allow (plus the
+    rounding of the spans computed here)."""
+    folder, cases = instances
+    for case in cases:
+        robot = robot_from_dict(tomllib.loads(case["robot"]["toml"]))
+        lengths = np.array(case["lengths"])
+        assert certified_roots(case) == len(case["equilibria"]) and case["certificates"]["roots_distinct"]
+        assert case["certificates"]["roots_certified"] == len(case["equilibria"])
+        for root in case["equilibria"]:
+            certificate = root["certificate"]
+            assert certificate["test"] == "krawczyk" and certificate["unique"] and not certificate["reason"]
+            assert 0 < certificate["position_radius"] < 1e-9 and 0 < certificate["tension_radius"] < 1e-6
+            rotation = np.array(root["rotation_matrix"])
+            points = np.array(root["position"]) + robot.attachments @ rotation.T
+            spans = np.linalg.norm(robot.anchors - points, axis=1)
+            taut = np.array([i + 1 not in root["slack_cables"] for i in range(len(lengths))])
+            allowed = (certificate["position_radius"] + 3 * np.max(np.abs(robot.attachments))
+                       * certificate["rotation_radius"] + 1e-14 * np.max(lengths))
+            assert np.all(np.abs(spans - lengths)[taut] <= allowed)
+    count = sum(len(case["equilibria"]) for case in cases)
+    assert f"{count} of the {count} equilibria carry an interval certificate" in (folder / "README.md").read_text()
 
 
 def test_a_compressed_set_reads_back_as_the_plain_one(instances, tmp_path):

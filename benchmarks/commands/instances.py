@@ -34,15 +34,24 @@ JSON Schema 2020-12; format `{format}`):
   sign of tension) and the feasible ones with one or two slack cables, each with `position`,
   `euler`, `rotation_matrix`, `tensions`, `slack_cables` (1-based), `stability`, `stable`,
   `feasible`, `in_bounds`, `energy` (m g times the height of the centre of gravity, J),
-  `residual`, `condition_number` and `label` (`generating`: the root the generating pose is;
-  otherwise another stable-feasible or an infeasible root);
+  `residual`, `condition_number`, `label` (`generating`: the root the generating pose is;
+  otherwise another stable-feasible or an infeasible root) and `certificate`, its interval
+  certificate: `test` (`krawczyk`) and `unique` true when Krawczyk's test in outward-rounded
+  interval arithmetic proved that a box around the root holds exactly one exact root of its
+  taut-cable subset's polynomial system, with the box's half-widths `radius` (largest, in the
+  unknowns X, r1, r2, [r3], t_i = f_i / (l_i m g)), `position_radius` (m), `rotation_radius`
+  (entries of R) and `tension_radius` (N); otherwise `test` null and `reason` says why;
 * `certificates`: what `cdpr-bench equilibria --json` prints besides the solutions: the counts
   of the all-taut system, `complete`, `degenerate`, and per taut-cable subset in `subsets` the
   msolve count of its start roots (`start_roots_verified`) and the trace test
-  (`trace_test_passed`, `trace_deviation`), which together certify the count complete.
+  (`trace_test_passed`, `trace_deviation`), which together certify the count complete;
+  `roots_certified` (roots whose interval certificate passed) and `roots_distinct` (their boxes
+  are disjoint within each subset, so they are distinct roots).
 
 {complete} of the {count} cases have a count certified complete (`certificates.complete`); for the others
 each uncertified subset's `incomplete_reason` says why.
+{certified} of the {roots} equilibria carry an interval certificate (`certificate.unique`){uncertified};
+the largest certified box has `position_radius` {position:.1e} m and `tension_radius` {tension:.1e} N.
 
 Read it with `benchmarks.formats.instances.read_instances(folder)` (one dict per case; a
 `.gz` file is read as it is).
@@ -68,14 +77,15 @@ def robot_record(robot: Robot) -> dict[str, Any]:
     return dict(name=robot.name, hash=digest, toml=text)
 
 
-def equilibrium_record(robot: Robot, root: Equilibrium, found: EquilibriumSet, case: Case) -> dict[str, Any]:
-    """One equilibrium of a case, with what an instance line adds to the ``equilibria`` command's."""
-    from benchmarks.commands.equilibria import solution_record
+def equilibrium_record(robot: Robot, root: Equilibrium, found: EquilibriumSet, case: Case,
+                       solution: dict[str, Any]) -> dict[str, Any]:
+    """One equilibrium of a case: its object of ``cdpr-bench equilibria --certify --json``
+    (``solution``), with what an instance line adds."""
     from problem.energy import potential_energy
     from problem.equilibria.classify import classify_answer
     from problem.model import rotation_matrix
 
-    return solution_record(root) | dict(
+    return solution | dict(
         rotation_matrix=rotation_matrix(root.z[3:6]).reshape(3, 3).tolist(),
         slack_cables=[i + 1 for i, taut in enumerate(root.taut) if not taut],
         energy=potential_energy(robot, root.z),
@@ -90,8 +100,8 @@ def case_record(robot: Robot, case: Case, scenario: str) -> dict[str, Any]:
     from problem.equilibria import all_equilibria
 
     found = all_equilibria(robot, case.lengths)
-    certificates = record(robot, found)
-    certificates.pop("solutions")
+    certificates = record(robot, found, certify=True)
+    solutions = certificates.pop("solutions")
     return dict(
         format=FORMAT,
         case_id=case.case_id,
@@ -99,8 +109,24 @@ def case_record(robot: Robot, case: Case, scenario: str) -> dict[str, Any]:
         lengths=[float(v) for v in case.lengths],
         truth=[float(v) for v in case.truth],
         robot=robot_record(robot),
-        equilibria=[equilibrium_record(robot, root, found, case) for root in found.solutions],
+        equilibria=[equilibrium_record(robot, root, found, case, solution)
+                    for root, solution in zip(found.solutions, solutions, strict=True)],
         certificates=certificates,
+    )
+
+
+def certificate_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """What the README says of the interval certificates of all lines: how many roots are
+    certified, why the others are not (case ids), and the largest certified box."""
+    roots = [(line["case_id"], root["certificate"]) for line in records for root in line["equilibria"]]
+    passed = [c for _, c in roots if c["unique"]]
+    failed = [f"{case}: {c['reason']}" for case, c in roots if not c["unique"]]
+    return dict(
+        certified=len(passed),
+        roots=len(roots),
+        uncertified=f" (not certified: {'; '.join(failed)})" if failed else "",
+        position=max((c["position_radius"] for c in passed), default=0.0),
+        tension=max((c["tension_radius"] for c in passed), default=0.0),
     )
 
 
@@ -137,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
         format=FORMAT,
         complete=complete,
         compress=" --compress" if args.compress else "",
+        **certificate_summary(records),
     )
     write_atomic(out / "README.md", readme)
     print(f"wrote {len(lines)} cases to {out / name}")

@@ -4,7 +4,10 @@ A line holds the case (its id, scenario, lengths, generating pose ``truth``), it
 content hash, and the full TOML text of a bundled robot), and every equilibrium the oracle found
 for its lengths (pose, rotation matrix, tensions, slack cables, stability, feasibility, in-bounds,
 potential energy, residual, its label against the generating pose) with the oracle's
-certificates: per taut-cable subset, the msolve count of its start roots and the trace test.
+certificates: per taut-cable subset, the msolve count of its start roots and the trace test; and
+per equilibrium its interval certificate (``certificate``: a box holding exactly one exact root,
+:mod:`problem.equilibria.interval_certificate`). Lines written before the interval certificates
+have no ``certificate``; :func:`certified_roots` tells them apart.
 """
 
 from __future__ import annotations
@@ -23,6 +26,21 @@ SCHEMA_FILE = "instances.schema.json"
 FORMAT = "cdpr-bench-instances-v1"
 
 _NUMBERS = {"type": "array", "items": {"type": "number"}}
+_RADIUS = {"type": ["number", "null"], "minimum": 0}
+#: a root's interval certificate (problem.equilibria.interval_certificate.radii_record)
+_CERTIFICATE = {
+    "type": "object",
+    "required": ["test", "unique", "radius", "position_radius", "rotation_radius", "tension_radius", "reason"],
+    "properties": {
+        "test": {"enum": ["krawczyk", None], "description": "the interval test that passed (null: none did)"},
+        "unique": {"type": "boolean", "description": "the box holds exactly one exact root of the subset's system"},
+        "radius": _RADIUS | {"description": "the box's largest half-width in the unknowns X, r1, r2, [r3], t"},
+        "position_radius": _RADIUS | {"description": "half-width of the box in X, Y, Z (m)"},
+        "rotation_radius": _RADIUS | {"description": "half-width of the box in the entries of R"},
+        "tension_radius": _RADIUS | {"description": "half-width of the box in the tensions (N)"},
+        "reason": {"type": "string", "description": "why the test failed ('' when it passed)"},
+    },
+}
 _EQUILIBRIUM = {
     "type": "object",
     "required": [
@@ -49,6 +67,7 @@ _EQUILIBRIUM = {
         "energy": {"type": "number", "description": "m g times the height of the centre of gravity (J)"},
         "residual": {"type": "number"},
         "label": {"type": "string", "description": "generating (the generating pose's root), or another label"},
+        "certificate": _CERTIFICATE,
     },
 }
 #: the JSON schema (draft 2020-12) of one line
@@ -125,3 +144,12 @@ def read_instances(path: str | Path) -> Iterator[dict[str, Any]]:
             if not isinstance(case, dict) or case.get("format") != FORMAT:
                 raise InstanceFileError(f"'{path}' line {number}: not a line of format {FORMAT}")
             yield case
+
+
+def certified_roots(case: dict[str, Any]) -> int | None:
+    """How many of a line's equilibria carry a passed interval certificate; None for a line
+    written before the certificates (no equilibrium has a ``certificate``)."""
+    roots = case["equilibria"]
+    if roots and not any("certificate" in root for root in roots):
+        return None
+    return sum(bool(root.get("certificate", {}).get("unique")) for root in roots)
