@@ -6,7 +6,8 @@ statically indeterminate poses do not divide by zero and regular ones keep no bi
 remains is a problem in the 6 pose coordinates, solved by variable projection (Kaufman's form): the Newton step of the
 full square system r(z) = 0 at z = [q, f*(q)] gives dq, then f is eliminated again at q + dq.
 The merit is the paper's Delta at [q, f*(q)]; steps are projected onto the pose bounds and
-halved until Delta decreases. A start ends at a root (Delta <= ftol), at a stalled line search or at
+halved until Delta decreases. A start ends at a root (Delta <= ftol, or within the rounding floor of
+the robot's forces, (FORCE_ROUNDING m g)^2, on heavy robots), at a stalled line search or at
 its iteration cap; a root whose tensions leave their bounds is another root of the equations,
 not an answer. Starts and restarts are the shared policy of :mod:`methods.core.local`.
 
@@ -51,7 +52,10 @@ from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
-TIKHONOV_SWEEPS = 2
+TIKHONOV_SWEEPS = 4
+#: the relative accuracy of forces that double precision reaches (some 450 ulps): Delta at most
+#: (FORCE_ROUNDING m g)^2 is a root, so a 13 kg robot's exact roots (Delta ~1e-24) are not failures
+FORCE_ROUNDING = 1e-13
 #: smallest line-search step before the start is abandoned
 MIN_STEP = 1.0 / 1024
 #: how far (N) eliminated tensions may stray outside their bounds and still count as admissible
@@ -209,7 +213,8 @@ class NewtonSolver:
     robot : Robot
         The robot whose step Function is compiled (once per process; the library is cached).
     ftol : float
-        A start has reached a root once Delta is at most this.
+        A start has reached a root once Delta is at most this, or at most the rounding floor
+        (FORCE_ROUNDING m g)^2 where that is larger.
     iterations_per_start : int
         Newton iterations before a start is abandoned.
     one_call : bool
@@ -217,7 +222,8 @@ class NewtonSolver:
     """
 
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
-        self.robot, self.ftol, self.iterations_per_start = robot, ftol, iterations_per_start
+        self.robot, self.iterations_per_start = robot, iterations_per_start
+        self.ftol = max(ftol, (FORCE_ROUNDING * robot.weight) ** 2)
         self.loop: Loop | None = load_loop(robot, lambda: loop_functions(robot), MIN_STEP) if one_call else None
         self._size, self._cache = robot.n_unknowns, 0 if self.loop is None else self.loop.cache_size
         self._solve_c = None if self.loop is None else self.loop.solve

@@ -14,7 +14,7 @@ from methods.core.base import MethodError
 from methods.core.local import deterministic_start, random_starts
 from methods.core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR
 from methods.core.registry import make_method
-from methods.newton import NewtonSolver, jacobian_function, point_function, qr_functions, step_function
+from methods.newton import FORCE_ROUNDING, NewtonSolver, jacobian_function, point_function, qr_functions, step_function
 from problem import compiled, model, scoring
 from problem.compiled import CompilerWarning, Kernel, cache_dir
 from problem.dk import DKProblem
@@ -46,6 +46,20 @@ def test_finds_the_generated_equilibria_of_every_robot(name):
         assert scoring.position_error(solution.z, case.truth) < 1e-8, case.case_id
         assert scoring.orientation_error(solution.z, case.truth) < 1e-8, case.case_id
         assert scoring.tension_error(solution.z, case.truth) < 1e-6 * robot.tension_max, case.case_id
+
+
+@pytest.mark.parametrize("name", ["irma4u", "irma4u-elastic"])
+def test_a_start_at_the_truth_is_a_root_of_a_heavy_robot(name):
+    """The eliminated tensions at the true pose are the true tensions to 1e-9 relative, so newton
+    started there reports the root it is at: with two refinement sweeps the Tikhonov shift's bias
+    (~1e-11 relative at these 13 kg poses) kept Delta near 1e-21, above ftol, and newton called
+    exact roots failures."""
+    robot = load_robot(name)
+    solver = NewtonSolver(robot)
+    for case in generate_poses(robot, 4, seed=2026):
+        found = solver.solve(case.lengths, case.truth)
+        assert found.root, (case.case_id, found.delta)
+        np.testing.assert_allclose(found.z, case.truth, rtol=1e-9, atol=1e-9 * robot.tension_max)
 
 
 def test_the_fast_path_gives_the_method_answer(paper):
@@ -141,7 +155,13 @@ def _compare(found, reference, robot):
     if reference.root:
         _same_root(found.z, reference.z, robot)
         assert found.iterations == reference.iterations
-        assert found.delta <= 1e-24 and reference.delta <= 1e-24
+        assert found.delta <= found_ftol(robot) and reference.delta <= found_ftol(robot)
+
+
+def found_ftol(robot) -> float:
+    """The root test of a solver with the default ftol: 1e-24, or the rounding floor of the
+    robot's forces where that is larger."""
+    return max(1e-24, (FORCE_ROUNDING * robot.weight) ** 2)
 
 
 def test_one_call_gives_the_reference_answers_on_the_standard_suite(paper):

@@ -1,6 +1,7 @@
 """newton's one-call C solve (methods.newton_loop): one solve (through the library's Python door
 where Python.h is installed), a batch, a tracking step, the Python loop it replaced, the floor of
-any ctypes call (an empty C function of cdpr_solve's signature), and
+any ctypes call (an empty C function of cdpr_solve's signature), the same solves on the real
+robots' cable models (swivel pulleys, elastic cables) side by side with their ideal twins, and
 the side-by-side comparison with ``scipy.optimize.least_squares(method="lm")`` on compiled
 residual and Jacobian kernels over the first standard suite, standard-v1.csv (the paper case and
 100 random paper poses; figures.py prints the ratios)."""
@@ -18,13 +19,15 @@ import pytest
 from scipy.optimize import least_squares
 
 from benchmarks.formats.casefile import read_cases
+from benchmarks.studies.ideal_cost import cable_model_name, ideal_twin
 from benchmarks.suites.loading import suites_folder
 from methods.core.local import deterministic_start
 from methods.newton import NewtonSolver
 from problem import model
 from problem.compiled import compile_program, thread_kernel
 from problem.dk import DKProblem
-from problem.robot import Robot
+from problem.poses import generate_poses
+from problem.robot import Robot, load_robot
 
 #: rows of the batch benchmark (copies of the paper case)
 BATCH_ROWS = 20_000
@@ -35,6 +38,10 @@ SIDE_BY_SIDE_REPEATS, ONE_CALL_LOOPS = 5, 50
 #: repeats of the CPU-time measurement of the batch and the tracked sequence, and loops per
 #: repeat of the single solve's
 CPU_REPEATS, CPU_LOOPS = 5, 20_000
+#: the real robots whose cable models the side-by-side benchmark times, and seeded cases per robot
+MODEL_ROBOTS, MODEL_CASES = ("irma4u", "irma4u-elastic", "grab3", "grab3-elastic"), 10
+#: the start of each solve of those cases: the truth moved by 2 cm, 0.05 rad and no tension change
+MODEL_START_OFFSET = np.array([0.02, -0.02, 0.02, 0.05, -0.05, 0.05])
 #: the empty C function whose ctypes call is the floor of cdpr_solve's (same signature)
 FLOOR_SOURCE = "int cdpr_floor(double *block) { (void)block; return 0; }"
 
@@ -115,6 +122,47 @@ def test_tracking(benchmark, solver, paper, paper_problem, the_paper_truth):
     calls = float(np.mean(track.calls))
     benchmark.extra_info.update(figure="newton-track", steps=TRACK_STEPS, calls=calls, cpu_median=cpu)
     benchmark(solver.track, sequence, the_paper_truth)
+
+
+def _near_start(robot: Robot, truth: np.ndarray) -> np.ndarray:
+    """The truth's pose moved by MODEL_START_OFFSET, its tensions kept, clipped into the bounds."""
+    moved = truth + np.concatenate([MODEL_START_OFFSET, np.zeros(truth.size - 6)])
+    return np.clip(moved, robot.bounds.lower, robot.bounds.upper)
+
+
+def _solve_cpu(robot: Robot) -> tuple[float, int]:
+    """Median CPU time of one one-call solve over MODEL_CASES seeded equilibria of ``robot``, each
+    from its truth moved by MODEL_START_OFFSET (ONE_CALL_LOOPS solves a timing, the median of
+    SIDE_BY_SIDE_REPEATS timings per case), and how many of the cases it solved. A start near the
+    root, the same offset for every model, times the model's arithmetic rather than how far the
+    deterministic start happens to be from a heavy robot's equilibrium."""
+    solver, times, solved = NewtonSolver(robot), [], 0
+    for case in generate_poses(robot, MODEL_CASES, seed=2026):
+        start = _near_start(robot, case.truth)
+        solved += bool(solver.solve(case.lengths, start).root)
+        repeats = timeit.repeat(lambda c=case, s=start: solver.solve(c.lengths, s), number=ONE_CALL_LOOPS,
+                                repeat=SIDE_BY_SIDE_REPEATS, timer=time.process_time)
+        times.append(statistics.median(repeats) / ONE_CALL_LOOPS)
+    return statistics.median(times), solved
+
+
+@pytest.mark.parametrize("robot_name", MODEL_ROBOTS)
+def test_cable_model_beside_its_ideal_twin(benchmark, robot_name):
+    """newton's one-call solve on a real robot's cable model (pulleys, elastic cables) and on its
+    ideal twin (point anchors at the pulleys' points D, inextensible cables) in this one run: the
+    median CPU time per solve of each over their own seeded equilibria, and their ratio (the
+    issue's target: within 2x of the ideal-cable time)."""
+    robot = load_robot(robot_name)
+    twin = ideal_twin(robot)
+    (model_time, model_solved), (twin_time, twin_solved) = _solve_cpu(robot), _solve_cpu(twin)
+    benchmark.extra_info.update(
+        figure="newton-cable-model", robot=robot_name, model=cable_model_name(robot), cases=MODEL_CASES,
+        model_cpu=model_time, ideal_cpu=twin_time, ratio=model_time / twin_time,
+        model_solved=model_solved, ideal_solved=twin_solved,
+    )
+    case = generate_poses(robot, 1, seed=2026)[0]
+    start = _near_start(robot, case.truth)
+    benchmark(NewtonSolver(robot).solve, case.lengths, start)
 
 
 def _lm(robot: Robot):

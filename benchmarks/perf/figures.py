@@ -7,7 +7,8 @@
   median of one QR step kernel call through ctypes), which the one-call solve avoids;
 * newton's one-call C solve (bench_newton.py): the paper case (target <= 5 us), the standard
   suite (median <= 10 us) side by side with ``least_squares(method="lm")`` on compiled kernels
-  (median ratio >= 150x), a batch (>= 200,000 paper-case solves per second) and a tracking step;
+  (median ratio >= 150x), a batch (>= 200,000 paper-case solves per second), a tracking step,
+  and the real robots' cable models against their ideal twins (CPU time ratio <= 2x);
 * the harness (bench_harness.py): overhead per run (target <= 1 ms) and the parallel
   efficiency of 2 workers on the quick suite, T1 / (2 T2) (target >= 90 %).
 
@@ -28,14 +29,16 @@ ONE_CALL_TARGET = 5e-6
 SUITE_TARGET = 10e-6
 LM_RATIO_TARGET = 150.0
 BATCH_RATE_TARGET = 200_000
+MODEL_RATIO_TARGET = 2.0
 
 
 def _by_figure(results: dict) -> dict[tuple, dict]:
-    """(figure, method, generations) -> the benchmark's stats + extra_info."""
+    """(figure, method, variant) -> the benchmark's stats + extra_info; the variant tells a figure's
+    parametrised benchmarks apart (their generations, jobs or robot)."""
     table = {}
     for bench in results.get("benchmarks", []):
         info = bench.get("extra_info", {})
-        key = (info.get("figure"), info.get("method"), info.get("generations") or info.get("jobs"))
+        key = (info.get("figure"), info.get("method"), info.get("generations") or info.get("jobs") or info.get("robot"))
         table[key] = {**bench["stats"], **info}
     return table
 
@@ -142,6 +145,7 @@ def _one_call_lines(table: dict) -> list[str]:
             f"({_us(1 / rate)} each; {_verdict(rate >= BATCH_RATE_TARGET)} the {BATCH_RATE_TARGET:,} /s target); "
             f"by the wall clock {wall_rate:,.0f} /s"
         )
+    lines += _cable_model_lines(table)
     track = table.get(("newton-track", None, None))
     if track:
         lines.append(
@@ -149,6 +153,20 @@ def _one_call_lines(table: dict) -> list[str]:
             f"({_us(track['median'] / track['steps'])} by the wall clock; {track['calls']:.1f} step evaluations "
             "each, warm-started from the previous answer)"
         )
+    return lines
+
+
+def _cable_model_lines(results_table: dict) -> list[str]:
+    """newton on each real robot's cable model beside its ideal twin (bench_newton.py)."""
+    lines = []
+    for (figure, _, _), stats in results_table.items():
+        if figure == "newton-cable-model":
+            lines.append(
+                f"newton on {stats['robot']} ({stats['model']}): {_us(stats['model_cpu'])} CPU time per solve, "
+                f"ideal twin {_us(stats['ideal_cpu'])}, {stats['ratio']:.2f}x "
+                f"({_verdict(stats['ratio'] <= MODEL_RATIO_TARGET)} the {MODEL_RATIO_TARGET:g}x target; "
+                f"{stats['model_solved']}/{stats['cases']} and {stats['ideal_solved']}/{stats['cases']} cases solved)"
+            )
     return lines
 
 
