@@ -14,6 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from benchmarks.cli import main
+from benchmarks.commands.equilibria import record
 from benchmarks.formats.instances import certified_roots
 from problem.equilibria import all_equilibria
 from problem.equilibria import interval_certificate as ic
@@ -174,7 +175,9 @@ def test_the_exact_forms_enclose_the_robots_coefficients_within_an_ulp():
         assert Fraction(float(lower.forms[row, -1, -1])) <= exact <= Fraction(float(upper.forms[row, -1, -1]))
 
 
-def test_equilibria_certify_prints_each_roots_certificate(capsys):
+def test_equilibria_certify_prints_each_roots_certificate(paper_case, capsys):
+    robot, found, _ = paper_case
+    assert "certificate" not in record(robot, found)["solutions"][0]  # only --certify adds it
     lengths = [str(v) for v in PAPER_LENGTHS]
     assert main(["equilibria", "--lengths", *lengths, "--certify", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -189,5 +192,3 @@ def test_equilibria_certify_prints_each_roots_certificate(capsys):
     text = capsys.readouterr().out
     assert text.count("certified (krawczyk)") == len(data["solutions"])
     assert f"{len(data['solutions'])} of {len(data['solutions'])} roots proven" in text
-    assert main(["equilibria", "--lengths", *lengths, "--json"]) == 0
-    assert "certificate" not in json.loads(capsys.readouterr().out)["solutions"][0]
