@@ -19,7 +19,7 @@ from benchmarks.formats.instances import certified_roots
 from problem.equilibria import all_equilibria
 from problem.equilibria import interval_certificate as ic
 from problem.equilibria.polynomial import quadratic_system
-from problem.poses import PAPER_LENGTHS
+from problem.poses import PAPER_LENGTHS, generate_poses
 from problem.robot import load_robot
 
 
@@ -93,6 +93,18 @@ def test_every_root_of_the_paper_case_is_certified_in_a_small_box_around_it(pape
         _, centre = ic.centre_of(robot, root, found.lengths)
         assert np.all(certificate.lo <= centre) and np.all(centre <= certificate.hi)
         assert 0 < certificate.radius < 1e-9
+    assert ic.distinct(found.solutions, certificates)
+    assert not ic.distinct(found.solutions + found.solutions[:1], certificates + certificates[:1])  # one root twice
+
+
+def test_every_root_of_a_spatial_robot_is_certified():
+    """camera4's attachments lie on two levels: its system has r3 and its three rows."""
+    robot = load_robot("camera4")
+    (case,) = generate_poses(robot, 1, seed=7)
+    found = all_equilibria(robot, case.lengths)
+    certificates = ic.certify_equilibria(robot, found.lengths, found.solutions)
+    assert found.solutions and all(c.unique for c in certificates), [c.reason for c in certificates]
+    assert all(len(c.lo) == 12 + robot.n_cables for c in certificates)
     assert ic.distinct(found.solutions, certificates)
 
 
