@@ -7,6 +7,15 @@ Two formulations (parameter ``formulation``):
 * "least-squares": minimise Delta = r . r subject to the bounds on z;
 * "equality": find z with r(z) = 0 (n + 6 equality constraints, objective 0) inside the bounds.
 
+A problem with sensors (``problem.measurements``, docs/sensors.md) is the weighted estimation
+problem; its NLP is built on first use per robot and quantity set from
+:func:`problem.sensors.casadi_functions`, with the readings and weights as parameters:
+
+* "least-squares": minimise the chi-square r_w . r_w of the whole weighted residual (readings
+  over their sigma, the balance weighted as exact), as ``wls`` does;
+* "equality": minimise the readings' part of r_w . r_w subject to the 6 balance rows = 0 (the
+  statics as exact constraints).
+
 IPOPT is silent (print_level 0, sb yes, no timing print). One iteration is one IPOPT iteration.
 The iteration cap and the deadline are enforced by an IPOPT iteration callback that asks IPOPT to
 stop when the run's meter says so (so one solver per robot serves every budget). The method's own
@@ -20,17 +29,19 @@ njev = n_call_nlp_grad_f + n_call_nlp_jac_g (each needs its Jacobian); Hessian-o
 evaluations (n_call_nlp_hess_l) are second derivatives and are not counted as either.
 
 History: the iteration callback offers each iterate with the Delta IPOPT already evaluated there:
-the objective f (= Delta) or, for "equality", the constraint values g (= r, so Delta = g . g).
+the objective plus the constraints' squares, f + g . g (Delta, or with sensors the chi-square).
 IPOPT does not report evaluations per iteration, so the history's nfev spreads the start's
 counted evaluations evenly over its iterations (an estimate).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
-from problem import model
+from problem import model, sensors
 from problem.compiled import c_name
 from problem.dk import DKProblem
 from problem.robot import Robot
@@ -55,7 +66,6 @@ class _Watch(ca.Callback):
 
     def __init__(self, robot: Robot, n_constraints: int):
         ca.Callback.__init__(self)
-        self.equality = n_constraints > 0
         self.sizes = {"x": robot.n_unknowns, "lam_x": robot.n_unknowns, "g": n_constraints, "lam_g": n_constraints}
         self.progress: Progress | None = None
         self.at_start = True
@@ -80,11 +90,8 @@ class _Watch(ca.Callback):
         return ca.Sparsity.dense(self.sizes[name]) if name in self.sizes else ca.Sparsity(0, 0)
 
     def eval(self, arg: list) -> list[int]:
-        if self.equality:
-            residual = np.asarray(arg[_G], dtype=float).reshape(-1)
-            delta = float(residual @ residual)
-        else:
-            delta = float(arg[_F])
+        constraints = np.asarray(arg[_G], dtype=float).reshape(-1)
+        delta = float(arg[_F]) + float(constraints @ constraints)
         self.progress.offer(np.asarray(arg[_X], dtype=float).reshape(-1), delta)
         if not self.at_start:
             self.progress.iteration_done()
@@ -114,26 +121,54 @@ class CasadiIpopt(LocalMethod):
             nlp["f"] = ca.sumsqr(cm.residual_expr)
         else:
             nlp["f"], nlp["g"] = ca.SX(0), cm.residual_expr
-        self._equality = "g" in nlp
-        self._watch = _Watch(robot, int(cm.residual_expr.numel()) if self._equality else 0)
+        self._robot, self._weighted = robot, {}
+        self._plain = self._nlpsol(robot, c_name("dk", robot.name), nlp)
+
+    def _nlpsol(self, robot: Robot, name: str, nlp: dict[str, Any]) -> tuple[ca.Function, _Watch]:
+        """IPOPT on ``nlp`` (silent, ``ipopt_tol``) and its iteration callback."""
+        watch = _Watch(robot, int(nlp["g"].numel()) if "g" in nlp else 0)
         options = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "ipopt.tol": self.config["ipopt_tol"],
             "ipopt.max_iter": 1_000_000,
-            "iteration_callback": self._watch,
+            "iteration_callback": watch,
         }
-        self._solver = ca.nlpsol(c_name("dk", robot.name), "ipopt", nlp, options)
+        return ca.nlpsol(name, "ipopt", nlp, options), watch
+
+    def _weighted_nlp(self, measured: tuple[str, ...]) -> tuple[ca.Function, _Watch]:
+        """The solver of the weighted estimation problem of the quantities ``measured`` (module
+        docstring) for the robot of :meth:`setup`, built on first use; parameters [y; w]."""
+        if measured not in self._weighted:
+            robot = self._robot
+            residual, _ = sensors.casadi_functions(robot, measured)
+            z = ca.SX.sym("z", robot.n_unknowns)
+            y, w = ca.SX.sym("y", residual.size1_in(1)), ca.SX.sym("w", residual.size1_in(2))
+            r = residual(z, y, w)
+            nlp = {"x": z, "p": ca.vertcat(y, w)}
+            if self.config["formulation"] == "least-squares":
+                nlp["f"] = ca.sumsqr(r)
+            else:
+                nlp["f"], nlp["g"] = ca.sumsqr(r[:-6]), r[-6:]
+            name = c_name("dk_" + "_".join(measured), robot.name)
+            self._weighted[measured] = self._nlpsol(robot, name, nlp)
+        return self._weighted[measured]
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
-        self._watch.progress, self._watch.at_start = progress, True
+        m = problem.measurements
+        if m is None:
+            (solver, watch), parameters = self._plain, problem.lengths
+        else:
+            (solver, watch) = self._weighted_nlp(m.quantities)
+            parameters = np.concatenate([m.vector(problem.lengths), m.weights(problem.robot)])
+        watch.progress, watch.at_start = progress, True
         bounds = {"lbx": problem.bounds.lower, "ubx": problem.bounds.upper}
-        if self._equality:
+        if watch.sizes["g"]:
             bounds.update(lbg=0.0, ubg=0.0)
         points_before = len(progress.history)
-        result = self._solver(x0=z0, p=problem.lengths, **bounds)
-        stats = self._solver.stats()
+        result = solver(x0=z0, p=parameters, **bounds)
+        stats = solver.stats()
         progress.record_external(
             nfev=stats["n_call_nlp_f"] + stats["n_call_nlp_g"],
             njev=stats["n_call_nlp_grad_f"] + stats["n_call_nlp_jac_g"],
