@@ -52,7 +52,7 @@ from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load
 
 #: relative Tikhonov shift of the normal equations W^T W f = W^T (-w_g), and refinement sweeps
 TIKHONOV = 1e-8
-TIKHONOV_SWEEPS = 4
+TIKHONOV_SWEEPS = 3
 #: the relative accuracy of forces that double precision reaches (some 450 ulps): Delta at most
 #: (FORCE_ROUNDING m g)^2 is a root, so a 13 kg robot's exact roots (Delta ~1e-24) are not failures
 FORCE_ROUNDING = 1e-13
