@@ -38,6 +38,11 @@ REAL_TOLERANCE = 1e-8
 INFINITY_TOLERANCE = 1e-3
 #: condition number of a real root's Jacobian above which the lengths count as degenerate
 SINGULAR_CONDITION = 1e10
+#: tracker settings of a case's paths: from a moved start (:func:`near_start`) the paths are short
+#: and smooth, so a longer first step and a looser predictor take 20 % fewer steps than the
+#: tracker's defaults; a path that jumps under them ends on another path's root, which the
+#: duplicate check catches and the CAREFUL second attempt corrects
+FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2)
 #: tracker settings of a second attempt at a subset whose fast tracking looked suspect
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
@@ -46,6 +51,12 @@ SLACK_TOLERANCE = 1e-9
 TENSION_TOLERANCE = 1e-9
 #: two equilibria closer than this (position in m, rotation in rad, tensions relative) are one
 SAME_EQUILIBRIUM = 1e-9
+#: imaginary part, relative to the real one, of the start parameters the oracle moves each start
+#: system to (:func:`near_start`): far enough off the real lengths, where the roots of two paths
+#: may meet, and near enough for short paths (0.3 to 0.5 measured alike on the paper robot)
+NEAR_START_IMAGINARY = 0.3
+#: seed of :func:`central_parameters` (with each subset's cables)
+NEAR_START_SEED = 2026
 #: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
 #: dropped unrefined: refinement moves a polished root by orders of magnitude less
 UNREFINED_MARGIN = 1e-6
@@ -190,14 +201,15 @@ def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
             iterations: int = 4) -> tuple[np.ndarray, float]:
     """Newton on the taut cables' rows of problem.model's residual (compiled single-point
     kernels), over the pose and the taut tensions (the slack ones stay 0); returns the z of the
-    smallest max |r| seen and that max |r|. It stops below 1e-14 or at a step that does not
-    reduce max |r| (the residual's rounding floor: more steps only move z by rounding)."""
+    smallest max |r| seen and that max |r|. It stops below 1e-14 (before any step when z is
+    that good already, as a polished root mostly is) or at a step that does not reduce max |r|
+    (the residual's rounding floor: more steps only move z by rounding)."""
     rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
     cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
     w = z
     r = model.residual_at(robot, w, lengths)[rows]
     best = w, float(np.max(np.abs(r)))
-    for _ in range(iterations):
+    for _ in range(iterations if best[1] >= 1e-14 else 0):
         try:
             step = np.linalg.solve(model.jacobian_at(robot, w)[np.ix_(rows, cols)], r)
         except np.linalg.LinAlgError:
@@ -283,6 +295,44 @@ def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: 
     return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
 
 
+def central_parameters(robot: Robot, system: QuadraticSystem) -> np.ndarray:
+    """Complex squared lengths near those of the centre of the robot's sampling box, for
+    ``system``'s taut cables (0 for the slack ones): the real squares times seeded factors in
+    [0.9, 1.1] and with imaginary parts of NEAR_START_IMAGINARY times 0.7 to 1.3 of them. The seed
+    is the subset's, so every process picks the same generic point."""
+    centre = (robot.sampling_position_min + robot.sampling_position_max) / 2
+    squared = np.sum((robot.anchors - centre - robot.attachments) ** 2, axis=1)
+    rng = np.random.default_rng([NEAR_START_SEED, *system.cables])
+    n = robot.n_cables
+    moved = squared * rng.uniform(0.9, 1.1, n) * (1.0 + 1j * NEAR_START_IMAGINARY * rng.uniform(0.7, 1.3, n))
+    return np.where(system.taut_mask, moved, 0.0)
+
+
+@lru_cache(maxsize=256)
+def near_start(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
+    """The start system of ``cables`` moved, once per robot object and process, to
+    :func:`central_parameters`: its roots tracked there from the stored ones and polished.
+
+    The stored start parameters are random (some with negative real parts), while a case's
+    squared lengths lie near the robot's own; from the moved start the paths to a case are
+    shorter (40 % fewer steps on the paper robot). Between two generic complex parameters a
+    homotopy loses no root, so when every path ends finite (|h| >= INFINITY_TOLERANCE) at
+    distinct points the moved roots are all the system's roots there, and the start system's
+    certificates (msolve's count, the trace test) carry over; otherwise the stored start
+    system is returned. A degenerate or empty one is returned as it is."""
+    start = start_system(robot, cables)
+    if start.degenerate or not len(start.solutions):
+        return start
+    target = central_parameters(robot, start.system)
+    ends = track(start.system, homogenise(start.solutions), start.parameters, target)
+    if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
+        return start
+    moved = polish(start.system, dehomogenise(ends.points), target)
+    if _count_duplicates(moved):
+        return start
+    return replace(start, parameters=target, solutions=moved)
+
+
 def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[PathEnds]:
     """Track the start roots of every subset to ``target`` in one batch (``stop`` as in
     :func:`all_equilibria`); the ends per subset."""
@@ -297,6 +347,7 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
         np.concatenate([homogenise(start.solutions) for start in live]),
         np.concatenate([np.broadcast_to(start.parameters, shape) for start, shape in zip(live, shapes, strict=True)]),
         target,
+        FAST,
         taut=np.concatenate(
             [np.broadcast_to(start.system.taut_mask, shape) for start, shape in zip(live, shapes, strict=True)]
         ),
@@ -438,7 +489,7 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
     solutions: list[Equilibrium] = []
     certificates: list[Certificate] = []
-    starts = [start_system(robot, cables) for cables in subsets]
+    starts = [near_start(robot, cables) for cables in subsets]
     stopped = [False]
 
     def stop_and_note() -> bool:

@@ -1,0 +1,126 @@
+"""The oracle's moved start systems (problem.equilibria.solve.near_start) and its fast tracker
+settings, against independent truth: msolve's root counts and real roots, the polynomial system
+evaluated in numpy, and the equilibria found from the stored start systems with the tracker's
+default settings."""
+
+import numpy as np
+import pytest
+
+from problem import model
+from problem.equilibria import all_equilibria, solve
+from problem.equilibria.msolve import msolve_binary, solve_with_msolve
+from problem.equilibria.polynomial import quadratic_system, unknowns_from_z, z_from_unknowns
+from problem.equilibria.startdata import MAX_SLACK, cable_subsets, start_system
+from problem.equilibria.tracker import DEFAULT_SETTINGS
+from problem.poses import generate_poses
+from tests.paper_reference import PAPER_LENGTHS
+
+#: a moved root satisfies the system to this, relative to its size (it was polished there)
+ROOT_RESIDUAL = 1e-9
+#: the same equilibrium from either start: z to this (relative to max(1, |z|))
+SAME_Z = 1e-9
+
+
+@pytest.fixture(scope="module")
+def cases(paper) -> list[np.ndarray]:
+    """The paper's case and seeded random ones, rounded to 4 decimals (msolve takes them exactly)."""
+    return [np.asarray(PAPER_LENGTHS)] + [np.round(c.lengths, 4) for c in generate_poses(paper, 3, seed=2026)]
+
+
+@pytest.fixture(scope="module")
+def pairs(paper) -> list[tuple]:
+    """(stored, moved) start systems of every subset of the paper robot with up to 2 slack cables."""
+    subsets = cable_subsets(paper, MAX_SLACK)
+    return [(start_system(paper, cables), solve.near_start(paper, cables)) for cables in subsets]
+
+
+def test_moved_start_systems_hold_all_roots_at_their_parameters(pairs):
+    """Every live subset is moved (none falls back), to complex parameters with its slack
+    entries 0, and keeps msolve's count of distinct roots, each a root of the polynomial system
+    there (evaluated in numpy, not by the compiled code that tracked them)."""
+    for stored, moved in pairs:
+        if stored.degenerate:
+            assert moved is stored
+            continue
+        taut = stored.system.taut_mask
+        assert not np.allclose(moved.parameters, stored.parameters)
+        assert np.all(moved.parameters[taut].imag > 0) and np.all(moved.parameters[~taut] == 0)
+        assert len(moved.solutions) == stored.verified_count == len(stored.solutions)
+        assert solve._count_duplicates(moved.solutions) == 0
+        y = np.concatenate([moved.solutions, np.ones((len(moved.solutions), 1))], axis=1)
+        values, _ = moved.system.evaluate(y, np.broadcast_to(moved.parameters, (len(y), 4)))
+        size = np.maximum(1.0, np.linalg.norm(moved.solutions, axis=1))
+        assert np.max(np.abs(values).max(axis=1) / size**2) < ROOT_RESIDUAL
+        assert (moved.verified_count, moved.trace_passed) == (stored.verified_count, stored.trace_passed)
+
+
+def test_paths_from_the_moved_starts_take_a_third_fewer_steps(pairs, cases):
+    """The point of moving: shorter paths (accepted steps counted, not timed)."""
+    stored, moved = ([pair[k] for pair in pairs] for k in (0, 1))
+    steps = [sum(int(ends.steps.sum()) for ends in solve._track_all(starts, cases[1] ** 2, None))
+             for starts in (stored, moved)]
+    assert steps[1] < 2 / 3 * steps[0]
+
+
+def _signature(found) -> list[tuple]:
+    return [(c.cables, c.paths_tracked, c.paths_failed, c.paths_at_infinity, c.duplicate_endpoints, c.complex_count,
+             c.real_count, c.failed_singular) for c in found.certificates]
+
+
+def test_the_same_equilibria_as_from_the_stored_starts(paper, cases, monkeypatch):
+    """Moved starts and fast settings give what the stored starts and the tracker's default
+    settings give: the same certificates and the same equilibria (as sets: the paths may
+    arrive in another order), with the same verdicts."""
+    fast = [all_equilibria(paper, lengths) for lengths in cases]
+    monkeypatch.setattr(solve, "near_start", start_system)
+    monkeypatch.setattr(solve, "FAST", DEFAULT_SETTINGS)
+    for lengths, ours in zip(cases, fast, strict=True):
+        reference = all_equilibria(paper, lengths)
+        assert _signature(ours) == _signature(reference) and ours.complete == reference.complete
+        assert len(ours.solutions) == len(reference.solutions) > 0
+        for root in reference.solutions:
+            gaps = [np.max(np.abs(s.z - root.z) / np.maximum(1.0, np.abs(root.z))) for s in ours.solutions]
+            match = ours.solutions[int(np.argmin(gaps))]
+            assert min(gaps) < SAME_Z
+            assert (match.taut, match.feasible, match.in_bounds, match.stability) == (
+                root.taut, root.feasible, root.in_bounds, root.stability)
+
+
+@pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
+def test_a_slack_subset_has_msolves_real_roots(paper, cases):
+    """With cables 3 and 4 slack (2 s of msolve), at a case whose cables 3 and 4 are 0.6 m longer
+    (the platform then hangs from cables 1 and 2 in 4 ways): as many real roots as msolve finds,
+    and as equilibria exactly those of msolve's real roots that are feasible (no negative
+    tension, the slack cables no longer than their lengths), judged on msolve's roots themselves."""
+    cables, lengths = (0, 1), cases[2] + np.array([0.0, 0.0, 0.6, 0.6])
+    system = quadratic_system(paper, cables)
+    exact = np.asarray(solve_with_msolve(system, lengths, timeout=300.0).real)
+    found = all_equilibria(paper, lengths)
+    (certificate,) = [c for c in found.certificates if c.cables == cables]
+    assert certificate.real_count == len(exact) > 0
+    poses = [z_from_unknowns(system, paper, x, lengths) for x in exact]
+    feasible = [x for x, z in zip(exact, poses, strict=True) if _feasible(paper, z, lengths)]
+    hanging = [s for s in found.solutions if s.taut == (True, True, False, False)]
+    ours = [unknowns_from_z(system, paper, s.z, lengths) for s in hanging]
+    assert len(ours) == len(feasible) == 4
+    for x in ours:
+        assert np.min(np.max(np.abs(np.asarray(feasible) - x), axis=1)) < 1e-8
+
+
+def _feasible(robot, z: np.ndarray, lengths: np.ndarray) -> bool:
+    """Cables 1 and 2 pull (tension >= 0) and cables 3 and 4 are no longer than their lengths."""
+    distances = model.inverse_kinematics(robot, z[:6])
+    return bool(np.all(z[6:8] >= -1e-9 * robot.weight) and np.all(distances[2:] <= lengths[2:] + 1e-9))
+
+
+def test_refinement_takes_no_step_from_a_root_at_rounding(paper, monkeypatch):
+    """A root already at its residual's rounding floor is returned as it is, without the
+    Jacobian evaluation and solve of a step that could only move it by rounding."""
+    found = all_equilibria(paper, PAPER_LENGTHS, slack=False)
+    root = found.solutions[0]
+    taut = np.ones(4, dtype=bool)
+    assert np.max(np.abs(model.residual_at(paper, root.z, PAPER_LENGTHS))) < 1e-14
+    calls = []
+    monkeypatch.setattr(model, "jacobian_at", lambda *args: calls.append(args) or np.eye(10))
+    z, residual = solve._refine(paper, root.z, PAPER_LENGTHS, taut)
+    assert calls == [] and np.array_equal(z, root.z) and residual < 1e-14
