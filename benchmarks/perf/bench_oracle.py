@@ -25,8 +25,9 @@ from problem.poses import PAPER_LENGTHS, generate_poses
 #: cases per figure besides the paper's: seeded random poses of the paper robot, lengths rounded
 #: to 4 decimals so that msolve takes them exactly
 CASES = 4
-#: targets per case (s): all-taut, with the slack subsets; and for labelling the quick suite
-TARGETS = {False: 0.020, True: 0.050}
+#: targets per case (s, CPU time on one core; issue 26 item 6): all-taut, with the slack
+#: subsets; and for labelling the quick suite
+TARGETS = {False: 0.005, True: 0.020}
 LABEL_TARGET = 1.0
 
 
@@ -37,8 +38,9 @@ def cases(paper) -> list[np.ndarray]:
 
 @pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy-tracker"])
 @pytest.mark.parametrize("slack", [False, True], ids=["all-taut", "with-slack"])
-def test_oracle_case(benchmark, paper, cases, slack, compiled, monkeypatch):
-    """Every equilibrium of one case (the paper's and seeded random ones, one after the other)."""
+def test_oracle_case(benchmark, paper, cases, slack, compiled, monkeypatch, capsys):
+    """Every equilibrium of one case (the paper's and seeded random ones, one after the other);
+    prints the wall-clock and CPU medians against the target."""
     if not compiled:
         monkeypatch.setattr(tracker, "load_tracker", lambda system: None)
     all_equilibria(paper, cases[0], slack=slack)  # start systems and kernels loaded once
@@ -46,9 +48,22 @@ def test_oracle_case(benchmark, paper, cases, slack, compiled, monkeypatch):
     benchmark.extra_info.update(figure="oracle", slack=slack, tracker="compiled" if compiled else "numpy",
                                 cases=len(cases), target=TARGETS[slack])
     benchmark(lambda: all_equilibria(paper, cases[next(counter) % len(cases)], slack=slack))
-    benchmark.extra_info["cpu_median"] = float(np.median(
+    cpu = float(np.median(
         [cpu_median(lambda lengths=lengths: all_equilibria(paper, lengths, slack=slack)) for lengths in cases]
     ))
+    benchmark.extra_info["cpu_median"] = cpu
+    wall = benchmark.stats.stats.median if benchmark.stats else float("nan")
+    with capsys.disabled():
+        print(f"\n{_figure_line(slack, compiled, wall, cpu)}")
+
+
+def _figure_line(slack: bool, compiled: bool, wall: float, cpu: float) -> str:
+    """One oracle figure: which case and tracker, the wall-clock and CPU medians per case, and
+    whether the CPU time meets its target (CPU: a loaded machine inflates it less)."""
+    case = "with the slack subsets" if slack else "all-taut"
+    verdict = "met" if cpu <= TARGETS[slack] else "missed"
+    return (f"oracle, {case}, {'compiled' if compiled else 'numpy'} tracker: {1e3 * wall:.1f} ms wall, "
+            f"{1e3 * cpu:.1f} ms CPU per case (median; target {1e3 * TARGETS[slack]:g} ms CPU: {verdict})")
 
 
 @pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed")
