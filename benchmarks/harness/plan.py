@@ -14,7 +14,7 @@ from benchmarks.formats.storage import ResultsError
 from benchmarks.harness.records import UNKNOWN_SCENARIO, MethodFactory, RunSpec
 from benchmarks.harness.seeds import run_seed
 from benchmarks.harness.tracking import can_track
-from benchmarks.suites.loading import MethodBudget, Suite
+from benchmarks.suites.loading import MethodBudget, Suite, subsample
 from methods.core.base import Budget, Method
 from methods.core.budget import check_repeats, check_time_limit
 from methods.core.registry import available_methods, method_class
@@ -83,6 +83,8 @@ class MethodEntry:
         """What meta.json records of the entry (and what a resume must match)."""
         b = self.budget
         described = dict(params=b.params, repeats=b.repeats, max_iterations=b.max_iterations, time_limit=b.time_limit)
+        if b.cases_per_cell is not None:
+            described |= dict(cases_per_cell=b.cases_per_cell, subsample_seed=b.subsample_seed)
         if self.variant:
             described["variant"] = dict(self.variant)
         if self.seeds is not None:
@@ -193,6 +195,24 @@ def tracks(case: Case) -> bool:
     return getattr(case, "trajectory", None) is not None
 
 
+def entry_cases(suite: Suite, entry: MethodEntry) -> list[Case]:
+    """The cases one entry runs: every case of the suite, or its budget's seeded subsample of each cell.
+
+    Parameters
+    ----------
+    suite
+        The cases.
+    entry
+        The method and its budget (``cases_per_cell``, ``subsample_seed``).
+
+    Returns
+    -------
+    list of Case
+        The entry's cases, in suite order (:func:`benchmarks.suites.loading.subsample`).
+    """
+    return subsample(suite, entry.budget.cases_per_cell, entry.budget.subsample_seed)
+
+
 def count_runs(suite: Suite, entries: Sequence[MethodEntry]) -> int:
     """How many runs the benchmark plans, computed without building them.
 
@@ -206,9 +226,9 @@ def count_runs(suite: Suite, entries: Sequence[MethodEntry]) -> int:
     Returns
     -------
     int
-        Cases x the sum of the entries' repeats.
+        The sum over the entries of their cases (:func:`entry_cases`) times their repeats.
     """
-    return len(suite.cases) * sum(entry.budget.repeats for entry in entries)
+    return sum(len(entry_cases(suite, entry)) * entry.budget.repeats for entry in entries)
 
 
 def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
@@ -224,12 +244,13 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
     Returns
     -------
     list of RunSpec
-        The runs; a plan of more than MAX_PLANNED_RUNS is refused, naming its size, before any
-        run is built.
+        The runs of each entry on its cases (:func:`entry_cases`); a plan of more than
+        MAX_PLANNED_RUNS is refused, naming its size, before any run is built.
     """
     planned = count_runs(suite, entries)
     if planned > MAX_PLANNED_RUNS:
         raise ResultsError(f"the benchmark would plan {planned:,} runs, more than the limit of {MAX_PLANNED_RUNS:,}")
+    chosen = [{case.case_id for case in entry_cases(suite, entry)} for entry in entries]
     return [
         RunSpec(
             case_id=case.case_id,
@@ -248,7 +269,8 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
             trajectory=getattr(case, "trajectory", None),
         )
         for case in suite.cases
-        for entry in entries
+        for entry, cases in zip(entries, chosen, strict=True)
+        if case.case_id in cases
         for repeat in range(entry.budget.repeats)
     ]
 

@@ -48,7 +48,7 @@ GENERATED_SUITES = {"quick": 10, "standard-v1": 100}
 SUITE_SEED = 2026
 BUDGETS_FILE = "budgets.toml"
 FILE_SUITE_BUDGETS = "file"
-_BUDGET_KEYS = ("repeats", "max_iterations", "time_limit", "params", "variants")
+_BUDGET_KEYS = ("repeats", "max_iterations", "time_limit", "params", "variants", "cases_per_cell", "subsample_seed")
 
 
 class SuiteError(CdprError):
@@ -61,13 +61,18 @@ class MethodBudget:
     and ``variants``: parameter sets the method runs with one after the other, each as an entry of
     its own (``name[key=value]``, :class:`benchmarks.harness.plan.MethodEntry`; an empty set is the
     plain entry ``name``, as :func:`with_method_variants` lists it); a variant applies to a
-    method that has all its parameters, and a method that no variant fits runs once, plain."""
+    method that has all its parameters, and a method that no variant fits runs once, plain.
+    ``cases_per_cell``: the method runs only a seeded subsample of that many cases of each cell (a
+    robot's cases of one scenario, :func:`subsample`, drawn with ``subsample_seed``), so a slow
+    method costs a bounded share of a suite whose cells are large; None runs every case."""
 
     repeats: int = 1
     max_iterations: int | None = None
     time_limit: float = 60.0
     params: dict[str, Any] = field(default_factory=dict)
     variants: tuple[dict[str, Any], ...] = ()
+    cases_per_cell: int | None = None
+    subsample_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -141,14 +146,26 @@ def _budget(table: Any, where: str, default: MethodBudget) -> MethodBudget:
     limit = table.get("time_limit", default.time_limit)
     params = table.get("params", default.params)
     variants = table.get("variants", list(default.variants))
+    per_cell = table.get("cases_per_cell", default.cases_per_cell)
+    seed = table.get("subsample_seed", default.subsample_seed)
     check_repeats(repeats, f"{where}: 'repeats'", SuiteError)
+    _check_count(per_cell, f"{where}: 'cases_per_cell'", minimum=1, optional=True)
+    _check_count(seed, f"{where}: 'subsample_seed'", minimum=0)
     check_iteration_cap(cap, f"{where}: 'max_iterations'", SuiteError)
     check_time_limit(limit, f"{where}: 'time_limit'", SuiteError)
     if not isinstance(params, dict):
         raise SuiteError(f"{where}: 'params' must be a table")
     if not isinstance(variants, list) or not all(isinstance(v, dict) and v for v in variants):
         raise SuiteError(f"{where}: 'variants' must be a list of non-empty tables of parameters")
-    return MethodBudget(repeats, cap, float(limit), dict(params), tuple(dict(v) for v in variants))
+    return MethodBudget(repeats, cap, float(limit), dict(params), tuple(dict(v) for v in variants), per_cell, seed)
+
+
+def _check_count(value: Any, where: str, minimum: int, optional: bool = False) -> None:
+    """Refuse a budget count (cases per cell, a seed) that is not an integer of at least ``minimum``."""
+    if optional and value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise SuiteError(f"{where} must be an integer >= {minimum}, got {value!r}")
 
 
 def _method_budget(table: Any, method: type[Method], where: str, default: MethodBudget) -> MethodBudget:
@@ -214,6 +231,45 @@ def load_budgets(section: str, path: Path | None = None) -> tuple[dict[str, Meth
     if chosen is None:
         raise SuiteError(f"{where} has no table [{section}] (nor [{FILE_SUITE_BUDGETS}])")
     return chosen
+
+
+def cell_of(suite: Suite, case: Case) -> tuple[str, str]:
+    """The cell of one case of ``suite``: (its robot's name, its scenario; ``-`` when the suite names none)."""
+    return suite.robot_of(case.case_id).name, suite.scenarios.get(case.case_id, "-")
+
+
+def subsample(suite: Suite, per_cell: int | None, seed: int) -> list[Case]:
+    """A seeded subsample of ``per_cell`` cases of each cell of the suite, in suite order.
+
+    A case's rank in its cell is the SHA-256 of ``"<seed>/<case_id>"``: the choice depends only on
+    the seed and the case ids, not on a random generator's version or on the other cells, and the
+    cases of a cell with at most ``per_cell`` cases are all kept.
+
+    Parameters
+    ----------
+    suite
+        The suite.
+    per_cell
+        Cases kept per cell (:func:`cell_of`); None keeps every case.
+    seed
+        The subsample's seed (a budget's ``subsample_seed``).
+
+    Returns
+    -------
+    list of Case
+        The kept cases, in the suite's order.
+    """
+    if per_cell is None:
+        return list(suite.cases)
+    cells: dict[tuple[str, str], list[Case]] = {}
+    for case in suite.cases:
+        cells.setdefault(cell_of(suite, case), []).append(case)
+    kept = {
+        case.case_id
+        for members in cells.values()
+        for case in sorted(members, key=lambda c: hashlib.sha256(f"{seed}/{c.case_id}".encode()).hexdigest())[:per_cell]
+    }
+    return [case for case in suite.cases if case.case_id in kept]
 
 
 def with_method_variants(
