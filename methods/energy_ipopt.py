@@ -30,6 +30,7 @@ from .core.base import (
     MAX_TOLERANCE,
     TIME_LIMIT,
     Method,
+    MethodError,
     Outcome,
     Param,
     Progress,
@@ -69,6 +70,9 @@ class EnergyIpopt(Method):
     }
 
     def setup(self, robot: Robot) -> None:
+        if robot.cables.sagging:  # the NLP's constraints and multipliers are straight cables' (problem/energy.py)
+            raise MethodError(f"method '{self.name}' does not run on robot '{robot.name}': its constraints "
+                              "|L_i| <= l_i are those of straight cables, and sagging cables' unknowns are H and V")
         self._nlp = EnergyNLP(robot, tol=self.config["ipopt_tol"])
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:

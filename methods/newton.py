@@ -22,6 +22,12 @@ well-conditioned, into one library (:mod:`methods.core.newton_loop`), so a whole
 call: a solve through the library's Python door where Python.h is installed (a builtin function,
 no ctypes), otherwise, and for batches and sequences, one ctypes call.
 
+Sagging cables (problem/cables.py) have two forces per cable, H and V, 2n >= 6 unknowns the
+balance cannot fix alone, and their span rows are not linear in them: the elimination does not
+apply, so on a sagging robot ``newton`` is a damped projected Newton on the full square system in
+6 + 2n unknowns, in Python through the problem's AD Jacobian (:func:`full_descent`; the run's
+message says so), with the same start policy, merit, step halving and root rule.
+
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the
 benchmarks: trusted lengths, caller-chosen starts (e.g. the previous answer), none of the
@@ -467,6 +473,37 @@ class NewtonSolver:
         return Descent(z_out.copy(), delta, iterations, calls, delta <= self.ftol and bool(admissible_out[0] > 0))
 
 
+#: what a run on a sagging robot says about its path (see the module docstring)
+FULL_SYSTEM_REASON = "sagging cables: Newton on the full 6 + 2n system in Python (no tension elimination)"
+#: a start on the full system may take this many times ``iterations_per_start`` (from the centre
+#: start the bundled sagging robots need about 40 iterations, halved steps far from the root)
+FULL_SYSTEM_FACTOR = 4
+
+
+def full_descent(problem: DKProblem, start: np.ndarray, cap: int, ftol: float) -> Descent:
+    """Damped projected Newton on the whole residual of ``problem`` from ``start``: the least-squares
+    Newton step, projected onto the bounds and halved down to MIN_STEP until Delta decreases; a root
+    once Delta <= ``ftol``. Used for sagging robots (module docstring)."""
+    lower, upper = problem.bounds.lower, problem.bounds.upper
+    z = np.clip(np.asarray(start, dtype=float), lower, upper)
+    r = problem.residual(z)
+    delta, iterations, calls = float(r @ r), 0, 1
+    while delta > ftol and iterations < cap and np.isfinite(delta):
+        step = np.linalg.lstsq(problem.jacobian(z), -r, rcond=None)[0]
+        iterations, t = iterations + 1, 1.0
+        while t >= MIN_STEP:
+            trial = np.clip(z + t * step, lower, upper)
+            r_trial = problem.residual(trial)
+            calls += 1
+            if float(r_trial @ r_trial) < delta:
+                break
+            t /= 2
+        else:
+            break  # the line search stalled
+        z, r, delta = trial, r_trial, float(r_trial @ r_trial)
+    return Descent(z, delta, iterations, calls, delta <= ftol)
+
+
 def _start_poses(starts: np.ndarray, rows: int) -> np.ndarray:
     """The poses of ``starts`` as a contiguous (k, 6) array (the same for every row) or
     (rows, k, 6) (each row its own)."""
@@ -501,8 +538,10 @@ class Newton(LocalMethod):
     }
 
     def setup(self, robot: Robot) -> None:
-        """Build (or load from the cache) the compiled kernel for this robot."""
-        self._solver = NewtonSolver(robot, self.config["ftol"], self.config["iterations_per_start"])
+        """Build (or load from the cache) the compiled kernel for this robot (none for sagging cables)."""
+        self._solver = None if robot.cables.sagging else NewtonSolver(
+            robot, self.config["ftol"], self.config["iterations_per_start"])
+        self._ftol = max(self.config["ftol"], (FORCE_ROUNDING * robot.weight) ** 2)
 
     def stepper(self, robot: Robot, budget: Budget | None = None) -> Stepper:
         """A tracked step as one call of the compiled descent from the previous answer (its own cap
@@ -511,21 +550,30 @@ class Newton(LocalMethod):
 
         def step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
             began = time.perf_counter()
-            found = self._solver.descend(previous, lengths)
+            found = self._descend(DKProblem(robot, lengths), previous, self.config["iterations_per_start"])
             return found.z, time.perf_counter() - began
 
         return step
 
+    def _descend(self, problem: DKProblem, start: np.ndarray, cap: int) -> Descent:
+        """One descent: the compiled one, or on sagging cables :func:`full_descent` (its own counts)."""
+        if self._solver is None:
+            per_start = FULL_SYSTEM_FACTOR * self.config["iterations_per_start"]
+            return full_descent(problem, start, min(cap, per_start), self._ftol)
+        found = self._solver.descend(start, problem.lengths, cap)
+        problem.record_external(nfev=found.calls, njev=found.calls)
+        return found
+
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
-        lengths, cap = problem.lengths, progress.left
         began = time.perf_counter()
-        found = self._solver.descend(z0, lengths, cap)
+        found = self._descend(problem, z0, progress.left)
         # the run's clock is the descents alone: the Python around a 5 us descent (the starts
         # loop, this bookkeeping) would otherwise be a third of the recorded time
         progress.add_work(time.perf_counter() - began)
-        problem.record_external(nfev=found.calls, njev=found.calls)
         progress.offer(found.z, found.delta)
         progress.iteration_done(found.iterations)
         status = CONVERGED if found.root else progress.stop_reason if progress.should_stop() else FAILED
         message = f"{found.iterations} iterations, {found.calls} kernel calls"
+        if self._solver is None:
+            message = f"{found.iterations} iterations, {found.calls} residual calls; {FULL_SYSTEM_REASON}"
         return progress.outcome(message, status=status, z=found.z)

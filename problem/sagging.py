@@ -74,7 +74,8 @@ def forces_from_tensions(robot: Robot, pose: np.ndarray, tensions: np.ndarray) -
     Returns
     -------
     forces, lengths
-        [H_1..H_n, V_1..V_n] (N) and L0 (m).
+        [H_1..H_n, V_1..V_n] (N) and L0 (m); NaN for a cable whose solve left its spans or its
+        tension off by more than STATIC_TOLERANCE (m, N).
     """
     n = robot.n_cables
     tensions = np.asarray(tensions, dtype=float)
@@ -85,9 +86,11 @@ def forces_from_tensions(robot: Robot, pose: np.ndarray, tensions: np.ndarray) -
     for i in range(n):
         target = np.array([np.hypot(chord[i, 0], chord[i, 1]), chord[i, 2], tensions[i]])
         params = np.array([robot.cables.stiffness[i], robot.cable_weights[i]])
-        found = _polish(lambda x, p=params, t=target: np.ravel(function(x, p)[0]) - t,
-                        lambda x, p=params: np.array(function(x, p)[1]),
+        found = _polish(lambda x, p=params, t=target: function(x, p)[0].full().ravel() - t,
+                        lambda x, p=params: function(x, p)[1].full(),
                         np.array([start_forces[i], start_forces[n + i], start_lengths[i]]))
+        if not np.max(np.abs(np.ravel(function(found, params)[0].full()) - target)) <= STATIC_TOLERANCE:
+            found = np.full(3, np.nan)
         forces[i], forces[n + i], lengths[i] = found
     return forces, lengths
 

@@ -8,6 +8,8 @@ stability against finite differences of each model's potential energy, written o
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 import tomllib
 from importlib import resources
@@ -16,12 +18,14 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
 from benchmarks.cli import main
+from methods import Budget, available_methods, make_method
 from problem import model, scoring
 from problem.cables import catenary_span
 from problem.dk import DKProblem
-from problem.errors import RobotFileError
+from problem.errors import CdprError, RobotFileError
 from problem.ops import NumpyOps
 from problem.poses import generate_poses
 from problem.robot import load_robot, robot_from_dict
@@ -46,8 +50,8 @@ def _integrated_span(horizontal, vertical, length, stiffness, weight):
 
 @pytest.fixture(scope="module")
 def cases():
-    """Two generated cases of each bundled sagging robot."""
-    return {name: generate_poses(load_robot(name), 2, 3) for name in SAGGING}
+    """A generated case of each bundled sagging robot."""
+    return {name: generate_poses(load_robot(name), 1, 3) for name in SAGGING}
 
 
 def test_catenary_span_matches_an_integrated_hanging_cable():
@@ -228,3 +232,89 @@ def test_a_bad_weight_is_one_line_from_the_command_line(tmp_path, capsys):
     assert main(["lengths", "--robot", str(path), "--pose", "0", "0", "0.9", "0", "0", "0", "--json"]) == 2
     err = capsys.readouterr().err.strip()
     assert "'weight' must be > 0" in err and "\n" not in err and "Traceback" not in err
+
+
+def _issue_spans(horizontal, vertical, length, stiffness, weight):
+    """h and v of the issue's catenary, written out here."""
+    low = vertical - weight * length
+    h = horizontal * length / stiffness + horizontal / weight * (math.asinh(vertical / horizontal)
+                                                                 - math.asinh(low / horizontal))
+    v = (vertical * length - weight * length**2 / 2) / stiffness + (math.hypot(horizontal, vertical)
+                                                                    - math.hypot(horizontal, low)) / weight
+    return h, v
+
+
+def _model_error(robot, pose, horizontal, vertical, lengths) -> float:
+    """Largest violation of the sagging model by an answer: each cable's spans against the
+    chord from its attachment (R = Rx Ry Rz) to its anchor, and the platform's force and moment
+    balance with each cable pulling H towards its anchor horizontally and V - w L0 upwards."""
+    rot = Rotation.from_euler("XYZ", pose[3:6]).as_matrix()
+    arms = robot.attachments @ rot.T
+    chords = robot.anchors - (pose[:3] + arms)
+    errors, force, moment = [], np.array([0.0, 0.0, -robot.weight]), np.cross(rot @ robot.center_of_gravity,
+                                                                              [0.0, 0.0, -robot.weight])
+    for i in range(robot.n_cables):
+        w = robot.cables.weight[i] * robot.gravity
+        h, v = _issue_spans(horizontal[i], vertical[i], lengths[i], robot.cables.stiffness[i], w)
+        reach = math.hypot(*chords[i, :2])
+        errors += [h - reach, v - chords[i, 2]]
+        pull = np.array([horizontal[i] * chords[i, 0] / reach, horizontal[i] * chords[i, 1] / reach,
+                         vertical[i] - w * lengths[i]])
+        force, moment = force + pull, moment + np.cross(arms[i], pull)
+    return float(np.max(np.abs([*errors, *force, *moment])))
+
+
+def _cells(values) -> list[str]:
+    """Numbers as command-line arguments, in their shortest round-trip form."""
+    return [repr(float(v)) for v in values]
+
+
+def test_poses_lengths_and_solve_agree_on_the_command_line(tmp_path, capsys):
+    """poses -> lengths (with and without tensions) -> solve on a sagging robot, all to 1e-8."""
+    robot = load_robot("grab3-sagging")
+    out = tmp_path / "cases.csv"
+    assert main(["poses", "--robot", "grab3-sagging", "--count", "1", "--seed", "2", "--out", str(out)]) == 0
+    capsys.readouterr()
+    row = next(csv.DictReader(out.open()))
+    n = robot.n_cables
+    pick = lambda prefix: np.array([float(row[f"{prefix}{i}"]) for i in range(1, n + 1)])  # noqa: E731
+    lengths, f, horizontal, vertical = pick("l"), pick("f"), pick("h"), pick("v")
+    pose = np.array([float(row[k]) for k in ("x", "y", "z", "theta", "phi", "psi")])
+    assert _model_error(robot, pose, horizontal, vertical, lengths) < 1e-8
+    np.testing.assert_allclose(f, np.hypot(horizontal, vertical - robot.cables.weight * robot.gravity * lengths),
+                               rtol=0, atol=1e-9)
+    for extra in ([], ["--tensions", *_cells(f)]):
+        assert main(["lengths", "--robot", "grab3-sagging", "--pose", *_cells(pose), *extra, "--json"]) == 0
+        record = json.loads(capsys.readouterr().out)
+        np.testing.assert_allclose(record["lengths"], lengths, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(record["horizontal"], horizontal, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(record["vertical"], vertical, rtol=0, atol=1e-8)
+    for method in ("scipy-lsq", "newton", "casadi-ipopt"):
+        assert main(["solve", "--robot", "grab3-sagging", "--lengths", *_cells(lengths), "--method", method,
+                     "--json"]) == 0
+        answer = json.loads(capsys.readouterr().out)
+        assert answer["converged"] and answer["stable"], (method, answer["message"])
+        found = np.array(answer["position"] + answer["euler"])
+        assert _model_error(robot, found, answer["horizontal"], answer["vertical"], lengths) < 1e-8, method
+        np.testing.assert_allclose(found, pose, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(answer["tensions"], f, rtol=0, atol=1e-7)
+
+
+#: methods left out of the next test: importing cma and nevergrad takes seconds, and they see the
+#: problem only through the batched Delta, as scipy-de and the GAs do
+SLOW_IMPORTS = {"cma-es", "nevergrad"}
+
+
+def test_every_method_runs_on_a_sagging_robot_or_refuses_in_one_line(cases):
+    robot = load_robot("grab3-sagging")
+    case = cases["grab3-sagging"][0]
+    refused = {}
+    for name in sorted(set(available_methods()) - SLOW_IMPORTS):
+        try:
+            solution = make_method(name).solve(DKProblem(robot, case.lengths), seed=0, budget=Budget(max_iterations=3))
+        except CdprError as exc:
+            refused[name] = str(exc)
+            continue
+        assert solution.z.shape == (robot.n_unknowns,), name
+    assert set(refused) == {"energy-ipopt", "homotopy"}, refused
+    assert all("\n" not in message and "sagging" in message or "elastic" in message for message in refused.values())

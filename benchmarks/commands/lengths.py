@@ -5,6 +5,13 @@
 pulley's swivel and wrap angle (rad; ``null`` without pulleys). Elastic lengths depend on the
 tensions: ``--tensions`` gives them, else the pose's static tensions (:mod:`problem.statics`) are
 used, refused in one line when the pose is no equilibrium within the tension limits.
+
+Sagging cables (problem/sagging.py): ``--tensions`` are each cable's tension at the attachment,
+and each cable's H, V and unstrained length solve its catenary across its chord with that
+tension; without them the pose's static forces are solved in the catenary model itself (the
+lengths too, least squares over the balance and the spans, started from the straight cables'
+static tensions), refused in one line when they leave the pose unbalanced by more than 1e-7
+(N, N m, m). The object then adds ``horizontal`` and ``vertical``: each cable's H and V (N).
 """
 
 from __future__ import annotations
@@ -55,6 +62,31 @@ def _static_tensions(robot, pose) -> list[float]:
     return found.tensions.tolist()
 
 
+def _sagging_record(robot, pose, tensions: list[float] | None) -> dict[str, object]:
+    """:func:`lengths_record` of sagging cables (module docstring)."""
+    import numpy as np
+
+    from problem import sagging
+    from problem.errors import PoseError
+
+    n = robot.n_cables
+    if tensions is not None:
+        if not all(f > 0 for f in _checked_tensions(robot, tensions)):
+            raise PoseError(f"--tensions must be > 0 for sagging cables (H = 0 is singular), got {tensions}")
+        with np.errstate(all="ignore"):
+            forces, lengths = sagging.forces_from_tensions(robot, pose, tensions)
+        if not (np.all(np.isfinite(lengths)) and np.all(lengths > 0) and np.all(forces[:n] > 0)):
+            raise PoseError(f"--tensions {tensions} cannot hold the sagging cables of robot '{robot.name}' across "
+                            "their chords at --pose")
+    else:
+        forces, lengths, imbalance = sagging.static_forces(robot, pose)
+        if not imbalance <= sagging.STATIC_TOLERANCE * max(1.0, robot.weight):
+            raise PoseError(f"--pose is no equilibrium of robot '{robot.name}' with sagging cables (unbalanced by "
+                            f"{imbalance:.3g}); give --tensions")
+    return {"lengths": lengths.tolist(), "swivel": None, "wrap": None, "horizontal": forces[:n].tolist(),
+            "vertical": forces[n:].tolist()}
+
+
 def lengths_record(robot, pose, tensions: list[float] | None) -> dict[str, object]:
     """The JSON object of the public contract: lengths, swivel and wrap angles (None without pulleys)."""
     import numpy as np
@@ -62,6 +94,8 @@ def lengths_record(robot, pose, tensions: list[float] | None) -> dict[str, objec
     from problem import model
 
     pose = np.asarray(pose, dtype=float)
+    if robot.cables.sagging:
+        return _sagging_record(robot, pose, tensions)
     if tensions is not None:
         tensions = _checked_tensions(robot, tensions)
     elif robot.cables.elastic:

@@ -33,6 +33,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _check_sagging_options(robot, args: argparse.Namespace) -> None:
+    """Refuse, in one line, what sagging robots do not have yet: scenarios other than random cases,
+    slack cases (a sagging cable's H > 0) and the ambiguity flag (the oracle's)."""
+    from problem.errors import PoseGenerationError
+
+    if not robot.cables.sagging:
+        return
+    asked = "--slack" if args.slack else "--mark-ambiguous" if args.mark_ambiguous else None
+    asked = asked or (f"--scenario {args.scenario}" if args.scenario != "random" else None)
+    if asked:
+        raise PoseGenerationError(f"{asked}: robot '{robot.name}' has sagging cables, which have random cases "
+                                  "only (the default --scenario random)")
+
+
 def run(args: argparse.Namespace) -> int:
     from benchmarks.formats.casefile import write_cases
     from problem.poses import check_tension_margin, generate_poses, mark_ambiguity
@@ -41,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_tension_margin(args.tension_margin)  # refused even where unused (--slack), never ignored silently
     robot = load_robot(args.robot)
+    _check_sagging_options(robot, args)
     if args.slack:
         cases = generate_slack_cases(robot, args.count, args.seed)
     elif args.scenario != "random":

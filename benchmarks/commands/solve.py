@@ -2,7 +2,9 @@
 
 ``--json`` prints one JSON object with (at least) the keys ``method, status, success, position,
 euler, tensions, delta, iterations, nfev, njev, wall_time_s, stable``; ``stable`` is the verdict
-of :func:`problem.scoring.stability` on the answer.
+of :func:`problem.scoring.stability` on the answer. On a sagging robot ``tensions`` are each
+cable's tension at the attachment, and the keys ``horizontal`` and ``vertical`` add the answer's
+forces H and V at the anchors (its unknowns, docs/model.md).
 """
 
 from __future__ import annotations
@@ -62,6 +64,17 @@ def solution_record(solution: Solution, stable: bool) -> dict[str, object]:
     }
 
 
+def sagging_forces(robot, z, lengths) -> dict[str, object]:
+    """A sagging robot's answer in the record: attachment tensions, and H and V (empty for others)."""
+    if not robot.cables.sagging:
+        return {}
+    from problem import model
+
+    n = robot.n_cables
+    return {"tensions": model.attachment_tensions(robot, z, lengths).tolist(), "horizontal": z[6 : 6 + n].tolist(),
+            "vertical": z[6 + n :].tolist()}
+
+
 def _summary(record: dict[str, object]) -> str:
     numbers = lambda values: ", ".join(f"{v:.6g}" for v in values)  # noqa: E731
     return "\n".join(
@@ -90,7 +103,10 @@ def run(args: argparse.Namespace) -> int:
     problem = DKProblem(load_robot(args.robot), args.lengths)
     budget = Budget(max_iterations=args.max_iterations, time_limit=args.time_limit)
     solution = method.solve(problem, seed=args.seed, budget=budget)
-    stable = bool(np.all(np.isfinite(solution.z)) and stability(problem.robot, solution.z).stable)
+    finite = bool(np.all(np.isfinite(solution.z)))
+    stable = finite and stability(problem.robot, solution.z, lengths=problem.lengths).stable
     record = solution_record(solution, stable)
+    if finite:
+        record.update(sagging_forces(problem.robot, solution.z, problem.lengths))
     print(json.dumps(record) if args.json else _summary(record))
     return 0

@@ -20,6 +20,11 @@ columns of the robot with the most cables, and a row leaves the cells its robot 
 optional ``scenario`` column names the generator of each case (``cdpr-bench poses --scenario``).
 A file without a ``robot`` column holds cases of the robot the reader is given.
 
+A case of a sagging robot (``[cables] model = "sagging"``, problem/cables.py), whose unknowns are
+each cable's forces H and V at its anchor, keeps the columns above, ``f1..fn`` being each cable's
+tension at the attachment, and adds ``h1..hn, v1..vn``: the forces H and V (N), its truth; a
+reader checks that the ``f`` cells are those tensions (within 1e-6 of m g).
+
 Optional columns of special cases (a row leaves them empty when it is an ordinary case):
 
 * ``nominal_x .. nominal_psi, noise_sigma`` (``poses --scenario noisy``): the noise-free pose of
@@ -58,6 +63,7 @@ from benchmarks.formats.cells import (
     robot_target,
 )
 from benchmarks.formats.trajectory_file import read_trajectory
+from problem import model
 from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.poses import Case
@@ -193,19 +199,35 @@ def write_cases(
     tag_names += [SCENARIO_COLUMN] if scenarios is not None else []
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
+    sagging = [_sagging_cells(case, r) for case, r in zip(cases, robots, strict=True)]
+    extra = list(dict.fromkeys([*(name for cells in sagging for name in cells), *extra]))
     standard = case_columns(n) if cases else ["case_id"]
     writer.writerow(standard + tag_names + ([AMBIGUOUS_COLUMN] if flagged else []) + extra)
     for k, case in enumerate(cases):
         flag = [str(case.ambiguous).lower()] if flagged else []
-        values = getattr(case, "extra_columns", {})
+        values = {**sagging[k], **getattr(case, "extra_columns", {})}
+        truth = case.truth[: 6 + len(case.lengths)] if not sagging[k] else np.concatenate([
+            case.truth[:6], model.attachment_tensions(robots[k], case.truth, case.lengths)])
         spare = [""] * (n - len(case.lengths))
         named = [robot_reference(sources[k], path), digests[id(robots[k])]] if robot is not None else []
         writer.writerow([
-            case.case_id, *map(repr, map(float, case.lengths)), *spare, *map(repr, map(float, case.truth)), *spare,
+            case.case_id, *map(repr, map(float, case.lengths)), *spare, *map(repr, map(float, truth)), *spare,
             *named, *([scenarios[k]] if scenarios is not None else []), *flag,
             *(_extra_cell(values.get(name)) for name in extra),
         ])
     return write_atomic(path, buffer.getvalue(), make_folder=True)
+
+
+def sagging_columns(n_cables: int) -> list[str]:
+    """The columns a sagging robot's case adds: ``h1..hn, v1..vn``, its forces H and V (N)."""
+    return [f"{axis}{i}" for axis in "hv" for i in range(1, n_cables + 1)]
+
+
+def _sagging_cells(case: Case, robot: Robot | None) -> dict[str, float]:
+    """The ``h``, ``v`` cells of a sagging robot's case (its H and V), none for other robots."""
+    if robot is None or not robot.cables.sagging:
+        return {}
+    return dict(zip(sagging_columns(robot.n_cables), map(float, case.truth[6:]), strict=True))
 
 
 def _extra_cell(value: float | str | None) -> str:
@@ -393,10 +415,31 @@ def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot
     except CdprError as exc:
         raise CaseFileError(f"{where}: {exc}") from None
     truth = np.array([values[c] for c in required[1 + robot.n_cables :]])
+    if robot.cables.sagging:
+        truth = _sagging_truth(cell, truth, robot, lengths, where)
     mismatch = truth_mismatch(robot, lengths, truth)
     if mismatch:
         raise CaseFileError(f"{where} (case {case_id!r}): {mismatch}")
     return Case(case_id, lengths, truth, ambiguous=_ambiguity(cell.get(AMBIGUOUS_COLUMN, ""), where))
+
+
+def _sagging_truth(cell: dict[str, str], written: np.ndarray, robot: Robot, lengths: np.ndarray,
+                   where: str) -> np.ndarray:
+    """A sagging robot's truth [pose, H, V] from the ``h``, ``v`` cells; the ``f`` cells (``written``'s
+    last n) must be its tensions at the attachment."""
+    columns = sagging_columns(robot.n_cables)
+    missing = [c for c in columns if not cell.get(c)]
+    if missing:
+        raise CaseFileError(f"{where}, column '{missing[0]}': robot '{robot.name}' has sagging cables, whose "
+                            f"cases give their forces H and V in columns {columns[0]}..{columns[-1]}")
+    truth = np.concatenate([written[:6], [parse_number(cell[c], f"{where}, column '{c}'") for c in columns]])
+    tensions = model.attachment_tensions(robot, truth, lengths)
+    off = np.flatnonzero(~(np.abs(tensions - written[6:]) <= TRUTH_TOLERANCE * robot.weight))
+    if off.size:
+        i = int(off[0])
+        raise CaseFileError(f"{where}, column 'f{i + 1}': {written[6 + i]!r} is not cable {i + 1}'s tension at the "
+                            f"attachment, {tensions[i]:.9g} N by its H, V and length")
+    return truth
 
 
 def _ambiguity(text: str, where: str) -> bool | None:

@@ -73,7 +73,8 @@ def deterministic_start(problem: DKProblem) -> np.ndarray:
     """
     lower, upper = problem.bounds.lower, problem.bounds.upper
     share = problem.robot.weight / problem.n_cables
-    tensions = np.clip(np.full(problem.n_cables, share), lower[6:], upper[6:])
+    # sagging cables: H and V each at the even share, clipped like tensions (a cable rising at 45 degrees)
+    tensions = np.clip(np.full(problem.n_unknowns - 6, share), lower[6:], upper[6:])
     return np.concatenate([(lower[:6] + upper[:6]) / 2, tensions])
 
 
