@@ -60,6 +60,18 @@ def test_the_plan_runs_a_subsampled_method_on_its_cases_only_and_meta_records_it
     assert "cases_per_cell" not in method_entries(quick, [Newton])[0].describe()
 
 
+def test_the_standard_suite_runs_the_evolutionary_methods_on_a_subsample_of_every_cell():
+    suite = load_suite("standard")
+    cells = _cells(suite, suite.cases)
+    budgets, _ = load_budgets("standard")
+    for name in ("paper-ga", "pygad", "memetic-ga", "cma-es", "scipy-de", "nevergrad"):
+        per_cell = budgets[name].cases_per_cell
+        assert per_cell is not None and budgets[name].subsample_seed == 2026
+        kept = _cells(suite, subsample(suite, per_cell, budgets[name].subsample_seed))
+        assert kept == Counter({cell: min(per_cell, size) for cell, size in cells.items()}), name
+    assert budgets["homotopy"].cases_per_cell is None
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
