@@ -16,7 +16,7 @@ import pytest
 
 from benchmarks.formats.casefile import read_suite_cases, write_cases
 from benchmarks.formats.cells import CaseFileError
-from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, SENSOR_COLUMNS, TRACKING_COLUMNS
 from benchmarks.formats.storage import load_runs
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.plan import method_entries, plan_runs
@@ -161,8 +161,8 @@ def test_an_older_results_folder_resumes_and_reads_back_with_the_new_columns(tmp
     suite = dataclasses.replace(suite, cases=suite.cases[:2])
     folder = tmp_path / "old"
     run_benchmark(suite, method_entries(suite, [Midpoint]), folder, executor=LocalExecutor(1), progress=False)
-    # the folder as the version before the noisy and tracking columns wrote it
-    old = len(RECORD_COLUMNS) - len(NOISY_COLUMNS) - len(TRACKING_COLUMNS)
+    # the folder as the version before the noisy, tracking and sensor columns wrote it
+    old = len(RECORD_COLUMNS) - len(NOISY_COLUMNS) - len(TRACKING_COLUMNS) - len(SENSOR_COLUMNS)
     with open(folder / "runs.csv", newline="") as handle:
         rows = [row[:old] for row in csv.reader(handle)]
     with open(folder / "runs.csv", "w", newline="") as handle:

@@ -3,6 +3,7 @@ and the weighted estimation problem of DKProblem (docs/sensors.md)."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -10,10 +11,17 @@ import pytest
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
+from benchmarks.cli import main
+from benchmarks.formats.casefile import read_suite_cases
+from benchmarks.formats.cells import CaseFileError
+from benchmarks.harness.plan import method_entries, plan_runs
+from benchmarks.harness.worker import execute
+from benchmarks.suites.loading import load_suite
 from problem import model, sensors
 from problem.dk import DKProblem
-from problem.poses import generate_poses
+from problem.poses import Case, generate_poses
 from problem.robot import load_robot
+from problem.sensor_cases import SensorCase, sensor_cases
 
 ALL = ("lengths", "swivel", "wrap", "inclinometer", "yaw", "loads")
 SIGMAS = {"lengths": 0.01, "swivel": math.radians(3), "wrap": math.radians(3), "roll": math.radians(1),
@@ -208,3 +216,112 @@ def test_without_sensors_the_problem_is_todays(irma):
                                                                                robot.weight))])
     assert np.allclose(lengths_only.residual(z), plain.residual(z) * weights, rtol=1e-10, atol=1e-12)
     assert np.allclose(lengths_only.jacobian(z), plain.jacobian(z) * weights[:, None], rtol=1e-8, atol=1e-6)
+
+
+NOISE_FILE = """[lengths]
+sigma = 0.01
+[swivel]
+sigma = 3.0
+[inclinometer]
+sigma = 1.0
+[yaw]
+sigma = 3.0
+[loads]
+sigma = 2.0
+step = 0.5
+"""
+
+
+@pytest.fixture(scope="module")
+def sensor_file(tmp_path_factory):
+    """``cdpr-bench poses --sensors ... --noise`` on IRMA4U: the file, its noise file and the robot."""
+    folder = tmp_path_factory.mktemp("sensors")
+    noise, out = folder / "noise.toml", folder / "cases.csv"
+    noise.write_text(NOISE_FILE)
+    args = ["poses", "--count", "1", "--seed", "3", "--robot", "irma4u", "--sensors",
+            "lengths,swivel,inclinometer,yaw,loads", "--noise", str(noise)]
+    assert main([*args, "--out", str(out)]) == 0
+    return out, noise
+
+
+def test_poses_writes_sensor_readings_beside_their_noise_free_values(sensor_file):
+    """The readings' columns, the noise-free values (the models at the truth) and each quantity's
+    sigma (SI) are written; they read back as SensorCases whose measured lengths differ from the
+    noise-free ones the truth solves; loads are whole steps; the seed gives the same readings again."""
+    out, noise = sensor_file
+    robot = load_robot("irma4u")
+    header = out.read_text().splitlines()[0].split(",")
+    for column in ("sensors", "swivel4", "roll", "pitch", "yaw", "load4", "nominal_l1", "nominal_swivel1",
+                   "nominal_roll", "nominal_load4", "sigma_lengths", "sigma_swivel", "sigma_roll", "sigma_loads"):
+        assert column in header, column
+    assert not any(h.startswith("wrap") for h in header)
+    cases = [entry.case for entry in read_suite_cases(out)]
+    sensor_set = sensors.parse_sensors("lengths,swivel,inclinometer,yaw,loads")
+    plain = [Case(c.case_id, c.nominal_lengths, c.truth) for c in cases]
+    twins = sensor_cases(robot, plain, sensor_set, sensors.read_noise(noise, sensor_set), seed=3)
+    for case, twin in zip(cases, twins, strict=True):
+        assert isinstance(case, SensorCase) and case.measurements.label == "lengths+swivel+inclinometer+yaw+loads"
+        exact = sensors.measure(robot, case.truth, case.measurements.sensors)
+        for q, values in exact.items():
+            assert np.allclose(case.noise_free[q], values, rtol=1e-12, atol=1e-12), q
+        assert 0 < np.max(np.abs(case.lengths - case.nominal_lengths)) < 0.05
+        assert np.allclose(case.measurements.values["loads"] / 0.5, np.round(case.measurements.values["loads"] / 0.5))
+        assert case.measurements.sigmas["swivel"] == pytest.approx(math.radians(3))
+        assert case.measurements.sigmas["loads"] == pytest.approx(math.sqrt(4 + 0.25 / 12))
+        assert twin.case_id == case.case_id
+        assert np.allclose(twin.measurements.vector(twin.lengths), case.measurements.vector(case.lengths), rtol=1e-9)
+
+
+def test_a_sensor_case_runs_on_the_weighted_problem_and_records_its_consistency(sensor_file):
+    """A run of a sensor case solves the weighted problem: its row names the sensor set and
+    records the chi-square with its dof (M - n = 4 + 4 + 3 + 4 - 4) and the predicted standard
+    deviations, which match the consistency of the answer."""
+    out, _ = sensor_file
+    suite = load_suite(str(out))
+    spec = plan_runs(suite, method_entries(suite, ["wls"]))[0]
+    row = execute(spec)
+    assert row["status"] == "converged" and row["sensors"] == "lengths+swivel+inclinometer+yaw+loads"
+    z = np.array(json.loads(row["z"]))
+    stats = sensors.consistency(spec.robot, z, np.asarray(spec.lengths), spec.measurements)
+    assert row["chi_square_dof"] == 11 and row["chi_square"] == pytest.approx(stats.chi_square, rel=1e-9)
+    assert row["predicted_position_sd"] == pytest.approx(stats.position_sd) and 0 < stats.position_sd < 0.05
+    assert 0 < row["predicted_orientation_sd"] < 0.1
+    assert row["position_error"] < 0.1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--robot", "irma4u", "--sensors", "lengths,swivl"], "unknown sensor 'swivl' (did you mean 'swivel'?)"),
+        (["--robot", "irma4u", "--sensors", "lengths,yaw"], "--sensors needs --noise"),
+        (["--sensors", "lengths,swivel", "--noise", "NOISE"], "robot 'paper' has no pulleys"),
+        (["--sensors", "lengths,yaw", "--noise", "NOISE"], "table 'yaw' is missing"),
+        (["--sensors", "lengths", "--noise", "NOISE", "--scenario", "noisy"], "not those of the noisy scenario"),
+        (["--noise", "NOISE"], "--noise needs --sensors"),
+    ],
+)
+def test_bad_sensor_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
+    """Bad sensor sets and noise files end ``poses`` with one line naming them and exit 2."""
+    noise = tmp_path / "noise.toml"
+    noise.write_text("[lengths]\nsigma = 0.01\n")
+    args = [str(noise) if a == "NOISE" else a for a in args]
+    assert main(["poses", "--count", "1", "--seed", "0", *args, "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_bad_sensor_row_is_refused_naming_row_and_column(sensor_file, tmp_path):
+    """A misspelled sensor set or a missing sigma in a case file is refused with its row and column."""
+    out, _ = sensor_file
+    text = out.read_text()
+    (tmp_path / "typo.csv").write_text(text.replace("lengths+swivel+", "lengths+swivl+", 1))
+    with pytest.raises(CaseFileError, match=r"row 1, column 'sensors': unknown sensor 'swivl' \(did you mean"):
+        read_suite_cases(tmp_path / "typo.csv")
+    lines = text.splitlines()
+    at = lines[0].split(",").index("sigma_yaw")
+    cells = lines[1].split(",")
+    cells[at] = ""
+    (tmp_path / "nosigma.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    with pytest.raises(CaseFileError, match="row 1, column 'sigma_yaw': missing or empty"):
+        read_suite_cases(tmp_path / "nosigma.csv")

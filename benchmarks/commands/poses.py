@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from problem.robot import Robot
 
 NAME = "poses"
 HELP = "generate random feasible, stable equilibria (lengths and ground truth) as a case CSV"
@@ -31,6 +35,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="random",
         help="random (default), edge, ill-conditioned, ambiguous, slack or noisy (see problem/scenarios.py)",
     )
+    parser.add_argument(
+        "--sensors",
+        default=None,
+        help="read each case by these sensors at its truth, e.g. lengths,swivel,inclinometer,yaw,loads "
+        "(docs/sensors.md)",
+    )
+    parser.add_argument("--noise", default=None, help="noise file (TOML) of --sensors: sigma, bias, step per sensor")
 
 
 def _check_sagging_options(robot, args: argparse.Namespace) -> None:
@@ -55,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_tension_margin(args.tension_margin)  # refused even where unused (--slack), never ignored silently
     robot = load_robot(args.robot)
+    read_by = _sensor_reading(args, robot)
     _check_sagging_options(robot, args)
     if args.slack:
         cases = generate_slack_cases(robot, args.count, args.seed)
@@ -66,8 +78,33 @@ def run(args: argparse.Namespace) -> int:
         cases = generate_poses(robot, args.count, args.seed, tension_margin=args.tension_margin)
     if args.mark_ambiguous:
         cases = mark_ambiguity(robot, cases)
+    if read_by is not None:
+        from problem.sensor_cases import sensor_cases
+
+        cases = sensor_cases(robot, cases, *read_by, seed=args.seed)
     # the file names its robot (and its content hash) and scenario, so a run of it needs no --robot
     scenario = "slack" if args.slack else args.scenario
     path = write_cases(cases, args.out, robot, args.robot, scenario=scenario)
     print(f"wrote {len(cases)} poses of robot '{robot.name}' to {path}")
     return 0
+
+
+def _sensor_reading(args: argparse.Namespace, robot: Robot) -> tuple[tuple[str, ...], dict] | None:
+    """The sensor set and its noise (``--sensors``, ``--noise``), None without ``--sensors``;
+    refused (SensorError, one line) without a noise file, with one but no sensors, with sensors
+    the robot lacks, or with cases whose truth is not the pose the sensors read (``--slack``,
+    ``--scenario slack`` or ``noisy``)."""
+    from problem.sensors import SensorError, check_robot, parse_sensors, read_noise
+
+    if args.sensors is None:
+        if args.noise is not None:
+            raise SensorError("--noise needs --sensors (the sensors whose noise it gives)")
+        return None
+    sensor_set = parse_sensors(args.sensors)
+    check_robot(robot, sensor_set)
+    if args.noise is None:
+        raise SensorError("--sensors needs --noise FILE.toml (each sensor's sigma; docs/sensors.md)")
+    if args.slack or args.scenario in ("slack", "noisy"):
+        scenario = "slack" if args.slack else args.scenario
+        raise SensorError(f"--sensors reads taut, noise-free cases, not those of the {scenario} scenario")
+    return sensor_set, read_noise(args.noise, sensor_set)

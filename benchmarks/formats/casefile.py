@@ -30,6 +30,12 @@ Optional columns of special cases (a row leaves them empty when it is an ordinar
 * ``nominal_x .. nominal_psi, noise_sigma`` (``poses --scenario noisy``): the noise-free pose of
   a case whose lengths carry encoder noise of standard deviation ``noise_sigma`` (m); such a row
   reads as a :class:`~problem.scenarios.NoisyCase` whose ``nominal`` is that pose.
+* ``sensors`` and the sensor columns (``poses --sensors ... --noise FILE``, docs/sensors.md): the
+  row's sensor set (``lengths+swivel+inclinometer``), its readings ``swivel1..n, wrap1..n, roll,
+  pitch, yaw, load1..n`` (rad, N), the noise-free values ``nominal_l1..n, nominal_swivel1..n, ...``
+  and each quantity's standard deviation ``sigma_lengths, sigma_swivel, ...`` (m, rad, N). Its
+  ``l1..ln`` are then the measured lengths and its truth, the generating equilibrium, is checked
+  against ``nominal_l1..n``; such a row reads as a :class:`~problem.sensor_cases.SensorCase`.
 * ``trajectory, trajectory_hash``: the row starts a trajectory file (``cdpr-bench trajectory``;
   its path relative to the case file's folder, or absolute, and the SHA-256 of its bytes), and its
   lengths and truth are the trajectory's step 0. It reads as a :class:`TrackingCase`: one run of
@@ -69,6 +75,8 @@ from problem.errors import CdprError
 from problem.poses import Case
 from problem.robot import Robot, load_robot, robot_digest
 from problem.scenarios import NoisyCase
+from problem.sensor_cases import NOMINAL_PREFIX, SENSORS_COLUMN, SIGMA_PREFIX, SensorCase, quantity_columns
+from problem.sensors import SensorError, make_measurements, parse_sensors, quantities
 from problem.trajectory import Trajectory
 from problem.truth import TRUTH_TOLERANCE, truth_mismatch
 
@@ -378,7 +386,8 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
         else:
             case_robot = fixed
         case = _read_case(path, header, cell, case_robot, number, seen)
-        case = _tracking_case(path, cell, _noisy_case(cell, case, where), case_robot, where)
+        case = _tracking_case(path, cell, _sensor_case(cell, _noisy_case(cell, case, where), case_robot, where),
+                              case_robot, where)
         cases.append(SuiteCase(case, case_robot, cell.get(SCENARIO_COLUMN, "")))
     if not cases:
         raise CaseFileError(f"case file '{path}' has no cases")
@@ -417,7 +426,7 @@ def _read_case(path: Path, header: list[str], cell: dict[str, str], robot: Robot
     truth = np.array([values[c] for c in required[1 + robot.n_cables :]])
     if robot.cables.sagging:
         truth = _sagging_truth(cell, truth, robot, lengths, where)
-    mismatch = truth_mismatch(robot, lengths, truth)
+    mismatch = truth_mismatch(robot, _truth_lengths(cell, lengths, robot, where), truth)
     if mismatch:
         raise CaseFileError(f"{where} (case {case_id!r}): {mismatch}")
     return Case(case_id, lengths, truth, ambiguous=_ambiguity(cell.get(AMBIGUOUS_COLUMN, ""), where))
@@ -463,6 +472,45 @@ def _noisy_case(cell: dict[str, str], case: Case, where: str) -> Case:
         raise CaseFileError(f"{where}, column '{NOISE_SIGMA_COLUMN}': {values[-1]!r} is not a standard deviation")
     return NoisyCase(case.case_id, case.lengths, case.truth, case.ambiguous, nominal=np.array(values[:-1]),
                      sigma=values[-1])
+
+
+def _numbers(cell: dict[str, str], columns: list[str], where: str) -> np.ndarray:
+    """The numbers of a row's ``columns``, each present and filled."""
+    missing = [c for c in columns if not cell.get(c)]
+    if missing:
+        raise CaseFileError(f"{where}, column '{missing[0]}': missing or empty (the row's sensors read it)")
+    return np.array([parse_number(cell[c], f"{where}, column '{c}'") for c in columns])
+
+
+def _truth_lengths(cell: dict[str, str], lengths: np.ndarray, robot: Robot, where: str) -> np.ndarray:
+    """The lengths a row's truth must solve: a sensor row's noise-free ``nominal_l1..n`` when it
+    has them (its ``l`` cells are measured), else its lengths."""
+    columns = [NOMINAL_PREFIX + c for c in quantity_columns("lengths", robot.n_cables)]
+    if not cell.get(SENSORS_COLUMN) or not cell.get(columns[0]):
+        return lengths
+    return _numbers(cell, columns, where)
+
+
+def _sensor_case(cell: dict[str, str], case: Case, robot: Robot, where: str) -> Case:
+    """The row's case as a SensorCase when it names a sensor set (readings and sigmas checked),
+    else as it is."""
+    label = cell.get(SENSORS_COLUMN, "")
+    if not label:
+        return case
+    if isinstance(case, NoisyCase):
+        raise CaseFileError(f"{where}, column '{SENSORS_COLUMN}': a row is a noisy case or has sensors, not both")
+    try:
+        sensor_set = parse_sensors(label.split("+"))
+        measured = quantities(sensor_set)
+        values = {q: _numbers(cell, quantity_columns(q, robot.n_cables), where) for q in measured[1:]}
+        sigmas = {q: float(_numbers(cell, [SIGMA_PREFIX + q], where)[0]) for q in measured}
+        measurements = make_measurements(robot, sensor_set, values, sigmas)
+    except SensorError as exc:
+        raise CaseFileError(f"{where}, column '{SENSORS_COLUMN}': {exc}") from None
+    nominal_columns = {q: [NOMINAL_PREFIX + c for c in quantity_columns(q, robot.n_cables)] for q in measured}
+    nominal = {q: _numbers(cell, columns, where) for q, columns in nominal_columns.items() if cell.get(columns[0])}
+    return SensorCase(case.case_id, case.lengths, case.truth, case.ambiguous, measurements=measurements,
+                      noise_free=nominal)
 
 
 def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, where: str) -> Case:

@@ -6,8 +6,11 @@ The results store (:mod:`benchmarks.formats.storage`) checks rows against them a
 columns added later come at its end (a folder written before them reads back with them empty).
 """
 
-#: columns filled only in the rows of noisy cases, and only in those of tracking runs
+#: columns filled only in the rows of noisy cases, and only in those of tracking runs; ``sensors`` is
+#: every row's sensor set (``lengths`` for a case without other sensors), the others are filled only
+#: in the rows of cases with sensors (chi-square and its dof, predicted standard deviations)
 NOISY_COLUMNS = ("noise_sigma", "nominal_position_error", "nominal_orientation_error")
+SENSOR_COLUMNS = ("sensors", "chi_square", "chi_square_dof", "predicted_position_sd", "predicted_orientation_sd")
 TRACKING_COLUMNS = ("steps", "median_step_s", "p99_step_s", "within_budget", "jumps", "step_budget_s")
 RECORD_COLUMNS = (
     "case_id", "method", "params", "repeat", "seed", "max_iterations", "time_limit",
@@ -16,6 +19,6 @@ RECORD_COLUMNS = (
     "position_error", "orientation_error", "tension_error", "feasible", "stable", "stability", "equilibrium",
     "iterations", "nfev", "njev", "wall_time", "setup_time",
     "z", "history", "host", "solve_time", "robot", "scenario",
-    *NOISY_COLUMNS, *TRACKING_COLUMNS,
+    *NOISY_COLUMNS, *TRACKING_COLUMNS, *SENSOR_COLUMNS,
 )
 KEY_COLUMNS = ("case_id", "method", "repeat")

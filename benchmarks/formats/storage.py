@@ -64,7 +64,7 @@ DROPPED_CSV = "runs.dropped.csv"
 #: columns of runs.csv that hold text: read back as strings, an empty cell as ""
 TEXT_COLUMNS = (
     "case_id", "method", "params", "status", "message", "stability", "equilibrium", "z", "history", "host",
-    "robot", "scenario",
+    "robot", "scenario", "sensors",
 )
 NUMERIC_COLUMNS = tuple(column for column in RECORD_COLUMNS if column not in TEXT_COLUMNS)
 #: numeric columns holding a truth value, written as Python writes a bool
@@ -560,11 +560,13 @@ def _widened(data: bytes) -> bytes:
 
 
 def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
-    """``frame`` with every column of RECORD_COLUMNS: the ones an older runs.csv lacks added empty."""
+    """``frame`` with every column of RECORD_COLUMNS: the ones an older runs.csv lacks added empty
+    (a text column as "", as an empty text cell reads)."""
     missing = [column for column in RECORD_COLUMNS if column not in frame.columns]
     if not missing:
         return frame
-    empty = pd.DataFrame({column: np.full(len(frame), np.nan) for column in missing}, index=frame.index)
+    empty = pd.DataFrame({column: [""] * len(frame) if column in TEXT_COLUMNS else np.full(len(frame), np.nan)
+                          for column in missing}, index=frame.index)
     return pd.concat([frame, empty], axis=1)
 
 

@@ -267,6 +267,7 @@ def plan_runs(suite: Suite, entries: Sequence[MethodEntry]) -> list[RunSpec]:
             nominal=_nominal(case),
             noise_sigma=getattr(case, "sigma", None) if _nominal(case) is not None else None,
             trajectory=getattr(case, "trajectory", None),
+            measurements=getattr(case, "measurements", None),
         )
         for case in suite.cases
         for entry, cases in zip(entries, chosen, strict=True)

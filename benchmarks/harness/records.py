@@ -20,9 +20,14 @@ trajectory, :func:`benchmarks.harness.tracking.tracking_row`) records the figure
 ``cdpr-bench track --json``: ``steps, median_step_s, p99_step_s, within_budget`` (the share of
 steps within the step deadline ``step_budget_s``) and ``jumps``, with ``position_error`` and
 ``orientation_error`` the largest over its steps. These columns are empty in the rows of other
-runs. A case flagged ambiguous (more than one stable, feasible, in-bounds equilibrium) counts as
-solved when the answer reached any of them (:func:`any_equilibrium_reached`); its ``equilibrium``
-label says which.
+runs. Every row names its case's sensor set in ``sensors`` (``lengths``, or
+``lengths+swivel+inclinometer``, ... for a :class:`~problem.sensor_cases.SensorCase`, whose run solves
+the weighted problem of docs/sensors.md); such a row also records the estimate's consistency
+(:func:`problem.sensors.consistency`): ``chi_square`` with its ``chi_square_dof`` and the predicted
+standard deviations of its position (m) and orientation (rad), ``predicted_position_sd`` and
+``predicted_orientation_sd``, to set beside the observed errors. A case flagged ambiguous (more
+than one stable, feasible, in-bounds equilibrium) counts as solved when the answer reached any
+of them (:func:`any_equilibrium_reached`); its ``equilibrium`` label says which.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from typing import Any, Callable
 import numpy as np
 
 from methods.core.base import Budget, Method, MethodError, Solution
-from problem import scoring
+from problem import scoring, sensors
 from problem.robot import Robot
 from problem.trajectory import Trajectory
 
@@ -75,6 +80,7 @@ class RunSpec:
     nominal: tuple[float, ...] | None = None
     noise_sigma: float | None = None
     trajectory: Trajectory | None = None
+    measurements: sensors.Measurements | None = None
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -140,7 +146,34 @@ def base_row(spec: RunSpec, params: dict[str, Any]) -> dict[str, Any]:
         scenario=spec.scenario,
         noise_sigma=spec.noise_sigma,
         step_budget_s=STEP_DEADLINE_S if spec.trajectory is not None else None,
+        sensors="lengths" if spec.measurements is None else spec.measurements.label,
     )
+
+
+def sensor_figures(spec: RunSpec, z: np.ndarray) -> dict[str, float | int | None]:
+    """The consistency of an answer to a case with sensors (:func:`problem.sensors.consistency`).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run; its ``measurements`` are None for a case without sensors.
+    z : numpy.ndarray
+        The answer (NaN or empty: the run left none).
+
+    Returns
+    -------
+    dict
+        ``chi_square``, ``chi_square_dof``, ``predicted_position_sd`` (m), ``predicted_orientation_sd``
+        (rad): None without sensors, NaN (the dof known) without an answer.
+    """
+    names = ("chi_square", "chi_square_dof", "predicted_position_sd", "predicted_orientation_sd")
+    if spec.measurements is None:
+        return dict.fromkeys(names)
+    dof = spec.measurements.dof(spec.robot.n_cables)
+    if not (len(z) == spec.robot.n_unknowns and np.all(np.isfinite(z))):
+        return dict(zip(names, (math.nan, dof, math.nan, math.nan), strict=True))
+    stats = sensors.consistency(spec.robot, z, np.asarray(spec.lengths), spec.measurements)
+    return dict(zip(names, (stats.chi_square, stats.dof, stats.position_sd, stats.orientation_sd), strict=True))
 
 
 def nominal_errors(spec: RunSpec, z: np.ndarray) -> dict[str, float | None]:
@@ -186,7 +219,8 @@ def solution_row(spec: RunSpec, solution: Solution) -> dict[str, Any]:
     """
     figures = scoring.score(spec.robot, solution.z, np.asarray(spec.truth), np.asarray(spec.lengths), solution.verdict)
     success = scoring.true_pose_reached(figures["position_error"], figures["orientation_error"], figures["feasible"])
-    return base_row(spec, solution.params) | figures | nominal_errors(spec, solution.z) | dict(
+    return base_row(spec, solution.params) | figures | nominal_errors(spec, solution.z) | sensor_figures(
+        spec, solution.z) | dict(
         status=solution.status,
         message=solution.message,
         converged=solution.converged,
@@ -251,7 +285,8 @@ def failure_row(spec: RunSpec, status: str, message: str, wall_time: float) -> d
         The row, with the keys of RECORD_COLUMNS but ``equilibrium``.
     """
     nan = math.nan
-    return base_row(spec, resolved_params(spec)) | nominal_errors(spec, np.array([])) | dict(
+    return base_row(spec, resolved_params(spec)) | nominal_errors(spec, np.array([])) | sensor_figures(
+        spec, np.array([])) | dict(
         status=status, message=message, converged=False, success=False,
         delta=math.inf, length_residual=nan, wrench_residual=nan,
         position_error=nan, orientation_error=nan, tension_error=nan,

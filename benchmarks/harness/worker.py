@@ -54,7 +54,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         spec = replace(spec, robot=_shared_robot(spec.robot))
         if spec.trajectory is not None:
             return tracking_row(spec, _method(spec))
-        problem = DKProblem(spec.robot, spec.lengths)
+        problem = DKProblem(spec.robot, spec.lengths, measurements=spec.measurements)
         solution = _method(spec).solve(problem, seed=spec.seed, budget=spec.budget)
         return solution_row(spec, solution)
     except Exception as exc:  # noqa: BLE001 - any failure of a method is a result to record
