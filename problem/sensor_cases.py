@@ -67,8 +67,8 @@ class SensorCase(Case):
         for q in m.quantities[1:]:
             out.update(zip(quantity_columns(q, n), np.reshape(m.values[q], -1), strict=True))
         for q in m.quantities:
-            columns = quantity_columns(q, n)
-            out.update({NOMINAL_PREFIX + c: v for c, v in zip(columns, np.reshape(self.noise_free[q], -1), strict=True)})
+            values = np.reshape(self.noise_free[q], -1)
+            out.update({NOMINAL_PREFIX + c: v for c, v in zip(quantity_columns(q, n), values, strict=True)})
         out.update({SIGMA_PREFIX + q: m.sigmas[q] for q in m.quantities})
         return out
 
