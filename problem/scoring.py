@@ -397,7 +397,7 @@ def score(
             orientation_error=nan, tension_error=nan, feasible=False, stable=False, stability="none",
         )
     judged = judged if judged is not None else verdict(robot, z, lengths, math.inf)
-    stab = stability(robot, z)
+    stab = stability(robot, z, lengths=lengths)  # elastic and sagging energies at the given lengths
     return dict(
         delta=judged.delta,
         length_residual=judged.length_residual,

@@ -318,3 +318,17 @@ def test_every_method_runs_on_a_sagging_robot_or_refuses_in_one_line(cases):
         assert solution.z.shape == (robot.n_unknowns,), name
     assert set(refused) == {"energy-ipopt", "homotopy"}, refused
     assert all("\n" not in message and "sagging" in message or "elastic" in message for message in refused.values())
+
+
+def test_scores_judge_stability_at_the_given_lengths(cases, monkeypatch):
+    """score() hands the case's lengths to the energy test, so it never has to recover them from
+    the answer (for sagging cables, a root search per cable that a wild answer can defeat)."""
+    robot = load_robot("grab3-sagging")
+    case = cases["grab3-sagging"][0]
+
+    def refuse(*_):
+        raise ValueError("the lengths were recovered from the answer")
+
+    monkeypatch.setattr(model, "given_lengths", refuse)
+    scored = scoring.score(robot, case.truth, case.truth, case.lengths)
+    assert scored["stable"] and scored["feasible"] and scored["delta"] < 1e-20
