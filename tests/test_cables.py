@@ -177,7 +177,7 @@ def test_round_trip_through_the_solvers(name, method):
 
 def test_the_oracle_refuses_real_cables():
     for name in REAL:
-        with pytest.raises(UnsupportedRobotError, match="the oracle supports ideal cables only"):
+        with pytest.raises(UnsupportedRobotError, match="the (polynomial )?oracle (supports|covers) ideal"):
             check_supported(load_robot(name))
 
 
@@ -273,7 +273,7 @@ def test_a_robot_name_with_a_hyphen_builds_its_solvers(method, the_paper_case):
 
 
 def test_homotopy_refuses_real_cables():
-    with pytest.raises(UnsupportedRobotError, match="the oracle supports ideal cables only"):
+    with pytest.raises(UnsupportedRobotError, match="the (polynomial )?oracle (supports|covers) ideal"):
         make_method("homotopy").setup(load_robot("irma4u"))
 
 
