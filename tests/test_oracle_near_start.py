@@ -1,13 +1,15 @@
-"""The oracle's moved start systems (problem.equilibria.solve.near_start) and its fast tracker
-settings, against independent truth: msolve's root counts and real roots, the polynomial system
-evaluated in numpy, and the equilibria found from the stored start systems with the tracker's
-default settings."""
+"""The oracle's moved start systems (problem.equilibria.solve.near_start), its fast tracker
+settings and its cheaper per-case steps, against independent truth: msolve's root counts and real
+roots, the polynomial system evaluated in numpy, the equilibria found from the stored start
+systems with the tracker's default settings, and counts over all pairs."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
 from problem import model
-from problem.equilibria import all_equilibria, solve
+from problem.equilibria import all_equilibria, compiled_tracker, solve
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system, unknowns_from_z, z_from_unknowns
 from problem.equilibria.startdata import MAX_SLACK, cable_subsets, start_system
@@ -124,3 +126,41 @@ def test_refinement_takes_no_step_from_a_root_at_rounding(paper, monkeypatch):
     monkeypatch.setattr(model, "jacobian_at", lambda *args: calls.append(args) or np.eye(10))
     z, residual = solve._refine(paper, root.z, PAPER_LENGTHS, taut)
     assert calls == [] and np.array_equal(z, root.z) and residual < 1e-14
+
+
+def test_duplicate_count_against_all_pairs():
+    """The sorted-projection count of coinciding endpoints equals the count over all pairs,
+    with none, one and three coinciding pairs (the early return of no candidate pair included)."""
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(30, 13)) + 1j * rng.normal(size=(30, 13))
+    for copies in (0, 1, 3):
+        x = np.concatenate([points, points[:copies] + 1e-13])
+        gaps = np.linalg.norm(x[:, None] - x[None], axis=2) < solve.SAME_ROOT * np.maximum(
+            1.0, np.linalg.norm(x, axis=1))[:, None]
+        assert solve._count_duplicates(x) == np.triu(gaps, 1).sum() == copies
+
+
+def test_condition_numbers_of_real_roots_are_those_of_the_complex_jacobians(paper):
+    """At real roots and lengths the real Jacobians' condition numbers are the complex ones'
+    (numpy's evaluation of the polynomial system, not the compiled one)."""
+    found = all_equilibria(paper, PAPER_LENGTHS, slack=False)
+    system = quadratic_system(paper)
+    x = np.array([unknowns_from_z(system, paper, s.z, PAPER_LENGTHS) for s in found.solutions])
+    target = np.asarray(PAPER_LENGTHS) ** 2
+    _, jacobians = system.evaluate(np.concatenate([x, np.ones((len(x), 1))], axis=1).astype(complex),
+                                   np.broadcast_to(target, (len(x), 4)))
+    expected = np.linalg.cond(jacobians[:, :, :-1])
+    assert np.allclose(solve._conditions(system, x, target), expected, rtol=1e-6)
+    assert np.allclose([s.condition for s in found.solutions], expected, rtol=1e-6)
+
+
+def test_a_tracker_library_is_found_without_hashing_the_forms_again(paper, monkeypatch):
+    """Every subset's system shares one forms array, hashed once; a new array is hashed anew."""
+    system = start_system(paper, (0, 1, 2, 3)).system
+    library = compiled_tracker.load_tracker(system)
+    hashed = []
+    monkeypatch.setattr(compiled_tracker, "system_digest", lambda s: hashed.append(s) or "digest")
+    assert compiled_tracker.load_tracker(system.with_cables((0, 1))) is library and hashed == []
+    monkeypatch.setitem(compiled_tracker._libraries, "digest", library)
+    copy = dataclasses.replace(system, forms=system.forms.copy())
+    assert compiled_tracker.load_tracker(copy) is library and len(hashed) == 1

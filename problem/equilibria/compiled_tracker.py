@@ -202,12 +202,25 @@ class TrackerLibrary:
 
 #: system digest -> its loaded library (None: no compiler), once per process
 _libraries: dict[str, TrackerLibrary | None] = {}
+#: (id of a forms array, cables, spatial) -> (that array, kept so that its id is not reused, and
+#: the system digest): every call of the oracle's tracking, polish and evaluation finds its library
+#: without hashing the forms again (~0.1 ms a call)
+_digests: dict[tuple[int, int, bool], tuple[np.ndarray, str]] = {}
+
+
+def _digest(system: QuadraticSystem) -> str:
+    """:func:`system_digest`, computed once per forms array and layout."""
+    slot = (id(system.forms), system.n_cables, system.spatial)
+    known = _digests.get(slot)
+    if known is None or known[0] is not system.forms:
+        known = _digests[slot] = (system.forms, system_digest(system))
+    return known[1]
 
 
 def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
     """The compiled tracker of ``system``'s robot geometry (every subset shares it), built or
     loaded from the verified cache; None, with a CompilerWarning, without a C compiler."""
-    key = system_digest(system)
+    key = _digest(system)
     if key not in _libraries:
         name = c_name("equilibria_homotopy", key)
         purpose = "the all-equilibria oracle tracks its paths in numpy (several times slower)"

@@ -190,11 +190,13 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
 
 
 def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Condition numbers of the affine Jacobians at the points x (B, m) at squared lengths p."""
+    """Condition numbers of the affine Jacobians at the points x (B, m) at squared lengths p;
+    at real points and lengths the Jacobians are real, and so is their (cheaper) SVD."""
     if len(x) == 0:
         return np.zeros(0)
+    jacobians = affine_evaluate(system, x, p)[1]
     with np.errstate(all="ignore"):
-        return np.linalg.cond(affine_evaluate(system, x, p)[1])
+        return np.linalg.cond(jacobians.real if np.isrealobj(x) and np.isrealobj(p) else jacobians)
 
 
 def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
@@ -240,6 +242,8 @@ def _count_duplicates(x: np.ndarray) -> int:
     order = np.argsort(projection)
     ends = np.searchsorted(projection[order], projection[order] + SAME_ROOT * scale.max(), side="right")
     counts = ends - np.arange(len(x)) - 1
+    if not counts.any():
+        return 0
     first = np.repeat(np.arange(len(x)), counts)
     second = first + 1 + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
     i, j = np.minimum(order[first], order[second]), np.maximum(order[first], order[second])
