@@ -289,6 +289,24 @@ def test_a_sensor_case_runs_on_the_weighted_problem_and_records_its_consistency(
     assert row["position_error"] < 0.1
 
 
+def test_solve_reads_a_case_row_with_its_sensors(sensor_file, capsys):
+    """``cdpr-bench solve --case FILE`` solves the row's weighted problem and reports its sensor set
+    and consistency; the same lengths alone are a square problem with the sensors ``lengths``."""
+    out, _ = sensor_file
+    assert main(["solve", "--case", str(out), "--method", "wls", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    case = read_suite_cases(out)[0].case
+    answer = np.array(record["position"] + record["euler"] + record["tensions"])
+    stats = sensors.consistency(load_robot("irma4u"), answer, case.lengths, case.measurements)
+    assert record["sensors"] == case.measurements.label and record["chi_square_dof"] == 11
+    assert record["chi_square"] == pytest.approx(stats.chi_square, rel=1e-6)
+    lengths = [str(v) for v in case.lengths]
+    assert main(["solve", "--robot", "irma4u", "--lengths", *lengths, "--method", "wls", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["sensors"] == "lengths"
+    assert main(["solve", "--case", str(out), "--case-id", "nope"]) == 2
+    assert "has no case 'nope' (its first: irma4u-s3-0000)" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

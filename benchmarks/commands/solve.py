@@ -24,9 +24,12 @@ DEFAULT_METHOD = "scipy-lsq"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--lengths", type=float, nargs="+", required=True, metavar="L", help="cable lengths l1 .. ln (m)"
+    given = parser.add_mutually_exclusive_group(required=True)
+    given.add_argument("--lengths", type=float, nargs="+", metavar="L", help="cable lengths l1 .. ln (m)")
+    given.add_argument(
+        "--case", metavar="FILE", help="a case file's row instead: its robot, lengths and sensors (docs/sensors.md)"
     )
+    parser.add_argument("--case-id", default=None, help="the row of --case (default: its first case)")
     parser.add_argument(
         "--method", default=DEFAULT_METHOD, help=f"method name (default {DEFAULT_METHOD}; see 'cdpr-bench methods')"
     )
@@ -75,6 +78,39 @@ def sagging_forces(robot, z, lengths) -> dict[str, object]:
             "vertical": z[6 + n :].tolist()}
 
 
+def case_problem(args: argparse.Namespace):
+    """The DKProblem of a case file's row (``--case``, ``--case-id``): its robot, lengths and any
+    sensor readings; an unknown id is refused in one line naming the file's first ids."""
+    from benchmarks.formats.casefile import read_suite_cases
+    from benchmarks.formats.cells import CaseFileError
+    from problem.dk import DKProblem
+    from problem.robot import load_robot
+
+    entries = read_suite_cases(args.case, load_robot(args.robot) if args.robot else None)
+    chosen = [e for e in entries if args.case_id in (None, e.case.case_id)]
+    if not chosen:
+        ids = ", ".join(e.case.case_id for e in entries[:3])
+        raise CaseFileError(f"case file '{args.case}' has no case {args.case_id!r} (its first: {ids})")
+    case = chosen[0].case
+    return DKProblem(chosen[0].robot, case.lengths, measurements=getattr(case, "measurements", None))
+
+
+def sensor_figures(problem, z) -> dict[str, object]:
+    """The sensor set of the answer's problem and, with sensors, its consistency (docs/sensors.md)."""
+    import numpy as np
+
+    from problem.sensors import consistency
+
+    m = problem.measurements
+    if m is None:
+        return {"sensors": "lengths"}
+    if not np.all(np.isfinite(z)):
+        return {"sensors": m.label}
+    stats = consistency(problem.robot, z, problem.lengths, m)
+    return {"sensors": m.label, "chi_square": stats.chi_square, "chi_square_dof": stats.dof,
+            "predicted_position_sd": stats.position_sd, "predicted_orientation_sd": stats.orientation_sd}
+
+
 def _summary(record: dict[str, object]) -> str:
     numbers = lambda values: ", ".join(f"{v:.6g}" for v in values)  # noqa: E731
     return "\n".join(
@@ -100,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
 
     register_method_files(args)
     method = make_method(args.method, **parse_params(args.param))
-    problem = DKProblem(load_robot(args.robot), args.lengths)
+    problem = DKProblem(load_robot(args.robot), args.lengths) if args.case is None else case_problem(args)
     budget = Budget(max_iterations=args.max_iterations, time_limit=args.time_limit)
     solution = method.solve(problem, seed=args.seed, budget=budget)
     finite = bool(np.all(np.isfinite(solution.z)))
@@ -108,5 +144,6 @@ def run(args: argparse.Namespace) -> int:
     record = solution_record(solution, stable)
     if finite:
         record.update(sagging_forces(problem.robot, solution.z, problem.lengths))
+    record.update(sensor_figures(problem, solution.z))
     print(json.dumps(record) if args.json else _summary(record))
     return 0
