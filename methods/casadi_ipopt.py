@@ -14,7 +14,10 @@ problem; its NLP is built on first use per robot and quantity set from
 * "least-squares": minimise the chi-square r_w . r_w of the whole weighted residual (readings
   over their sigma, the balance weighted as exact), as ``wls`` does;
 * "equality": minimise the readings' part of r_w . r_w subject to the 6 balance rows = 0 (the
-  statics as exact constraints).
+  statics as exact constraints). Its estimate differs from the least-squares one by the balance
+  error that one allows (measured on three noisy IRMA4U cases with IRMA-LAB's noise: by 1e-6 to
+  4e-6 m and 1e-5 to 3e-5 rad), so the judge, which weights the statics as exact to 1e-4 m g, still
+  sees a Gauss-Newton step take 3e-4 to 3e-3 off its chi-square and may call it failed.
 
 IPOPT is silent (print_level 0, sb yes, no timing print). One iteration is one IPOPT iteration.
 The iteration cap and the deadline are enforced by an IPOPT iteration callback that asks IPOPT to

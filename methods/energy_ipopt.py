@@ -13,15 +13,32 @@ no cable stretched). Every start is solved (a local minimum is not necessarily t
 the answer is the lowest-energy one among those that pass the judge, else the lowest-residual
 one. One iteration is one IPOPT iteration, summed over the starts (one history point per
 start); nfev / njev are IPOPT's own calls of the constraint function and its Jacobian.
+
+With sensors (``problem.measurements``, docs/sensors.md) the pose sensors (swivel, wrap, roll,
+pitch, yaw) enter as a penalty that picks the equilibrium: each start is first solved for
+min z_G + (``sensor_weight`` / 2) chi^2_pose (:class:`SensorPenalty`; chi^2_pose the weighted
+misfit of those readings, ``sensor_weight`` in metres of height per unit of chi^2), which draws
+it into the basin of the equilibrium the sensors see, then polished without the penalty, so the
+answer is an exact equilibrium of the measured lengths (the truth itself when the readings are
+exact). Load cells cannot enter the penalty (the tensions are multipliers, not variables); they
+and the pose sensors rank the solved starts by the chi-square of the weighted residual instead
+of the energy. Such an answer is judged as an equilibrium of the measured lengths (the slack-aware
+rule above), not as a least-squares estimate: it fits the lengths exactly and does not spread
+their noise over the other sensors as ``wls`` does.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
+import casadi as ca
 import numpy as np
 
+from problem import sensors
 from problem.dk import DKProblem
 from problem.energy import EnergyNLP, EnergyResult, hanging_start
 from problem.robot import Robot
+from problem.scoring import Verdict, verdict
 
 from .core.base import (
     CONVERGED,
@@ -46,6 +63,53 @@ _IPOPT_STATUS = {
 }
 #: IPOPT's wall-time cap when the budget sets no time limit (s)
 NO_TIME_LIMIT = 1e6
+#: the quantities of the sensor penalty: those that depend on the pose alone
+POSE_QUANTITIES = ("swivel", "wrap", "roll", "pitch", "yaw")
+
+
+class SensorPenalty(EnergyNLP):
+    """min z_G(q) + (weight / 2) |r_pose(q)|^2 s.t. the cable constraints of :class:`EnergyNLP`:
+    r_pose the pose sensors' rows of the weighted residual (:func:`problem.sensors.casadi_functions`
+    at z = [q, 0], the other rows weighted 0), readings and weights as parameters beside the lengths.
+
+    Parameters
+    ----------
+    robot
+        The robot.
+    measured
+        The problem's quantities (:attr:`problem.sensors.Measurements.quantities`).
+    weight
+        Metres of height one unit of chi^2 costs.
+    tol
+        IPOPT's tolerance.
+    """
+
+    def __init__(self, robot: Robot, measured: tuple[str, ...], weight: float, tol: float):
+        super().__init__(robot, tol)
+        residual, _ = sensors.casadi_functions(robot, measured)
+        y, w = ca.SX.sym("y", residual.size1_in(1)), ca.SX.sym("w", residual.size1_in(2))
+        q = self._nlp["x"]
+        r = residual(ca.vertcat(q, ca.SX.zeros(robot.n_cables)), y, w)
+        self._nlp = {**self._nlp, "f": self._nlp["f"] + weight / 2 * ca.sumsqr(r),
+                     "p": ca.vertcat(self._nlp["p"], y, w)}
+        rows = [np.full(sensors.quantity_size(k, robot.n_cables), float(k in POSE_QUANTITIES)) for k in measured]
+        self._mask = np.concatenate([*rows, np.zeros(6)])  # 1 on the pose sensors' rows, 0 on the others
+
+    def pose(self, problem: DKProblem, start: np.ndarray, max_iter: int, max_wall_time: float) -> EnergyResult:
+        """The penalised minimum from ``start`` (6,) for the problem's lengths and readings (the
+        tensions of the result are not meaningful: the penalty is no cable force)."""
+        m = problem.measurements
+        parameters = np.concatenate([problem.lengths, m.vector(problem.lengths), m.weights(problem.robot) * self._mask])
+        lower, upper = self.robot.bounds.lower[:6], self.robot.bounds.upper[:6]
+        solver = self._solver(int(max_iter), float(max_wall_time))
+        out = solver(x0=np.clip(start, lower, upper), p=parameters, lbx=lower, ubx=upper, lbg=-np.inf, ubg=0.0)
+        stats = solver.stats()
+        return EnergyResult(
+            pose=np.array(out["x"], dtype=float).reshape(-1), tensions=np.zeros(self.robot.n_cables),
+            energy=self.robot.weight * float(out["f"]), iterations=int(stats.get("iter_count", 0)),
+            solved=bool(stats.get("success", False)), status=str(stats.get("return_status", "unknown")),
+            nfev=int(stats.get("n_call_nlp_g", 0)), njev=int(stats.get("n_call_nlp_jac_g", 0)),
+        )
 
 
 class EnergyIpopt(Method):
@@ -67,6 +131,10 @@ class EnergyIpopt(Method):
             low=0.0,
             high=MAX_TOLERANCE,
         ),
+        "sensor_weight": Param(
+            0.01, "with sensors: metres of height one unit of the pose sensors' chi-square costs in the guiding solve "
+            "(0: no guiding solve)", low=0.0, high=1e6,
+        ),
     }
 
     def setup(self, robot: Robot) -> None:
@@ -74,6 +142,33 @@ class EnergyIpopt(Method):
             raise MethodError(f"method '{self.name}' does not run on robot '{robot.name}': its constraints "
                               "|L_i| <= l_i are those of straight cables, and sagging cables' unknowns are H and V")
         self._nlp = EnergyNLP(robot, tol=self.config["ipopt_tol"])
+        self._penalties: dict[tuple[str, ...], SensorPenalty] = {}
+
+    def judge(self, problem: DKProblem, z: np.ndarray) -> Verdict:
+        """The slack-aware verdict on the measured lengths, with or without sensors (module docstring)."""
+        return verdict(problem.robot, z, problem.lengths, self.tol, slack_aware=True, bounds=problem.bounds)
+
+    def _guided(self, problem: DKProblem, start: np.ndarray, max_iter: int, wall_cap: float) -> EnergyResult:
+        """One start: the penalised solve when the problem has pose sensors (module docstring),
+        then the energy minimum from where it ended, the counts of both summed."""
+        m = problem.measurements
+        guide = None
+        if m is not None and self.config["sensor_weight"] > 0 and set(m.quantities) & set(POSE_QUANTITIES):
+            if m.quantities not in self._penalties:
+                self._penalties[m.quantities] = SensorPenalty(
+                    problem.robot, m.quantities, self.config["sensor_weight"], self.config["ipopt_tol"])
+            guide = self._penalties[m.quantities].pose(problem, start, max_iter, wall_cap)
+            start, max_iter = guide.pose, max(max_iter - guide.iterations, 1)
+        result = self._nlp.solve(problem.lengths, start, max_iter=max_iter, max_wall_time=wall_cap)
+        if guide is None:
+            return result
+        return dataclasses.replace(result, iterations=result.iterations + guide.iterations,
+                                   nfev=result.nfev + guide.nfev, njev=result.njev + guide.njev)
+
+    def _misfit(self, problem: DKProblem, z: np.ndarray) -> float:
+        """The chi-square of the weighted residual at z (how well the sensors agree with it)."""
+        r = sensors.weighted_residuals(problem.robot, z, problem.lengths, problem.measurements)
+        return float(r @ r)
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         with progress.paused():
@@ -87,12 +182,13 @@ class EnergyIpopt(Method):
                 if best[0][0]:  # nothing solved yet: the limit is the verdict
                     status = progress.stop_reason
                 break
-            result = self._nlp.solve(problem.lengths, start[:6], max_iter=progress.left, max_wall_time=wall_cap)
+            result = self._guided(problem, start[:6], progress.left, wall_cap)
             problem.record_external(result.nfev, result.njev)
             with progress.paused():
                 judged = self.judge(problem, result.z)
+                fit = result.energy if problem.measurements is None else self._misfit(problem, result.z)
             solved = result.solved and judged.judged_delta < self.tol
-            rank = (not solved, result.energy if solved else judged.judged_delta)
+            rank = (not solved, fit if solved else judged.judged_delta)
             if best is None or rank < best[0]:
                 best = (rank, result)
                 status = _IPOPT_STATUS.get(result.status, FAILED)

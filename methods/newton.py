@@ -28,6 +28,16 @@ apply, so on a sagging robot ``newton`` is a damped projected Newton on the full
 6 + 2n unknowns, in Python through the problem's AD Jacobian (:func:`full_descent`; the run's
 message says so), with the same start policy, merit, step halving and root rule.
 
+A problem with sensors (``problem.measurements``, docs/sensors.md) is over-determined: there
+``newton`` is Gauss-Newton on the weighted residual, the same Python descent (its least-squares
+step is the Gauss-Newton step; the run's message says so), since the compiled loop solves the
+square system only. As in the compiled path, a start's tensions are first eliminated, the
+least-squares balance at its pose clipped into their bounds (:func:`balanced_start`): from the
+centre start's even shares of m g the undamped steps stall on IRMA4U's pulleys. Noisy readings
+leave a chi-square that no step removes, so a start ends when no halved step lowers it (or at
+its cap), converged when the judge finds that a Gauss-Newton step could take off less than the
+method's tolerance (:meth:`Method.stalled_status`). Without sensors nothing changes.
+
 Two doors: the method ``newton`` (``Method.solve``: validated problem, shared starts, honest
 judging, counts) and :class:`NewtonSolver`, the lower-level fast path for control loops and the
 benchmarks: trusted lengths, caller-chosen starts (e.g. the previous answer), none of the
@@ -51,6 +61,7 @@ from problem.compiled import Kernel, c_name, thread_kernel
 from problem.dk import DKProblem
 from problem.errors import LengthsError
 from problem.robot import Robot
+from problem.sensors import Measurements
 
 from .core.base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, Outcome, Param, Progress
 from .core.local import LocalMethod, Stepper
@@ -478,6 +489,8 @@ FULL_SYSTEM_REASON = "sagging cables: Newton on the full 6 + 2n system in Python
 #: a start on the full system may take this many times ``iterations_per_start`` (from the centre
 #: start the bundled sagging robots need about 40 iterations, halved steps far from the root)
 FULL_SYSTEM_FACTOR = 4
+#: what a run with sensors says about its path (see the module docstring)
+SENSORS_REASON = "sensors: Gauss-Newton on the weighted residual in Python (the compiled loop is for square systems)"
 
 
 def full_descent(problem: DKProblem, start: np.ndarray, cap: int, ftol: float) -> Descent:
@@ -502,6 +515,16 @@ def full_descent(problem: DKProblem, start: np.ndarray, cap: int, ftol: float) -
             break  # the line search stalled
         z, r, delta = trial, r_trial, float(r_trial @ r_trial)
     return Descent(z, delta, iterations, calls, delta <= ftol)
+
+
+def balanced_start(problem: DKProblem, start: np.ndarray) -> np.ndarray:
+    """``start`` with its tensions replaced by argmin |W f + w_g| at its pose (clipped into the
+    tension bounds): the pose's best balance, the start of a Gauss-Newton descent with sensors."""
+    lower, upper = problem.bounds.lower, problem.bounds.upper
+    pose = np.clip(np.asarray(start, dtype=float)[:6], lower[:6], upper[:6])
+    wrench, gravity = model.wrench(problem.robot, pose)
+    tensions = np.linalg.lstsq(wrench, -gravity, rcond=None)[0]
+    return np.concatenate([pose, np.clip(tensions, lower[6:], upper[6:])])
 
 
 def _start_poses(starts: np.ndarray, rows: int) -> np.ndarray:
@@ -548,17 +571,21 @@ class Newton(LocalMethod):
         ``iterations_per_start``; ``budget`` is not consulted: a descent takes microseconds)."""
         self._prepare(robot)
 
-        def step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
+        def step(lengths: np.ndarray, previous: np.ndarray, measurements: Measurements | None = None
+                 ) -> tuple[np.ndarray, float]:
             began = time.perf_counter()
-            found = self._descend(DKProblem(robot, lengths), previous, self.config["iterations_per_start"])
+            problem = DKProblem(robot, lengths, measurements=measurements)
+            found = self._descend(problem, previous, self.config["iterations_per_start"])
             return found.z, time.perf_counter() - began
 
         return step
 
     def _descend(self, problem: DKProblem, start: np.ndarray, cap: int) -> Descent:
-        """One descent: the compiled one, or on sagging cables :func:`full_descent` (its own counts)."""
-        if self._solver is None:
+        """One descent: the compiled one, or on sagging cables and with sensors :func:`full_descent`
+        (its own counts)."""
+        if self._solver is None or problem.measurements is not None:
             per_start = FULL_SYSTEM_FACTOR * self.config["iterations_per_start"]
+            start = start if problem.measurements is None else balanced_start(problem, start)
             return full_descent(problem, start, min(cap, per_start), self._ftol)
         found = self._solver.descend(start, problem.lengths, cap)
         problem.record_external(nfev=found.calls, njev=found.calls)
@@ -574,6 +601,9 @@ class Newton(LocalMethod):
         progress.iteration_done(found.iterations)
         status = CONVERGED if found.root else progress.stop_reason if progress.should_stop() else FAILED
         message = f"{found.iterations} iterations, {found.calls} kernel calls"
-        if self._solver is None:
+        if problem.measurements is not None:
+            status = self.stalled_status(problem, found.z, progress) if status == FAILED else status
+            message = f"{found.iterations} iterations, {found.calls} residual calls; {SENSORS_REASON}"
+        elif self._solver is None:
             message = f"{found.iterations} iterations, {found.calls} residual calls; {FULL_SYSTEM_REASON}"
         return progress.outcome(message, status=status, z=found.z)

@@ -33,6 +33,7 @@ import numpy as np
 from problem.dk import DKProblem
 from problem.robot import Robot
 from problem.scoring import Verdict
+from problem.sensors import Measurements
 
 from .base import CONVERGED, Budget, Method, Outcome, Param, Progress
 
@@ -40,9 +41,9 @@ from .base import CONVERGED, Budget, Method, Outcome, Param, Progress
 MAX_RESTARTS = 1000
 #: the machine epsilon, scipy's smallest tolerance (MINPACK's 'lm' refuses smaller ones, 'trf' ignores them)
 EPS = float(np.finfo(float).eps)
-#: one warm-started solve of a tracked step: (lengths, previous answer) -> (answer, seconds of the
-#: method's own work)
-Stepper = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, float]]
+#: one warm-started solve of a tracked step: (lengths, previous answer[, the step's other sensor
+#: readings, problem.sensors.Measurements]) -> (answer, seconds of the method's own work)
+Stepper = Callable[..., tuple[np.ndarray, float]]
 #: the start policy's parameters, shared by every local method
 START_PARAMS = {
     "start": Param(
@@ -207,14 +208,17 @@ class LocalMethod(Method):
         Returns
         -------
         Stepper
-            (lengths, previous answer) -> (answer, seconds of the method's own work); the answer
-            is NaN when the method returned none.
+            (lengths, previous answer, measurements=None) -> (answer, seconds of the method's own
+            work): ``measurements``, the step's other sensor readings, make its problem the weighted
+            estimation problem (docs/sensors.md); the answer is NaN when the method returned none.
         """
         self._prepare(robot)
         budget = budget or Budget()
 
-        def step(lengths: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, float]:
-            problem = DKProblem(robot, lengths)
+        def step(
+            lengths: np.ndarray, previous: np.ndarray, measurements: Measurements | None = None
+        ) -> tuple[np.ndarray, float]:
+            problem = DKProblem(robot, lengths, measurements=measurements)
             progress = self._meter(problem, budget)
             outcome = self.solve_from(problem, previous, progress)
             z = outcome.z if outcome.z is not None else progress.best_z
