@@ -66,7 +66,7 @@ def _newton(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
         if size <= PATH_RESIDUAL:
             break
         try:
-            z = z - np.linalg.solve(model.jacobian_at(robot, z), residual)
+            z = z - np.linalg.solve(model.jacobian_at(robot, z, lengths), residual)
         except np.linalg.LinAlgError:
             break
     return z, size

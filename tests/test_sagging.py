@@ -29,6 +29,7 @@ from problem.errors import CdprError, RobotFileError
 from problem.ops import NumpyOps
 from problem.poses import generate_poses
 from problem.robot import load_robot, robot_from_dict
+from problem.trajectory import equilibrium_path
 
 G = 9.81
 SAGGING = ("irma4u-sagging", "grab3-sagging")
@@ -332,3 +333,12 @@ def test_scores_judge_stability_at_the_given_lengths(cases, monkeypatch):
     monkeypatch.setattr(model, "given_lengths", refuse)
     scored = scoring.score(robot, case.truth, case.truth, case.lengths)
     assert scored["stable"] and scored["feasible"] and scored["delta"] < 1e-20
+
+
+def test_an_equilibrium_path_of_a_sagging_robot_uses_its_jacobian_at_the_lengths(cases):
+    """The path's Newton steps need the sagging Jacobian, which depends on the given lengths."""
+    robot = load_robot("grab3-sagging")
+    case = cases["grab3-sagging"][0]
+    start = case.truth + np.r_[1e-6, -1e-6, 1e-6, np.zeros(3 + 2 * robot.n_cables)]
+    path = equilibrium_path(robot, np.array([0.0, 0.001]), np.array([case.lengths, case.lengths]), start, case.truth)
+    np.testing.assert_allclose(path.truth[-1], case.truth, rtol=0, atol=1e-9)
