@@ -5,6 +5,10 @@ the previous answer; per-step wall time, errors against the true path and jumps 
 within_budget, max_position_error, max_orientation_error, jumps`` (benchmarks/harness/tracking.py says
 what each means); ``--out FILE`` writes the per-step records. The robot is the one the trajectory
 file names (``--robot`` then must be that robot), else ``--robot`` (default: paper).
+
+``--sensors SET --noise FILE.toml [--seed S]`` reads every step at its true equilibrium by the
+sensor set with the noise file's seeded noise and tracks the weighted estimation problem
+(docs/sensors.md, "Tracking with sensors"); the JSON keys are the same.
 """
 
 from __future__ import annotations
@@ -33,6 +37,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--budget-us", dest="deadline_us", type=float, default=1000.0,
         help="deadline of one step in microseconds (default 1000)"
     )
+    parser.add_argument(
+        "--sensors", default=None,
+        help="read every step by this sensor set (comma-separated, with lengths, e.g. lengths,inclinometer,yaw)",
+    )
+    parser.add_argument("--noise", default=None, help="noise file (TOML) of the sensor set; needed with --sensors")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default 0)")
     parser.add_argument("--out", default=None, help="also write the per-step records to this CSV")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     add_method_file_argument(parser)
@@ -40,9 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from benchmarks.formats.trajectory_file import load_trajectory
-    from benchmarks.harness.tracking import summary, track, write_steps
+    from benchmarks.harness.tracking import step_readings, summary, track, write_steps
     from methods.core.registry import make_method, parse_params
     from problem.robot import load_robot
+    from problem.sensors import SensorError, parse_sensors, read_noise
     from problem.trajectory import TrajectoryError
 
     if not args.deadline_us > 0:
@@ -50,8 +61,13 @@ def run(args: argparse.Namespace) -> int:
     register_method_files(args)
     given = load_robot(args.robot) if args.robot is not None else None
     method = make_method(args.method, **parse_params(args.param))
+    if (args.sensors is None) != (args.noise is None):
+        raise SensorError("--sensors and --noise go together: the sensor set and the noise file of its readings")
+    sensor_set = parse_sensors(args.sensors) if args.sensors is not None else None
+    noise = read_noise(args.noise, sensor_set) if sensor_set is not None else None
     robot, path = load_trajectory(args.trajectory, given)
-    records = track(robot, path, method)
+    readings = step_readings(robot, path, sensor_set, noise, args.seed) if sensor_set is not None else None
+    records = track(robot, path, method, readings=readings)
     result = summary(records, args.deadline_us * 1e-6)
     if args.out:
         write_steps(records, args.out)

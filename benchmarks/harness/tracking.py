@@ -12,6 +12,15 @@ orientation errors within the success tolerances) and this one solves the equati
 method's tolerance) but lies off it: it moved to another equilibrium branch. Without a true
 path in the file, errors and jumps are unknown (None).
 
+With sensors (``cdpr-bench track --sensors ... --noise FILE``; docs/sensors.md, "Tracking with
+sensors") every step is read at its true equilibrium by the sensor set, with seeded noise
+(:func:`step_readings`), and solved as the weighted estimation problem from the previous answer:
+the method is a warm-started estimator, or a filter (``ekf``) that carries its covariance from
+step to step. Noisy readings keep Delta away from 0 and the errors near the noise (centimetres
+with IRMA-LAB's sensors), so a step then jumps when the previous answer was within the gross-error
+bounds SENSOR_POSITION_TOLERANCE and SENSOR_ORIENTATION_TOLERANCE of the truth (10 cm, 100 mrad:
+ten times the loose target of 1 cm / 10 mrad) and this one is not: another branch, not the noise.
+
 In a suite, a case that starts a trajectory (:class:`benchmarks.formats.casefile.TrackingCase`) makes one
 run track the whole of it (:func:`tracking_row`); the harness times, isolates and records it like
 any other run.
@@ -33,10 +42,12 @@ from benchmarks.formats.atomic import write_atomic
 from benchmarks.harness.records import STEP_DEADLINE_S, RunSpec, base_row, nominal_errors
 from methods.core.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
 from methods.core.local import LocalMethod, Stepper, deterministic_start
-from problem import model, scoring
+from problem import model, scoring, sensors
 from problem.dk import DKProblem
+from problem.poses import Case
 from problem.robot import Robot
-from problem.trajectory import Trajectory
+from problem.sensor_cases import SensorCase, sensor_cases
+from problem.trajectory import Trajectory, TrajectoryError
 
 #: a tracked step that takes longer than this is stopped (s); a control loop's deadline is far below
 STEP_TIME_LIMIT = 1.0
@@ -45,6 +56,9 @@ SUMMARY_KEYS = ("steps", "median_step_s", "p99_step_s", "within_budget", "max_po
                 "max_orientation_error", "jumps")
 #: columns of the per-step file ``cdpr-bench track --out``
 STEP_COLUMNS = ("step", "t", "wall_time", "position_error", "orientation_error", "delta", "jump")
+#: with sensors, a step is on the true path when its errors are within these (m, rad), since noisy
+#: readings keep every estimate off the truth by about the noise (module docstring)
+SENSOR_POSITION_TOLERANCE, SENSOR_ORIENTATION_TOLERANCE = 0.1, 0.1
 
 
 @dataclass(frozen=True)
@@ -127,8 +141,37 @@ def stepper(method: Method, robot: Robot) -> Stepper:
     return method.stepper(robot, Budget(time_limit=STEP_TIME_LIMIT))
 
 
+def step_readings(
+    robot: Robot, path: Trajectory, sensor_set: tuple[str, ...], noise: dict[str, sensors.Noise], seed: int
+) -> list[SensorCase]:
+    """Every step of ``path`` read by ``sensor_set`` at its true equilibrium with ``noise``, step k's
+    drawn from SeedSequence([seed, NOISE_KEY, k]) (:func:`problem.sensor_cases.sensor_cases`).
+
+    Raises
+    ------
+    TrajectoryError
+        The trajectory has no true path to read.
+    SensorError
+        The robot cannot carry the set, or a step has a slack cable.
+    """
+    if path.truth is None:
+        raise TrajectoryError("tracking with sensors needs a trajectory with its true path (x .. f columns) to read")
+    steps = [Case(f"step-{k}", lengths, truth) for k, (lengths, truth) in enumerate(zip(path.lengths, path.truth,
+                                                                                     strict=True))]
+    return sensor_cases(robot, steps, sensor_set, noise, seed)
+
+
+def _on_path(position: float, orientation: float, with_sensors: bool) -> bool:
+    """Whether a step's answer is on the true path: within the success tolerances, or with sensors
+    within SENSOR_POSITION_TOLERANCE and SENSOR_ORIENTATION_TOLERANCE."""
+    if with_sensors:
+        return position <= SENSOR_POSITION_TOLERANCE and orientation <= SENSOR_ORIENTATION_TOLERANCE
+    return scoring.at_true_pose(position, orientation)
+
+
 def track(
-    robot: Robot, path: Trajectory, method: Method, step: Stepper | None = None, time_limit: float = math.inf
+    robot: Robot, path: Trajectory, method: Method, step: Stepper | None = None, time_limit: float = math.inf,
+    readings: list[SensorCase] | None = None,
 ) -> list[StepRecord]:
     """Solve every step of ``path`` with ``method``, each from the previous answer (module docstring).
 
@@ -144,6 +187,9 @@ def track(
         The method's :func:`stepper` for ``robot``, if already made (its setup then is not repeated).
     time_limit
         Seconds of wall time (from the first step on) after which no further step starts.
+    readings
+        Each step's sensor readings (:func:`step_readings`): the step solves their weighted
+        problem, its measured lengths for the path's (module docstring).
 
     Returns
     -------
@@ -158,15 +204,19 @@ def track(
     for k, lengths in enumerate(path.lengths):
         if k > 0 and time.perf_counter() - started >= time_limit:
             break
-        z, seconds = step(lengths, previous)
+        if readings is None:
+            z, seconds = step(lengths, previous)
+        else:
+            lengths = readings[k].lengths
+            z, seconds = step(lengths, previous, readings[k].measurements)
         residual = model.residual_at(robot, z, lengths)
         delta = float(residual @ residual)
         position = orientation = jump = None
         if path.truth is not None:
             position = scoring.position_error(z, path.truth[k])
             orientation = scoring.orientation_error(z, path.truth[k])
-            now_on = scoring.at_true_pose(position, orientation)
-            jump = k > 0 and on_branch and not now_on and delta < method.tol
+            now_on = _on_path(position, orientation, readings is not None)
+            jump = k > 0 and on_branch and not now_on and (readings is not None or delta < method.tol)
             on_branch = now_on
         records.append(StepRecord(k, float(path.t[k]), seconds, position, orientation, delta, jump, z))
         previous = z
