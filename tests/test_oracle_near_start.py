@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from problem import model
-from problem.equilibria import all_equilibria, compiled_tracker, solve
+from problem.equilibria import all_equilibria, compiled_tracker, solve, tracker
 from problem.equilibria.msolve import msolve_binary, solve_with_msolve
 from problem.equilibria.polynomial import quadratic_system, unknowns_from_z, z_from_unknowns
 from problem.equilibria.startdata import MAX_SLACK, cable_subsets, start_system
@@ -59,7 +59,7 @@ def test_moved_start_systems_hold_all_roots_at_their_parameters(pairs):
 def test_paths_from_the_moved_starts_take_a_third_fewer_steps(pairs, cases):
     """The point of moving: shorter paths (accepted steps counted, not timed)."""
     stored, moved = ([pair[k] for pair in pairs] for k in (0, 1))
-    steps = [sum(int(ends.steps.sum()) for ends in solve._track_all(starts, cases[1] ** 2, None))
+    steps = [sum(int(tracked.ends.steps.sum()) for tracked in solve._track_all(starts, cases[1] ** 2, None))
              for starts in (stored, moved)]
     assert steps[1] < 2 / 3 * steps[0]
 
@@ -164,3 +164,30 @@ def test_a_tracker_library_is_found_without_hashing_the_forms_again(paper, monke
     monkeypatch.setitem(compiled_tracker._libraries, "digest", library)
     copy = dataclasses.replace(system, forms=system.forms.copy())
     assert compiled_tracker.load_tracker(copy) is library and len(hashed) == 1
+
+
+def test_paths_that_fail_under_the_fast_settings_are_tracked_again_carefully(paper, monkeypatch):
+    """With one iteration allowed under FAST every path fails, so every subset is tracked again
+    with CAREFUL settings: the equilibria and certificates are those of a normal run."""
+    reference = all_equilibria(paper, PAPER_LENGTHS)
+    monkeypatch.setattr(solve, "FAST", dataclasses.replace(solve.FAST, max_iterations=1))
+    calls = []
+
+    def noted(system, starts, p0, p1, settings, **kwargs):
+        ends = tracker.track(system, starts, p0, p1, settings, **kwargs)
+        calls.append((settings, len(ends.success), int(ends.success.sum())))
+        return ends
+
+    monkeypatch.setattr(solve, "track", noted)
+    again = all_equilibria(paper, PAPER_LENGTHS)
+    assert calls[0] == (solve.FAST, 668, 0)  # one batch, every path failed
+    assert [call[0] for call in calls[1:]] == [solve.CAREFUL] * 9  # each live subset again
+    assert all(tracked == succeeded for _, tracked, succeeded in calls[1:])
+    assert _signature(again) == _signature(reference) and again.complete
+    assert len(again.solutions) == len(reference.solutions)
+    for ours, theirs in zip(sorted(again.solutions, key=_key), sorted(reference.solutions, key=_key), strict=True):
+        assert ours.taut == theirs.taut and np.allclose(ours.z, theirs.z, rtol=SAME_Z, atol=SAME_Z)
+
+
+def _key(root) -> tuple:
+    return (root.taut, *np.round(root.z[:3], 6))

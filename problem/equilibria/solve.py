@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -337,14 +337,41 @@ def near_start(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     return replace(start, parameters=target, solutions=moved)
 
 
-def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[PathEnds]:
+class Tracked(NamedTuple):
+    """One subset's tracked paths: their ``ends``, the finite endpoints ``x`` polished (affine,
+    complex; :func:`_finite`) and how many of those coincide (``duplicates``)."""
+
+    ends: PathEnds
+    x: np.ndarray
+    duplicates: int
+
+
+def _finite(ends: PathEnds) -> np.ndarray:
+    """Which paths ended well at a finite root (not at infinity)."""
+    return ends.success & (np.abs(ends.points[:, -1]) >= INFINITY_TOLERANCE)
+
+
+def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarray) -> list[np.ndarray]:
+    """The finite endpoints of every subset polished at ``target`` in one call (each point with
+    its subset's taut cables: the subsets share the unknowns), split per subset."""
+    points = [dehomogenise(part.points[_finite(part)]) for part in ends]
+    if not sum(len(p) for p in points):
+        return points
+    taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (len(p), s.system.n_cables))
+                           for s, p in zip(starts, points, strict=True)])
+    x = polish(starts[0].system, np.concatenate(points), target, taut)
+    return np.split(x, np.cumsum([len(p) for p in points])[:-1])
+
+
+def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[Tracked]:
     """Track the start roots of every subset to ``target`` in one batch (``stop`` as in
-    :func:`all_equilibria`); the ends per subset."""
+    :func:`all_equilibria`) and polish the finite ends in one call; per subset."""
     offsets = np.cumsum([0] + [len(start.solutions) for start in starts])
     live = [start for start in starts if len(start.solutions)]
     if not live:
         width = starts[0].system.n_unknowns + 1
-        return [PathEnds(np.zeros((0, width)), np.zeros(0, bool), np.zeros(0, int), np.zeros(0)) for _ in starts]
+        nothing = PathEnds(np.zeros((0, width)), np.zeros(0, bool), np.zeros(0, int), np.zeros(0))
+        return [Tracked(nothing, np.zeros((0, width - 1), complex), 0) for _ in starts]
     shapes = [(len(start.solutions), target.size) for start in live]
     ends = track(
         live[0].system,
@@ -359,30 +386,33 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+    tracked = [Tracked(part, x, _count_duplicates(x))
+               for part, x in zip(split, _polished(starts, split, target), strict=True)]
     if stop is not None and stop():
-        return split
-    return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, split, strict=True)]
+        return tracked
+    return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, tracked, strict=True)]
 
 
-def _retracked_if_suspect(start: StartSystem, ends: PathEnds, target: np.ndarray) -> PathEnds:
-    """``ends``, or the subset tracked again with CAREFUL settings when a path failed or two
-    endpoints coincide (the signs of a path jump under the fast default settings)."""
-    finite = ends.success & (np.abs(ends.points[:, -1]) >= INFINITY_TOLERANCE)
-    if ends.success.all() and _count_duplicates(dehomogenise(ends.points[finite])) == 0:
-        return ends
-    return track(start.system, homogenise(start.solutions), start.parameters, target, CAREFUL)
+def _retracked_if_suspect(start: StartSystem, tracked: Tracked, target: np.ndarray) -> Tracked:
+    """``tracked``, or the subset tracked again with CAREFUL settings when a path failed or two
+    endpoints coincide (the signs of a path jump under the fast settings)."""
+    if tracked.ends.success.all() and tracked.duplicates == 0:
+        return tracked
+    ends = track(start.system, homogenise(start.solutions), start.parameters, target, CAREFUL)
+    (x,) = _polished([start], [ends], target)
+    return Tracked(ends, x, _count_duplicates(x))
 
 
-def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
+def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
                   lengths: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
     system = start.system
+    ends, x = tracked.ends, tracked.x
     cables = system.cables
     if start.degenerate:
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
     target = lengths**2
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
-    finite = ends.success & ~at_infinity
-    x = polish(system, dehomogenise(ends.points[finite]), target)
+    finite = _finite(ends)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
@@ -398,7 +428,7 @@ def _solve_subset(robot: Robot, start: StartSystem, ends: PathEnds,
         paths_tracked=len(ends.success),
         paths_failed=int(np.sum(failed)),
         paths_at_infinity=int(np.sum(at_infinity)),
-        duplicate_endpoints=_count_duplicates(x),
+        duplicate_endpoints=tracked.duplicates,
         complex_count=int(np.sum(finite)),
         real_count=int(np.sum(real)),
         max_condition=float(np.max(cond, initial=0.0)),
@@ -500,9 +530,9 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
         stopped[0] = stopped[0] or bool(stop is not None and stop())
         return stopped[0]
 
-    ends_per_subset = _track_all(starts, lengths**2, None if stop is None else stop_and_note)
-    for start, ends in zip(starts, ends_per_subset, strict=True):
-        found, certificate = _solve_subset(robot, start, ends, lengths)
+    tracked_per_subset = _track_all(starts, lengths**2, None if stop is None else stop_and_note)
+    for start, tracked in zip(starts, tracked_per_subset, strict=True):
+        found, certificate = _solve_subset(robot, start, tracked, lengths)
         for root in found:
             if not _known(root, solutions):
                 solutions.append(root)
