@@ -6,11 +6,14 @@ It minimises r . r of the problem's residual: with measurements the weighted res
 so the answer is the weighted least-squares estimate; without, the square direct-kinematics
 residual, where it is a damped Gauss-Newton root finder. Each iteration solves the damped normal
 equations (J^T J + lambda D) s = -J^T r, D the diagonal of J^T J (Marquardt's scaling, so metres,
-radians and newtons weigh alike), projects z + s onto the bounds (the tensions' >= 0 among them)
-and keeps the point if r . r dropped, then lowering lambda; else it raises lambda and tries again.
+radians and newtons weigh alike), in the unknowns that no bound holds back (one at its bound
+whose descent leads out of the box stays), projects z + s onto the bounds (the tensions' >= 0
+among them) and keeps the point if r . r dropped, then lowering lambda; else it raises lambda and
+tries again.
 It stops, converged, once a full Gauss-Newton step could take off r . r less than ``gtol`` times
-what would remain (|P r|^2 against r . r - |P r|^2, P the projection on the range of J:
-:func:`problem.sensors.first_order_decrease`, the judge's criterion with measurements), or once
+what would remain (|P r|^2 against r . r - |P r|^2, P the projection on the range of J's columns
+of the unknowns a bound does not hold back: :func:`problem.sensors.gauss_newton_decrease`, the
+judge's criterion with measurements), or once
 an accepted step moves z by less than ``xtol`` (relative): at a root of a square problem nothing
 remains and the steps shrink to rounding. When no damping gives a decrease it has stalled,
 converged if the judge finds the answer solved. One iteration is one Jacobian evaluation.
@@ -21,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from problem.dk import DKProblem
+from problem.sensors import blocked_unknowns, gauss_newton_decrease
 
 from .core.base import CONVERGED, FAILED, Outcome, Param, Progress
 from .core.local import EPS, LocalMethod, metered_callbacks
@@ -31,20 +35,17 @@ MAX_DAMPING = 1e16
 RAISE, LOWER = 4.0, 1 / 3
 
 
-def gauss_newton_decrease(jac: np.ndarray, r: np.ndarray) -> float:
-    """|P r|^2 with P the projection on the range of ``jac``: what a full Gauss-Newton step
-    would take off r . r to first order."""
-    projected = jac @ np.linalg.lstsq(jac, r, rcond=None)[0]
-    return float(projected @ projected)
-
-
-def damped_step(jac: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
-    """The Levenberg-Marquardt step solving (J^T J + damping D) s = -J^T r, D = diag(J^T J)
-    (entries below 1e-12 of the largest raised to it, so D stays positive)."""
-    normal = jac.T @ jac
+def damped_step(jac: np.ndarray, r: np.ndarray, damping: float, blocked: np.ndarray) -> np.ndarray:
+    """The Levenberg-Marquardt step solving (J^T J + damping D) s = -J^T r in the unknowns not
+    ``blocked`` (the others stay: a step into their bound would be clipped back and stall),
+    D = diag(J^T J) (entries below 1e-12 of the largest raised to it, so D stays positive)."""
+    free = jac[:, ~blocked]
+    normal = free.T @ free
     scale = np.diag(normal).copy()
-    scale = np.maximum(scale, 1e-12 * max(float(scale.max()), 1.0))
-    return np.linalg.solve(normal + damping * np.diag(scale), -(jac.T @ r))
+    scale = np.maximum(scale, 1e-12 * max(float(scale.max(initial=0.0)), 1.0))
+    step = np.zeros(jac.shape[1])
+    step[~blocked] = np.linalg.solve(normal + damping * np.diag(scale), -(free.T @ r))
+    return step
 
 
 class WeightedLeastSquares(LocalMethod):
@@ -74,11 +75,12 @@ class WeightedLeastSquares(LocalMethod):
                 cost = float(r @ r)
                 if not np.all(np.isfinite(jac)):
                     return progress.outcome("non-finite Jacobian", status=FAILED, z=z)
-                decrease = gauss_newton_decrease(jac, r)
+                blocked = blocked_unknowns(jac, r, z, problem.bounds)
+                decrease = gauss_newton_decrease(jac, r, blocked)
                 if decrease <= self.config["gtol"] * (cost - decrease):
                     return progress.outcome("a Gauss-Newton step would remove no more of r.r", status=CONVERGED, z=z)
                 while damping <= MAX_DAMPING:
-                    trial = np.clip(z + damped_step(jac, r, damping), lower, upper)
+                    trial = np.clip(z + damped_step(jac, r, damping, blocked), lower, upper)
                     r_trial = residual(trial)
                     if float(r_trial @ r_trial) < cost:
                         moved = np.linalg.norm(trial - z)

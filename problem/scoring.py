@@ -244,7 +244,7 @@ def verdict(
     r = model.residual_at(robot, z, lengths)
     delta = float(r @ r)
     if measurements is not None:
-        judged_delta = sensors.first_order_decrease(robot, z, lengths, measurements)
+        judged_delta = sensors.first_order_decrease(robot, z, lengths, measurements, bounds)
     elif slack_aware:
         judged = complementarity_residual(robot, z, lengths, residual=r)
         judged_delta = float(judged @ judged)

@@ -505,14 +505,45 @@ def consistency(robot: Robot, z: np.ndarray, lengths: np.ndarray, measurements: 
     return Consistency(float(r @ r), measurements.dof(robot.n_cables), cov, position_sd, orientation_sd)
 
 
-def first_order_decrease(robot: Robot, z: np.ndarray, lengths: np.ndarray, measurements: Measurements) -> float:
-    """How much the chi-square could still drop by a Gauss-Newton step from z: |P r_w|^2, P the
-    projection on the range of the weighted Jacobian (0 at a least-squares optimum, the
-    chi-square itself where the problem is square). The judged residual of a weighted problem."""
+def gauss_newton_decrease(jac: np.ndarray, r: np.ndarray, blocked: np.ndarray | None = None) -> float:
+    """|P r|^2, P the projection on the range of the columns of ``jac`` not ``blocked``: what a full
+    Gauss-Newton step in the free unknowns would take off r . r to first order.
+
+    Parameters
+    ----------
+    jac, r
+        The Jacobian (m, k) and the residual (m,) at a point.
+    blocked
+        Unknowns held at a bound that the step may not move (:func:`blocked_unknowns`), shape (k,).
+    """
+    free = jac if blocked is None else jac[:, ~blocked]
+    if free.shape[1] == 0:
+        return 0.0
+    projected = free @ np.linalg.lstsq(free, r, rcond=None)[0]
+    return float(projected @ projected)
+
+
+def blocked_unknowns(jac: np.ndarray, r: np.ndarray, z: np.ndarray, bounds: Any, tol: float = 1e-9) -> np.ndarray:
+    """The unknowns at a bound of ``bounds`` (within ``tol``) whose steepest descent -J^T r leads out
+    of the box: a tension at 0 that the readings would make negative. A least-squares optimum on a
+    bound leaves r . r decreasing only through them, so they are left out of the decrease."""
+    gradient = jac.T @ r
+    at_lower, at_upper = z <= bounds.lower + tol, z >= bounds.upper - tol
+    return (at_lower & (gradient > 0)) | (at_upper & (gradient < 0))
+
+
+def first_order_decrease(robot: Robot, z: np.ndarray, lengths: np.ndarray, measurements: Measurements,
+                         bounds: Any = None) -> float:
+    """The share of the chi-square a Gauss-Newton step from z within ``bounds`` (default: the
+    robot's) could still remove: d / max(1, r . r - d), d the :func:`gauss_newton_decrease`
+    without the unknowns the bounds block. 0 at a least-squares optimum (on a bound too); where
+    the problem is square, d = r . r, so it is about Delta near a root. The judged residual of a
+    weighted problem, relative so that readings that disagree (a large chi-square, rounding in
+    proportion) are judged alike."""
     r = weighted_residuals(robot, z, lengths, measurements)
     jac = weighted_jacobian(robot, z, lengths, measurements)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(jac))):
         return math.inf
-    step = np.linalg.lstsq(jac, r, rcond=None)[0]
-    projected = jac @ step
-    return float(projected @ projected)
+    blocked = blocked_unknowns(jac, r, np.asarray(z, dtype=float), robot.bounds if bounds is None else bounds)
+    decrease = gauss_newton_decrease(jac, r, blocked)
+    return decrease / max(1.0, float(r @ r) - decrease)

@@ -98,3 +98,25 @@ def test_inclinometer_settles_pallet4s_ambiguity():
     solution = WeightedLeastSquares().solve(_problem(robot, truth, sensor_set), seed=0)
     assert solution.status == CONVERGED
     assert scoring.position_error(solution.z, truth) < 1e-8 and scoring.orientation_error(solution.z, truth) < 1e-8
+
+
+def test_an_estimate_on_a_tension_bound_is_converged():
+    """A load cell reading -1 N on the least loaded cable (lengths loosely, loads tightly weighted)
+    puts the least-squares estimate on the bound f = 0: wls stops there converged, judged solved,
+    where the chi-square's gradient is zero in every unknown no bound holds (f among the held)."""
+    robot = load_robot("paper")
+    truth = generate_poses(robot, 1, 4)[0].truth
+    sensor_set = ("lengths", "loads")
+    values = sensors.measure(robot, truth, sensor_set)
+    k = int(np.argmin(truth[6:]))
+    values["loads"][k] = -1.0
+    measurements = sensors.make_measurements(robot, sensor_set, values, {"lengths": 0.05, "loads": 0.001})
+    problem = DKProblem(robot, values["lengths"], measurements=measurements)
+    solution = WeightedLeastSquares().solve(problem, seed=0)
+    assert solution.status == CONVERGED and solution.verdict.solved, solution.message
+    assert solution.z[6 + k] == 0.0
+    # first-order optimality on the box (KKT): the gradient vanishes but where a bound holds z back
+    gradient = problem.jacobian(solution.z).T @ problem.residual(solution.z)
+    lower, upper = solution.z <= robot.bounds.lower, solution.z >= robot.bounds.upper
+    held = (lower & (gradient > 0)) | (upper & (gradient < 0))
+    assert held[6 + k] and np.max(np.abs(gradient[~held])) < 1e-6 * np.max(np.abs(gradient))
