@@ -63,7 +63,7 @@ from problem.errors import LengthsError
 from problem.robot import Robot
 from problem.sensors import Measurements
 
-from .core.base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, Outcome, Param, Progress
+from .core.base import CONVERGED, FAILED, MAX_TOLERANCE, Budget, MethodError, Outcome, Param, Progress
 from .core.local import LocalMethod, Stepper
 from .core.newton_loop import BRANCH_FACTOR, BRANCH_FLOOR, Functions, Loop, load_loop, result_width
 
@@ -239,6 +239,9 @@ class NewtonSolver:
     """
 
     def __init__(self, robot: Robot, ftol: float = 1e-24, iterations_per_start: int = 30, one_call: bool = True):
+        if robot.cables.sagging:
+            raise MethodError(f"NewtonSolver eliminates the tensions, which the sagging cables of robot "
+                              f"'{robot.name}' do not allow; the method 'newton' solves it on the full system")
         self.robot, self.iterations_per_start = robot, iterations_per_start
         self.ftol = max(ftol, (FORCE_ROUNDING * robot.weight) ** 2)
         self.loop: Loop | None = load_loop(robot, lambda: loop_functions(robot), MIN_STEP) if one_call else None

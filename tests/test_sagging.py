@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from benchmarks.cli import main
 from methods import Budget, available_methods, make_method
+from methods.newton import NewtonSolver
 from problem import model, scoring
 from problem.cables import catenary_span
 from problem.dk import DKProblem
@@ -342,3 +343,9 @@ def test_an_equilibrium_path_of_a_sagging_robot_uses_its_jacobian_at_the_lengths
     start = case.truth + np.r_[1e-6, -1e-6, 1e-6, np.zeros(3 + 2 * robot.n_cables)]
     path = equilibrium_path(robot, np.array([0.0, 0.001]), np.array([case.lengths, case.lengths]), start, case.truth)
     np.testing.assert_allclose(path.truth[-1], case.truth, rtol=0, atol=1e-9)
+
+
+def test_the_tension_eliminating_newton_solver_refuses_sagging_robots_in_one_line():
+    with pytest.raises(CdprError, match="sagging cables") as info:
+        NewtonSolver(load_robot("grab3-sagging"))
+    assert "\n" not in str(info.value)
