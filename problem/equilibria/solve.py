@@ -41,8 +41,9 @@ SINGULAR_CONDITION = 1e10
 #: tracker settings of a case's paths: from a moved start (:func:`near_start`) the paths are short
 #: and smooth, so a longer first step and a looser predictor take 20 % fewer steps than the
 #: tracker's defaults; a path that jumps under them ends on another path's root, which the
-#: duplicate check catches and the CAREFUL second attempt corrects
-FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2)
+#: duplicate check catches and the CAREFUL second attempt corrects. One final Newton iteration:
+#: the polish that follows (:func:`_polished`) iterates to rounding size anyway
+FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2, final_iterations=1)
 #: tracker settings of a second attempt at a subset whose fast tracking looked suspect
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
