@@ -7,6 +7,10 @@ and the remaining 6 - n angles and the n tensions are solved from the balance. A
 when its angles lie inside the bounds, its tensions inside the limits with a margin, the
 cvxpy statics certifies it, and it is stable and non-degenerate. Its lengths come from inverse
 kinematics, so the truth satisfies the DK equations to rounding error.
+
+Sagging cables (:mod:`problem.sagging`): the straight cables' equilibrium of the robot's ideal twin
+at the sampled coordinates starts one solve of the whole residual for the other coordinates, each
+cable's H and V and its unstrained length; the case is kept by :func:`_acceptable_sagging`.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ class Case:
     lengths
         The given cable lengths, shape (n,), m.
     truth
-        The true unknowns z = [X, Y, Z, theta, phi, psi, f_1..f_n].
+        The true unknowns z = [X, Y, Z, theta, phi, psi, f_1..f_n] (sagging: [..., H_1..H_n, V_1..V_n]).
     ambiguous
         None: not checked; True when the lengths admit more than one stable, feasible,
         in-bounds equilibrium, so a DK answer other than the truth may be valid

@@ -194,7 +194,8 @@ class Robot:
 
     @property
     def tension_min(self) -> float:
-        """Lowest admissible tension of every cable (N)."""
+        """Lowest admissible tension of every cable (N); for sagging cables the lower end of H's box,
+        at least MIN_HORIZONTAL_FORCE tension_max."""
         return float(self.bounds.lower[6])
 
     @property
