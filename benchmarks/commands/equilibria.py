@@ -6,7 +6,10 @@ feasible, in_bounds, stable, taut``, plus ``stability, residual, condition_numbe
 ``paths_tracked, paths_failed, paths_at_infinity, duplicate_endpoints, max_residual,
 max_condition_number, complete, degenerate, message`` and one entry per taut-cable subset in
 ``subsets`` (with its start system's trace-test verdict and, for a degenerate subset or one not
-certified complete, why: ``degenerate_reason``, ``incomplete_reason``).
+certified complete, why: ``degenerate_reason``, ``incomplete_reason``). ``certified`` is
+``complete`` and ``uncertified_reason`` says why a set is not certified (a pulley robot never is:
+its equilibria are the point-anchor model's followed by continuation, :mod:`problem.equilibria.pulleys`;
+the subsets are then that model's).
 ``taut`` has one flag per cable. ``--certify`` adds to each solution its interval certificate
 (``certificate``: ``test``, ``unique``, ``radius``, ``position_radius``, ``rotation_radius``,
 ``tension_radius``, ``reason``; :mod:`problem.equilibria.interval_certificate`) and to the object
@@ -23,17 +26,15 @@ import sys
 
 from problem.dk import validate_lengths
 from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
+from problem.equilibria.cable_models import (
+    ensure_oracle_start_systems,
+    has_oracle_start_system,
+    oracle_start_system,
+    point_anchor_model,
+)
 from problem.equilibria.interval_certificate import certify_equilibria, distinct, radii_record
 from problem.equilibria.polynomial import check_supported
-from problem.equilibria.startdata import (
-    MAX_SLACK,
-    cable_subsets,
-    cache_dir,
-    degenerate_reason,
-    ensure_start_systems,
-    has_start_system,
-    start_system,
-)
+from problem.equilibria.startdata import MAX_SLACK, cable_subsets, cache_dir, degenerate_reason
 from problem.robot import Robot, load_robot
 
 NAME = "equilibria"
@@ -68,7 +69,7 @@ def solution_record(root: Equilibrium) -> dict[str, object]:
 
 
 def _subset(robot: Robot, cert: Certificate, source: str) -> dict[str, object]:
-    start = start_system(robot, cert.cables)
+    start = oracle_start_system(point_anchor_model(robot), cert.cables)
     return {
         "taut_cables": [c + 1 for c in cert.cables],
         "paths_tracked": cert.paths_tracked,
@@ -134,7 +135,20 @@ def record(robot: Robot, result: EquilibriumSet, source: str | None = None,
         "degenerate": result.degenerate,
         "message": result.message,
         "subsets": [_subset(robot, c, source or robot.name) for c in result.certificates],
+        "certified": result.complete,
+        "uncertified_reason": _uncertified_reason(result),
     } | certified
+
+
+def _uncertified_reason(result: EquilibriumSet) -> str:
+    """Why the set is not certified complete, in one line ("" when it is)."""
+    if result.complete:
+        return ""
+    if result.uncertified_reason:
+        return result.uncertified_reason
+    if result.degenerate:
+        return result.message
+    return "a start system is not certified complete or a path failed (see the subsets)"
 
 
 def _certificate_text(certificate: dict[str, object] | None) -> str:
@@ -164,6 +178,8 @@ def _table(result: EquilibriumSet, source: str, data: dict[str, object]) -> str:
                      + (f", slack {slack}" if slack else "") + _certificate_text(solution.get("certificate")))
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
+    if result.uncertified_reason:
+        lines.append(f"not certified: {result.uncertified_reason}")
     lines += [
         f"cables {[i + 1 for i in c.cables]} taut: {_incomplete_reason(c, source)}"
         for c in result.certificates
@@ -179,16 +195,16 @@ def _compute_if_uncached(robot: Robot, slack: bool) -> None:
     """Compute the start systems a robot lacks (minutes, once), with a progress bar, and say
     where they are cached."""
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
-    missing = [c for c in subsets if not has_start_system(robot, c)]
+    missing = [c for c in subsets if not has_oracle_start_system(robot, c)]
     if missing:
         print(f"cdpr-bench equilibria: robot '{robot.name}' has no stored start roots for {len(missing)} cable "
               f"subset(s); computing them by monodromy once (minutes), cached in {cache_dir()}", file=sys.stderr)
-        ensure_start_systems(robot, missing)
+        ensure_oracle_start_systems(robot, missing)
 
 
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
-    check_supported(robot)
+    check_supported(point_anchor_model(robot))
     lengths = validate_lengths(robot, args.lengths)
     _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)

@@ -43,11 +43,13 @@ import numpy as np
 
 from benchmarks.harness.environment import usable_cores
 from benchmarks.harness.lifeline import die_with_parent
+from problem.cables import is_ideal
 from problem.cache import cache_root, read_verified, write_verified
 from problem.equilibria import all_equilibria, classify_answer
+from problem.equilibria.cable_models import ensure_oracle_start_systems, has_oracle_start_system, point_anchor_model
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
-from problem.equilibria.startdata import cable_subsets, cache_dir, ensure_start_systems, has_start_system
+from problem.equilibria.startdata import cable_subsets, cache_dir
 from problem.errors import CdprError
 from problem.robot import Robot
 
@@ -72,15 +74,18 @@ _reasons: dict[str, list[str]] = {}
 
 
 def _missing_subsets(robot: Robot) -> list[tuple[int, ...]]:
-    """The cable subsets of ``robot`` whose start systems are neither shipped nor cached."""
-    return [cables for cables in cable_subsets(robot) if not has_start_system(robot, cables)]
+    """The cable subsets of ``robot`` whose start systems (of its polynomial model: ideal or
+    elastic cables to point anchors) are neither shipped nor cached."""
+    return [cables for cables in cable_subsets(robot) if not has_oracle_start_system(robot, cables)]
 
 
 def unjudgeable_robot(robot: Robot) -> str | None:
     """Why the oracle cannot judge any case of ``robot`` as things stand (a check without
-    numerics: the robot unsupported, or start systems missing), or None."""
+    numerics: the robot unsupported, or start systems missing), or None. A pulley robot is judged
+    by continuation from its point-anchor model (:mod:`problem.equilibria.pulleys`), so that
+    model is the one checked."""
     try:
-        check_supported(robot)
+        check_supported(point_anchor_model(robot))
     except UnsupportedRobotError as exc:
         return f"the oracle does not support robot '{robot.name}' ({exc})"
     missing = _missing_subsets(robot)
@@ -111,7 +116,7 @@ def _many_roots(robot: Robot, many: list[tuple[float, ...]]) -> list[tuple[RootT
 def _build_start_systems(robot: Robot, progress: bool) -> None:
     """Build and cache every start system ``robot`` lacks (in a helper process: its numerics
     never run in the runner's own process)."""
-    ensure_start_systems(robot, cable_subsets(robot), progress=progress)
+    ensure_oracle_start_systems(robot, cable_subsets(robot), progress=progress)
 
 
 def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
@@ -132,7 +137,7 @@ def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
         The reason its cases stay unlabelled.
     """
     try:
-        check_supported(robot)
+        check_supported(point_anchor_model(robot))
     except UnsupportedRobotError:
         return unjudgeable_robot(robot)
     missing = _missing_subsets(robot)
@@ -163,14 +168,29 @@ def _on_demand_process() -> ProcessPoolExecutor:
 
 def suite_digest(robot: Robot, lengths: Sequence[tuple[float, ...]]) -> str:
     """SHA-256 of everything the root tables depend on: the robot's geometry, weight and bounds,
-    and every case's lengths."""
+    every case's lengths, and for real cables the stiffnesses and pulleys (an ideal robot's
+    digest is what it was before real cables existed, so its cached tables stay valid)."""
     numbers = [robot.anchors, robot.attachments, robot.center_of_gravity, [robot.weight],
                robot.bounds.lower, robot.bounds.upper, np.asarray(lengths, dtype=float)]
+    if not is_ideal(robot):
+        numbers += _cable_numbers(robot)
     digest = hashlib.sha256(CACHE_FORMAT.encode())
     for array in numbers:
         digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
         digest.update(b"|")
     return digest.hexdigest()
+
+
+def _cable_numbers(robot: Robot) -> list[np.ndarray]:
+    """The numbers of a real-cable robot's cable model that its equilibria depend on."""
+    numbers = [np.frombuffer(robot.cables.model.encode(), dtype=np.uint8)]
+    for value in (robot.cables.stiffness, getattr(robot.cables, "weight", None)):
+        if value is not None:
+            numbers.append(np.asarray(value, dtype=float))
+    pulleys = robot.pulleys
+    if pulleys is not None:
+        numbers += [pulleys.points, pulleys.axes, pulleys.references, pulleys.radii]
+    return numbers
 
 
 def labels_cache_dir() -> Path:

@@ -219,7 +219,11 @@ def _digest(system: QuadraticSystem) -> str:
 
 def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
     """The compiled tracker of ``system``'s robot geometry (every subset shares it), built or
-    loaded from the verified cache; None, with a CompilerWarning, without a C compiler."""
+    loaded from the verified cache; None, with a CompilerWarning, without a C compiler, and for
+    an elastic system, whose unknowns beyond the pose and tensions the C elimination order does
+    not hold (its callers then keep numpy)."""
+    if system.elastic:
+        return None
     key = _digest(system)
     if key not in _libraries:
         name = c_name("equilibria_homotopy", key)

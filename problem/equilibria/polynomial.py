@@ -55,13 +55,17 @@ class QuadraticSystem:
 
     ``forms`` is Q (m, m + 1, m + 1), symmetric, the same for every subset of the robot; a taut
     cable's row e = ``length_rows[i]`` is y^T Q_e y - p_i h^2, a slack cable's row is
-    y[``tension_columns[i]``]. ``spatial`` tells whether r3 is an unknown.
+    y[``tension_columns[i]``]. ``spatial`` tells whether r3 is an unknown. ``elastic`` marks the
+    system of elastic cables (:mod:`problem.equilibria.cable_models`): its parameters are the
+    lengths themselves (the ideal system's are their squares), and it has per cable the given
+    length, the stretched length and the weight-scaled force as unknowns after the tensions.
     """
 
     forms: np.ndarray
     cables: tuple[int, ...]
     n_cables: int
     spatial: bool
+    elastic: bool = False
 
     @property
     def n_unknowns(self) -> int:
@@ -100,7 +104,30 @@ class QuadraticSystem:
 
     def with_cables(self, cables: tuple[int, ...]) -> QuadraticSystem:
         """The same robot's system with another subset of taut cables."""
-        return QuadraticSystem(self.forms, tuple(cables), self.n_cables, self.spatial)
+        return QuadraticSystem(self.forms, tuple(cables), self.n_cables, self.spatial, self.elastic)
+
+    def parameters_of(self, lengths: np.ndarray) -> np.ndarray:
+        """The homotopy parameters p (n,) of given cable lengths: l_i^2 (ideal), l_i (elastic)."""
+        lengths = np.asarray(lengths)
+        return lengths if self.elastic else lengths**2
+
+    def _block(self, k: int) -> np.ndarray:
+        """The columns of the k-th per-cable block of unknowns (0: t, then lambda, s, phi)."""
+        return self.tension_columns + k * self.n_cables
+
+    def scaled_forces(self, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """f_i / (m g) (B, n) at affine points x (B, m) for given lengths (n,): t_i l_i (ideal),
+        phi_i (elastic); 0 for the slack cables."""
+        forces = x[:, self._block(3)] if self.elastic else x[:, self.tension_columns] * lengths
+        return np.where(self.taut_mask, forces, 0.0)
+
+    def squared_distances(self, x: np.ndarray) -> np.ndarray:
+        """|L_i|^2 (B, n) of every cable at real affine points x (B, m): the anchor-to-attachment
+        distances squared (elastic: s_i^2, which its rows make |L_i|^2 for taut and slack cables)."""
+        if self.elastic:
+            return x[:, self._block(2)] ** 2
+        y = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+        return np.einsum("bu,euv,bv->be", y, self.forms[self.length_rows], y)
 
     def evaluate(self, y: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """F (B, m) and dF/dy (B, m, m + 1) at homogeneous points y (B, m + 1), squared lengths
@@ -155,13 +182,15 @@ def is_spatial(robot: Robot) -> bool:
 
 
 def check_supported(robot: Robot) -> None:
-    """Raise :class:`UnsupportedRobotError` unless the robot has 3 to 6 ideal cables to point
-    anchors (any attachment geometry is covered): the polynomial system is that of ideal cables,
-    and would give wrong answers for pulleys or elastic cables (:mod:`problem.cables`)."""
+    """Raise :class:`UnsupportedRobotError` unless the robot has 3 to 6 ideal or elastic cables
+    to point anchors (any attachment geometry is covered): the polynomial systems are those of
+    these cables (:mod:`problem.equilibria.cable_models` builds the elastic one); pulleys are
+    followed from them by continuation instead, and sagging cables are not covered."""
     if not 3 <= robot.n_cables <= 6:
         raise UnsupportedRobotError(f"robot '{robot.name}': the all-solutions oracle covers 3 to 6 cables")
-    if not is_ideal(robot):
-        raise UnsupportedRobotError(f"robot '{robot.name}': the oracle supports ideal cables only")
+    if robot.pulleys is not None or not (is_ideal(robot) or robot.cables.elastic):
+        raise UnsupportedRobotError(f"robot '{robot.name}': the polynomial oracle covers ideal and elastic cables "
+                                    "to point anchors only")
 
 
 def _quad(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -183,16 +212,30 @@ def _cross_constant(a: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 def quadratic_system(robot: Robot, cables: tuple[int, ...] | None = None) -> QuadraticSystem:
-    """Build the quadratic system of ``robot`` with only ``cables`` (0-based) taut (default: all)."""
+    """Build the quadratic system of ``robot``'s ideal cables with only ``cables`` (0-based) taut
+    (default: all); elastic cables have a system of their own (:mod:`problem.equilibria.cable_models`)."""
     check_supported(robot)
+    if robot.cables.elastic:
+        raise UnsupportedRobotError(f"robot '{robot.name}': elastic cables have their own polynomial system")
     n = robot.n_cables
     cables = tuple(range(n)) if cables is None else tuple(cables)
     spatial = is_spatial(robot)
+    forms, _ = equilibrium_forms(robot, spatial, np.eye((12 if spatial else 9) + n + 1))
+    return QuadraticSystem(np.array(forms), cables, n, spatial)
+
+
+def equilibrium_forms(robot: Robot, spatial: bool, eye: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The rows of the ideal-cable system as symmetric forms over the homogeneous unknowns ``eye``
+    (one unit row per unknown: X, r1, r2, [r3], t_1 .. t_n first, h last, any others between),
+    and the cable vectors L_i = P_i h - X - R B_i as linear forms (3, m + 1) each.
+
+    The rows are orthonormality (3, or 6 with r3), |L_i|^2 per cable, force balance (3) and
+    moment balance (3); a system with more unknowns (elastic cables,
+    :mod:`problem.equilibria.cable_models`) replaces and appends rows of its own."""
+    n = robot.n_cables
     first_tension = 12 if spatial else 9
-    m = first_tension + n
-    eye = np.eye(m + 1)
-    pos, r1, r2, r3, h = eye[0:3], eye[3:6], eye[6:9], eye[9:12], eye[m]
-    tension = eye[first_tension:m]
+    pos, r1, r2, r3, h = eye[0:3], eye[3:6], eye[6:9], eye[9:12], eye[-1]
+    tension = eye[first_tension:first_tension + n]
     down = np.array([0.0, 0.0, -1.0])
 
     def squared_norm(v: np.ndarray) -> np.ndarray:
@@ -219,7 +262,7 @@ def quadratic_system(robot: Robot, cables: tuple[int, ...] | None = None) -> Qua
     if not spatial:
         moment = moment + robot.center_of_gravity[2] * _cross_constant(_cross_forms(r1, r2), down)
     forms += list(moment)
-    return QuadraticSystem(np.array(forms), cables, n, spatial)
+    return forms, cable_vectors
 
 
 def weight_scaled_tensions(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -259,5 +302,5 @@ def z_from_unknowns(system: QuadraticSystem, robot: Robot, x: np.ndarray, length
     candidates = euler_candidates(rot)
     inside = [c for c in candidates if np.all(c >= lo - 1e-9) and np.all(c <= hi + 1e-9)]
     angles = inside[0] if inside else candidates[0]
-    tensions = np.where(system.taut_mask, x[system.tension_columns], 0.0) * np.asarray(lengths) * robot.weight
+    tensions = system.scaled_forces(x[None], np.asarray(lengths))[0] * robot.weight
     return np.concatenate([x[:3], angles, tensions])

@@ -21,12 +21,14 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from .. import model, scoring
+from ..cables import with_cables
 from ..dk import validate_lengths
 from ..robot import Bounds, Robot
 from ..unknowns import UnknownsView
+from .cable_models import oracle_start_system
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
-from .startdata import MAX_SLACK, cable_subsets, start_system
+from .startdata import MAX_SLACK, cable_subsets
 from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, track
 from .units import dimensional_pose, length_scale, nondimensional
 
@@ -133,6 +135,9 @@ class EquilibriumSet:
     max_residual: float = 0.0
     #: the tracking was stopped early (``stop``): paths left unfinished count as failed
     interrupted: bool = False
+    #: why no certificate can hold however the paths ended ("" when one can): the equilibria
+    #: of a model that is not polynomial, followed by continuation (pulleys)
+    uncertified_reason: str = ""
 
     @cached_property
     def root_poses(self) -> np.ndarray:
@@ -172,8 +177,9 @@ class EquilibriumSet:
     @property
     def complete(self) -> bool:
         """Every path of every subset ended well, no endpoint was reached twice and every start
-        system is certified complete (msolve's root count or the trace test)."""
-        return not self.degenerate and all(
+        system is certified complete (msolve's root count or the trace test), and the model is
+        one the certificate covers (no :attr:`uncertified_reason`)."""
+        return not self.degenerate and not self.uncertified_reason and all(
             c.paths_failed == 0 and c.duplicate_endpoints == 0 and c.start_complete for c in self.certificates
         )
 
@@ -187,7 +193,8 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
     keep = np.r_[0:6, [6 + i for i in idx]]
     bounds = Bounds(robot.bounds.lower[keep], robot.bounds.upper[keep])
     name = f"{robot.name}-taut-{''.join(str(i + 1) for i in cables)}"
-    return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds)
+    return replace(robot, name=name, anchors=robot.anchors[idx], attachments=robot.attachments[idx], bounds=bounds,
+                   **with_cables(robot.cables, robot.pulleys, idx))
 
 
 def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -283,12 +290,10 @@ def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarr
     """Which real roots x (B, m) of a subset with slack cables miss feasibility by more than
     UNREFINED_MARGIN: a tension below 0 or a slack cable stretched. Judged on x itself, before
     the poses are formed and refined (refinement moves a polished root by orders of magnitude
-    less), from t_i l_i = f_i / (m g) and the squared distances |L_i|^2 of the length forms."""
-    scaled_tensions = np.where(system.taut_mask, x[:, system.tension_columns], 0.0) * lengths
-    negative = np.any(scaled_tensions < -(TENSION_TOLERANCE + UNREFINED_MARGIN), axis=1)
-    every_cable = system.with_cables(tuple(range(system.n_cables)))
-    squared, _ = affine_evaluate(every_cable, x, np.zeros(system.n_cables))
-    distances = np.sqrt(np.maximum(squared[:, system.length_rows].real, 0.0))
+    less), from the weight-scaled forces f_i / (m g) and the squared distances |L_i|^2 that the
+    system gives (:meth:`QuadraticSystem.scaled_forces`, :meth:`QuadraticSystem.squared_distances`)."""
+    negative = np.any(system.scaled_forces(x, lengths) < -(TENSION_TOLERANCE + UNREFINED_MARGIN), axis=1)
+    distances = np.sqrt(np.maximum(system.squared_distances(x), 0.0))
     stretched = (distances > lengths + SLACK_TOLERANCE + UNREFINED_MARGIN) & ~system.taut_mask
     return negative | np.any(stretched, axis=1)
 
@@ -325,9 +330,9 @@ def near_start(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     distinct points the moved roots are all the system's roots there, and the start system's
     certificates (msolve's count, the trace test) carry over; otherwise the stored start
     system is returned. A degenerate or empty one is returned as it is."""
-    start = start_system(robot, cables)
-    if start.degenerate or not len(start.solutions):
-        return start
+    start = oracle_start_system(robot, cables)
+    if start.degenerate or not len(start.solutions) or start.system.elastic:
+        return start  # an elastic system's parameters are lengths, not the squares central_parameters gives
     target = central_parameters(robot, start.system)
     ends = track(start.system, homogenise(start.solutions), start.parameters, target)
     if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
@@ -411,7 +416,7 @@ def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
     cables = system.cables
     if start.degenerate:
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
-    target = lengths**2
+    target = system.parameters_of(lengths)
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = _finite(ends)
     real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
@@ -496,6 +501,10 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
 def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool] | None) -> EquilibriumSet:
     """:func:`all_equilibria` in the oracle's unit of length (:mod:`problem.equilibria.units`),
     the answer in the robot's own."""
+    if robot.pulleys is not None:
+        from .pulleys import pulley_equilibria  # it follows this module's equilibria: imported late
+
+        return pulley_equilibria(robot, lengths, slack, stop)
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
     scale = length_scale(robot)
@@ -531,7 +540,8 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
         stopped[0] = stopped[0] or bool(stop is not None and stop())
         return stopped[0]
 
-    tracked_per_subset = _track_all(starts, lengths**2, None if stop is None else stop_and_note)
+    target = starts[0].system.parameters_of(lengths)
+    tracked_per_subset = _track_all(starts, target, None if stop is None else stop_and_note)
     for start, tracked in zip(starts, tracked_per_subset, strict=True):
         found, certificate = _solve_subset(robot, start, tracked, lengths)
         for root in found:
