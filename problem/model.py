@@ -33,16 +33,16 @@ def _pose_components(batch: np.ndarray) -> list[np.ndarray]:
 
 
 def residuals(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Residual r(z; lengths), shape (n + 6,) or (N, n + 6)."""
+    """Residual r(z; lengths), shape (n + 6,) or (N, n + 6) (sagging cables: 2n + 6 rows)."""
     batch, single = _as_batch(z, robot.n_unknowns)
     r = equations.residual(NumpyOps, robot, _pose_components(batch), batch[:, 6:], np.asarray(lengths, float))
     return r[0] if single else r
 
 
 def jacobians(robot: Robot, z: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
-    """Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n) (it does not depend on the given
-    lengths, except for sagging cables, which need them): analytic for ideal cables, else
-    CasADi's AD of the residual, row by row."""
+    """Jacobian dr/dz, shape (n + 6, 6 + n) or (N, n + 6, 6 + n), square in n_unknowns (it does not
+    depend on the given lengths, except for sagging cables, which need them): analytic for ideal
+    cables, else CasADi's AD of the residual, row by row."""
     batch, single = _as_batch(z, robot.n_unknowns)
     if cables.is_ideal(robot):
         jac = equations.jacobian(NumpyOps, robot, _pose_components(batch), batch[:, 6:])
