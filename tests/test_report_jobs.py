@@ -106,6 +106,32 @@ def test_a_folder_of_one_job_names_it_instead_of_all_cases():
     assert table[["robot", "scenario", "use"]].values.tolist() == [["paper", "edge", "slow"]]
 
 
+def test_the_job_table_lists_each_cable_models_jobs_after_all_of_its_cases():
+    from benchmarks.report.sections.jobs import cable_model
+    from problem.robot import load_robot
+
+    robots = ("paper", "irma4u", "irma4u-elastic")
+    assert [cable_model(load_robot(name)) for name in robots] == ["ideal", "pulleys", "elastic + pulleys"]
+    ideal = with_groups(_job_runs(), {"suite": {"robot": "paper"}})
+    pulleys = ideal.assign(robot="irma4u", case_id="irma4u-" + ideal["case_id"])
+    pulleys.loc[pulleys["method"] == "quick", ["success", "status"]] = [True, "converged"]  # quick solves all
+    table = jobs_table(pd.concat([ideal, pulleys]), {"paper": "ideal", "irma4u": "pulleys"})
+    assert table[["cable model", "robot"]].values.tolist() == [
+        ["all cases", "all cases"], ["ideal", "all ideal"], ["ideal", "paper"], ["ideal", "paper"],
+        ["ideal", "paper"], ["pulleys", "all pulleys"], ["pulleys", "irma4u"], ["pulleys", "irma4u"],
+        ["pulleys", "irma4u"],
+    ]
+    # a model's row is what a folder of that model's runs alone says of all its cases
+    for model, runs in (("ideal", ideal), ("pulleys", pulleys)):
+        alone = jobs_table(runs).set_index("robot").loc["all cases"]
+        mine = table.set_index("robot").loc[f"all {model}"]
+        assert (mine["use"], mine["runner-up"], mine["success [95% CI]"]) == (
+            alone["use"], alone["runner-up"], alone["success [95% CI]"])
+    assert table.set_index("robot").loc["all ideal", "use"] == "slow"
+    assert table.set_index("robot").loc["all pulleys", "use"] == "quick"
+    assert "cable model" not in jobs_table(ideal, {"paper": "ideal"}).columns
+
+
 def test_a_random_start_is_a_method_of_its_own_in_the_job_table():
     runs = _job_runs()
     runs.loc[runs["method"] == "often-fails", "params"] = json.dumps({"start": "random", "restarts": 0})
