@@ -120,7 +120,9 @@ def _pulleys_request(pulleys: Pulleys) -> list[dict[str, Any]]:
     """One object per cable, in cable order, as the robot file's ``[[pulleys]]`` tables spell it."""
     return [
         {"point": point.tolist(), "axis": axis.tolist(), "reference": reference.tolist(), "radius": float(radius)}
-        for point, axis, reference, radius in zip(pulleys.points, pulleys.axes, pulleys.references, pulleys.radii, strict=True)
+        for point, axis, reference, radius in zip(
+            pulleys.points, pulleys.axes, pulleys.references, pulleys.radii, strict=True
+        )
     ]
 
 
