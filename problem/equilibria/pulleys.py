@@ -108,9 +108,9 @@ def _arrival(robot: Robot, z: np.ndarray, taut: tuple[bool, ...], residual: floa
 
 def uncertified_reason(followed: int, lost: int) -> str:
     """Why a pulley robot's equilibria carry no certificate, with the paths' outcome."""
-    return (f"pulleys are not polynomial: the {followed} certified equilibria of the point-anchor model (radius 0) "
-            f"were followed by continuation to the pulley radii ({lost} lost on the way); an equilibrium the "
-            "point-anchor model lacks is not found")
+    return (f"pulleys are not polynomial: the {followed} equilibria of the point-anchor model (radius 0; certified "
+            f"as its subsets say) were followed by continuation to the pulley radii ({lost} lost on the way); an "
+            "equilibrium the point-anchor model lacks is not found")
 
 
 def pulley_equilibria(robot: Robot, lengths, slack: bool = True,
