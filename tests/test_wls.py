@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from benchmarks.suites.generate_sensors import AMBIGUOUS_SOLVED, AMBIGUOUS_START
 from methods.core.base import CONVERGED
 from methods.scipy_lsq import ScipyLeastSquares
 from methods.wls import WeightedLeastSquares
@@ -82,12 +83,11 @@ def test_noisy_readings_give_a_consistent_chi_square(irma_cases):
 
 def test_inclinometer_settles_pallet4s_ambiguity():
     """A tilted pallet4 equilibrium (sampled position and yaw, the rest solved from the balance, as
-    problem.poses does; seed 7's case 46 rounded) whose lengths have two stable, feasible
-    equilibria (the oracle): their roll and pitch differ by tens of degrees, so with an
-    inclinometer wls reaches the generating one from the centre of the bounds."""
+    problem.poses does; seed 7's case 46 rounded: the sensors suite's ambiguous case) whose lengths
+    have two stable, feasible equilibria (the oracle): their roll and pitch differ by tens of
+    degrees, so with an inclinometer wls reaches the generating one from the centre of the bounds."""
     robot = load_robot("pallet4")
-    start = np.array([1.0564, 0.9605, 2.1864, 0.5, 0.7, -0.2134, 100.0, 400.0, 100.0, 500.0])
-    truth = equilibrium_at(robot, start, [3, 4, 6, 7, 8, 9])
+    truth = equilibrium_at(robot, np.array(AMBIGUOUS_START), AMBIGUOUS_SOLVED)
     assert scoring.stability(robot, truth).stable and scoring.is_feasible(robot, truth)
     physical = all_equilibria(robot, model.given_lengths(robot, truth)).physical
     others = [e.z for e in physical if scoring.position_error(e.z, truth) > 1e-6]
