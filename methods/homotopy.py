@@ -8,7 +8,9 @@ lowest potential energy (the pose a platform settles in from rest), the others' 
 message. An iteration is one homotopy path tracked: a cap below the paths of the all-taut system
 stops before tracking, a cap below all paths drops the slack subsets; the deadline is checked
 before every step of the tracker. The answer may have slack
-cables, so it is judged slack-aware (complementarity residual) as ``energy-ipopt`` is.
+cables, so it is judged slack-aware (complementarity residual) as ``energy-ipopt`` is. On a
+sagging robot the stored roots are its straight cables' and each is followed to the cables'
+weight (:mod:`problem.equilibria.sagging`); the ranking by energy is the platform's alone.
 """
 
 from __future__ import annotations
@@ -41,10 +43,14 @@ class Homotopy(Method):
     def setup(self, robot: Robot) -> None:
         """Load every start system (and refuse a robot without stored ones: computing them takes
         minutes, see ``python3 -m problem.equilibria.regenerate``)."""
+        from problem.equilibria.cable_models import polynomial_model
         from problem.equilibria.polynomial import check_supported
         from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
 
-        check_supported(robot)  # ideal cables only: the stored roots are of the ideal model
+        # the stored roots are of the ideal model; a sagging robot's are its straight cables'
+        # (problem.equilibria.sagging follows them to the cables' weight)
+        robot = polynomial_model(robot) if robot.cables.sagging else robot
+        check_supported(robot)
         missing = [c for c in cable_subsets(robot) if not has_start_system(robot, c)]
         if missing:
             raise MethodError(
@@ -82,10 +88,12 @@ class Homotopy(Method):
 
     def _affordable_subsets(self, robot: Robot, left: int) -> bool | None:
         """Whether the slack subsets fit in ``left`` paths (None: not even the all-taut system)."""
+        from problem.equilibria.cable_models import polynomial_model
         from problem.equilibria.startdata import cable_subsets, start_system
 
         subsets = cable_subsets(robot) if self.config["slack"] else cable_subsets(robot, 0)
-        paths = [len(start_system(robot, cables).solutions) for cables in subsets]
+        model = polynomial_model(robot) if robot.cables.sagging else robot
+        paths = [len(start_system(model, cables).solutions) for cables in subsets]
         if paths[0] > left:
             return None
         return self.config["slack"] and sum(paths) <= left

@@ -59,10 +59,12 @@ def complementarity_residual(
     Returns
     -------
     numpy.ndarray
-        Shape (n + 6,), like :func:`problem.model.residuals`.
+        Shape (n + 6,), like :func:`problem.model.residuals` (a sagging robot's residual itself).
     """
     z = np.asarray(z, dtype=float)
     r = np.array(model.residuals(robot, z, lengths) if residual is None else residual, dtype=float)
+    if robot.cables.sagging:
+        return r  # a catenary never goes slack (it hangs, H > 0): its span rows hold as they are
     n = robot.n_cables
     r[:n] = np.minimum(z[6:], -r[:n])
     return r

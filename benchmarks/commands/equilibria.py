@@ -9,7 +9,9 @@ max_condition_number, complete, degenerate, message`` and one entry per taut-cab
 certified complete, why: ``degenerate_reason``, ``incomplete_reason``). ``certified`` is
 ``complete`` and ``uncertified_reason`` says why a set is not certified (a pulley robot never is:
 its equilibria are the point-anchor model's followed by continuation, :mod:`problem.equilibria.pulleys`;
-the subsets are then that model's).
+nor a sagging one: straight inextensible cables' equilibria followed to the cables' weight,
+:mod:`problem.equilibria.sagging`; the subsets are then that model's). A sagging robot's
+``tensions`` are the attachment tensions, and ``horizontal`` and ``vertical`` add H and V.
 ``taut`` has one flag per cable. ``--certify`` adds to each solution its interval certificate
 (``certificate``: ``test``, ``unique``, ``radius``, ``position_radius``, ``rotation_radius``,
 ``tension_radius``, ``reason``; :mod:`problem.equilibria.interval_certificate`) and to the object
@@ -24,13 +26,14 @@ import json
 import math
 import sys
 
+from benchmarks.commands.solve import sagging_forces
 from problem.dk import validate_lengths
 from problem.equilibria import Certificate, Equilibrium, EquilibriumSet, all_equilibria
 from problem.equilibria.cable_models import (
     ensure_oracle_start_systems,
     has_oracle_start_system,
     oracle_start_system,
-    point_anchor_model,
+    polynomial_model,
 )
 from problem.equilibria.interval_certificate import certify_equilibria, distinct, radii_record
 from problem.equilibria.polynomial import check_supported
@@ -69,7 +72,7 @@ def solution_record(root: Equilibrium) -> dict[str, object]:
 
 
 def _subset(robot: Robot, cert: Certificate, source: str) -> dict[str, object]:
-    start = oracle_start_system(point_anchor_model(robot), cert.cables)
+    start = oracle_start_system(polynomial_model(robot), cert.cables)
     return {
         "taut_cables": [c + 1 for c in cert.cables],
         "paths_tracked": cert.paths_tracked,
@@ -119,7 +122,7 @@ def record(robot: Robot, result: EquilibriumSet, source: str | None = None,
     is the robot as given on the command line (default: its name), for the remedies it names;
     ``certify`` adds the interval certificates (:func:`interval_certificates`)."""
     taut = result.taut_certificate
-    solutions = [solution_record(s) for s in result.solutions]
+    solutions = [solution_record(s) | sagging_forces(robot, s.z, result.lengths) for s in result.solutions]
     certified = interval_certificates(robot, result, solutions) if certify else {}
     return {
         "solutions": solutions,
@@ -204,7 +207,7 @@ def _compute_if_uncached(robot: Robot, slack: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
-    check_supported(point_anchor_model(robot))
+    check_supported(polynomial_model(robot))
     lengths = validate_lengths(robot, args.lengths)
     _compute_if_uncached(robot, not args.no_slack)
     result = all_equilibria(robot, lengths, slack=not args.no_slack)

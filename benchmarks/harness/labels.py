@@ -46,7 +46,7 @@ from benchmarks.harness.lifeline import die_with_parent
 from problem.cables import is_ideal
 from problem.cache import cache_root, read_verified, write_verified
 from problem.equilibria import all_equilibria, classify_answer
-from problem.equilibria.cable_models import ensure_oracle_start_systems, has_oracle_start_system, point_anchor_model
+from problem.equilibria.cable_models import ensure_oracle_start_systems, has_oracle_start_system, polynomial_model
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.equilibria.startdata import cable_subsets, cache_dir
@@ -75,17 +75,18 @@ _reasons: dict[str, list[str]] = {}
 
 def _missing_subsets(robot: Robot) -> list[tuple[int, ...]]:
     """The cable subsets of ``robot`` whose start systems (of its polynomial model: ideal or
-    elastic cables to point anchors) are neither shipped nor cached."""
+    elastic cables to point anchors, a sagging robot's straight cables) are neither shipped nor cached."""
     return [cables for cables in cable_subsets(robot) if not has_oracle_start_system(robot, cables)]
 
 
 def unjudgeable_robot(robot: Robot) -> str | None:
     """Why the oracle cannot judge any case of ``robot`` as things stand (a check without
     numerics: the robot unsupported, or start systems missing), or None. A pulley robot is judged
-    by continuation from its point-anchor model (:mod:`problem.equilibria.pulleys`), so that
-    model is the one checked."""
+    by continuation from its point-anchor model (:mod:`problem.equilibria.pulleys`) and a sagging
+    one from its straight inextensible cables (:mod:`problem.equilibria.sagging`), so that model
+    (:func:`problem.equilibria.cable_models.polynomial_model`) is the one checked."""
     try:
-        check_supported(point_anchor_model(robot))
+        check_supported(polynomial_model(robot))
     except UnsupportedRobotError as exc:
         return f"the oracle does not support robot '{robot.name}' ({exc})"
     missing = _missing_subsets(robot)
@@ -137,7 +138,7 @@ def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
         The reason its cases stay unlabelled.
     """
     try:
-        check_supported(point_anchor_model(robot))
+        check_supported(polynomial_model(robot))
     except UnsupportedRobotError:
         return unjudgeable_robot(robot)
     missing = _missing_subsets(robot)

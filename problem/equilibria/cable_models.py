@@ -44,7 +44,7 @@ from tqdm import tqdm
 from .. import model
 from ..cables import IDEAL
 from ..cache import read_verified, write_verified
-from ..robot import Robot
+from ..robot import Bounds, Robot
 from .deformation import deform
 from .monodromy import StartSystem, _loop, certified, merge_roots
 from .msolve import MsolveError, msolve_binary, root_count
@@ -124,10 +124,31 @@ def point_anchor_model(robot: Robot) -> Robot:
     return replace(robot, name=f"{robot.name}-point-anchors", pulleys=None)
 
 
+@lru_cache(maxsize=64)
+def weightless_model(robot: Robot) -> Robot:
+    """A sagging robot's cables straight and inextensible (no weight, infinite stiffness: ideal
+    cables to its anchors), with the box of straight cables' tensions (the H part of its box):
+    the model whose equilibria the oracle follows out to the cables' weight
+    (:mod:`problem.equilibria.sagging`). Cached per robot, so its start systems and compiled
+    model are loaded once."""
+    n = robot.n_cables
+    bounds = Bounds(robot.bounds.lower[:6 + n], robot.bounds.upper[:6 + n])
+    return replace(robot, name=f"{robot.name}-straight", cables=IDEAL, bounds=bounds)
+
+
+def polynomial_model(robot: Robot) -> Robot:
+    """The model the polynomial oracle solves for ``robot``: the robot itself (ideal or elastic
+    cables to point anchors), its :func:`point_anchor_model` (pulleys) or its
+    :func:`weightless_model` (sagging cables); the oracle follows the last two by continuation."""
+    if robot.cables.sagging:
+        return weightless_model(robot)
+    return point_anchor_model(robot)
+
+
 def has_oracle_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
     """Whether the start system of ``cables`` of the robot's polynomial model
-    (:func:`point_anchor_model`) is shipped or cached, so the oracle need not compute it."""
-    robot = point_anchor_model(robot)
+    (:func:`polynomial_model`) is shipped or cached, so the oracle need not compute it."""
+    robot = polynomial_model(robot)
     if robot.cables.elastic:
         return read_verified(_cache_file(nondimensional(robot), tuple(cables))) is not None
     return has_start_system(robot, cables)
@@ -137,7 +158,7 @@ def ensure_oracle_start_systems(robot: Robot, subsets: list[tuple[int, ...]],
                                 progress: bool = True) -> list[tuple[int, ...]]:
     """:func:`problem.equilibria.startdata.ensure_start_systems` for the robot's polynomial model,
     elastic ones included; returns the subsets it computed."""
-    robot = point_anchor_model(robot)
+    robot = polynomial_model(robot)
     if not robot.cables.elastic:
         return ensure_start_systems(robot, subsets, progress)
     missing = [cables for cables in subsets if not has_oracle_start_system(robot, cables)]

@@ -25,6 +25,7 @@ from ..cables import Pulleys
 from ..dk import validate_lengths
 from ..robot import Robot
 from .cable_models import point_anchor_model
+from .continuation import NEWTON_ITERATIONS, follow_path
 from .solve import (
     TENSION_TOLERANCE,
     Equilibrium,
@@ -34,20 +35,8 @@ from .solve import (
     _slack_cables_fit,
     _stability,
     all_equilibria,
+    taut_rows_columns,
 )
-
-#: the first continuation step in sigma (the fraction of the radii); later steps double back
-#: up to it after a success, and halve after a failure
-FIRST_STEP = 0.125
-#: a step below this fails the path (it turned back or met another one)
-MIN_STEP = 1.0 / 1024
-#: iterations of Newton's method per step
-NEWTON_ITERATIONS = 8
-#: a step lands when max |r| of the taut rows is below this times max(1, m g)
-LANDED = 1e-10
-#: and Newton moved the predicted pose by less than this (m, rad) and its tensions by less than
-#: this times max(1, m g): a path that jumps to another one moves far more
-PREDICTION_GAP = 1e-2
 
 
 @lru_cache(maxsize=256)
@@ -58,37 +47,13 @@ def with_radius_fraction(robot: Robot, sigma: float) -> Robot:
     return replace(robot, pulleys=Pulleys(pulleys.points, pulleys.axes, pulleys.references, pulleys.radii * sigma))
 
 
-def _landed(robot: Robot, guess: np.ndarray, z: np.ndarray, residual: float) -> bool:
-    """Newton from ``guess`` reached ``z`` with max |r| ``residual``: on the path, not another."""
-    scale = max(1.0, robot.weight)
-    pose_gap = float(np.max(np.abs(z[:6] - guess[:6])))
-    force_gap = float(np.max(np.abs(z[6:] - guess[6:]), initial=0.0))
-    return bool(np.isfinite(residual) and residual < LANDED * scale and pose_gap < PREDICTION_GAP
-                and force_gap < PREDICTION_GAP * scale)
-
-
 def follow(robot: Robot, z: np.ndarray, taut: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, float] | None:
     """An equilibrium z of the point-anchor model (taut cables ``taut``) followed to ``robot``'s
-    pulley radii: the z that arrives and its max |r|, or None when the path was lost.
-
-    The predictor extrapolates the last two points linearly in sigma; the corrector is the
-    polynomial oracle's refinement (:func:`problem.equilibria.solve._refine`) on the robot of
-    that sigma."""
-    sigma, step = 0.0, FIRST_STEP
-    previous: tuple[float, np.ndarray] | None = None
-    residual = 0.0
-    while sigma < 1.0:
-        target = min(1.0, sigma + step)
-        guess = z if previous is None else z + (z - previous[1]) * (target - sigma) / (sigma - previous[0])
-        moved, residual = _refine(with_radius_fraction(robot, target), guess, lengths, taut, NEWTON_ITERATIONS)
-        if _landed(robot, guess, moved, residual):
-            previous, z, sigma = (sigma, z), moved, target
-            step = min(FIRST_STEP, 2 * step)
-            continue
-        step /= 2
-        if step < MIN_STEP:
-            return None
-    return z, residual
+    pulley radii (:func:`problem.equilibria.continuation.follow_path`): the z that arrives and its
+    max |r|, or None when the path was lost. The corrector is the polynomial oracle's refinement
+    (:func:`problem.equilibria.solve._refine`) on the robot of that sigma."""
+    return follow_path(lambda sigma: with_radius_fraction(robot, sigma), z,
+                       lambda moved, guess: _refine(moved, guess, lengths, taut, NEWTON_ITERATIONS))
 
 
 def _arrival(robot: Robot, z: np.ndarray, taut: tuple[bool, ...], residual: float,
@@ -99,8 +64,7 @@ def _arrival(robot: Robot, z: np.ndarray, taut: tuple[bool, ...], residual: floa
     feasible = bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight))
     if not all(taut) and not (feasible and _slack_cables_fit(robot, z, lengths, cables)):
         return None
-    rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
-    cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
+    rows, cols = taut_rows_columns(robot, np.array(taut))
     condition = float(np.linalg.cond(model.jacobian_at(robot, z)[np.ix_(rows, cols)]))
     return Equilibrium(z=z, taut=taut, feasible=feasible, in_bounds=robot.bounds.contains(z),
                        stability=_stability(robot, z, cables), residual=residual, condition=condition)

@@ -207,21 +207,31 @@ def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.nda
         return np.linalg.cond(jacobians.real if np.isrealobj(x) and np.isrealobj(p) else jacobians)
 
 
+def taut_rows_columns(robot: Robot, taut: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of problem.model's residual and the entries of z that an equilibrium with the
+    cables ``taut`` solves: the taut cables' length rows and the balance, the pose and the taut
+    tensions. A sagging robot's are all of them: a catenary that hangs loose still pulls (H > 0)
+    and keeps both span rows."""
+    if robot.cables.sagging:
+        every = np.arange(robot.n_unknowns)
+        return every, every
+    return np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)], np.r_[0:6, 6 + np.flatnonzero(taut)]
+
+
 def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
             iterations: int = 4) -> tuple[np.ndarray, float]:
     """Newton on the taut cables' rows of problem.model's residual (compiled single-point
-    kernels), over the pose and the taut tensions (the slack ones stay 0); returns the z of the
-    smallest max |r| seen and that max |r|. It stops below 1e-14 (before any step when z is
-    that good already, as a polished root mostly is) or at a step that does not reduce max |r|
-    (the residual's rounding floor: more steps only move z by rounding)."""
-    rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
-    cols = np.r_[0:6, 6 + np.flatnonzero(taut)]
+    kernels), over the pose and the taut tensions (the slack ones stay 0; :func:`taut_rows_columns`);
+    returns the z of the smallest max |r| seen and that max |r|. It stops below 1e-14 (before
+    any step when z is that good already, as a polished root mostly is) or at a step that does
+    not reduce max |r| (the residual's rounding floor: more steps only move z by rounding)."""
+    rows, cols = taut_rows_columns(robot, taut)
     w = z
     r = model.residual_at(robot, w, lengths)[rows]
     best = w, float(np.max(np.abs(r)))
     for _ in range(iterations if best[1] >= 1e-14 else 0):
         try:
-            step = np.linalg.solve(model.jacobian_at(robot, w)[np.ix_(rows, cols)], r)
+            step = np.linalg.solve(model.jacobian_at(robot, w, lengths)[np.ix_(rows, cols)], r)
         except np.linalg.LinAlgError:
             break
         w = w.copy()
@@ -505,6 +515,10 @@ def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool]
         from .pulleys import pulley_equilibria  # it follows this module's equilibria: imported late
 
         return pulley_equilibria(robot, lengths, slack, stop)
+    if robot.cables.sagging:
+        from .sagging import sagging_equilibria  # it follows this module's equilibria: imported late
+
+        return sagging_equilibria(robot, lengths, slack, stop)
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
     scale = length_scale(robot)
@@ -521,8 +535,7 @@ def _in_units_of(robot: Robot, root: Equilibrium, scale: float, lengths: np.ndar
     position scaled back and the residual of ``robot``'s own equations there (so it is in the
     robot's units, metres and newtons); the other verdicts do not depend on the unit."""
     z = dimensional_pose(root.z, scale)
-    taut = np.array(root.taut)
-    rows = np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)]
+    rows, _ = taut_rows_columns(robot, np.array(root.taut))
     residual = float(np.max(np.abs(model.residual_at(robot, z, lengths)[rows])))
     return replace(root, z=z, residual=residual)
 
