@@ -25,7 +25,7 @@ ROBOT = "pallet4"
 
 @pytest.fixture(scope="module")
 def suite():
-    return load_suite("standard")
+    return load_suite("standard-v2")
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +100,7 @@ def test_pallet4_rows_of_the_suite_carry_its_name_and_hash_and_its_other_cells_a
 
     from benchmarks.suites.loading import suites_folder
 
-    rows = [row for row in csv.DictReader((suites_folder() / "standard.csv").open()) if row["robot"] == ROBOT]
+    rows = [row for row in csv.DictReader((suites_folder() / "standard-v2.csv").open()) if row["robot"] == ROBOT]
     assert len(rows) == 20 and {row["robot_hash"] for row in rows} == {robot_digest(load_robot(ROBOT))}
     assert sorted({row["scenario"] for row in rows}) == ["ambiguous", "ill-conditioned", "noisy", "random"]
     robot = load_robot(ROBOT)

@@ -91,15 +91,15 @@ def test_the_edge_search_stops_at_its_budget_with_one_line(monkeypatch):
 
 def test_the_standard_suites_edge_cases_regenerate_unchanged(tmp_path):
     # the longer search only continues after the old one: a seed it served keeps its cases
-    from benchmarks.suites.generate_standard import CASES_PER_CELL, STANDARD_SEED
+    from benchmarks.suites.generate_standard import STANDARD_SEED, V2
 
     out = tmp_path / "edge.csv"
-    argv = ["poses", "--robot", "gantry3", "--scenario", "edge", "--count", str(CASES_PER_CELL),
+    argv = ["poses", "--robot", "gantry3", "--scenario", "edge", "--count", str(V2.cases_per_cell),
             "--seed", str(STANDARD_SEED), "--out", str(out)]
     assert main(argv) == 0
     written = list(csv.DictReader(out.open()))
-    shipped = {row["case_id"]: row for row in csv.DictReader((suites_folder() / "standard.csv").open())}
-    assert len(written) == CASES_PER_CELL
+    shipped = {row["case_id"]: row for row in csv.DictReader((suites_folder() / V2.file).open())}
+    assert len(written) == V2.cases_per_cell
     for row in written:
         assert_same_row(row, {key: shipped[row["case_id"]][key] for key in row}, row["case_id"])
 

@@ -135,36 +135,41 @@ def test_bad_robot_cells_of_a_mixed_file_are_refused_naming_row_and_column(capsy
     assert "row 3" in err and expected in err
 
 
-def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a_physical_equilibrium():
+@pytest.mark.parametrize("name, version", [("standard-v2", "V2"), ("standard", "V3")])
+def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a_physical_equilibrium(name, version):
     from collections import Counter
 
-    from benchmarks.suites.generate_standard import CASES_PER_CELL, CELLS, ROBOTS
+    from benchmarks.suites import generate_standard
     from benchmarks.suites.loading import load_suite
     from problem import scoring
 
-    suite = load_suite("standard")  # reading checks every truth against its lengths and its robot's hash
-    assert list(suite.robots()) == list(ROBOTS)
+    made = getattr(generate_standard, version)
+    suite = load_suite(name)  # reading checks every truth against its lengths and its robot's hash
+    assert list(suite.robots()) == list(made.robots) and suite.name == made.file.removesuffix(".csv")
     cells = Counter((suite.robot_of(case.case_id).name, suite.scenarios[case.case_id]) for case in suite.cases)
-    assert cells == Counter({("paper", "paper"): 1, **{cell: CASES_PER_CELL for cell in CELLS}})
+    assert cells == Counter({("paper", "paper"): 1, **{cell: made.cases_per_cell for cell in made.cells}})
     for case in suite.cases:
         robot = suite.robot_of(case.case_id)
         assert robot.bounds.contains(case.truth) and scoring.stability(robot, case.truth).stable, case.case_id
 
 
 @pytest.mark.parametrize(
-    "robot, scenario", [("gantry3", "random"), ("hall6", "noisy"), ("camera4", "slack"), ("pallet4", "ambiguous")]
+    "robot, scenario, version",
+    [("gantry3", "random", "V2"), ("hall6", "noisy", "V2"), ("camera4", "slack", "V2"), ("pallet4", "ambiguous", "V2"),
+     ("grab3-elastic", "random", "V3")],
 )
-def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario):
-    from benchmarks.suites.generate_standard import CASES_PER_CELL, STANDARD_SEED
+def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario, version):
+    from benchmarks.suites import generate_standard
     from benchmarks.suites.loading import suites_folder
 
+    made = getattr(generate_standard, version)
     out = tmp_path / "cell.csv"
-    argv = ["poses", "--robot", robot, "--scenario", scenario, "--count", str(CASES_PER_CELL),
-            "--seed", str(STANDARD_SEED), "--out", str(out)]
+    argv = ["poses", "--robot", robot, "--scenario", scenario, "--count", str(made.cases_per_cell),
+            "--seed", str(generate_standard.STANDARD_SEED), "--out", str(out)]
     assert main(argv) == 0
     written = {row["case_id"]: row for row in csv.DictReader(out.open())}
-    shipped = [row for row in csv.DictReader((suites_folder() / "standard.csv").open()) if row["case_id"] in written]
-    assert len(shipped) == CASES_PER_CELL
+    shipped = [row for row in csv.DictReader((suites_folder() / made.file).open()) if row["case_id"] in written]
+    assert len(shipped) == made.cases_per_cell
     for row in shipped:  # the suite leaves out the ambiguous column: its scenario column says as much
         mine = {key: value for key, value in written[row["case_id"]].items() if key != "ambiguous"}
         assert_same_row(mine, {key: row[key] for key in mine}, row["case_id"])
