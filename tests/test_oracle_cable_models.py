@@ -125,3 +125,20 @@ def test_the_elastic_system_holds_an_elastic_equilibrium():
     values, _ = system.evaluate(homogenise(x[None].astype(complex)), lengths[None].astype(complex))
     assert np.max(np.abs(values)) < 1e-12
     assert np.max(stretched / lengths - 1) > 1e-4  # the cables do stretch: the ideal rows would not vanish
+
+
+def test_elastic_cables_over_pulleys_start_from_inextensible_point_anchors_and_reach_the_generating_pose():
+    # the stretch is followed with the radii (EA / sigma), so no elastic start system is computed
+    ideal = _paper_on_pulleys(RADIUS)
+    robot = dataclasses.replace(ideal, name="paper-pulleys-elastic", cables=CableModel("elastic", np.full(4, 3.0e3)))
+    assert not point_anchor_model(robot).cables.elastic and point_anchor_model(robot).pulleys is None
+    case = generate_poses(robot, 1, seed=5)[0]
+    found = all_equilibria(robot, case.lengths)
+    assert not found.complete and "pulleys are not polynomial" in found.uncertified_reason
+    for root in found.solutions:
+        assert _taut_residual(robot, root, case.lengths) < 1e-9
+    nearest = min(found.solutions, key=lambda root: np.linalg.norm(root.z[:3] - case.truth[:3]))
+    np.testing.assert_allclose(nearest.z[:3], case.truth[:3], atol=1e-8)
+    np.testing.assert_allclose(nearest.tensions, case.truth[6:], rtol=1e-7, atol=1e-7)
+    stretch = case.truth[6:] / 3.0e3  # f / EA: the elastic model differs from the ideal one by this much
+    assert stretch.max() > 1e-4

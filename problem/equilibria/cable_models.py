@@ -116,12 +116,17 @@ def elastic_system(robot: Robot, cables: tuple[int, ...] | None = None,
 
 
 def point_anchor_model(robot: Robot) -> Robot:
-    """The robot with its pulleys replaced by point anchors at their points D (its anchors), its
-    cables as they are: the model whose equilibria the oracle follows out to the pulleys
-    (:mod:`problem.equilibria.pulleys`); a robot without pulleys itself."""
+    """The robot with its pulleys replaced by point anchors at their points D (its anchors) and
+    inextensible cables: the model whose equilibria the oracle follows out to the pulleys and the
+    cables' stretch (:mod:`problem.equilibria.pulleys`); a robot without pulleys itself.
+
+    Elastic cables over pulleys start from inextensible ones, not from the elastic polynomial
+    system: the pulleys leave the set uncertified anyway, and the ideal start systems are found in
+    seconds where the elastic ones take minutes a subset; what is not followed are the elastic
+    model's extra equilibria, whose forces are of the order of EA (docs/oracle.md)."""
     if robot.pulleys is None:
         return robot
-    return replace(robot, name=f"{robot.name}-point-anchors", pulleys=None)
+    return replace(robot, name=f"{robot.name}-point-anchors", pulleys=None, cables=IDEAL)
 
 
 @lru_cache(maxsize=64)

@@ -2,8 +2,9 @@
 
 A pulley's length (arc plus free span, :mod:`problem.cables`) is not polynomial in the pose, so
 no root count or trace test covers it. With radius 0 a pulley is the point anchor at its point
-D, whose equilibria (ideal or elastic cables) the polynomial oracle finds and certifies. Each of
-them, with its taut cables, is followed along the homotopy r = sigma r_robot, sigma from 0 to 1,
+D, whose equilibria with inextensible cables the polynomial oracle finds and certifies. Each of
+them, with its taut cables, is followed along the homotopy r = sigma r_robot (and, for elastic
+cables, stiffness EA / sigma: the stretch grows from nothing with the radii), sigma from 0 to 1,
 by Newton's method on the pulley robot's own residual (:func:`problem.model.residual_at`, the
 taut cables' rows, as the polynomial oracle refines its roots) at each step, the step halved
 where Newton does not land close to the predicted point. What arrives is reported; the set is
@@ -41,10 +42,17 @@ from .solve import (
 
 @lru_cache(maxsize=256)
 def with_radius_fraction(robot: Robot, sigma: float) -> Robot:
-    """``robot`` with every pulley radius times ``sigma`` (one object per step, so each step's
-    compiled model is built once for all the paths that pass it)."""
+    """``robot`` with every pulley radius times ``sigma`` and, for elastic cables, stiffness EA /
+    sigma (the point-anchor model's inextensible cables at sigma = 0, the robot itself at 1): one
+    object per step, so each step's compiled model is built once for all the paths that pass it."""
+    if sigma == 1.0:
+        return robot
     pulleys = robot.pulleys
-    return replace(robot, pulleys=Pulleys(pulleys.points, pulleys.axes, pulleys.references, pulleys.radii * sigma))
+    cables = robot.cables
+    if cables.elastic:
+        cables = replace(cables, stiffness=cables.stiffness / sigma)
+    return replace(robot, cables=cables,
+                   pulleys=Pulleys(pulleys.points, pulleys.axes, pulleys.references, pulleys.radii * sigma))
 
 
 def follow(robot: Robot, z: np.ndarray, taut: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, float] | None:
