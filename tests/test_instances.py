@@ -137,3 +137,18 @@ def test_a_damaged_instance_file_is_refused_naming_its_line(tmp_path):
 def test_an_unknown_suite_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["instances", "--suite", "standrad", "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
+def test_the_readmes_summary_names_each_reason_once_with_its_cases_and_root_count():
+    from benchmarks.commands.instances import certificate_summary
+
+    def root(unique, reason="", radius=None):
+        return {"certificate": {"unique": unique, "reason": reason,
+                                "position_radius": radius, "tension_radius": radius}}
+
+    records = [{"case_id": f"c{k}", "equilibria": [root(False, "pulleys"), root(False, "pulleys")]} for k in range(5)]
+    records.append({"case_id": "d", "equilibria": [root(True, radius=1e-12), root(False, "singular")]})
+    summary = certificate_summary(records)
+    assert summary["certified"] == 1 and summary["roots"] == 12 and summary["position"] == 1e-12
+    assert summary["uncertified"] == (" (not certified: 10 roots of c0, c1, c2 and 2 more: pulleys; "
+                                      "1 roots of d: singular)")

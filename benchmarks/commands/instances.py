@@ -118,9 +118,16 @@ def case_record(robot: Robot, case: Case, scenario: str) -> dict[str, Any]:
 def certificate_summary(records: list[dict[str, Any]]) -> dict[str, Any]:
     """What the README says of the interval certificates of all lines: how many roots are
     certified, why the others are not (case ids), and the largest certified box."""
+    from benchmarks.harness.labels import named_few
+
     roots = [(line["case_id"], root["certificate"]) for line in records for root in line["equilibria"]]
     passed = [c for _, c in roots if c["unique"]]
-    failed = [f"{case}: {c['reason']}" for case, c in roots if not c["unique"]]
+    by_reason: dict[str, list[str]] = {}
+    for case, c in roots:
+        if not c["unique"]:
+            by_reason.setdefault(c["reason"], []).append(case)
+    failed = [f"{len(cases)} roots of {named_few(list(dict.fromkeys(cases)))}: {reason}"
+              for reason, cases in by_reason.items()]
     return dict(
         certified=len(passed),
         roots=len(roots),
