@@ -21,8 +21,9 @@ TARGETS = ((1e-3, 1e-3, "within 1 mm & 1 mrad"), (1e-2, 1e-2, "within 1 cm & 10 
            (0.1, 0.1, "within 10 cm & 0.1 rad"))
 TEXT = (
     "Each case was read by one sensor set with its noise (docs/sensors.md) and solved as the weighted "
-    "estimation problem. Per robot, sensor set and method: `position` and `orientation`, the error against the "
-    "true pose, median [95th percentile] over the runs (a run without an answer counts as infinitely far); the "
+    "estimation problem. Per robot, scenario, sensor set and method (a robot's rows together): `position` and "
+    "`orientation`, the error against the true pose, median [95th percentile] over the runs (a run without an "
+    "answer counts as infinitely far); the "
     "share of runs within 1 mm and 1 mrad, within 1 cm and 10 mrad, and within 10 cm and 0.1 rad of it (beyond "
     "that, the answer is another equilibrium, not a noisy estimate of the truth: on an ambiguous case this "
     "column shows which sensor set removes the ambiguity); `median time`; `chi2/dof`, the median chi-square of "
