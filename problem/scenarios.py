@@ -52,6 +52,10 @@ from the scenario's seed (pools are drawn with seeds derived from it by ``numpy.
   in or below the attachments' plane, so their reachable poses behave nearly as a point mass
   does, whose reachable set (an intersection of balls) is convex with one lowest point.
 * ``slack``: :func:`problem.slack.generate_slack_cases` (one slack cable per case).
+Sagging robots (:mod:`problem.sagging`) have ``random``, ``edge`` (the smallest tension is the
+attachment tension), ``ill-conditioned`` and ``noisy`` cases; ``slack`` and ``ambiguous`` are
+refused in one line (:data:`NOT_SAGGING`).
+
 * ``noisy``: a random case whose lengths get encoder noise, normal with sigma 0.1 mm or 1 mm
   (alternating); the truth is the equilibrium of the noisy lengths reached from the noise-free pose
   (the one nearest to it), and the case keeps the noise-free truth as ``nominal``, so the error of
@@ -107,6 +111,12 @@ EDGE_CANDIDATES_PER_CASE = 500
 POOL_ROUNDS = 10
 #: a noisy truth must solve its lengths to this residual (m and N)
 NOISY_RESIDUAL = 1e-10
+#: the scenarios a sagging robot has no cases of, and why
+NOT_SAGGING = {
+    "slack": "a sagging cable never goes slack: it hangs with H > 0 and still pulls",
+    "ambiguous": "its search needs a certified oracle, and a sagging robot's equilibria are followed by "
+                 "continuation, never certified (problem/equilibria/sagging.py)",
+}
 
 
 @dataclass(frozen=True)
@@ -137,14 +147,17 @@ def whole_box(robot: Robot) -> Robot:
     )
 
 
-def dk_condition(robot: Robot, z: np.ndarray) -> float:
-    """Condition number of the DK Jacobian d r / d z at ``z`` (SI units)."""
-    return float(np.linalg.cond(model.jacobian_at(robot, z)))
+def dk_condition(robot: Robot, z: np.ndarray, lengths: np.ndarray | None = None) -> float:
+    """Condition number of the DK Jacobian d r / d z at ``z`` (SI units; a sagging robot's
+    depends on the given ``lengths``)."""
+    return float(np.linalg.cond(model.jacobian_at(robot, z, lengths)))
 
 
-def smallest_tension_share(robot: Robot, z: np.ndarray) -> float:
-    """The smallest tension of ``z`` as a fraction of the even share m g / n."""
-    return float(np.min(z[6:]) / (robot.weight / robot.n_cables))
+def smallest_tension_share(robot: Robot, z: np.ndarray, lengths: np.ndarray | None = None) -> float:
+    """The smallest tension of ``z`` as a fraction of the even share m g / n: a sagging cable's at
+    the attachment, which needs the given ``lengths``."""
+    tensions = model.attachment_tensions(robot, z, lengths) if robot.cables.sagging else z[6:]
+    return float(np.min(tensions) / (robot.weight / robot.n_cables))
 
 
 def _renamed(cases: list[Case], robot: Robot, tag: str, seed: int) -> list[Case]:
@@ -162,7 +175,7 @@ def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
     boxes, found, drawn, round_ = (robot, whole_box(robot)), [], 0, 0
     while len(found) < count and drawn < EDGE_CANDIDATES_PER_CASE * count:
         pool = generate_poses(boxes[round_ % 2], EDGE_BATCH_FACTOR * count, subseed(seed, round_), tension_margin=0.0)
-        found += [c for c in pool if smallest_tension_share(robot, c.truth) <= EDGE_TENSION_FRACTION]
+        found += [c for c in pool if smallest_tension_share(robot, c.truth, c.lengths) <= EDGE_TENSION_FRACTION]
         drawn, round_ = drawn + len(pool), round_ + 1
     if len(found) < count:
         raise PoseGenerationError(
@@ -175,7 +188,7 @@ def edge_cases(robot: Robot, count: int, seed: int) -> list[Case]:
 def ill_conditioned_cases(robot: Robot, count: int, seed: int, tension_margin: float = 0.01) -> list[Case]:
     """The ``count`` worst-conditioned of POOL_FACTOR * ``count`` random cases (the top decile)."""
     pool = generate_poses(robot, POOL_FACTOR * count, seed, tension_margin=tension_margin)
-    conditions = np.array([dk_condition(robot, c.truth) for c in pool])
+    conditions = np.array([dk_condition(robot, c.truth, c.lengths) for c in pool])
     worst = np.argsort(-conditions, kind="stable")[:count]
     return _renamed([pool[i] for i in sorted(worst)], robot, "illcond", seed)
 
@@ -269,7 +282,7 @@ def equilibrium_near(robot: Robot, lengths: np.ndarray, start: np.ndarray) -> np
     fit = least_squares(
         lambda z: model.residual_at(robot, z, lengths),
         start,
-        jac=lambda z: model.jacobian_at(robot, z),
+        jac=lambda z: model.jacobian_at(robot, z, lengths),
         method="lm",
         xtol=1e-15,
         ftol=1e-15,
@@ -284,7 +297,9 @@ def _noisy(robot: Robot, case: Case, sigma: float, rng: np.random.Generator) -> 
     lengths = case.lengths + rng.normal(0.0, sigma, robot.n_cables)
     truth = equilibrium_near(robot, lengths, case.truth)
     residual = float(np.max(np.abs(model.residual_at(robot, truth, lengths))))
-    if residual > NOISY_RESIDUAL or not robot.bounds.contains(truth) or not scoring.stability(robot, truth).stable:
+    # a sagging cable's energy needs the given lengths (the others' verdicts stay as they were generated)
+    stable = scoring.stability(robot, truth, lengths=lengths if robot.cables.sagging else None).stable
+    if residual > NOISY_RESIDUAL or not robot.bounds.contains(truth) or not stable:
         return None
     return NoisyCase(case.case_id, lengths, truth, nominal=case.truth, sigma=sigma)
 
@@ -321,6 +336,9 @@ def generate_scenario(robot: Robot, scenario: str, count: int, seed: int, tensio
     }
     if scenario not in makers:
         raise PoseGenerationError(f"unknown scenario '{scenario}'; scenarios: {', '.join(SCENARIOS)}")
+    if robot.cables.sagging and scenario in NOT_SAGGING:
+        raise PoseGenerationError(f"scenario '{scenario}': robot '{robot.name}' has sagging cables: "
+                                  f"{NOT_SAGGING[scenario]}")
     for name, value in (("count", count), ("seed", seed)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
             raise PoseGenerationError(f"{name} must be a non-negative integer, got {value!r}")

@@ -45,17 +45,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_sagging_options(robot, args: argparse.Namespace) -> None:
-    """Refuse, in one line, what sagging robots do not have yet: scenarios other than random cases,
-    slack cases (a sagging cable's H > 0) and the ambiguity flag (the oracle's)."""
+    """Refuse, in one line, slack cases of a sagging robot (a catenary hangs and still pulls);
+    its scenarios are refused or made by :func:`problem.scenarios.generate_scenario`."""
     from problem.errors import PoseGenerationError
+    from problem.scenarios import NOT_SAGGING
 
-    if not robot.cables.sagging:
-        return
-    asked = "--slack" if args.slack else "--mark-ambiguous" if args.mark_ambiguous else None
-    asked = asked or (f"--scenario {args.scenario}" if args.scenario != "random" else None)
-    if asked:
-        raise PoseGenerationError(f"{asked}: robot '{robot.name}' has sagging cables, which have random cases "
-                                  "only (the default --scenario random)")
+    if robot.cables.sagging and args.slack:
+        raise PoseGenerationError(f"--slack: robot '{robot.name}' has sagging cables: {NOT_SAGGING['slack']}")
 
 
 def run(args: argparse.Namespace) -> int:
