@@ -73,8 +73,12 @@ def _newton(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarra
 
 
 def _outside(robot: Robot, z: np.ndarray) -> str:
-    """The first component of ``z`` outside the robot's box, e.g. 'f2 = -0.031 < 0'."""
-    names = ["X", "Y", "Z", "theta", "phi", "psi", *(f"f{i}" for i in range(1, robot.n_cables + 1))]
+    """The first component of ``z`` outside the robot's box, e.g. 'f2 = -0.031 < 0' (a sagging
+    robot's forces are H1..Hn, V1..Vn)."""
+    cables = range(1, robot.n_cables + 1)
+    forces = [*(f"H{i}" for i in cables), *(f"V{i}" for i in cables)] if robot.cables.sagging else [
+        f"f{i}" for i in cables]
+    names = ["X", "Y", "Z", "theta", "phi", "psi", *forces]
     lower, upper = robot.bounds.lower, robot.bounds.upper
     k = int(np.argmax((z < lower) | (z > upper)))
     limit = f"< {lower[k]:g}" if z[k] < lower[k] else f"> {upper[k]:g}"
@@ -97,7 +101,8 @@ def equilibrium_path(
             )
         if not robot.bounds.contains(z):
             raise TrajectoryError(f"{where}: the equilibrium leaves the bounds on the way ({_outside(robot, z)})")
-        if not scoring.stability(robot, z).stable:
+        # a sagging cable's energy needs the given lengths (the others' verdicts stay as they were)
+        if not scoring.stability(robot, z, lengths=step_lengths if robot.cables.sagging else None).stable:
             raise TrajectoryError(f"{where}: the equilibrium turns unstable on the way")
         truth[k] = z
     position, orientation = scoring.position_error(z, end), scoring.orientation_error(z, end)
@@ -115,13 +120,19 @@ def case_to_case(
     """The trajectory from case ``start`` to case ``end`` (both of ``robot``).
 
     ``profile`` ``pose`` blends the two true poses and takes the lengths of the blended pose at
-    each step (inverse kinematics); ``lengths`` blends the two cases' lengths directly. Both are
+    each step (inverse kinematics; for sagging cables the straight distance plus the blend of the
+    two cases' differences between their lengths and distances, so the move ends at both cases'
+    lengths); ``lengths`` blends the two cases' lengths directly. Both are
     smooth rest-to-rest length profiles; the first stays far more often where every cable pulls
     (measured on 30 moves between 6 cases each: 30, 28 and 28 feasible paths for paper, camera4
     and lift5, against 20, 2 and 0 with ``lengths``), as a planner moving the platform would."""
     if profile == "pose":
         t, poses = quintic_profile(start.truth[:6], end.truth[:6], rate, seconds)
         lengths = model.inverse_kinematics(robot, poses)
+        if robot.cables.sagging:
+            _, offsets = quintic_profile(*(case.lengths - model.inverse_kinematics(robot, case.truth[:6])
+                                           for case in (start, end)), rate, seconds)
+            lengths = lengths + offsets
     elif profile == "lengths":
         t, lengths = quintic_profile(start.lengths, end.lengths, rate, seconds)
     else:

@@ -1,7 +1,8 @@
 """Trajectory files (``cdpr-bench trajectory`` writes them, ``track`` and the tracking suite read them).
 
 A trajectory file is a CSV with the columns ``step, t, l1..ln`` and, optionally, the true pose
-and tensions per step ``x, y, z, theta, phi, psi, f1..fn`` (SI units, radians), floats in
+and tensions per step ``x, y, z, theta, phi, psi, f1..fn`` (SI units, radians; a sagging robot's
+add ``h1..hn, v1..vn``, its forces H and V, the ``f`` being its tensions at the attachment), floats in
 Python's shortest round-trip form (read back in ASCII decimal or scientific notation only, as
 case files are); steps are numbered 0, 1, ... and times increase. A file may name its robot in
 two last columns ``robot, robot_hash`` (the same in every row), as case files name theirs
@@ -29,12 +30,13 @@ from benchmarks.formats.cells import (
     parse_number,
     robot_reference,
 )
+from problem import model
 from problem.dk import validate_lengths
 from problem.errors import CdprError
 from problem.keys import check_keys
 from problem.robot import Robot, load_robot, robot_digest
 from problem.trajectory import Trajectory, TrajectoryError
-from problem.truth import truth_mismatch
+from problem.truth import TRUTH_TOLERANCE, truth_mismatch
 
 #: the last columns of a trajectory file that names its robot, as a case file names the robot of its cases
 ROBOT_COLUMNS = (ROBOT_COLUMN, ROBOT_HASH_COLUMN)
@@ -42,11 +44,21 @@ ROBOT_COLUMNS = (ROBOT_COLUMN, ROBOT_HASH_COLUMN)
 NO_ROBOT_HINT = "give its robot with --robot (a bundled name or a robot TOML file)"
 
 
-def trajectory_columns(n_cables: int, with_truth: bool = True) -> list[str]:
-    """The header of a trajectory file for ``n_cables`` cables (without the robot columns)."""
-    lengths = [f"l{i}" for i in range(1, n_cables + 1)]
-    truth = [*POSE_COLUMNS, *(f"f{i}" for i in range(1, n_cables + 1))] if with_truth else []
-    return ["step", "t", *lengths, *truth]
+def trajectory_columns(n_cables: int, with_truth: bool = True, sagging: bool = False) -> list[str]:
+    """The header of a trajectory file for ``n_cables`` cables (without the robot columns); a
+    sagging robot's truth adds ``h1..hn, v1..vn`` (H and V) after the attachment tensions ``f``,
+    as its case files do."""
+    cables = range(1, n_cables + 1)
+    forces = [*(f"h{i}" for i in cables), *(f"v{i}" for i in cables)] if sagging else []
+    truth = [*POSE_COLUMNS, *(f"f{i}" for i in cables), *forces] if with_truth else []
+    return ["step", "t", *(f"l{i}" for i in cables), *truth]
+
+
+def _written_truth(robot: Robot | None, truth: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The truth cells of one step: z itself, or a sagging robot's [pose, f, H, V] (f at the attachment)."""
+    if robot is None or not robot.cables.sagging:
+        return truth
+    return np.concatenate([truth[:6], model.attachment_tensions(robot, truth, lengths), truth[6:]])
 
 
 def write_trajectory(
@@ -80,9 +92,11 @@ def write_trajectory(
     named = [robot_reference(robot_source, out), robot_digest(robot)] if robot is not None else []
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*trajectory_columns(path.lengths.shape[1], path.truth is not None), *ROBOT_COLUMNS[: len(named)]])
+    sagging = robot is not None and robot.cables.sagging
+    columns = trajectory_columns(path.lengths.shape[1], path.truth is not None, sagging)
+    writer.writerow([*columns, *ROBOT_COLUMNS[: len(named)]])
     for k, (t, lengths) in enumerate(zip(path.t, path.lengths, strict=True)):
-        truth = [] if path.truth is None else list(map(repr, map(float, path.truth[k])))
+        truth = [] if path.truth is None else list(map(repr, map(float, _written_truth(robot, path.truth[k], lengths))))
         writer.writerow([k, repr(float(t)), *map(repr, map(float, lengths)), *truth, *named])
     return write_atomic(out, buffer.getvalue(), make_folder=True)
 
@@ -120,8 +134,9 @@ def _check_header(header: list[str], robot: Robot, where: str, hint: str) -> boo
     found = sum(1 for h in header if h[:1] == "l" and h[1:].isdigit())
     if found != n:
         raise TrajectoryError(f"{where} has {found} length columns but robot '{robot.name}' has {n} cables{hint}")
-    check_keys(dict.fromkeys(header), [*trajectory_columns(n), *ROBOT_COLUMNS], where, TrajectoryError)
-    with_truth = header == trajectory_columns(n)
+    sagging = robot.cables.sagging
+    check_keys(dict.fromkeys(header), [*trajectory_columns(n, sagging=sagging), *ROBOT_COLUMNS], where, TrajectoryError)
+    with_truth = header == trajectory_columns(n, sagging=sagging)
     if not with_truth and header != trajectory_columns(n, with_truth=False):
         raise TrajectoryError(
             f"{where}: header must be '{','.join(trajectory_columns(n, False))}', "
@@ -147,6 +162,8 @@ def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str,
     """The trajectory of ``values``, every step's lengths valid for ``robot`` and its truth an equilibrium of them."""
     n = robot.n_cables
     lengths, truth = values[:, 2 : 2 + n], values[:, 2 + n :] if with_truth else None
+    if truth is not None and robot.cables.sagging:
+        truth = _sagging_truth(robot, lengths, truth, where)
     for number, row_lengths in enumerate(lengths, start=1):
         try:
             validate_lengths(robot, row_lengths)
@@ -156,6 +173,21 @@ def _fitted_path(values: np.ndarray, robot: Robot, with_truth: bool, where: str,
         if mismatch:
             raise TrajectoryError(f"{where} row {number}, robot '{robot.name}': {mismatch}{hint}")
     return Trajectory(values[:, 1], lengths, truth)
+
+
+def _sagging_truth(robot: Robot, lengths: np.ndarray, written: np.ndarray, where: str) -> np.ndarray:
+    """A sagging robot's steps [pose, H, V] from the cells [pose, f, H, V], each ``f`` checked
+    against the attachment tension of H, V and the step's lengths (to TRUTH_TOLERANCE, relative
+    to m g)."""
+    n = robot.n_cables
+    truth = np.delete(written, np.s_[6:6 + n], axis=1)
+    gap = np.abs(written[:, 6:6 + n] - model.attachment_tensions(robot, truth, lengths))
+    wrong = np.argwhere(~(gap <= TRUTH_TOLERANCE * max(1.0, robot.weight)))
+    if len(wrong):
+        row, cable = wrong[0]
+        raise TrajectoryError(f"{where} row {row + 1}, column 'f{cable + 1}': not the attachment tension of its "
+                              f"h{cable + 1}, v{cable + 1} and l{cable + 1} (off by {gap[row, cable]:.3g} N)")
+    return truth
 
 
 def load_trajectory(source: str | Path, robot: Robot | None = None) -> tuple[Robot, Trajectory]:
