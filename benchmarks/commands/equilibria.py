@@ -177,7 +177,7 @@ def _table(result: EquilibriumSet, source: str, data: dict[str, object]) -> str:
             name for name, on in (("feasible", s.feasible), ("in bounds", s.in_bounds), (s.stability, True)) if on
         )
         slack = [i + 1 for i, t in enumerate(s.taut) if not t]
-        lines.append(f"{numbers(s.position)}  {numbers(s.euler)}  {numbers(s.tensions)}  {flags}"
+        lines.append(f"{numbers(s.position)}  {numbers(s.euler)}  {numbers(solution['tensions'])}  {flags}"
                      + (f", slack {slack}" if slack else "") + _certificate_text(solution.get("certificate")))
     failed = sum(c.paths_failed for c in result.certificates)
     lines.append(f"paths failed: {failed}; max residual {result.max_residual:.2g}; complete: {result.complete}")
