@@ -42,7 +42,8 @@ def robot_and_lengths(draw):
 
 
 @settings(max_examples=examples(900))
-@given(robot_and_lengths(), st.lists(st.floats(0, 1), min_size=12, max_size=12))
+# a point of the box per unknown: up to 6 + 2 n = 18 of a sagging 6-cable robot
+@given(robot_and_lengths(), st.lists(st.floats(0, 1), min_size=18, max_size=18))
 def test_lengths_are_validated_or_refused_cleanly(case, where):
     robot, lengths = case
     with bounded(10):
