@@ -136,7 +136,7 @@ class EquilibriumSet:
     #: the tracking was stopped early (``stop``): paths left unfinished count as failed
     interrupted: bool = False
     #: why no certificate can hold however the paths ended ("" when one can): the equilibria
-    #: of a model that is not polynomial, followed by continuation (pulleys)
+    #: of a model that is not polynomial, followed by continuation (pulleys, sagging cables)
     uncertified_reason: str = ""
 
     @cached_property
@@ -275,25 +275,37 @@ def _stability(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> str:
     return scoring.stability(_taut_robot(robot, cables), np.r_[z[:6], z[6:][list(cables)]]).classification
 
 
-def _equilibrium(robot: Robot, system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray,
-                 cond: float) -> Equilibrium | None:
-    """The refined equilibrium of the real root x of ``system``'s subset; None for a slack-cable
-    root that is infeasible or whose slack cables would have to stretch."""
-    cables = system.cables
-    slack = len(cables) < robot.n_cables
-    z, residual = _refine(robot, z_from_unknowns(system, robot, x, lengths), lengths, system.taut_mask)
-    feasible = bool(np.all(z[6:] >= -TENSION_TOLERANCE * robot.weight))
-    if slack and not (feasible and _slack_cables_fit(robot, z, lengths, cables)):
-        return None
-    return Equilibrium(
-        z=z,
-        taut=tuple(bool(t) for t in system.taut_mask),
-        feasible=feasible,
-        in_bounds=robot.bounds.contains(z),
-        stability=_stability(robot, z, cables),
-        residual=residual,
-        condition=float(cond),
-    )
+def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, lengths: np.ndarray,
+                conditions: np.ndarray) -> list[Equilibrium]:
+    """The refined equilibria of the real roots (B, m) of ``system``'s subset with their
+    condition numbers, in their order; a slack-cable root that is infeasible or whose slack
+    cables would have to stretch is left out. The poses, feasibility and fit are computed for
+    all roots at once; a root is refined (:func:`_refine`) only when its residual is not already
+    below 1e-14, as a polished root's mostly is (the check :func:`_refine` starts with)."""
+    if not len(roots):
+        return []
+    cables, taut = system.cables, system.taut_mask
+    rows, _ = taut_rows_columns(robot, taut)
+    poses = z_from_unknowns(system, robot, roots, lengths)
+    residuals = np.array([np.max(np.abs(model.residual_at(robot, z, lengths)[rows])) for z in poses])
+    for k in np.flatnonzero(~(residuals < 1e-14)):
+        poses[k], residuals[k] = _refine(robot, poses[k], lengths, taut)
+    feasible = np.all(poses[:, 6:] >= -TENSION_TOLERANCE * robot.weight, axis=1)
+    kept = np.ones(len(poses), dtype=bool)
+    if len(cables) < robot.n_cables:
+        kept = feasible & _slack_cables_fit(robot, poses, lengths, cables)
+    return [
+        Equilibrium(
+            z=z,
+            taut=tuple(bool(t) for t in taut),
+            feasible=bool(feasible[k]),
+            in_bounds=robot.bounds.contains(z),
+            stability=_stability(robot, z, cables),
+            residual=float(residuals[k]),
+            condition=float(conditions[k]),
+        )
+        for k, z in enumerate(poses) if kept[k]
+    ]
 
 
 def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -308,11 +320,15 @@ def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarr
     return negative | np.any(stretched, axis=1)
 
 
-def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray, cables: tuple[int, ...]) -> bool:
-    """Every slack cable's straight-line distance is at most its length."""
+def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray,
+                      cables: tuple[int, ...]) -> bool | np.ndarray:
+    """Every slack cable's straight-line distance is at most its length: one verdict for z
+    (6 + n,), one per row for a batch (B, 6 + n)."""
     slack = [i for i in range(robot.n_cables) if i not in cables]
-    distance = model.inverse_kinematics(robot, z[:6])
-    return bool(np.all(distance[slack] <= lengths[slack] + SLACK_TOLERANCE))
+    z = np.asarray(z)
+    distance = model.inverse_kinematics(robot, z[..., :6])
+    fits = np.all(distance[..., slack] <= lengths[slack] + SLACK_TOLERANCE, axis=-1)
+    return bool(fits) if z.ndim == 1 else fits
 
 
 def central_parameters(robot: Robot, system: QuadraticSystem) -> np.ndarray:
@@ -438,7 +454,7 @@ def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
     judged = np.ones(len(roots), dtype=bool)
     if len(cables) < robot.n_cables and len(roots):
         judged = ~_far_from_physical(system, roots, lengths)
-    found = [_equilibrium(robot, system, xi, lengths, ci) for xi, ci in zip(roots[judged], cond[judged], strict=True)]
+    found = _equilibria(robot, system, roots[judged], lengths, cond[judged])
     certificate = Certificate(
         cables=cables,
         paths_tracked=len(ends.success),
@@ -452,7 +468,7 @@ def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
         start_roots_verified=start.verified_count,
         trace_test_passed=start.trace_passed,
     )
-    return [root for root in found if root is not None], certificate
+    return found, certificate
 
 
 def _same_root(a: Equilibrium, b: Equilibrium) -> bool:
@@ -471,7 +487,8 @@ def _known(root: Equilibrium, solutions: list[Equilibrium]) -> bool:
     if not solutions:
         return False
     positions = np.array([known.z[:3] for known in solutions])
-    near = np.all(np.isclose(root.z[:3], positions, atol=SAME_EQUILIBRIUM), axis=1)
+    # np.isclose's test (its default rtol 1e-5 with atol SAME_EQUILIBRIUM), without its overhead
+    near = np.all(np.abs(root.z[:3] - positions) <= SAME_EQUILIBRIUM + 1e-5 * np.abs(positions), axis=1)
     return any(_same_root(root, solutions[k]) for k in np.flatnonzero(near))
 
 
