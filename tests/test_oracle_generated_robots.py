@@ -5,10 +5,10 @@ complete with msolve's root count (computed here independently, at other lengths
 lengths of a pose every real root msolve finds is found, and no other.
 
 Minutes each (first use of 4 to 16 subsets, msolve's real roots of up to 216 complex ones), so
-they run with CDPR_BENCH_GENERATED_ROBOTS=1. They do not all pass yet (measured 22 Dec 2026,
-load 3): the 3-cable layout (cables {1, 2, 3}: 96 s) reaches 152 of msolve's 156 roots of cables
-{1, 2, 3}: the paths of the other 4 (of size 5e4 at the start parameters) fail at the very end
-of every deformation; see docs/oracle.md.
+they run with CDPR_BENCH_GENERATED_ROBOTS=1; issue 22's shop4 is among them. They do not all pass
+yet: shop4's all-taut subset reaches 196 of msolve's 198 roots with the double-double paths
+(measured 22 Dec 2026), and the generated robots were last measured before those paths existed
+(the 3-cable layout then reached 152 of 156); see docs/oracle.md.
 """
 
 import os
@@ -63,7 +63,34 @@ psi_max = 0.3
 """
 
 
-@pytest.mark.skipif(msolve_binary() is None, reason="msolve not installed (see problem/equilibria/msolve.py)")
+SHOP4 = """name = "shop4"
+mass = 5.0
+gravity = 9.81
+center_of_gravity = [0.02, 0.0, -0.10]
+anchors = [[0.0, 0.0, 2.5], [4.0, 0.0, 2.45], [4.0, 3.0, 2.5], [0.0, 3.0, 2.4]]
+attachments = [[-0.2, -0.15, 0.0], [0.2, -0.15, 0.0], [0.2, 0.15, 0.0], [-0.2, 0.15, 0.0]]
+[bounds]
+position_min = [0.0, 0.0, 0.0]
+position_max = [4.0, 3.0, 2.5]
+angle_min = [-1.0472, -1.0472, -1.0472]
+angle_max = [1.0472, 1.0472, 1.0472]
+tension_min = 0.0
+tension_max = 200.0
+[sampling]
+position_min = [0.8, 0.6, 0.5]
+position_max = [3.2, 2.4, 1.8]
+psi_min = -0.4
+psi_max = 0.4
+"""
+#: issue 22's lengths for shop4 (msolve finds 12 real roots there)
+SHOP4_LENGTHS = [2.773649955620747, 4.143003528217304, 3.4601169072545304, 1.594695775621331]
+
+
+needs_msolve = pytest.mark.skipif(msolve_binary() is None,
+                                  reason="msolve not installed (see problem/equilibria/msolve.py)")
+
+
+@needs_msolve
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("n", "coplanar", "cog_height"),
@@ -72,12 +99,32 @@ psi_max = 0.3
 )
 def test_a_generated_robot_is_certified_on_first_use_and_has_msolves_real_roots(tmp_path, monkeypatch, n, coplanar,
                                                                                   cog_height):
+    robot = _first_use(tmp_path, monkeypatch, robot_text(n, coplanar, cog_height, seed=1))
+    assert is_spatial(robot) == (not coplanar)
+    pose = np.r_[2.1, 1.6, 1.2, 0.05, -0.05, 0.1]
+    _has_msolves_real_roots(robot, np.round(model.inverse_kinematics(robot, pose), 4))
+
+
+@needs_msolve
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [pytest.param("shop4", marks=on_request)])
+def test_issue_22s_shop4_is_certified_on_first_use_and_has_msolves_real_roots(tmp_path, monkeypatch, name):
+    """shop4: a plate similar to its frame, anchors nearly at one height, 198 roots of its 4
+    taut cables (not 216), 10 of them of size 1e4 to 1e6 at the start parameters (reached by
+    paths in double-double, problem.equilibria.precise)."""
+    robot = _first_use(tmp_path, monkeypatch, SHOP4)
+    assert startdata.start_system(robot, (0, 1, 2, 3)).verified_count == 198
+    _has_msolves_real_roots(robot, np.round(SHOP4_LENGTHS, 4))
+
+
+def _first_use(tmp_path, monkeypatch, text: str):
+    """The robot file ``text`` with its start systems computed in a fresh cache, each certified
+    complete and as many as msolve counts (independently, at the lengths of another pose)."""
     monkeypatch.setenv("CDPR_BENCH_MSOLVE", str(msolve_binary()))  # found before its cache folder moves
     monkeypatch.setenv("CDPR_BENCH_CACHE", str(tmp_path / "cache"))
     path = tmp_path / "robot.toml"
-    path.write_text(robot_text(n, coplanar, cog_height, seed=1))
+    path.write_text(text)
     robot = load_robot(str(path))
-    assert is_spatial(robot) == (not coplanar)
     startdata.forget_start_systems()
     subsets = startdata.cable_subsets(robot)
     assert startdata.ensure_start_systems(robot, subsets, progress=False) == subsets  # none shipped or cached
@@ -88,8 +135,11 @@ def test_a_generated_robot_is_certified_on_first_use_and_has_msolves_real_roots(
                                                                  rng.uniform(0.9, 1.5), rng.uniform(-0.2, 0.2, 3)]), 3)
         count = root_count(quadratic_system(robot, cables), lengths)
         assert start.trace_passed and len(start.solutions) == count, cables
-    pose = np.r_[2.1, 1.6, 1.2, 0.05, -0.05, 0.1]
-    lengths = np.round(model.inverse_kinematics(robot, pose), 4)
+    return robot
+
+
+def _has_msolves_real_roots(robot, lengths: np.ndarray) -> None:
+    """At ``lengths`` the oracle's all-taut equilibria are msolve's real roots, every one, no other."""
     system = quadratic_system(robot)
     exact = solve_with_msolve(system, lengths, timeout=1800.0)
     found = all_equilibria(robot, lengths, slack=False)

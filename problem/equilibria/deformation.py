@@ -22,11 +22,13 @@ fail on). The result is certified like any start system: trace test and msolve's
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
-from .monodromy import StartSystem, homogenise, merge_roots, nonsingular_roots
+from .monodromy import StartSystem, dehomogenise, homogenise, merge_roots, nonsingular_roots
 from .polynomial import QuadraticSystem
+from .precise import NodesHomotopy, Segment, polish_precisely
 from .tracker import Homotopy, TrackSettings, track_homotopy
 
 #: degree in sigma of the forms along a path of geometries that is quadratic in sigma (the forms
@@ -37,6 +39,17 @@ PATH_DEGREE = 4
 #: of roots of size 1e4 (Jacobians of condition 1e10) converge; the endpoints are polished
 DEFORMATION_SETTINGS = TrackSettings(initial_step=0.01, max_step=0.1, predictor_tolerance=1e-4,
                                      corrector_tolerance=1e-7, max_steps=20000, max_iterations=40000)
+#: a path that stops closer than this to the target geometry is running off to a root at
+#: infinity (a target of special geometry has fewer roots than the source); one that stops
+#: earlier is taken on with residuals in double-double (:mod:`problem.equilibria.precise`)
+DIVERGING = 1e-6
+#: a far root taken on in double-double is a root when Newton's last correction (residuals in
+#: double-double) is below this, relative to its size (a root's is rounding, ~1e-16; a point
+#: near a solution at infinity moves by a good fraction of itself)
+PRECISE_ROOT = 1e-10
+#: the double-double paths' budget: those that reach their roots do so in a few hundred
+#: iterations; the others crawl towards a singular end, and more iterations only cost time
+PRECISE_SETTINGS = replace(DEFORMATION_SETTINGS, max_steps=500, max_iterations=500)
 
 
 class _FormsHomotopy(Homotopy):
@@ -72,12 +85,30 @@ def deform(source: StartSystem, target: QuadraticSystem, system_at: Callable[[fl
     the path of geometries ``system_at(sigma)`` from the source's (sigma = 0) to the target's
     (sigma = 1), whose forms must be polynomials of degree at most PATH_DEGREE in sigma (they
     are found by interpolation). Returns the target's start system, not yet certified."""
-    nodes = np.linspace(0.0, 1.0, PATH_DEGREE + 1)
-    values = np.array([system_at(float(sigma)).forms for sigma in nodes])
-    coefficients = np.linalg.solve(np.vander(nodes, increasing=True), values.reshape(len(nodes), -1))
+    nodes = [system_at(float(sigma)) for sigma in np.linspace(0.0, 1.0, PATH_DEGREE + 1)]
+    values = np.array([system.forms for system in nodes])
+    coefficients = np.linalg.solve(np.vander(np.linspace(0.0, 1.0, len(nodes)), increasing=True),
+                                   values.reshape(len(nodes), -1))
     coefficients = coefficients.reshape(values.shape)
     first = QuadraticSystem(coefficients[0], target.cables, target.n_cables, target.spatial)
     homotopy = _FormsHomotopy(first, [_plain_forms(q, target) for q in coefficients[1:]], source.parameters)
     ends = track_homotopy(homotopy, homogenise(source.solutions), DEFORMATION_SETTINGS)
     found = nonsingular_roots(target, ends.points, ends.success, source.parameters)
-    return StartSystem(target, source.parameters, merge_roots(np.zeros((0, target.n_unknowns), complex), found))
+    found = merge_roots(np.zeros((0, target.n_unknowns), complex), found)
+    stalled = ~ends.success & (ends.reached < 1.0 - DIVERGING) & (np.abs(ends.points[:, -1]) > 1e-12)
+    if stalled.any():
+        found = merge_roots(found, _far_roots(NodesHomotopy(homotopy, nodes, source.parameters), target,
+                                              ends.points[stalled], ends.reached[stalled], source.parameters))
+    return StartSystem(target, source.parameters, found)
+
+
+def _far_roots(homotopy: NodesHomotopy, target: QuadraticSystem, points: np.ndarray, reached: np.ndarray,
+               p: np.ndarray) -> np.ndarray:
+    """The roots that the paths stalled at ``reached`` (at ``points``) lead to, taken on from
+    there with residuals in double-double: paths stall where their roots run out to sizes of
+    1e4 and beyond (see :mod:`problem.equilibria.precise`). Polished the same way, and kept
+    only where Newton's method converges to rounding."""
+    ends = track_homotopy(Segment(homotopy, reached), points, PRECISE_SETTINGS)
+    finite = ends.success & (np.abs(ends.points[:, -1]) > 1e-12)
+    x, step = polish_precisely(target, dehomogenise(ends.points[finite]), p)
+    return x[step < PRECISE_ROOT]

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .polynomial import QuadraticSystem, UnsupportedRobotError
+from .precise import polished, tracked
 from .tracker import TrackSettings, polish, track
 
 #: affine points closer than this (relative) are the same root
@@ -201,12 +202,12 @@ def _line_traces(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray,
     direction = np.where(taut, rng.normal(size=p0.size) + 1j * rng.normal(size=p0.size), 0.0)
     direction *= 0.3 * np.abs(p0[taut]).mean() / np.linalg.norm(direction)
     times = np.r_[0.0, np.exp(2j * np.pi * (np.arange(TRACE_SLICES) / TRACE_SLICES + rng.uniform()))]
-    points = [polish(system, roots, p0)]
+    points = [polished(system, roots, p0)]
     for t in times[1:]:
-        ends = track(system, homogenise(roots), p0, p0 + t * direction, CAREFUL)
-        if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < 1e-8):
+        ends = tracked(system, roots, p0, p0 + t * direction, CAREFUL)  # roots far out in double-double
+        if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < 1e-12):
             return None
-        points.append(polish(system, dehomogenise(ends.points), p0 + t * direction))  # affine Newton: big roots too
+        points.append(polished(system, dehomogenise(ends.points), p0 + t * direction))  # affine Newton: big roots too
     points = np.array(points)
     scale = np.abs(roots).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -317,6 +318,6 @@ def solve_by_monodromy(system: QuadraticSystem, rng: np.random.Generator, expect
 
 def certified(start: StartSystem, rng: np.random.Generator) -> StartSystem:
     """``start`` with its roots polished by Newton's method and the verdict of a fresh trace test."""
-    roots = polish(start.system, start.solutions, start.parameters) if len(start.solutions) else start.solutions
+    roots = polished(start.system, start.solutions, start.parameters)
     verdict = trace_test(start.system, roots, start.parameters, rng)
     return replace(start, solutions=roots, trace=verdict.deviation, escaping=verdict.escaping)
