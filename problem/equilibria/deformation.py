@@ -16,7 +16,10 @@ largest known for its number of taut cables, e.g. the published 216 for four), t
 include every isolated root of the target (coefficient-parameter homotopy, Morgan & Sommese
 1989); a target of special geometry has fewer roots, and the other paths go to infinity.
 Seconds, where monodromy can stall minutes a few roots short (roots of size 1e4 that its paths
-fail on). The result is certified like any start system: trace test and msolve's count.
+fail on). A path that stalls before the target (its root runs out to a size of 1e4 or more,
+where residuals in double precision are noise) is taken on from there with residuals in
+double-double (:mod:`problem.equilibria.precise`). The result is certified like any start
+system: trace test and msolve's count.
 """
 
 from __future__ import annotations
@@ -84,7 +87,8 @@ def deform(source: StartSystem, target: QuadraticSystem, system_at: Callable[[fl
     """The roots of ``target`` at the source's parameters, from the roots of ``source`` along
     the path of geometries ``system_at(sigma)`` from the source's (sigma = 0) to the target's
     (sigma = 1), whose forms must be polynomials of degree at most PATH_DEGREE in sigma (they
-    are found by interpolation). Returns the target's start system, not yet certified."""
+    are found by interpolation); paths that stall short of the target go on in double-double
+    (:func:`_far_roots`). Returns the target's start system, not yet certified."""
     nodes = [system_at(float(sigma)) for sigma in np.linspace(0.0, 1.0, PATH_DEGREE + 1)]
     values = np.array([system.forms for system in nodes])
     coefficients = np.linalg.solve(np.vander(np.linspace(0.0, 1.0, len(nodes)), increasing=True),
