@@ -88,17 +88,21 @@ def _subset(robot: Robot, cert: Certificate, source: str) -> dict[str, object]:
         "trace_deviation": start.trace if math.isfinite(start.trace) else None,  # None: not run
         "trace_escaping_coordinates": list(start.escaping),
         "degenerate_reason": degenerate_reason(robot, cert.cables) if cert.degenerate_system else "",
-        "incomplete_reason": _incomplete_reason(cert, source),
+        "incomplete_reason": _incomplete_reason(cert, source, robot.cables.sagging),
     }
 
 
-def _incomplete_reason(cert: Certificate, source: str = "ROBOT") -> str:
+def _incomplete_reason(cert: Certificate, source: str = "ROBOT", sagging: bool = False) -> str:
     """Why a subset's start system is not certified complete and what to run about it, in words
-    ("" when it is); ``source`` is the robot as given on the command line."""
+    ("" when it is); ``source`` is the robot as given on the command line. A sagging robot's start
+    systems are those of its straight cables, which the command completes for a robot file of
+    the same anchors, attachments and centre of gravity with ideal cables (its start systems are
+    filed under that geometry)."""
     if cert.start_complete:
         return ""
     known, counted = cert.paths_tracked, cert.start_roots_verified
-    remedy = (f"; `python3 -m problem.equilibria.regenerate --continue {source}` searches further "
+    target = "IDEAL.toml` (a robot file of its geometry with ideal cables)" if sagging else f"{source}`"
+    remedy = (f"; `python3 -m problem.equilibria.regenerate --continue {target} searches further "
               "(minutes, longer each rerun)")
     if counted > known:
         return (f"msolve counts {counted} start roots and {known} are known: up to {counted - known} "
@@ -184,8 +188,8 @@ def _table(result: EquilibriumSet, source: str, data: dict[str, object]) -> str:
     if result.uncertified_reason:
         lines.append(f"not certified: {result.uncertified_reason}")
     lines += [
-        f"cables {[i + 1 for i in c.cables]} taut: {_incomplete_reason(c, source)}"
-        for c in result.certificates
+        f"cables {subset['taut_cables']} taut: {subset['incomplete_reason']}"
+        for c, subset in zip(result.certificates, data["subsets"], strict=True)
         if not c.start_complete
     ]
     if "roots_certified" in data:
