@@ -43,22 +43,22 @@ class Homotopy(Method):
     def setup(self, robot: Robot) -> None:
         """Load every start system (and refuse a robot without stored ones: computing them takes
         minutes, see ``python3 -m problem.equilibria.regenerate``)."""
-        from problem.equilibria.cable_models import polynomial_model
+        from problem.equilibria.cable_models import has_oracle_start_system, oracle_start_system, polynomial_model
         from problem.equilibria.polynomial import check_supported
-        from problem.equilibria.startdata import cable_subsets, has_start_system, start_system
+        from problem.equilibria.startdata import cable_subsets
 
-        # the stored roots are of the ideal model; a sagging robot's are its straight cables'
-        # (problem.equilibria.sagging follows them to the cables' weight)
-        robot = polynomial_model(robot) if robot.cables.sagging else robot
-        check_supported(robot)
-        missing = [c for c in cable_subsets(robot) if not has_start_system(robot, c)]
+        # the stored roots are the polynomial model's: a pulley robot's point anchors, a sagging
+        # robot's straight cables (problem.equilibria follows them out to the robot's own model)
+        model = polynomial_model(robot)
+        check_supported(model)
+        missing = [c for c in cable_subsets(model) if not has_oracle_start_system(model, c)]
         if missing:
             raise MethodError(
                 f"method 'homotopy': robot '{robot.name}' has no stored start roots for {len(missing)} cable "
                 "subset(s); compute them first with: python3 -m problem.equilibria.regenerate ROBOT.toml"
             )
-        for cables in cable_subsets(robot):
-            start_system(robot, cables)
+        for cables in cable_subsets(model):
+            oracle_start_system(model, cables)
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
         from problem.equilibria import all_equilibria
@@ -88,12 +88,12 @@ class Homotopy(Method):
 
     def _affordable_subsets(self, robot: Robot, left: int) -> bool | None:
         """Whether the slack subsets fit in ``left`` paths (None: not even the all-taut system)."""
-        from problem.equilibria.cable_models import polynomial_model
-        from problem.equilibria.startdata import cable_subsets, start_system
+        from problem.equilibria.cable_models import oracle_start_system, polynomial_model
+        from problem.equilibria.startdata import cable_subsets
 
         subsets = cable_subsets(robot) if self.config["slack"] else cable_subsets(robot, 0)
-        model = polynomial_model(robot) if robot.cables.sagging else robot
-        paths = [len(start_system(model, cables).solutions) for cables in subsets]
+        model = polynomial_model(robot)
+        paths = [len(oracle_start_system(model, cables).solutions) for cables in subsets]
         if paths[0] > left:
             return None
         return self.config["slack"] and sum(paths) <= left

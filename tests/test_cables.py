@@ -272,11 +272,6 @@ def test_a_robot_name_with_a_hyphen_builds_its_solvers(method, the_paper_case):
     assert solution.converged
 
 
-def test_homotopy_refuses_real_cables():
-    with pytest.raises(UnsupportedRobotError, match="the (polynomial )?oracle (supports|covers) ideal"):
-        make_method("homotopy").setup(load_robot("irma4u"))
-
-
 @pytest.mark.parametrize("name", ["irma4u", "irma4u-elastic"])
 def test_slack_cases_of_real_cables(name):
     """The taut sub-robot keeps its cables' pulleys and stiffnesses (it crashed on a 3 x 4

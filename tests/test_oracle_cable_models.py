@@ -142,3 +142,18 @@ def test_elastic_cables_over_pulleys_start_from_inextensible_point_anchors_and_r
     np.testing.assert_allclose(nearest.tensions, case.truth[6:], rtol=1e-7, atol=1e-7)
     stretch = case.truth[6:] / 3.0e3  # f / EA: the elastic model differs from the ideal one by this much
     assert stretch.max() > 1e-4
+
+
+@pytest.mark.parametrize("stiffness", [None, 3.0e3])
+def test_the_homotopy_method_solves_a_pulley_robot_from_its_point_anchor_start_roots(stiffness):
+    from methods.core.registry import make_method
+    from problem.dk import DKProblem
+
+    robot = _paper_on_pulleys(RADIUS)
+    if stiffness is not None:
+        robot = dataclasses.replace(robot, name="paper-pulleys-elastic",
+                                    cables=CableModel("elastic", np.full(4, stiffness)))
+    case = generate_poses(robot, 1, seed=5)[0]
+    solution = make_method("homotopy").solve(DKProblem(robot, case.lengths), seed=0)
+    assert solution.converged and "certificate incomplete" in solution.message
+    np.testing.assert_allclose(solution.z[:3], case.truth[:3], atol=1e-8)
