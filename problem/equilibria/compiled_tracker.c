@@ -260,14 +260,22 @@ static void track_path(const settings *st, const path *pa, cplx *y, double *reac
             for (int u = 0; u < W; ++u) guess[u] = y[u] + h * v[u];
         newton(pa, guess, s_new, patch, delta, NULL);
         for (int u = 0; u < W; ++u) guess[u] -= delta[u];
-        double first = norm(delta);
-        newton(pa, guess, s_new, patch, delta, tangent);
-        for (int u = 0; u < W; ++u) guess[u] -= delta[u];
-        double second = norm(delta), scale = norm(guess);
+        double first = norm(delta), second = NAN, scale = norm(guess);
+        /* a first correction beyond the tolerance rejects the step whatever the second, and the
+           next step size depends on the first only: the second solve is skipped (about one
+           iteration in six on the paper robot's paths). The verdict compares sizes relative to
+           the corrected point, the first correction's once more after the second. */
+        int ok = isfinite(first) && first < st->predictor_tolerance * scale;
+        if (ok) {
+            newton(pa, guess, s_new, patch, delta, tangent);
+            for (int u = 0; u < W; ++u) guess[u] -= delta[u];
+            second = norm(delta);
+            scale = norm(guess);
+            ok = isfinite(second) && first < st->predictor_tolerance * scale
+                 && (second < st->corrector_tolerance * scale || second < st->contraction * first);
+        }
         first /= scale;
         second /= scale;
-        int ok = isfinite(second) && isfinite(first) && first < st->predictor_tolerance
-                 && (second < st->corrector_tolerance || second < st->contraction * first);
         double ratio = isfinite(first) && first > 0 ? st->predictor_tolerance / first : 0.0;
         double factor = fmin(fmax(0.8 * pow(ratio, 1.0 / (history ? 4.0 : 2.0)), 0.2), 3.0);
         if (ok) {

@@ -279,28 +279,34 @@ def unknowns_from_z(system: QuadraticSystem, robot: Robot, z: np.ndarray, length
 
 
 def rotation_from_columns(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
-    """R = [r1, r2, r1 x r2] (a proper rotation when r1, r2 are orthonormal)."""
-    return np.column_stack([r1, r2, np.cross(r1, r2)])
+    """R = [r1, r2, r1 x r2] (a proper rotation when r1, r2 are orthonormal): r1, r2 of shape (3,)
+    give R (3, 3), a batch (B, 3) gives (B, 3, 3)."""
+    return np.stack([r1, r2, np.cross(r1, r2)], axis=-1)
 
 
 def euler_candidates(rot: np.ndarray) -> np.ndarray:
-    """Both Euler-angle triples (theta, phi, psi) with Rx(theta) Ry(phi) Rz(psi) = R, shape (2, 3):
-    the principal one (|phi| <= pi/2) and its alias (theta + pi, pi - phi, psi + pi), wrapped."""
-    phi = np.arcsin(np.clip(rot[0, 2], -1.0, 1.0))
-    theta = np.arctan2(-rot[1, 2], rot[2, 2])
-    psi = np.arctan2(-rot[0, 1], rot[0, 0])
-    principal = np.array([theta, phi, psi])
-    alias = np.array([theta + np.pi, np.pi - phi, psi + np.pi])
-    return np.stack([principal, np.angle(np.exp(1j * alias))])
+    """Both Euler-angle triples (theta, phi, psi) with Rx(theta) Ry(phi) Rz(psi) = R, shape (2, 3)
+    (a batch of rotations (B, 3, 3): (B, 2, 3)): the principal one (|phi| <= pi/2) and its alias
+    (theta + pi, pi - phi, psi + pi), wrapped."""
+    phi = np.arcsin(np.clip(rot[..., 0, 2], -1.0, 1.0))
+    theta = np.arctan2(-rot[..., 1, 2], rot[..., 2, 2])
+    psi = np.arctan2(-rot[..., 0, 1], rot[..., 0, 0])
+    principal = np.stack([theta, phi, psi], axis=-1)
+    alias = np.stack([theta + np.pi, np.pi - phi, psi + np.pi], axis=-1)
+    return np.stack([principal, np.angle(np.exp(1j * alias))], axis=-2)
 
 
 def z_from_unknowns(system: QuadraticSystem, robot: Robot, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """z = [X, angles, f] of a real solution x; the Euler alias inside the angle bounds is chosen
-    where one exists; slack cables get f = 0."""
-    rot = rotation_from_columns(x[3:6], x[6:9])
+    """z = [X, angles, f] of a real solution x (m,), or of each row of a batch (B, m) (one vectorised
+    pass, as the oracle converts a subset's roots); the Euler alias inside the angle bounds is
+    chosen where one exists; slack cables get f = 0."""
+    x = np.asarray(x)
+    batch = np.atleast_2d(x)
     lo, hi = robot.bounds.lower[3:6], robot.bounds.upper[3:6]
-    candidates = euler_candidates(rot)
-    inside = [c for c in candidates if np.all(c >= lo - 1e-9) and np.all(c <= hi + 1e-9)]
-    angles = inside[0] if inside else candidates[0]
-    tensions = system.scaled_forces(x[None], np.asarray(lengths))[0] * robot.weight
-    return np.concatenate([x[:3], angles, tensions])
+    candidates = euler_candidates(rotation_from_columns(batch[:, 3:6], batch[:, 6:9]))
+    inside = np.all((candidates >= lo - 1e-9) & (candidates <= hi + 1e-9), axis=-1)
+    alias = ~inside[:, 0] & inside[:, 1]  # the principal triple unless only the alias is inside
+    angles = candidates[np.arange(len(batch)), alias.astype(int)]
+    tensions = system.scaled_forces(batch, np.asarray(lengths)) * robot.weight
+    z = np.concatenate([batch[:, :3], angles, tensions], axis=1)
+    return z[0] if x.ndim == 1 else z
