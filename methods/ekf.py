@@ -63,6 +63,8 @@ class ExtendedKalmanFilter(WeightedLeastSquares):
     name = "ekf"
     summary = "extended Kalman filter for tracking with sensors (prediction: the previous estimate; iterated update)"
     iteration_meaning = "Levenberg-Marquardt iterations of the update (one Jacobian evaluation each)"
+    #: a filter: its estimate carries information from step to step (the tracking report says so)
+    filters = True
     params = {
         **WeightedLeastSquares.params,
         "process_position": Param(1e-2, "process noise: standard deviation of the position's change per step (m)",

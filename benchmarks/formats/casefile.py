@@ -43,6 +43,12 @@ Optional columns of special cases (a row leaves them empty when it is an ordinar
   the row's robot (every step's truth solves the equations at its lengths, as a row's must) and
   start at the row's case (:func:`benchmarks.formats.trajectory_file.read_trajectory`); a trajectory whose bytes
   changed since is refused.
+* ``sensors, noise_file, noise_hash, noise_seed`` on a row that starts a trajectory: its run reads
+  every step by the sensor set (``lengths+swivel+inclinometer+yaw``) at the step's true
+  equilibrium, with the noise file's noise (relative to the case file's folder, or absolute; the
+  SHA-256 of its bytes) seeded by ``noise_seed``, as ``cdpr-bench track --sensors SET --noise FILE
+  --seed S`` does (docs/sensors.md, "Tracking with sensors"). The row itself holds step 0's true
+  lengths, not readings; its trajectory reads as a :class:`SensorTrajectory`.
 """
 
 from __future__ import annotations
@@ -76,7 +82,9 @@ from problem.poses import Case
 from problem.robot import Robot, load_robot, robot_digest
 from problem.scenarios import NoisyCase
 from problem.sensor_cases import NOMINAL_PREFIX, SENSORS_COLUMN, SIGMA_PREFIX, SensorCase, quantity_columns
-from problem.sensors import SensorError, make_measurements, parse_sensors, quantities
+from problem.sensors import Noise, SensorError, make_measurements, parse_sensors, quantities, read_noise
+from problem.sensors import check_robot as check_sensors
+from problem.sensors import label as sensor_label
 from problem.trajectory import Trajectory
 from problem.truth import TRUTH_TOLERANCE, truth_mismatch
 
@@ -91,6 +99,10 @@ NOISE_SIGMA_COLUMN = "noise_sigma"
 #: optional columns of a row that starts a trajectory: its file and the SHA-256 of its bytes
 TRAJECTORY_COLUMN = "trajectory"
 TRAJECTORY_HASH_COLUMN = "trajectory_hash"
+#: optional columns of a row that starts a trajectory read by sensors: the noise file, its SHA-256, the seed
+NOISE_FILE_COLUMN = "noise_file"
+NOISE_HASH_COLUMN = "noise_hash"
+NOISE_SEED_COLUMN = "noise_seed"
 
 
 @dataclass(frozen=True)
@@ -113,6 +125,39 @@ class SuiteCase:
 
 
 @dataclass(frozen=True)
+class SensorTrajectory(Trajectory):
+    """A trajectory whose tracking reads every step by a sensor set with seeded noise.
+
+    Parameters
+    ----------
+    sensor_set
+        The sensors (:func:`problem.sensors.parse_sensors`).
+    noise
+        Each sensor's noise, in SI units.
+    seed
+        The seed of the readings' noise (:func:`benchmarks.harness.tracking.step_readings`).
+    source, digest
+        The noise file as the case file names it, and the SHA-256 of its bytes.
+    """
+
+    sensor_set: tuple[str, ...] = ()
+    noise: dict[str, Noise] | None = None
+    seed: int = 0
+    source: str = ""
+    digest: str = ""
+
+    @property
+    def label(self) -> str:
+        """The sensor set as run rows' ``sensors`` column names it."""
+        return sensor_label(self.sensor_set)
+
+    def columns(self) -> dict[str, str]:
+        """The cells a case file writes for the sensors: ``sensors, noise_file, noise_hash, noise_seed``."""
+        return {SENSORS_COLUMN: self.label, NOISE_FILE_COLUMN: self.source, NOISE_HASH_COLUMN: self.digest,
+                NOISE_SEED_COLUMN: str(self.seed)}
+
+
+@dataclass(frozen=True)
 class TrackingCase(Case):
     """A case that starts a trajectory: its lengths and truth are the trajectory's step 0.
 
@@ -132,8 +177,10 @@ class TrackingCase(Case):
 
     @property
     def extra_columns(self) -> dict[str, str]:
-        """The columns a case file writes for it: ``trajectory`` and ``trajectory_hash``."""
-        return {TRAJECTORY_COLUMN: self.source, TRAJECTORY_HASH_COLUMN: self.digest}
+        """The columns a case file writes for it: ``trajectory`` and ``trajectory_hash``, and with
+        sensors (:class:`SensorTrajectory`) their columns."""
+        sensed = self.trajectory.columns() if isinstance(self.trajectory, SensorTrajectory) else {}
+        return {TRAJECTORY_COLUMN: self.source, TRAJECTORY_HASH_COLUMN: self.digest, **sensed}
 
 
 def case_columns(n_cables: int) -> list[str]:
@@ -386,8 +433,10 @@ def read_suite_cases(path: str | Path, robot: Robot | None = None) -> list[Suite
         else:
             case_robot = fixed
         case = _read_case(path, header, cell, case_robot, number, seen)
-        case = _tracking_case(path, cell, _sensor_case(cell, _noisy_case(cell, case, where), case_robot, where),
-                              case_robot, where)
+        if cell.get(TRAJECTORY_COLUMN):
+            case = _tracking_case(path, cell, _noisy_case(cell, case, where), case_robot, where)
+        else:
+            case = _sensor_case(cell, _noisy_case(cell, case, where), case_robot, where)
         cases.append(SuiteCase(case, case_robot, cell.get(SCENARIO_COLUMN, "")))
     if not cases:
         raise CaseFileError(f"case file '{path}' has no cases")
@@ -518,20 +567,10 @@ def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, w
     source = cell.get(TRAJECTORY_COLUMN, "")
     if not source:
         return case
-    where = f"{where}, column '{TRAJECTORY_COLUMN}'"
+    row, where = where, f"{where}, column '{TRAJECTORY_COLUMN}'"
     if isinstance(case, NoisyCase):
         raise CaseFileError(f"{where}: a row is a noisy case or starts a trajectory, not both")
-    file = Path(source) if Path(source).is_absolute() else path.parent / source
-    try:
-        digest = hashlib.sha256(file.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise CaseFileError(f"{where}: trajectory file '{file}' cannot be read ({exc.strerror or exc})") from None
-    recorded = cell.get(TRAJECTORY_HASH_COLUMN)
-    if recorded and recorded != digest:
-        raise CaseFileError(
-            f"{where}: trajectory file '{file}' changed since the case file was written "
-            f"(content hash {digest[:12]}, the file records {recorded[:12]})"
-        )
+    file, digest = _file_digest(path, source, cell.get(TRAJECTORY_HASH_COLUMN), "trajectory file", where)
     try:
         trajectory = read_trajectory(file, robot)
     except CdprError as exc:
@@ -543,5 +582,45 @@ def _tracking_case(path: Path, cell: dict[str, str], case: Case, robot: Robot, w
     )
     if not starts_here:
         raise CaseFileError(f"{where}: trajectory file '{file}' does not start at the lengths and truth of the row")
+    if cell.get(SENSORS_COLUMN):
+        trajectory = _sensor_trajectory(path, cell, trajectory, robot, row)
     return TrackingCase(case.case_id, case.lengths, case.truth, case.ambiguous, trajectory=trajectory, source=source,
                         digest=digest)
+
+
+def _file_digest(path: Path, source: str, recorded: str | None, what: str, where: str) -> tuple[Path, str]:
+    """The file a row's cell ``source`` names (relative to the case file's folder) and its SHA-256,
+    refused when unreadable or changed since the row recorded ``recorded``."""
+    file = Path(source) if Path(source).is_absolute() else path.parent / source
+    try:
+        digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise CaseFileError(f"{where}: {what} '{file}' cannot be read ({exc.strerror or exc})") from None
+    if recorded and recorded != digest:
+        raise CaseFileError(
+            f"{where}: {what} '{file}' changed since the case file was written "
+            f"(content hash {digest[:12]}, the file records {recorded[:12]})"
+        )
+    return file, digest
+
+
+def _sensor_trajectory(path: Path, cell: dict[str, str], trajectory: Trajectory, robot: Robot,
+                       where: str) -> SensorTrajectory:
+    """A tracking row's trajectory read by the row's sensors (module docstring), validated."""
+    source = cell.get(NOISE_FILE_COLUMN, "")
+    if not source:
+        raise CaseFileError(f"{where}, column '{NOISE_FILE_COLUMN}': empty or missing (a trajectory tracked with "
+                            f"sensors names the noise file of its readings)")
+    file, digest = _file_digest(path, source, cell.get(NOISE_HASH_COLUMN), "noise file",
+                                f"{where}, column '{NOISE_FILE_COLUMN}'")
+    seed_text = cell.get(NOISE_SEED_COLUMN, "")
+    if not re.fullmatch(r"[0-9]+", seed_text):
+        raise CaseFileError(f"{where}, column '{NOISE_SEED_COLUMN}': {seed_text!r} is not a seed (an integer >= 0)")
+    try:
+        sensor_set = parse_sensors(cell[SENSORS_COLUMN].split("+"))
+        noise = read_noise(file, sensor_set)
+        check_sensors(robot, sensor_set)
+    except SensorError as exc:
+        raise CaseFileError(f"{where}, column '{SENSORS_COLUMN}': {exc}") from None
+    return SensorTrajectory(trajectory.t, trajectory.lengths, trajectory.truth, sensor_set=sensor_set, noise=noise,
+                            seed=int(seed_text), source=source, digest=digest)

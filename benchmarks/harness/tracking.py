@@ -23,7 +23,9 @@ ten times the loose target of 1 cm / 10 mrad) and this one is not: another branc
 
 In a suite, a case that starts a trajectory (:class:`benchmarks.formats.casefile.TrackingCase`) makes one
 run track the whole of it (:func:`tracking_row`); the harness times, isolates and records it like
-any other run.
+any other run. A suite row that names sensors, a noise file and a seed (a
+:class:`~benchmarks.formats.casefile.SensorTrajectory`) tracks the readings :func:`step_readings`
+draws with them, as ``cdpr-bench track --sensors`` does, and its row's ``sensors`` names the set.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.formats.atomic import write_atomic
+from benchmarks.formats.casefile import SensorTrajectory
 from benchmarks.harness.records import STEP_DEADLINE_S, RunSpec, base_row, nominal_errors
 from methods.core.base import CONVERGED, FAILED, TIME_LIMIT, Budget, Method, MethodError
 from methods.core.local import LocalMethod, Stepper, deterministic_start
@@ -77,6 +80,12 @@ class StepRecord:
 
 def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
+
+
+def _rms(errors: list[float | None]) -> float:
+    """The root mean square of the steps' errors; a step without an answer (NaN) makes it infinite."""
+    values = np.nan_to_num(np.asarray(errors, dtype=float), nan=math.inf)
+    return float(np.sqrt(np.mean(values**2)))
 
 
 def _worst(errors: list[float]) -> float:
@@ -244,7 +253,11 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     the largest Delta; the residuals, tension error, feasibility and stability are those of the
     answer last tracked against its true equilibrium. ``converged`` (status ``converged``): every
     step's Delta is below the method's tolerance (else status ``failed``); a run that reached its
-    time limit before the last step has status ``time-limit`` and the steps it tracked.
+    time limit before the last step has status ``time-limit`` and the steps it tracked. With
+    sensors (a :class:`~benchmarks.formats.casefile.SensorTrajectory`) noisy readings keep Delta
+    from 0 and a filter's answer is not a stationary point of the step's own problem, so a step
+    counts as solved when it has a finite estimate; ``sensors`` names the set and
+    ``rms_position_error``, ``rms_orientation_error`` are the errors' RMS over the steps.
     ``success``: every step tracked, the largest errors within the success tolerances and the
     last answer feasible, so the method never left the true path. ``wall_time`` adds up the
     steps' own times, ``setup_time`` is the method's one-off setup for the robot.
@@ -266,15 +279,21 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
     started = time.perf_counter()
     step = stepper(method, spec.robot)
     setup_time = time.perf_counter() - started
-    records = track(spec.robot, path, method, step, spec.time_limit)
+    sensed = isinstance(path, SensorTrajectory)
+    readings = step_readings(spec.robot, path, path.sensor_set, path.noise, path.seed) if sensed else None
+    records = track(spec.robot, path, method, step, spec.time_limit, readings)
     figures = summary(records, STEP_DEADLINE_S)
     last, tracked = records[-1].z, len(records)
     scores = scoring.score(spec.robot, last, path.truth[tracked - 1], path.lengths[tracked - 1])
-    unsolved = sum(not r.delta < method.tol for r in records)
     position, orientation = figures["max_position_error"], figures["max_orientation_error"]
     wall = float(sum(r.wall_time for r in records))
     whole = tracked == len(path.t)
-    message = f"tracked {tracked} of {len(path.t)} steps: {unsolved} with Delta >= {method.tol:g}, "
+    if sensed:
+        unsolved = sum(not np.all(np.isfinite(r.z)) for r in records)
+        message = f"tracked {tracked} of {len(path.t)} steps read by {path.label}: {unsolved} without an estimate, "
+    else:
+        unsolved = sum(not r.delta < method.tol for r in records)
+        message = f"tracked {tracked} of {len(path.t)} steps: {unsolved} with Delta >= {method.tol:g}, "
     message += f"{figures['jumps']} jump(s)"
     if not whole:
         message += f"; stopped at the time limit of {spec.time_limit:g} s"
@@ -297,4 +316,5 @@ def tracking_row(spec: RunSpec, method: Method) -> dict[str, object]:
         p99_step_s=figures["p99_step_s"],
         within_budget=figures["within_budget"],
         jumps=figures["jumps"],
-    )
+    ) | (dict(sensors=path.label, rms_position_error=_rms([r.position_error for r in records]),
+              rms_orientation_error=_rms([r.orientation_error for r in records])) if sensed else {})

@@ -46,6 +46,7 @@ from benchmarks.report.sections import (
     summary,
     targets,
     tracking,
+    tracking_sensors,
 )
 
 SECTIONS = (
@@ -62,6 +63,7 @@ SECTIONS = (
     sensitivity,
     sensors,
     tracking,
+    tracking_sensors,
     equilibria,
     ambiguous,
     profile,

@@ -2,6 +2,8 @@
 
 One run tracked a whole trajectory, each step warm-started from the previous answer; its row holds
 the figures of ``cdpr-bench track --json`` (:func:`benchmarks.harness.tracking.tracking_row`).
+Runs read by sensors (``--suite tracking-sensors``) have their own section,
+:mod:`benchmarks.report.sections.tracking_sensors`.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ TEXT = (
 )
 
 
-def _step_time(seconds: pd.Series) -> str:
+def step_time(seconds: pd.Series) -> str:
     """Median [IQR] of step times, in us below a millisecond, else in ms."""
     finite = seconds.astype(float).dropna()
     if finite.empty:
@@ -41,8 +43,8 @@ def tracking_table(runs: pd.DataFrame) -> pd.DataFrame:
                 "method": method,
                 "runs": len(mine),
                 "steps": f"{int(mine['steps'].sum()) if mine['steps'].notna().any() else 0}",
-                "median step": _step_time(mine["median_step_s"]),
-                "p99 step": _step_time(mine["p99_step_s"]),
+                "median step": step_time(mine["median_step_s"]),
+                "p99 step": step_time(mine["p99_step_s"]),
                 f"within budget ({', '.join(budgets) or '-'})": median_iqr(mine["within_budget"], "{:.0%}"),
                 "max position error (m)": _largest(mine["position_error"]),
                 "max orientation error (rad)": _largest(mine["orientation_error"]),
@@ -59,8 +61,15 @@ def _largest(values: pd.Series) -> str:
     return f"{finite.max():.2g}" if not finite.empty else "-"
 
 
+def tracked_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs that tracked a trajectory (they have a step budget)."""
+    return runs[np.isfinite(runs["step_budget_s"].astype(float))]
+
+
 def build(runs: pd.DataFrame, meta: dict) -> Section | None:
-    tracked = runs[np.isfinite(runs["step_budget_s"].astype(float))]
+    tracked = tracked_runs(runs)
+    if "rms_position_error" in tracked:
+        tracked = tracked[tracked["rms_position_error"].isna()]
     if tracked.empty:
         return None
     return Section("tracking", "Tracking along trajectories", TEXT, table=tracking_table(tracked))
