@@ -9,10 +9,10 @@ import warnings
 import numpy as np
 import pytest
 
-from problem import compiled
-from problem.equilibria import all_equilibria, compiled_tracker, tracker
+from problem import compiled, model
+from problem.equilibria import all_equilibria, compiled_tracker, solve, tracker
 from problem.equilibria.monodromy import dehomogenise, homogenise, seed_point
-from problem.equilibria.polynomial import quadratic_system
+from problem.equilibria.polynomial import quadratic_system, unknowns_from_z, z_from_unknowns
 from problem.equilibria.startdata import cable_subsets, start_system
 from problem.poses import generate_poses
 from tests.paper_reference import PAPER_LENGTHS
@@ -181,3 +181,24 @@ def test_the_compiled_tracker_reads_its_settings_without_importing_the_tracker()
     imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
     assert "tracker" not in imported and "track_types" in imported
     assert tracker.TrackSettings is compiled_tracker.TrackSettings
+
+
+
+def test_a_batch_of_real_roots_becomes_the_poses_of_its_rows(paper):
+    """The oracle turns a subset's real roots into poses at once: z_from_unknowns on a batch
+    round-trips to each root (the rotation through the Euler angles, the tensions) and keeps its
+    position, and the slack-fit verdicts of a batch are each row's distance against its length."""
+    lengths = np.asarray(PAPER_LENGTHS)
+    found = all_equilibria(paper, lengths)
+    system = quadratic_system(paper, (0, 1, 3))
+    x = np.array([unknowns_from_z(system, paper, s.z, lengths) for s in found.solutions])
+    x[:, np.asarray(system.tension_columns)[~system.taut_mask]] = 0.0  # cable 3 slack in this subset
+    poses = z_from_unknowns(system, paper, x, lengths)
+    assert poses.shape == (len(found.solutions), 10) and len(poses) > 1
+    assert np.array_equal(poses[:, :3], [s.z[:3] for s in found.solutions])
+    again = np.array([unknowns_from_z(system, paper, z, lengths) for z in poses])
+    assert np.allclose(again, x, atol=1e-12)
+    fits = solve._slack_cables_fit(paper, poses, lengths, system.cables)
+    distance = np.array([model.inverse_kinematics(paper, z[:6])[2] for z in poses])
+    assert fits.tolist() == (distance <= lengths[2] + solve.SLACK_TOLERANCE).tolist()
+    assert solve._slack_cables_fit(paper, poses[0], lengths, system.cables) is bool(fits[0])
