@@ -21,8 +21,10 @@ from benchmarks.suites.loading import suites_folder
 from tests.processes import kill_group, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
-#: seconds a killed runner's helpers get to notice (the lifeline watchdog polls every 0.5 s)
-GRACE = 6.0
+#: seconds a killed runner's helpers get to notice (the lifeline watchdog polls every 0.5 s, but a
+#: worker caught starting up on a loaded machine reaches its watchdog only after its imports: 3
+#: helpers were still alive after 6 s at load 9); the wait ends as soon as they are gone
+GRACE = 30.0
 BENCHMARK = textwrap.dedent(
     """
     import dataclasses, sys
