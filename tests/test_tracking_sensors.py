@@ -116,3 +116,11 @@ def test_a_changed_or_missing_noise_file_is_refused(tmp_path):
     suite_file.write_text(f"{header}\n{','.join(cells)}\n")
     with pytest.raises(CaseFileError, match="column 'noise_file': empty or missing"):
         load_suite(str(suite_file))
+
+
+def test_an_unknown_sensor_in_a_tracking_row_is_refused_naming_the_nearest(tmp_path):
+    suite_file, _, _ = _short_suite(tmp_path)
+    suite_file.write_text(suite_file.read_text().replace(SENSOR_SET, "lengths+swivl"))
+    with pytest.raises(CaseFileError, match="column 'sensors': unknown sensor 'swivl'.*swivel"):
+        load_suite(str(suite_file))
+
