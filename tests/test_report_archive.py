@@ -144,7 +144,30 @@ def test_compare_without_a_reference_run_says_so_in_one_line_and_reports_the_fol
 
 
 def test_compare_finds_the_bundled_reference_run_only_for_the_current_suite():
-    standard = load_suite("standard")
-    assert reference_folder("standard", standard.digest) == ARCHIVE / "standard-v2"
+    standard, second = load_suite("standard"), load_suite("standard-v2")
+    assert reference_folder("standard", standard.digest) == ARCHIVE / "standard-v3"
+    assert reference_folder("standard-v2", second.digest) == ARCHIVE / "standard-v2"
+    assert reference_folder("standard", second.digest) is None  # the second version's cases, under the new name
     assert reference_folder("standard", "0" * 64) is None
     assert reference_folder("quick", load_suite("quick").digest) is None
+
+
+def test_a_toy_method_run_on_the_standard_suite_is_compared_with_its_bundled_reference_run(tmp_path):
+    standard = load_suite("standard")
+    first = dataclasses.replace(standard, cases=standard.cases[:3])  # a partial run keeps the suite's hash
+    new = _run(first, [Choosy], tmp_path / "mine")
+    (reference,) = comparison_folders(new)
+    assert reference == ARCHIVE / "standard-v3"
+    merged, meta = merge_folders([new, reference])
+    archived, mine = load_runs(reference), load_runs(new)
+    assert len(mine) >= len(first.cases) and set(mine["case_id"]) == {case.case_id for case in first.cases}
+    assert len(merged) == len(archived) + len(mine)
+    assert set(merged["method"]) == set(archived["method"]) | set(mine["method"])
+    # the paper case's job ranks the toy method among the archive's, on the archive's own rows
+    paper = with_groups(merged[merged["case_id"] == "paper"], meta)
+    table = jobs_table(paper)
+    expected = jobs_table(with_groups(archived[archived["case_id"] == "paper"], read_meta(reference)))
+    assert first.cases[0].lengths[0] < CHOOSY_LENGTH  # the paper case: toy-choosy gives up on it
+    toy = paper[paper["method"].str.startswith("toy-choosy")]  # one row a start variant of the budgets
+    assert len(toy) == len(mine[mine["case_id"] == "paper"]) >= 1 and not toy["success"].any()
+    assert table[DECIDED].equals(expected[DECIDED])  # a failed run changes neither the winner nor the runner-up

@@ -102,8 +102,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--compare",
         action="store_true",
-        help="write the report beside the bundled reference run of the suite (standard: results/standard-v2), "
-        "when its cases and robots are the suite's; its methods are not re-run",
+        help="write the report beside the bundled reference run of the suite (standard: results/standard-v3; "
+        "standard-v2: results/standard-v2), when its cases and robots are the suite's; its methods are not re-run",
     )
     add_method_file_argument(parser)
 

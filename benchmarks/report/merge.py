@@ -19,8 +19,9 @@ import pandas as pd
 
 from benchmarks.formats.storage import ResultsError, load_runs, read_meta
 
-#: the bundled reference run of each suite that has one (``cdpr-bench run --compare``)
-REFERENCE_RUNS = {"standard": "standard-v2"}
+#: the bundled reference run of each suite that has one (``cdpr-bench run --compare``); a suite's earlier
+#: version keeps its run under the version's name
+REFERENCE_RUNS = {"standard": "standard-v3", "standard-v2": "standard-v2"}
 #: where the reference runs are committed: results/ of the repository
 ARCHIVE = Path(__file__).resolve().parents[2] / "results"
 #: the columns the merged table adds to each row
@@ -81,8 +82,9 @@ def _check_same_suite(first: Path, meta: dict[str, Any], other: Path, theirs: di
     if not isinstance(robots, dict) or not isinstance(their_robots, dict):
         lacking = first if not isinstance(robots, dict) else other
         raise ResultsError(f"cannot compare '{other}' with '{first}': '{lacking}' does not record its robots' hashes")
-    for name in sorted(set(robots) | set(their_robots)):
-        if robots.get(name) != their_robots.get(name):
+    # a folder of part of the suite records only the robots it ran (the suite's hash covers the rest)
+    for name in sorted(set(robots) & set(their_robots)):
+        if robots[name] != their_robots[name]:
             raise ResultsError(
                 f"cannot compare '{other}' with '{first}': robot '{name}' is sha256 "
                 f"{str(robots.get(name))[:16]} in '{first}' and {str(their_robots.get(name))[:16]} in '{other}'"
