@@ -514,7 +514,9 @@ def _blas() -> ThreadpoolController:
 
 def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
                    stop: Callable[[], bool] | None = None) -> EquilibriumSet:
-    """Every equilibrium of ``robot`` for ``lengths``: all real roots with every cable taut, and
+    """Every equilibrium of a robot of the polynomial models (ideal or elastic cables to point
+    anchors; :func:`problem.equilibria.oracle.all_equilibria` takes every model) for ``lengths``:
+    all real roots with every cable taut, and
     (``slack=True``) the feasible equilibria with 1 or 2 slack cables; ``stop()`` true ends the
     tracking early (a caller's deadline; the set is then ``interrupted``). Raises
     :class:`problem.errors.LengthsError` for bad lengths and
@@ -528,14 +530,6 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
 def _all_equilibria(robot: Robot, lengths, slack: bool, stop: Callable[[], bool] | None) -> EquilibriumSet:
     """:func:`all_equilibria` in the oracle's unit of length (:mod:`problem.equilibria.units`),
     the answer in the robot's own."""
-    if robot.pulleys is not None:
-        from .pulleys import pulley_equilibria  # it follows this module's equilibria: imported late
-
-        return pulley_equilibria(robot, lengths, slack, stop)
-    if robot.cables.sagging:
-        from .sagging import sagging_equilibria  # it follows this module's equilibria: imported late
-
-        return sagging_equilibria(robot, lengths, slack, stop)
     check_supported(robot)
     lengths = validate_lengths(robot, lengths)
     scale = length_scale(robot)

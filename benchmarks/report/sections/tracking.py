@@ -8,10 +8,10 @@ Runs read by sensors (``--suite tracking-sensors``) have their own section,
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from benchmarks.report.base import Section, median_iqr, method_order
+from benchmarks.report.tracking_rows import step_time, tracked_runs
 
 TEXT = (
     "Each run tracked one trajectory, every step warm-started from the previous step's answer (a control "
@@ -21,15 +21,6 @@ TEXT = (
     "`jumps`: steps where the answer left the true path for another equilibrium branch, summed over the runs; "
     "`tracked`: runs that never left the path."
 )
-
-
-def step_time(seconds: pd.Series) -> str:
-    """Median [IQR] of step times, in us below a millisecond, else in ms."""
-    finite = seconds.astype(float).dropna()
-    if finite.empty:
-        return "-"
-    scale, unit = (1e6, "us") if finite.median() < 1e-3 else (1e3, "ms")
-    return f"{median_iqr(finite * scale, '{:.3g}')} {unit}"
 
 
 def tracking_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -59,11 +50,6 @@ def tracking_table(runs: pd.DataFrame) -> pd.DataFrame:
 def _largest(values: pd.Series) -> str:
     finite = values.astype(float).dropna()
     return f"{finite.max():.2g}" if not finite.empty else "-"
-
-
-def tracked_runs(runs: pd.DataFrame) -> pd.DataFrame:
-    """The runs that tracked a trajectory (they have a step budget)."""
-    return runs[np.isfinite(runs["step_budget_s"].astype(float))]
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section | None:

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.report.base import Section, method_order
-from benchmarks.report.sections.tracking import step_time, tracked_runs
+from benchmarks.report.tracking_rows import step_time, tracked_runs
 from methods.core.registry import available_methods
 
 TEXT = (
