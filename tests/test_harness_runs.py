@@ -12,7 +12,13 @@ import sys
 import numpy as np
 import pytest
 
-from benchmarks.formats.columns import NOISY_COLUMNS, RECORD_COLUMNS, SENSOR_COLUMNS, TRACKING_COLUMNS
+from benchmarks.formats.columns import (
+    NOISY_COLUMNS,
+    RECORD_COLUMNS,
+    SENSOR_COLUMNS,
+    TRACKING_COLUMNS,
+    TRACKING_SENSOR_COLUMNS,
+)
 from benchmarks.formats.storage import ResultsError
 from benchmarks.harness.executors.local import LocalExecutor
 from benchmarks.harness.plan import method_entries, plan_runs
@@ -46,7 +52,7 @@ def test_honest_rows_are_complete_and_scored_against_the_truth(broken_run, small
     honest = runs[runs["method"] == "toy-midpoint"].set_index("case_id")
     assert sorted(honest.index) == sorted(c.case_id for c in small_suite.cases)
     assert list(runs.columns) == list(RECORD_COLUMNS)
-    empty = [*NOISY_COLUMNS, *TRACKING_COLUMNS, *SENSOR_COLUMNS[1:]]
+    empty = [*NOISY_COLUMNS, *TRACKING_COLUMNS, *SENSOR_COLUMNS[1:], *TRACKING_SENSOR_COLUMNS]
     assert honest.drop(columns=["max_iterations", *empty]).notna().all().all()
     assert honest[empty].isna().all().all(), "plain cases leave them empty"
     assert (honest["sensors"] == "lengths").all()

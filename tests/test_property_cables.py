@@ -96,6 +96,6 @@ def test_a_pulley_robot_loads_with_lengths_the_geometry_allows_or_is_one_line(da
     stretch = 1 + tension / np.asarray(robot.cables.stiffness, dtype=float) if robot.cables.elastic else 1.0
     upper = (straight + radii + 2 * math.pi * radii) / stretch + SLACK
     lower = straight / (stretch if robot.cables.elastic else 1.0) - SLACK
-    assert np.all(~inside | np.isfinite(lengths)), (lengths, straight, radii)
+    assert np.all(inside | np.isfinite(lengths)), (lengths, straight, radii)  # a free span has a length
     assert np.all(lengths[ok] <= np.broadcast_to(upper, lengths.shape)[ok]), (lengths, upper)
     assert np.all(lengths[ok] >= np.broadcast_to(lower, lengths.shape)[ok]), (lengths, lower)

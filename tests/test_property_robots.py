@@ -165,7 +165,7 @@ def _check_usable(robot: Robot) -> None:
         assert gaps.min() > 0, "repeated points accepted"
         assert np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-7) >= 2, "collinear points accepted"
     pose = np.concatenate([(robot.sampling_position_min + robot.sampling_position_max) / 2, np.zeros(3)])
-    z = np.concatenate([pose, np.full(robot.n_cables, robot.weight / robot.n_cables)])
+    z = np.concatenate([pose, np.full(robot.n_unknowns - 6, robot.weight / robot.n_cables)])  # sagging: H and V
     lengths = model.inverse_kinematics(robot, pose)
     if np.all(lengths > 0):
         validate_lengths(robot, lengths)
