@@ -42,7 +42,9 @@ def test_moved_start_systems_hold_all_roots_at_their_parameters(pairs):
     there (evaluated in numpy, not by the compiled code that tracked them)."""
     for stored, moved in pairs:
         if stored.degenerate:
-            assert moved is stored
+            # returned as it is: the same stored data (read from the same file, not recomputed)
+            assert moved.degenerate and moved.verified_count == stored.verified_count
+            assert np.array_equal(moved.parameters, stored.parameters) and len(moved.solutions) == 0
             continue
         taut = stored.system.taut_mask
         assert not np.allclose(moved.parameters, stored.parameters)

@@ -8,9 +8,9 @@ cross-check.
 """
 
 from .classify import classify_answer
-from .oracle import all_equilibria
+from .oracle import all_equilibria, is_ambiguous
 from .polynomial import UnsupportedRobotError
-from .solve import Certificate, Equilibrium, EquilibriumSet, is_ambiguous
+from .solve import Certificate, Equilibrium, EquilibriumSet
 
 __all__ = ["Certificate", "Equilibrium", "EquilibriumSet", "UnsupportedRobotError", "all_equilibria", "classify_answer",
            "is_ambiguous"]

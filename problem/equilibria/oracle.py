@@ -26,3 +26,10 @@ def all_equilibria(robot: Robot, lengths, *, slack: bool = True,
         if robot.pulleys is not None:
             return pulley_equilibria(robot, lengths, slack, stop)
         return sagging_equilibria(robot, lengths, slack, stop)
+
+
+def is_ambiguous(robot: Robot, lengths) -> bool:
+    """More than one stable, feasible, in-bounds equilibrium for ``lengths`` (slack ones
+    included; any cable model), or degenerate lengths, whose equilibria are not even isolated."""
+    found = all_equilibria(robot, lengths)
+    return found.degenerate or found.ambiguous

@@ -582,10 +582,3 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
         max_residual=max((s.residual for s in solutions), default=0.0),
         interrupted=stopped[0],
     )
-
-
-def is_ambiguous(robot: Robot, lengths) -> bool:
-    """More than one stable, feasible, in-bounds equilibrium for ``lengths`` (slack ones
-    included), or degenerate lengths, whose equilibria are not even isolated."""
-    found = all_equilibria(robot, lengths)
-    return found.degenerate or found.ambiguous
