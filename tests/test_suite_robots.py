@@ -150,13 +150,15 @@ def test_the_standard_suite_has_each_robot_and_scenario_cell_and_every_case_is_a
     assert cells == Counter({("paper", "paper"): 1, **{cell: made.cases_per_cell for cell in made.cells}})
     for case in suite.cases:
         robot = suite.robot_of(case.case_id)
-        assert robot.bounds.contains(case.truth) and scoring.stability(robot, case.truth).stable, case.case_id
+        lengths = case.lengths if robot.cables.sagging else None  # a catenary's energy needs its lengths
+        assert robot.bounds.contains(case.truth), case.case_id
+        assert scoring.stability(robot, case.truth, lengths=lengths).stable, case.case_id
 
 
 @pytest.mark.parametrize(
     "robot, scenario, version",
     [("gantry3", "random", "V2"), ("hall6", "noisy", "V2"), ("camera4", "slack", "V2"), ("pallet4", "ambiguous", "V2"),
-     ("grab3-elastic", "random", "V3")],
+     ("grab3-elastic", "random", "V3"), ("grab3-sagging", "noisy", "V3")],
 )
 def test_the_standard_suite_holds_the_rows_cdpr_bench_poses_writes_for_a_cell(tmp_path, robot, scenario, version):
     from benchmarks.suites import generate_standard

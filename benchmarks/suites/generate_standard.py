@@ -15,12 +15,11 @@ lengths (a seeded search found none for the others, see :mod:`problem.scenarios`
 pallet4's edge and slack cases often have a second stable equilibrium that the file could not
 flag. The third version has 25 cases per cell, so that a method's success rate on a cell has a
 95 % interval narrow enough to separate the leaders, and adds the real prototypes' cells
-(IRMA4U and GRAB, with swivel pulleys, each with ideal and elastic cables: random, edge and
-noisy; GRAB has no edge cells). The slow evolutionary methods run a seeded subsample of each
-cell (``cases_per_cell`` in ``budgets.toml``, :func:`benchmarks.suites.loading.subsample`). The sagging variants are not
-in it: ``cdpr-bench poses`` makes only random cases of them, and an evolutionary method's run on
-one costs 8-35 s or more (paper-ga, pygad, scipy-de, cma-es and nevergrad reached [standard-v2]'s
-time limits on an IRMA4U-sagging case at load 13), more than the reference run's 45 minutes can hold.
+(IRMA4U and GRAB, with swivel pulleys, each with ideal and elastic cables, and with sagging
+cables to point anchors: random, edge and noisy; GRAB has no edge cells). The slow evolutionary
+methods run a seeded subsample of each cell (``cases_per_cell`` in ``budgets.toml``,
+:func:`benchmarks.suites.loading.subsample`). The sagging cells come last, so the cells before
+them are those of the file without them.
 The second version (5 cases per cell, the five ideal robots and pallet4) stays as
 ``standard-v2.csv`` and the first (the paper case and 100 random poses of the paper robot) as
 ``standard-v1.csv``, since committed results refer to them. Both start policies of the local
@@ -45,8 +44,9 @@ from problem.scenarios import generate_scenario
 
 #: the ideal-cable robots of the second version, in file order
 IDEAL_ROBOTS = ("paper", "gantry3", "hall6", "camera4", "lift5", "pallet4")
-#: the real prototypes' robots the third version adds (swivel pulleys; ideal and elastic cables)
-REAL_ROBOTS = ("irma4u", "irma4u-elastic", "grab3", "grab3-elastic")
+#: the real prototypes' robots the third version adds (swivel pulleys with ideal and elastic cables,
+#: then sagging cables to point anchors)
+REAL_ROBOTS = ("irma4u", "irma4u-elastic", "grab3", "grab3-elastic", "irma4u-sagging", "grab3-sagging")
 #: the scenarios of each robot, in file order
 SCENARIOS = ("random", "edge", "ill-conditioned", "ambiguous", "slack", "noisy")
 #: the scenarios of the real prototypes' cells
@@ -64,6 +64,7 @@ SKIPPED = {
     ("pallet4", "slack"): "2 of its 5 cases have a second stable equilibrium, which the file cannot flag",
     ("grab3", "edge"): _NO_EDGE,
     ("grab3-elastic", "edge"): _NO_EDGE,
+    ("grab3-sagging", "edge"): _NO_EDGE,
 }
 #: the (robot, scenario) cells of the ideal robots, in file order
 IDEAL_CELLS = tuple(
@@ -83,7 +84,7 @@ class StandardVersion:
 
 #: the second version: 5 cases per cell of the ideal robots (results/standard-v2 ran it)
 V2 = StandardVersion("standard-v2.csv", IDEAL_ROBOTS, IDEAL_CELLS, 5)
-#: the third version (``--suite standard``): 25 cases per cell, the real prototypes' cells added
+#: the third version (``--suite standard``): 25 cases per cell, the real prototypes' cells of every cable model added
 V3 = StandardVersion(
     "standard.csv",
     IDEAL_ROBOTS + REAL_ROBOTS,
