@@ -7,6 +7,14 @@ all-taut equations this also answers lengths at which a cable hangs slack, so su
 by the complementarity residual of :func:`problem.energy.complementarity_residual` (taut: length
 residual; slack: only a stretch counts; wrench balance always): the method is ``slack_aware``.
 
+Sagging cables (Irvine's elastic catenary; the unknowns z = [q, H_1..H_n, V_1..V_n]) never go
+slack: the NLP is then :class:`problem.energy.SaggingEnergyNLP`, the minimum of the total
+potential energy (the platform's, each catenary's strain energy and its own weight's) over q, H
+and V subject to each cable's two span rows, so that its stationarity is the wrench balance and
+the answer is judged by the model's plain residual. Each start's forces are those of straight
+cables along the chords at its pose (:func:`problem.energy.straight_forces`), whatever the start's
+own entries for them. Sensors are refused on sagging robots (the sensor models do not cover them).
+
 Starts: the shared start policy of :mod:`methods.core.local` (``start``, ``restarts``), where the
 deterministic start is :func:`problem.energy.hanging_start` (level, below the anchors' centroid,
 no cable stretched). Every start is solved (a local minimum is not necessarily the lowest one);
@@ -36,7 +44,7 @@ import numpy as np
 
 from problem import sensors
 from problem.dk import DKProblem
-from problem.energy import EnergyNLP, EnergyResult, hanging_start
+from problem.energy import EnergyNLP, EnergyResult, SaggingEnergyNLP, hanging_start
 from problem.robot import Robot
 from problem.scoring import Verdict, verdict
 
@@ -138,10 +146,8 @@ class EnergyIpopt(Method):
     }
 
     def setup(self, robot: Robot) -> None:
-        if robot.cables.sagging:  # the NLP's constraints and multipliers are straight cables' (problem/energy.py)
-            raise MethodError(f"method '{self.name}' does not run on robot '{robot.name}': its constraints "
-                              "|L_i| <= l_i are those of straight cables, and sagging cables' unknowns are H and V")
-        self._nlp = EnergyNLP(robot, tol=self.config["ipopt_tol"])
+        nlp = SaggingEnergyNLP if robot.cables.sagging else EnergyNLP
+        self._nlp = nlp(robot, tol=self.config["ipopt_tol"])
         self._penalties: dict[tuple[str, ...], SensorPenalty] = {}
 
     def judge(self, problem: DKProblem, z: np.ndarray) -> Verdict:
@@ -171,8 +177,13 @@ class EnergyIpopt(Method):
         return float(r @ r)
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        sagging = problem.robot.cables.sagging
+        if sagging and problem.measurements is not None:
+            raise MethodError(f"method '{self.name}' takes no sensors on robot '{problem.robot.name}': the sensor "
+                              "models do not cover sagging cables")
         with progress.paused():
-            hanging = np.concatenate([hanging_start(problem.robot, problem.lengths), np.zeros(problem.n_cables)])
+            hanging = np.concatenate([hanging_start(problem.robot, problem.lengths),
+                                      np.zeros(problem.n_unknowns - 6)])
             starts = start_points(problem, rng, self.config, hanging)
         wall_cap = NO_TIME_LIMIT if progress.time_limit is None else min(progress.time_limit, NO_TIME_LIMIT)
         best: tuple[tuple[bool, float], EnergyResult] | None = None
@@ -195,6 +206,8 @@ class EnergyIpopt(Method):
             progress.offer(result.z, judged.judged_delta)
             progress.iteration_done(result.iterations)
         result = best[1]
+        if sagging:  # the tensions are H and V, and a catenary hangs, never slack
+            return Outcome(result.z, status, f"IPOPT: {result.status}; total potential energy {result.energy:.6g} J")
         slack = int(np.sum(result.tensions == 0))
         message = f"IPOPT: {result.status}; energy {result.energy:.6g} J; {slack} slack cable(s)"
         return Outcome(result.z, status, message)

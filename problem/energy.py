@@ -11,6 +11,17 @@ l_i^2) is the wrench balance with f_i = 2 lambda_i l_i; inactive (slack) cables 
 equations' single source), with the lengths as parameters, and solves it with IPOPT.
 :func:`complementarity_residual` is the yardstick for such answers (taut: length residual; slack:
 only stretch counts; always the wrench balance).
+
+Sagging cables (Irvine's elastic catenary, :func:`problem.cables.catenary_span`) never go slack;
+their equilibrium is the minimum of the total potential energy over z = [q, H, V]:
+
+    Pi = m g z_G(q) + sum_i [ U_i(H_i, V_i) + w_i (L0_i z_A,i(q) + Zbar_i(H_i, V_i)) ]
+
+subject to each cable's two span rows (its catenary reaches its anchor), U_i the strain energy
+and w_i (L0_i z_A,i + Zbar_i) the cable's own weight times its height, integrated along it
+(:func:`catenary_energy`). For given end points a catenary's (H, V) is unique, so this is the
+minimum over q of the energy with the forces eliminated, and its stationarity is the wrench
+balance: :class:`SaggingEnergyNLP`.
 """
 
 from __future__ import annotations
@@ -20,14 +31,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import model
+from . import equations, model
 from .compiled import c_name
+from .ops import CasadiOps, NumpyOps
 from .robot import Robot
 
 #: a cable shorter than its given length by more than this (m) counts as slack and carries no tension
 SLACK_GAP = 1e-7
 #: IPOPT solvers kept per NLP (one per iteration/time cap recently asked for)
 MAX_CACHED_SOLVERS = 8
+#: the unit (N) in which :class:`SaggingEnergyNLP` gives IPOPT the forces H and V, so that they are
+#: of order one like the pose's metres and radians; the iteration counts of the nearly slack
+#: (edge) cases depend on it erratically, and 30 N solved all 125 sagging cases of the standard suite
+FORCE_SCALE = 30.0
 
 
 def potential_energy(robot: Robot, z: np.ndarray) -> float:
@@ -168,6 +184,134 @@ class EnergyNLP:
         return EnergyResult(
             pose=pose,
             tensions=tensions,
+            energy=self.robot.weight * float(out["f"]),
+            iterations=int(stats.get("iter_count", 0)),
+            solved=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "unknown")),
+            nfev=int(stats.get("n_call_nlp_g", 0)),
+            njev=int(stats.get("n_call_nlp_jac_g", 0)),
+        )
+
+
+def catenary_energy(ops, horizontal, vertical, length, stiffness, weight):
+    """A sagging cable's strain energy U and the integral Zbar of its height along it.
+
+    With s the unstrained coordinate from the attachment (s = 0) to the anchor (s = L0), the
+    vertical force at s is V_s = V - w (L0 - s), the tension T(s) = sqrt(H^2 + V_s^2), and the
+    height above the attachment z(s) has dz/ds = (V_s / T) (1 + T / EA) (Irvine), z(0) = 0,
+    z(L0) = v of :func:`problem.cables.catenary_span`. Then
+
+        U = (1 / (2 EA)) int_0^L0 T^2 ds = (H^2 L0 + (V^3 - V_0^3) / (3 w)) / (2 EA)
+        Zbar = int_0^L0 z ds = L0 v - int_0^L0 s z'(s) ds
+             = L0 v - (V_0 L0^2 / 2 + w L0^3 / 3) / EA
+               - (V T_1 - V_0 T_0 - H^2 [asinh(V / H) - asinh(V_0 / H)] - 2 V_0 (T_1 - T_0)) / (2 w^2)
+
+    (by parts; V_0 = V - w L0 the vertical force at the attachment, T_0 and T_1 the tensions at
+    the attachment and the anchor). The cable's gravitational energy is w (L0 z_A + Zbar), z_A
+    the attachment's height.
+
+    Parameters
+    ----------
+    ops
+        :class:`problem.ops.NumpyOps` or :class:`problem.ops.CasadiOps` (``sqrt``, ``asinh``).
+    horizontal, vertical
+        H > 0 and V at the anchor end (N), per cable.
+    length
+        L0, the unstrained length (m), per cable.
+    stiffness
+        EA (N), per cable.
+    weight
+        w, the weight per unstrained metre (N/m, > 0), per cable.
+
+    Returns
+    -------
+    strain, area
+        U (J) and Zbar (m^2), per cable.
+    """
+    low = vertical - weight * length
+    top = ops.sqrt(horizontal * horizontal + vertical * vertical)
+    bottom = ops.sqrt(horizontal * horizontal + low * low)
+    strain = (horizontal * horizontal * length + (vertical**3 - low**3) / (3 * weight)) / (2 * stiffness)
+    rise = (vertical * length - weight * length * length / 2) / stiffness + (top - bottom) / weight
+    stretch = (low * length * length / 2 + weight * length**3 / 3) / stiffness
+    arcs = ops.asinh(vertical / horizontal) - ops.asinh(low / horizontal)
+    moment = (vertical * top - low * bottom - horizontal * horizontal * arcs - 2 * low * (top - bottom)) / (
+        2 * weight * weight)
+    return strain, length * rise - stretch - moment
+
+
+def total_potential_energy(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> float:
+    """Pi of a sagging robot at ``z`` = [q, H, V] for the unstrained ``lengths`` (J): the
+    platform's m g z_G plus each catenary's strain and gravitational energy (module docstring).
+    Meaningful where the span rows hold (each catenary reaches its anchor)."""
+    z = np.asarray(z, dtype=float)
+    n = robot.n_cables
+    strain, area = catenary_energy(NumpyOps, z[6:6 + n], z[6 + n:], np.asarray(lengths, dtype=float),
+                                   robot.cables.stiffness, robot.cable_weights)
+    heights = model.attachment_world(robot, z[:6])[:, 2]
+    return potential_energy(robot, z) + float(np.sum(strain + robot.cable_weights * (lengths * heights + area)))
+
+
+def straight_forces(robot: Robot, pose: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """[H, V] of weightless straight cables along the chords at ``pose``, each pulling m g / n,
+    plus each cable's weight w L0 on V: a sagging solve's start for the forces, shape (2n,)."""
+    chord = robot.anchors - model.attachment_world(robot, np.asarray(pose, dtype=float))
+    span = np.linalg.norm(chord, axis=1)
+    share = robot.weight / robot.n_cables
+    horizontal = share * np.hypot(chord[:, 0], chord[:, 1]) / span
+    vertical = share * chord[:, 2] / span + robot.cable_weights * np.asarray(lengths, dtype=float)
+    return np.concatenate([horizontal, vertical])
+
+
+class SaggingEnergyNLP(EnergyNLP):
+    """min Pi(q, H, V) / (m g) s.t. the span rows of :func:`problem.model.casadi_model`'s residual,
+    z in the robot's bounds (H >= its small positive lower bound); the lengths L0 are parameters.
+
+    The forces enter IPOPT in units of :data:`FORCE_SCALE`; the result's ``tensions`` are
+    [H_1..H_n, V_1..V_n] (N), so :attr:`EnergyResult.z` is the sagging unknowns' layout, and its
+    ``energy`` is Pi (J). The solvers are cached as :class:`EnergyNLP`'s are.
+    """
+
+    def __init__(self, robot: Robot, tol: float = 1e-12):
+        self.robot = robot
+        self.tol = tol
+        n = robot.n_cables
+        cm = model.casadi_model(robot)
+        self._scale = np.concatenate([np.ones(6), np.full(2 * n, FORCE_SCALE)])
+        x = ca.SX.sym("x", robot.n_unknowns)
+        z = x * self._scale
+        lengths = cm.lengths
+        weights = ca.DM(robot.cable_weights)
+        strain, area = catenary_energy(CasadiOps, z[6:6 + n], z[6 + n:], lengths,
+                                       ca.DM(robot.cables.stiffness), weights)
+        row = equations.rotation(CasadiOps, z[3], z[4], z[5])[2]  # the attachments' heights: Z + (R B_i)_z
+        heights = z[2] + sum(row[k] * ca.DM(robot.attachments[:, k]) for k in range(3))
+        cables_energy = ca.sum1(strain + weights * (lengths * heights + area))
+        self._nlp = {
+            "x": x,
+            "p": lengths,
+            "f": cm.cog_height(z) + cables_energy / robot.weight,
+            "g": cm.residual(z, lengths)[: 2 * n],
+        }
+        self._solvers: dict[tuple[int, float], ca.Function] = {}
+
+    def solve(
+        self, lengths: np.ndarray, start: np.ndarray, *, max_iter: int = 500, max_wall_time: float = 1e6
+    ) -> EnergyResult:
+        """Minimise from the start pose ``start`` (its first 6 entries), the forces starting at
+        :func:`straight_forces` there, for the unstrained ``lengths`` (n,)."""
+        lengths = np.asarray(lengths, dtype=float)
+        lower, upper = self.robot.bounds.lower, self.robot.bounds.upper
+        pose = np.clip(np.asarray(start, dtype=float)[:6], lower[:6], upper[:6])
+        x0 = np.clip(np.concatenate([pose, straight_forces(self.robot, pose, lengths)]), lower, upper)
+        solver = self._solver(int(max_iter), float(max_wall_time))
+        out = solver(x0=x0 / self._scale, p=lengths, lbx=lower / self._scale, ubx=upper / self._scale,
+                     lbg=0.0, ubg=0.0)
+        stats = solver.stats()
+        z = np.array(out["x"], dtype=float).reshape(-1) * self._scale
+        return EnergyResult(
+            pose=z[:6],
+            tensions=z[6:],
             energy=self.robot.weight * float(out["f"]),
             iterations=int(stats.get("iter_count", 0)),
             solved=bool(stats.get("success", False)),
