@@ -319,7 +319,7 @@ def test_every_method_runs_on_a_sagging_robot_or_refuses_in_one_line(cases):
             continue
         assert solution.z.shape == (robot.n_unknowns,), name
     # homotopy follows the straight cables' stored roots to the weight: it refuses only while they are not stored
-    assert "energy-ipopt" in refused and set(refused) <= {"energy-ipopt", "homotopy"}, refused
+    assert set(refused) <= {"homotopy"}, refused
     assert "no stored start roots" in refused.get("homotopy", "no stored start roots")
     assert all("\n" not in message and "sagging" in message or "elastic" in message for message in refused.values())
 
