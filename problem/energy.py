@@ -181,6 +181,10 @@ class EnergyNLP:
         multipliers = np.maximum(np.array(out["lam_g"], dtype=float).reshape(-1), 0.0)
         actual = model.inverse_kinematics(self.robot, pose)
         tensions = np.where(lengths - actual > SLACK_GAP, 0.0, 2.0 * self.robot.weight * multipliers * lengths)
+        return self._result(pose, tensions, out, stats)
+
+    def _result(self, pose: np.ndarray, tensions: np.ndarray, out: dict, stats: dict) -> EnergyResult:
+        """One IPOPT solve's answer with its energy (the objective is in units of m g) and counters."""
         return EnergyResult(
             pose=pose,
             tensions=tensions,
@@ -214,14 +218,9 @@ def catenary_energy(ops, horizontal, vertical, length, stiffness, weight):
     ----------
     ops
         :class:`problem.ops.NumpyOps` or :class:`problem.ops.CasadiOps` (``sqrt``, ``asinh``).
-    horizontal, vertical
-        H > 0 and V at the anchor end (N), per cable.
-    length
-        L0, the unstrained length (m), per cable.
-    stiffness
-        EA (N), per cable.
-    weight
-        w, the weight per unstrained metre (N/m, > 0), per cable.
+    horizontal, vertical, length, stiffness, weight
+        H > 0 and V at the anchor end (N), L0 (m), EA (N) and w (N/m), per cable, as
+        :func:`problem.cables.catenary_span` takes them.
 
     Returns
     -------
@@ -309,13 +308,4 @@ class SaggingEnergyNLP(EnergyNLP):
                      lbg=0.0, ubg=0.0)
         stats = solver.stats()
         z = np.array(out["x"], dtype=float).reshape(-1) * self._scale
-        return EnergyResult(
-            pose=z[:6],
-            tensions=z[6:],
-            energy=self.robot.weight * float(out["f"]),
-            iterations=int(stats.get("iter_count", 0)),
-            solved=bool(stats.get("success", False)),
-            status=str(stats.get("return_status", "unknown")),
-            nfev=int(stats.get("n_call_nlp_g", 0)),
-            njev=int(stats.get("n_call_nlp_jac_g", 0)),
-        )
+        return self._result(z[:6], z[6:], out, stats)
