@@ -64,7 +64,8 @@ SKIPPED = {
     ("pallet4", "slack"): "2 of its 5 cases have a second stable equilibrium, which the file cannot flag",
     ("grab3", "edge"): _NO_EDGE,
     ("grab3-elastic", "edge"): _NO_EDGE,
-    ("grab3-sagging", "edge"): _NO_EDGE,
+    ("grab3-sagging", "edge"): "GRAB's search (above) found none, and its cables' weight, 0.06 N/m (0.18 N for 3 m), "
+                               "is small beside the threshold of 1.3 N (5 % of m g / n); not searched on its own",
 }
 #: the (robot, scenario) cells of the ideal robots, in file order
 IDEAL_CELLS = tuple(
