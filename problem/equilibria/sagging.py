@@ -38,6 +38,7 @@ from .. import model, scoring
 from ..cables import CableModel
 from ..dk import validate_lengths
 from ..robot import Robot
+from ..sagging import chord_forces, chords
 from .cable_models import weightless_model
 from .continuation import NEWTON_ITERATIONS, follow_path
 from .solve import TENSION_TOLERANCE, Equilibrium, EquilibriumSet, _known, _refine, all_equilibria
@@ -82,17 +83,10 @@ def hanging_forces(chord: np.ndarray, length: float, weight: float) -> tuple[flo
     return horizontal, horizontal * np.sinh(u + np.arctanh(v / length))
 
 
-def _chords(robot: Robot, pose: np.ndarray) -> np.ndarray:
-    """L_i = anchor minus attachment at ``pose``, shape (n, 3)."""
-    return robot.anchors - model.attachment_world(robot, pose)
-
-
 def straight_start(robot: Robot, root: Equilibrium) -> np.ndarray:
     """The ideal equilibrium ``root`` in the sagging layout at sigma = 0: each cable pulls along its
-    chord with its tension (H, V = f (|L_xy|, L_z) / |L|; a slack cable's are 0)."""
-    chord = _chords(robot, root.z[:6])
-    along = root.tensions / np.linalg.norm(chord, axis=1)
-    return np.concatenate([root.z[:6], along * np.hypot(chord[:, 0], chord[:, 1]), along * chord[:, 2]])
+    chord with its tension (:func:`problem.sagging.chord_forces`; a slack cable's are 0)."""
+    return np.concatenate([root.z[:6], chord_forces(chords(robot, root.z[:6]), root.tensions)])
 
 
 def first_guess(robot: Robot, start: np.ndarray, taut: tuple[bool, ...],
@@ -102,7 +96,7 @@ def first_guess(robot: Robot, start: np.ndarray, taut: tuple[bool, ...],
     (:func:`hanging_forces`; left at 0 when its chord is too long for it, so the corrector fails
     and the path is lost)."""
     n = robot.n_cables
-    chord = _chords(robot, start[:6])
+    chord = chords(robot, start[:6])
     hanging = ~np.array(taut) | (np.hypot(start[6:6 + n], start[6 + n:]) < HANGING_TENSION * robot.weight)
 
     def guess(sigma: float) -> np.ndarray:
