@@ -35,8 +35,8 @@ checked between calls; a rootfinder per ``max_iter`` value is built once and kep
 at most ``iterations_per_start`` steps (full Newton converges in ~5-15 steps when it converges:
 from the centre of the box it wanders for hundreds), then the next start is tried.
 
-A problem with sensors is over-determined and refused at every start, as scipy-root refuses
-it (:func:`methods.scipy_root.refuse_over_determined`).
+A problem with sensors is over-determined and refused before any start, as scipy-root refuses
+it (``square_only``, :meth:`methods.core.local.LocalMethod.refusal`).
 """
 
 from __future__ import annotations
@@ -51,7 +51,6 @@ from problem.robot import Robot
 
 from .core.base import CONVERGED, FAILED, Outcome, Param, Progress
 from .core.local import ROOT_FINDER_RESTARTS, LocalMethod
-from .scipy_root import refuse_over_determined
 
 #: the plugins' return statuses that claim a root
 CLAIMS = ("success", "KIN_SUCCESS")
@@ -66,6 +65,7 @@ class CasadiRootfinder(LocalMethod):
     summary = "CasADi rootfinder (newton, or kinsol) on the square system, built once per robot"
     iteration_meaning = "Newton steps (newton) or rootfinder calls (kinsol)"
     default_max_iterations = 1000
+    square_only = True
     params = {
         "restarts": ROOT_FINDER_RESTARTS,
         "plugin": Param("newton", "CasADi rootfinder plugin", ("newton", "kinsol")),
@@ -92,9 +92,6 @@ class CasadiRootfinder(LocalMethod):
         return self._solvers[max_iter]
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
-        refused = refuse_over_determined(self.name, problem)
-        if refused is not None:
-            return refused
         plugin = self.config["plugin"]
         z = np.asarray(z0, dtype=float)
         steps_left = self.config["iterations_per_start"]

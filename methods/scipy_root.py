@@ -15,8 +15,9 @@ method's own stop rule: scipy's success, or hybr's stop at a step below ``xtol``
 improvement possible) at an answer within the method's tolerance (:meth:`Method.stalled_status`).
 
 A problem with sensors (``problem.measurements``, docs/sensors.md) has more equations than
-unknowns, which a square-system root finder cannot take: every start (and a tracked step) is
-refused, status ``failed`` with a one-line message naming the problem (:func:`refuse_over_determined`).
+unknowns, which a square-system root finder cannot take: such a run (and a tracked step) is
+refused, status ``failed`` with a one-line message naming the problem (``square_only``,
+:meth:`methods.core.local.LocalMethod.refusal`).
 """
 
 from __future__ import annotations
@@ -33,33 +34,12 @@ from .core.local import EPS, ROOT_FINDER_RESTARTS, LocalMethod, metered_callback
 HYBR_STALLED = 3
 
 
-def refuse_over_determined(name: str, problem: DKProblem) -> Outcome | None:
-    """A square-system root finder's refusal of a problem with sensors, None for a square problem.
-
-    Parameters
-    ----------
-    name
-        The method's name, for the message.
-    problem
-        The case; with ``measurements`` its weighted residual has M + 6 rows in 6 + n unknowns.
-
-    Returns
-    -------
-    Outcome or None
-        Status ``failed`` without an answer, its message naming the sizes and the sensor set.
-    """
-    if problem.measurements is None:
-        return None
-    rows, unknowns = problem.residual_size, problem.robot.n_unknowns
-    return Outcome(None, FAILED, f"{name} solves a square system; this problem with sensors "
-                   f"{problem.measurements.label} is over-determined ({rows} equations in {unknowns} unknowns)")
-
-
 class ScipyRoot(LocalMethod):
     name = "scipy-root"
     summary = "scipy.optimize.root (MINPACK hybr, or lm) on the square system with the analytic Jacobian"
     iteration_meaning = "Jacobian evaluations"
     default_max_iterations = 200
+    square_only = True
     params = {
         "restarts": ROOT_FINDER_RESTARTS,
         "algorithm": Param("hybr", "MINPACK method: Powell hybrid 'hybr' or Levenberg-Marquardt 'lm'", ("hybr", "lm")),
@@ -69,9 +49,6 @@ class ScipyRoot(LocalMethod):
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         from scipy.optimize import root  # ~0.6 s to import: only when a solve starts
 
-        refused = refuse_over_determined(self.name, problem)
-        if refused is not None:
-            return refused
         residual, jacobian = metered_callbacks(problem, progress, stop_in_residual=True)
         algorithm = self.config["algorithm"]
         options = {"xtol": self.config["xtol"]}

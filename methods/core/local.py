@@ -35,7 +35,7 @@ from problem.robot import Robot
 from problem.scoring import Verdict
 from problem.sensors import Measurements
 
-from .base import CONVERGED, Budget, Method, Outcome, Param, Progress
+from .base import CONVERGED, FAILED, Budget, Method, Outcome, Param, Progress
 
 #: the most restarts a run accepts
 MAX_RESTARTS = 1000
@@ -163,10 +163,32 @@ class LocalMethod(Method):
     """
 
     params = START_PARAMS
+    #: a square-system root finder: a problem with sensors (more equations than unknowns) is
+    #: refused once per run or tracked step, before any start (:meth:`refusal`)
+    square_only = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.params = {**START_PARAMS, **cls.params}
+
+    def refusal(self, problem: DKProblem) -> Outcome | None:
+        """A :attr:`square_only` method's refusal of a problem with sensors, else None.
+
+        Parameters
+        ----------
+        problem
+            The case; with ``measurements`` its weighted residual has M + 6 rows in 6 + n unknowns.
+
+        Returns
+        -------
+        Outcome or None
+            Status ``failed`` without an answer, its message naming the sizes and the sensor set.
+        """
+        if not self.square_only or problem.measurements is None:
+            return None
+        rows, unknowns = problem.residual_size, problem.robot.n_unknowns
+        return Outcome(None, FAILED, f"{self.name} solves a square system; this problem with sensors "
+                       f"{problem.measurements.label} is over-determined ({rows} equations in {unknowns} unknowns)")
 
     def solve_from(self, problem: DKProblem, z0: np.ndarray, progress: Progress) -> Outcome:
         """Refine the start ``z0``.
@@ -220,13 +242,17 @@ class LocalMethod(Method):
         ) -> tuple[np.ndarray, float]:
             problem = DKProblem(robot, lengths, measurements=measurements)
             progress = self._meter(problem, budget)
-            outcome = self.solve_from(problem, previous, progress)
+            refused = self.refusal(problem)
+            outcome = refused if refused is not None else self.solve_from(problem, previous, progress)
             z = outcome.z if outcome.z is not None else progress.best_z
             return (np.full(robot.n_unknowns, np.nan) if z is None else np.asarray(z, dtype=float)), progress.elapsed()
 
         return step
 
     def run(self, problem: DKProblem, rng: np.random.Generator, progress: Progress) -> Outcome:
+        refused = self.refusal(problem)
+        if refused is not None:
+            return refused
         with progress.paused():
             starts = start_points(problem, rng, self.config, deterministic_start(problem))
         if len(starts) == 1:
