@@ -1,4 +1,5 @@
-"""What the tracking sections share: which runs tracked a trajectory, and how a step time reads."""
+"""What the tracking sections share: which runs tracked a trajectory, which of them were read by
+sensors, and how a step time reads."""
 
 from __future__ import annotations
 
@@ -17,7 +18,14 @@ def step_time(seconds: pd.Series) -> str:
     return f"{median_iqr(finite * scale, '{:.3g}')} {unit}"
 
 
-
 def tracked_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """The runs that tracked a trajectory (they have a step budget)."""
     return runs[np.isfinite(runs["step_budget_s"].astype(float))]
+
+
+def read_by_sensors(tracked: pd.DataFrame) -> pd.Series:
+    """Which tracking runs were read by sensors beyond the lengths (only theirs fill the RMS
+    columns): the runs of the tracking-with-sensors section, the others those of plain tracking."""
+    if "rms_position_error" not in tracked:
+        return pd.Series(False, index=tracked.index)
+    return tracked["rms_position_error"].notna()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pandas as pd
 
 from benchmarks.report.base import Section, median_iqr, method_order
-from benchmarks.report.tracking_rows import step_time, tracked_runs
+from benchmarks.report.tracking_rows import read_by_sensors, step_time, tracked_runs
 
 TEXT = (
     "Each run tracked one trajectory, every step warm-started from the previous step's answer (a control "
@@ -54,8 +54,7 @@ def _largest(values: pd.Series) -> str:
 
 def build(runs: pd.DataFrame, meta: dict) -> Section | None:
     tracked = tracked_runs(runs)
-    if "rms_position_error" in tracked:
-        tracked = tracked[tracked["rms_position_error"].isna()]
+    tracked = tracked[~read_by_sensors(tracked)]
     if tracked.empty:
         return None
     return Section("tracking", "Tracking along trajectories", TEXT, table=tracking_table(tracked))

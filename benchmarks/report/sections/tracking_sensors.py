@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.report.base import Section, method_order
-from benchmarks.report.tracking_rows import step_time, tracked_runs
+from benchmarks.report.tracking_rows import read_by_sensors, step_time, tracked_runs
 from methods.core.registry import available_methods
 
 TEXT = (
@@ -64,9 +64,7 @@ def comparison_table(runs: pd.DataFrame) -> pd.DataFrame:
 def sensor_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """The tracking runs read by sensors beyond the lengths."""
     tracked = tracked_runs(runs)
-    if tracked.empty or "rms_position_error" not in tracked:
-        return tracked.iloc[0:0]
-    return tracked[tracked["rms_position_error"].notna()]
+    return tracked[read_by_sensors(tracked)]
 
 
 def build(runs: pd.DataFrame, meta: dict) -> Section | None:
