@@ -281,22 +281,31 @@ def polished(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.ndarra
     """Roots x (B, m) at squared lengths p polished by Newton's method: compiled, in double,
     except the roots beyond FAR, polished with residuals in double-double
     (:func:`polish_precisely`; a double-precision Newton step would move them by its noise)."""
-    out = polish(system, x, p) if len(x) else np.array(x, dtype=complex)
-    far = _far(x)
+    out = np.array(x, dtype=complex)
+    far = _far(out)
+    if not far.all():
+        out[~far] = polish(system, out[~far], p)
     if far.any():
-        out[far] = polish_precisely(system, x[far], p)[0]
+        out[far] = polish_precisely(system, out[far], p)[0]
     return out
 
 
 def tracked(system: QuadraticSystem, roots: np.ndarray, p0: np.ndarray, p1: np.ndarray,
             settings: TrackSettings) -> PathEnds:
-    """The roots (B, m) at p0 tracked to p1 (:func:`problem.equilibria.tracker.track`), those
-    beyond FAR with residuals in double-double (:func:`track_precisely`)."""
+    """The roots (B, m) at p0 tracked to p1 (:func:`problem.equilibria.tracker.track`; p0, p1
+    of shape (n,)), those beyond FAR with residuals in double-double (:func:`track_precisely`)
+    only: each path is tracked once, by the arithmetic its size needs."""
     starts = np.concatenate([roots, np.ones((len(roots), 1))], axis=1)
-    ends = track(system, starts, p0, p1, settings)
     far = _far(roots)
-    if far.any():
-        again = track_precisely(system, starts[far], p0, p1, settings)
-        for field in ("points", "success", "steps", "reached"):
-            getattr(ends, field)[far] = getattr(again, field)
-    return ends
+    if not far.any():
+        return track(system, starts, p0, p1, settings)
+    parts = [(far, track_precisely(system, starts[far], p0, p1, settings))]
+    if not far.all():
+        parts.append((~far, track(system, starts[~far], p0, p1, settings)))
+    fields = {}
+    for field in ("points", "success", "steps", "reached"):
+        values = getattr(parts[0][1], field)
+        fields[field] = np.empty((len(roots), *values.shape[1:]), dtype=values.dtype)
+        for rows, ends in parts:
+            fields[field][rows] = getattr(ends, field)
+    return PathEnds(**fields)
