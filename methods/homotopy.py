@@ -43,7 +43,7 @@ class Homotopy(Method):
     def setup(self, robot: Robot) -> None:
         """Load every start system (and refuse a robot without stored ones: computing them takes
         minutes, see ``python3 -m problem.equilibria.regenerate``)."""
-        from problem.equilibria.cable_models import has_oracle_start_system, oracle_start_system, polynomial_model
+        from problem.equilibria.cable_models import missing_oracle_start_systems, oracle_start_system, polynomial_model
         from problem.equilibria.polynomial import check_supported
         from problem.equilibria.startdata import cable_subsets
 
@@ -51,7 +51,7 @@ class Homotopy(Method):
         # robot's straight cables (problem.equilibria follows them out to the robot's own model)
         model = polynomial_model(robot)
         check_supported(model)
-        missing = [c for c in cable_subsets(model) if not has_oracle_start_system(model, c)]
+        missing = missing_oracle_start_systems(model)
         if missing:
             raise MethodError(
                 f"method 'homotopy': robot '{robot.name}' has no stored start roots for {len(missing)} cable "

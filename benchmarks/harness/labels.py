@@ -46,7 +46,7 @@ from benchmarks.harness.lifeline import die_with_parent
 from problem.cables import is_ideal
 from problem.cache import cache_root, read_verified, write_verified
 from problem.equilibria import all_equilibria, classify_answer
-from problem.equilibria.cable_models import ensure_oracle_start_systems, has_oracle_start_system, polynomial_model
+from problem.equilibria.cable_models import ensure_oracle_start_systems, missing_oracle_start_systems, polynomial_model
 from problem.equilibria.classify import NONE, RootTable
 from problem.equilibria.polynomial import UnsupportedRobotError, check_supported
 from problem.equilibria.startdata import cable_subsets, cache_dir
@@ -73,12 +73,6 @@ _tables: dict[tuple[Robot, tuple[float, ...]], RootTable | None] = {}
 _reasons: dict[str, list[str]] = {}
 
 
-def _missing_subsets(robot: Robot) -> list[tuple[int, ...]]:
-    """The cable subsets of ``robot`` whose start systems (of its polynomial model: ideal or
-    elastic cables to point anchors, a sagging robot's straight cables) are neither shipped nor cached."""
-    return [cables for cables in cable_subsets(robot) if not has_oracle_start_system(robot, cables)]
-
-
 def unjudgeable_robot(robot: Robot) -> str | None:
     """Why the oracle cannot judge any case of ``robot`` as things stand (a check without
     numerics: the robot unsupported, or start systems missing), or None. A pulley robot is judged
@@ -89,7 +83,7 @@ def unjudgeable_robot(robot: Robot) -> str | None:
         check_supported(polynomial_model(robot))
     except UnsupportedRobotError as exc:
         return f"the oracle does not support robot '{robot.name}' ({exc})"
-    missing = _missing_subsets(robot)
+    missing = missing_oracle_start_systems(robot)
     if missing:
         total = len(cable_subsets(robot))
         return f"robot '{robot.name}' has no start systems for {len(missing)} of its {total} cable subsets"
@@ -141,7 +135,7 @@ def ready_to_judge(robot: Robot, progress: bool = True) -> str | None:
         check_supported(polynomial_model(robot))
     except UnsupportedRobotError:
         return unjudgeable_robot(robot)
-    missing = _missing_subsets(robot)
+    missing = missing_oracle_start_systems(robot)
     if not missing:
         return None
     print(f"cdpr-bench: building the start systems of robot '{robot.name}' for the equilibrium labels "

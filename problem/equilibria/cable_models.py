@@ -49,7 +49,7 @@ from .deformation import deform
 from .monodromy import StartSystem, _loop, certified, merge_roots
 from .msolve import MsolveError, msolve_binary, root_count
 from .polynomial import QuadraticSystem, _quad, check_supported, equilibrium_forms, is_spatial
-from .startdata import MONODROMY_SEED, cache_dir, ensure_start_systems, has_start_system, start_system
+from .startdata import MONODROMY_SEED, cable_subsets, cache_dir, ensure_start_systems, has_start_system, start_system
 from .units import nondimensional
 
 #: extra unknowns per elastic cable: lambda (the given length), s (stretched), phi (f / (m g))
@@ -157,6 +157,12 @@ def has_oracle_start_system(robot: Robot, cables: tuple[int, ...]) -> bool:
     if robot.cables.elastic:
         return read_verified(_cache_file(nondimensional(robot), tuple(cables))) is not None
     return has_start_system(robot, cables)
+
+
+def missing_oracle_start_systems(robot: Robot) -> list[tuple[int, ...]]:
+    """The cable subsets whose start systems (of the robot's :func:`polynomial_model`) are neither
+    shipped nor cached: what the oracle would have to compute before it can answer."""
+    return [cables for cables in cable_subsets(robot) if not has_oracle_start_system(robot, cables)]
 
 
 def ensure_oracle_start_systems(robot: Robot, subsets: list[tuple[int, ...]],
