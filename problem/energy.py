@@ -35,7 +35,6 @@ from . import equations, model
 from .compiled import c_name
 from .ops import CasadiOps, NumpyOps
 from .robot import Robot
-from .sagging import chord_forces, chords
 
 #: a cable shorter than its given length by more than this (m) counts as slack and carries no tension
 SLACK_GAP = 1e-7
@@ -255,7 +254,7 @@ def total_potential_energy(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> 
 def straight_forces(robot: Robot, pose: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """[H, V] of weightless straight cables along the chords at ``pose``, each pulling m g / n,
     plus each cable's weight w L0 on V: a sagging solve's start for the forces, shape (2n,)."""
-    forces = chord_forces(chords(robot, np.asarray(pose, dtype=float)), robot.weight / robot.n_cables)
+    forces = model.chord_forces(model.chords(robot, pose), robot.weight / robot.n_cables)
     forces[robot.n_cables:] += robot.cable_weights * np.asarray(lengths, dtype=float)
     return forces
 

@@ -183,6 +183,18 @@ def attachment_world(robot: Robot, pose: np.ndarray) -> np.ndarray:
     return np.stack([np.ravel(a) for a in attached], axis=1)
 
 
+def chords(robot: Robot, pose: np.ndarray) -> np.ndarray:
+    """L_i = P_i - A_i at ``pose``, shape (n, 3)."""
+    return robot.anchors - attachment_world(robot, np.asarray(pose, dtype=float))
+
+
+def chord_forces(chord: np.ndarray, tensions) -> np.ndarray:
+    """[H_1..H_n, V_1..V_n] of weightless straight cables pulling with ``tensions`` along the
+    chords ``chord`` (:func:`chords`): H = f |L_xy| / |L|, V = f L_z / |L|."""
+    span = np.linalg.norm(chord, axis=1)
+    return np.concatenate([tensions * np.hypot(chord[:, 0], chord[:, 1]) / span, tensions * chord[:, 2] / span])
+
+
 def attachment_tensions(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Each cable's tension at the platform, shape (n,) or (N, n): z's tensions, or for sagging
     cables sqrt(H^2 + (V - w L0)^2) at the given lengths L0."""

@@ -51,24 +51,12 @@ def _one_cable() -> ca.Function:
     return ca.Function("one_catenary", [unknowns, params], [out, ca.jacobian(out, unknowns)])
 
 
-def chords(robot: Robot, pose: np.ndarray) -> np.ndarray:
-    """L_i = P_i - A_i at ``pose``, shape (n, 3)."""
-    return robot.anchors - model.attachment_world(robot, np.asarray(pose, dtype=float))
-
-
-def chord_forces(chord: np.ndarray, tensions) -> np.ndarray:
-    """[H_1..H_n, V_1..V_n] of weightless straight cables pulling with ``tensions`` along the
-    chords ``chord`` (:func:`chords`): H = f |L_xy| / |L|, V = f L_z / |L|."""
-    span = np.linalg.norm(chord, axis=1)
-    return np.concatenate([tensions * np.hypot(chord[:, 0], chord[:, 1]) / span, tensions * chord[:, 2] / span])
-
-
 def straight_forces(robot: Robot, pose: np.ndarray, tensions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(H, V) and L0 of straight elastic cables pulling with ``tensions`` along the chords: the
     weightless limit, each solve's start."""
-    chord = chords(robot, pose)
+    chord = model.chords(robot, pose)
     lengths = np.linalg.norm(chord, axis=1) / (1 + tensions / robot.cables.stiffness)
-    forces = chord_forces(chord, tensions)
+    forces = model.chord_forces(chord, tensions)
     forces[robot.n_cables:] += robot.cable_weights * lengths
     return forces, lengths
 
@@ -85,7 +73,7 @@ def forces_from_tensions(robot: Robot, pose: np.ndarray, tensions: np.ndarray) -
     """
     n = robot.n_cables
     tensions = np.asarray(tensions, dtype=float)
-    chord = chords(robot, pose)
+    chord = model.chords(robot, pose)
     start_forces, start_lengths = straight_forces(robot, pose, tensions)
     function = _one_cable()
     forces, lengths = np.empty(2 * n), np.empty(n)

@@ -38,7 +38,6 @@ from .. import model, scoring
 from ..cables import CableModel
 from ..dk import validate_lengths
 from ..robot import Robot
-from ..sagging import chord_forces, chords
 from .cable_models import weightless_model
 from .continuation import NEWTON_ITERATIONS, follow_path
 from .solve import TENSION_TOLERANCE, Equilibrium, EquilibriumSet, _known, _refine, all_equilibria
@@ -85,8 +84,8 @@ def hanging_forces(chord: np.ndarray, length: float, weight: float) -> tuple[flo
 
 def straight_start(robot: Robot, root: Equilibrium) -> np.ndarray:
     """The ideal equilibrium ``root`` in the sagging layout at sigma = 0: each cable pulls along its
-    chord with its tension (:func:`problem.sagging.chord_forces`; a slack cable's are 0)."""
-    return np.concatenate([root.z[:6], chord_forces(chords(robot, root.z[:6]), root.tensions)])
+    chord with its tension (:func:`problem.model.chord_forces`; a slack cable's are 0)."""
+    return np.concatenate([root.z[:6], model.chord_forces(model.chords(robot, root.z[:6]), root.tensions)])
 
 
 def first_guess(robot: Robot, start: np.ndarray, taut: tuple[bool, ...],
@@ -96,7 +95,7 @@ def first_guess(robot: Robot, start: np.ndarray, taut: tuple[bool, ...],
     (:func:`hanging_forces`; left at 0 when its chord is too long for it, so the corrector fails
     and the path is lost)."""
     n = robot.n_cables
-    chord = chords(robot, start[:6])
+    chord = model.chords(robot, start[:6])
     hanging = ~np.array(taut) | (np.hypot(start[6:6 + n], start[6 + n:]) < HANGING_TENSION * robot.weight)
 
     def guess(sigma: float) -> np.ndarray:
