@@ -163,13 +163,26 @@ def test_the_trackers_c_file_is_compiled_and_its_bytes_are_in_the_cache_key(pape
     system = start_system(paper, cable_subsets(paper)[-1]).system
     text = compiled_tracker.LOOP_FILE.read_text()
     assert "{{" not in text and "#define M " not in text
-    source = compiled_tracker.program_source(system, "track_key_test")
+    source = compiled_tracker.program_source(system)
     assert source.endswith(text) and f"#define M {system.n_unknowns}\n" in source
     edited = tmp_path / "compiled_tracker.c"
     edited.write_text(text + "/* one more byte */\n")
     monkeypatch.setattr(compiled_tracker, "LOOP_FILE", edited)
-    changed = compiled_tracker.program_source(system, "track_key_test")
+    changed = compiled_tracker.program_source(system)
     assert compiled.library_path("x", changed) != compiled.library_path("x", source)
+
+
+def test_the_form_tables_hold_every_entry_of_the_forms(any_robot):
+    """The tables the C code evaluates the homotopy from rebuild each robot's quadratic forms
+    exactly, entry for entry (zeros included): no entry is lost or moved."""
+    system = quadratic_system(any_robot)
+    tables = compiled_tracker.form_tables(system)
+    rebuilt = np.zeros_like(system.forms)
+    for e in range(len(system.forms)):
+        for r in range(tables["FORM_ROWS"][e], tables["FORM_ROWS"][e + 1]):
+            entries = slice(tables["ROW_ENTRIES"][r], tables["ROW_ENTRIES"][r + 1])
+            rebuilt[e, tables["ROW_UNKNOWN"][r], tables["ENTRY_UNKNOWN"][entries]] = tables["ENTRY_VALUE"][entries]
+    assert np.array_equal(rebuilt, system.forms)
 
 
 def test_the_compiled_tracker_reads_its_settings_without_importing_the_tracker():

@@ -1,10 +1,11 @@
-/* The hand-written path tracker of problem/equilibria/compiled_tracker.py around CasADi's
-   generated homotopy function. It is compiled after that generated code and after a block of
-   #defines the module writes for the system (program_source): M (equations), NC (cables),
-   FIRST_LENGTH (row of cable 0's length equation), FIRST_TENSION (column of cable 0's tension),
-   HOMOTOPY and HOMOTOPY_WORK (the generated function's name and work size) and CONVERGED (a
-   Newton correction below this, relative to |y|, leaves nothing but rounding for the next: the
-   final iterations and the polish stop there). */
+/* The hand-written path tracker of problem/equilibria/compiled_tracker.py. It is compiled after
+   a block the module writes for the system (program_source): the #defines M (equations), NC
+   (cables), FIRST_LENGTH (row of cable 0's length equation), FIRST_TENSION (column of cable 0's
+   tension) and CONVERGED (a Newton correction below this, relative to |y|, leaves nothing but
+   rounding for the next: the final iterations and the polish stop there) and FORM_ROW_COUNT,
+   and the system's quadratic forms Q_e (symmetric) by their nonzero rows (form_tables): form e's
+   rows are r = FORM_ROWS[e] .. FORM_ROWS[e + 1] - 1, row r is that of unknown ROW_UNKNOWN[r], and
+   products(yr, yi, ur, ui) sets ur[r] + i ui[r] to that row of Q_e times y = yr + i yi. */
 #include <complex.h>
 #include <math.h>
 #include <string.h>
@@ -43,6 +44,7 @@ typedef struct {
     cplx dp[NC];
     const double *taut;
     int row[W], col[W], slack;
+    int at_row[W], at_col[W]; /* the position of equation e and of unknown u: row[at_row[e]] = e */
 } path;
 
 static void set_up(path *pa, const cplx *p0, const cplx *p1, const double *taut) {
@@ -61,6 +63,7 @@ static void set_up(path *pa, const cplx *p0, const cplx *p1, const double *taut)
     for (int u = 0; u < FIRST_TENSION; ++u) pa->col[c++] = u;
     pa->col[c] = M;
     pa->row[r] = M;
+    for (int i = 0; i < W; ++i) pa->at_row[pa->row[i]] = i, pa->at_col[pa->col[i]] = i;
 }
 
 /* A W x W complex matrix as separate real and imaginary parts (rows contiguous, so the
@@ -75,33 +78,52 @@ typedef struct {
 /* 1 / (re + i im): one division where the squares can neither overflow nor underflow, else
    scaled first */
 static cplx reciprocal(double re, double im) {
-    double size = fmax(fabs(re), fabs(im));
+    double a = fabs(re), b = fabs(im), size = a > b ? a : b; /* fmax is a library call */
     if (size > 1e-150 && size < 1e150) {
         double t = 1.0 / (re * re + im * im);
         return CMPLX(re * t, -im * t);
     }
-    double scale = 1.0 / size, a = re * scale, b = im * scale, t = scale / (a * a + b * b);
-    return CMPLX(a * t, -b * t);
+    double scale = 1.0 / size, x = re * scale, z = im * scale, t = scale / (x * x + z * z);
+    return CMPLX(x * t, -z * t);
 }
 
 /* The homotopy's matrix and right-hand sides at (y, s) in the path's order: [dF/dy; chart]
    and [F, dF/ds; chart . y - 1, 0] (chart NULL: the affine system, its last row and column
-   unused). */
+   unused). A taut cable's row is y^T Q_e y - p h^2 with p = p0 + s dp: its gradient is
+   2 Q_e y - 2 p h e_h (Q_e symmetric, so u = Q_e y serves both) and dF/ds = -dp h^2; a slack
+   cable's row is t_c; the other rows are y^T Q_e y. */
 static void assemble(const path *pa, const cplx *y, double s, const cplx *chart, matrix *a, columns *b) {
-    matrix jac;
-    cplx values[M], ds[M];
-    double w[HOMOTOPY_WORK + 1];
-    const double *arg[5] = {(const double *)y, &s, (const double *)pa->p0, (const double *)pa->dp, pa->taut};
-    double *res[4] = {(double *)values, &jac.re[0][0], &jac.im[0][0], (double *)ds};
-    HOMOTOPY(arg, res, 0, w, 0);
+    double yr[W], yi[W];
+    for (int u = 0; u < W; ++u) yr[u] = creal(y[u]), yi[u] = cimag(y[u]);
+    double ur[FORM_ROW_COUNT], ui[FORM_ROW_COUNT];
+    products(yr, yi, ur, ui);
+    memset(a, 0, sizeof *a);
     for (int i = 0; i < M; ++i) {
-        int e = pa->row[i];
-        for (int j = 0; j < W; ++j) {
-            a->re[i][j] = jac.re[e][pa->col[j]];
-            a->im[i][j] = jac.im[e][pa->col[j]];
+        int e = pa->row[i], cable = e - FIRST_LENGTH, length_row = cable >= 0 && cable < NC;
+        double *a_re = a->re[i], *a_im = a->im[i], fr = 0.0, fi = 0.0, dr = 0.0, di = 0.0;
+        if (length_row && pa->taut[cable] == 0.0) {
+            int t = FIRST_TENSION + cable;
+            a_re[pa->at_col[t]] = 1.0;
+            b->re[i][0] = yr[t], b->im[i][0] = yi[t];
+            b->re[i][1] = b->im[i][1] = 0.0;
+            continue;
         }
-        b->re[i][0] = creal(values[e]), b->im[i][0] = cimag(values[e]);
-        b->re[i][1] = creal(ds[e]), b->im[i][1] = cimag(ds[e]);
+        for (int r = FORM_ROWS[e]; r < FORM_ROWS[e + 1]; ++r) {
+            int v = ROW_UNKNOWN[r], j = pa->at_col[v];
+            a_re[j] = 2.0 * ur[r], a_im[j] = 2.0 * ui[r];
+            fr += yr[v] * ur[r] - yi[v] * ui[r], fi += yr[v] * ui[r] + yi[v] * ur[r];
+        }
+        if (length_row) {
+            double pr = creal(pa->p0[cable]) + s * creal(pa->dp[cable]), pi = cimag(pa->p0[cable]) + s * cimag(pa->dp[cable]);
+            double hr = yr[M], hi = yi[M], h2r = hr * hr - hi * hi, h2i = 2.0 * hr * hi;
+            int j = pa->at_col[M];
+            fr -= pr * h2r - pi * h2i, fi -= pr * h2i + pi * h2r;
+            a_re[j] -= 2.0 * (pr * hr - pi * hi), a_im[j] -= 2.0 * (pr * hi + pi * hr);
+            dr = -(creal(pa->dp[cable]) * h2r - cimag(pa->dp[cable]) * h2i);
+            di = -(creal(pa->dp[cable]) * h2i + cimag(pa->dp[cable]) * h2r);
+        }
+        b->re[i][0] = fr, b->im[i][0] = fi;
+        b->re[i][1] = dr, b->im[i][1] = di;
     }
     if (chart) {
         cplx dot = 0.0;
@@ -240,16 +262,20 @@ static void hermite(cplx *out, const cplx *y0, const cplx *v0, const cplx *y1, c
                  + (t3 - t2) * d * v1[u];
 }
 
-/* Track one path from y (a start root) to s = 1; y ends as the unit-norm endpoint. */
-static void track_path(const settings *st, const path *pa, cplx *y, double *reached, long long *steps_out,
-                       unsigned char *success) {
+/* Track one path from y (a start root) to s = 1, its first tangent dy/ds given (start_tangent)
+   or solved for (NULL); y ends as the unit-norm endpoint. */
+static void track_path(const settings *st, const path *pa, cplx *y, const cplx *start_tangent, double *reached,
+                       long long *steps_out, unsigned char *success) {
     cplx v[W], y_prev[W], v_prev[W], guess[W], delta[W], tangent[W], patch[W];
     double s = 0.0, d_prev = 0.0, step = st->initial_step; /* d_prev 0: no history yet */
     long long steps = 0;
     int active = 1, failed = 0;
     normalise(y);
     conjugate(patch, y);
-    newton(pa, y, 0.0, patch, delta, v);
+    if (start_tangent)
+        memcpy(v, start_tangent, sizeof v);
+    else
+        newton(pa, y, 0.0, patch, delta, v);
     for (long long iteration = 0; iteration < (long long)st->max_iterations && active; ++iteration) {
         double h = fmin(step, 1.0 - s), s_new = s + h;
         int history = d_prev > 0;
@@ -309,17 +335,19 @@ static void track_path(const settings *st, const path *pa, cplx *y, double *reac
 }
 
 /* count paths: y (count x W complex, starts in, unit-norm endpoints out), p0, p1 (count x NC
-   complex), taut (count x NC), the settings (9 doubles); per path the s reached, the accepted
-   steps and success */
+   complex), taut (count x NC), the first tangents (count x W complex, or NULL: solved for), the
+   settings (10 doubles); per path the s reached, the accepted steps and success */
 int equilibria_track(long long count, double *y, const double *p0, const double *p1, const double *taut,
-                     const double *config, double *reached, long long *steps, unsigned char *success) {
+                     const double *tangents, const double *config, double *reached, long long *steps,
+                     unsigned char *success) {
     settings st;
     memcpy(&st, config, sizeof st);
     FLUSH_SUBNORMALS
     for (long long b = 0; b < count; ++b) {
         path pa;
         set_up(&pa, (const cplx *)p0 + b * NC, (const cplx *)p1 + b * NC, taut + b * NC);
-        track_path(&st, &pa, (cplx *)y + b * W, reached + b, steps + b, success + b);
+        track_path(&st, &pa, (cplx *)y + b * W, tangents ? (const cplx *)tangents + b * W : NULL, reached + b,
+                   steps + b, success + b);
     }
     RESTORE_MODE
     return 0;
@@ -333,17 +361,18 @@ int equilibria_evaluate(long long count, const double *x, const double *p, const
     FLUSH_SUBNORMALS
     for (long long b = 0; b < count; ++b) {
         path pa;
-        matrix jac;
-        cplx y[W], ds[M], *out = (cplx *)jacobians + b * M * M;
-        double w[HOMOTOPY_WORK + 1], s = 0.0;
+        matrix a;
+        columns rhs;
+        cplx y[W], *value = (cplx *)values + b * M, *out = (cplx *)jacobians + b * M * M;
         set_up(&pa, (const cplx *)p + b * NC, NULL, taut + b * NC);
         memcpy(y, (const cplx *)x + b * M, sizeof(cplx) * M);
         y[M] = 1.0;
-        const double *arg[5] = {(const double *)y, &s, (const double *)pa.p0, (const double *)pa.dp, pa.taut};
-        double *res[4] = {values + 2 * M * b, &jac.re[0][0], &jac.im[0][0], (double *)ds};
-        HOMOTOPY(arg, res, 0, w, 0);
-        for (int i = 0; i < M; ++i)
-            for (int j = 0; j < M; ++j) out[i * M + j] = CMPLX(jac.re[i][j], jac.im[i][j]);
+        assemble(&pa, y, 0.0, NULL, &a, &rhs);
+        for (int e = 0; e < M; ++e) {
+            int i = pa.at_row[e];
+            value[e] = CMPLX(rhs.re[i][0], rhs.im[i][0]);
+            for (int u = 0; u < M; ++u) out[e * M + u] = CMPLX(a.re[i][pa.at_col[u]], a.im[i][pa.at_col[u]]);
+        }
     }
     RESTORE_MODE
     return 0;

@@ -1,18 +1,16 @@
 """The path tracker of :mod:`problem.equilibria.tracker` as one compiled C call for a whole batch.
 
-CasADi generates C for the homotopy of a :class:`~problem.equilibria.polynomial.QuadraticSystem`,
-H(y, s) = F(y; p0 + s dp) with its Jacobians dH/dy and dH/ds, built from the system's own
-quadratic forms (so the equations stay the ones of :mod:`problem.equilibria.polynomial`). CasADi
-has no complex numbers, so every complex quantity is a (real, imaginary) pair and the Jacobian
-in y is the one in Re y (F is holomorphic: dF/dy = d Re F / d Re y + i d Im F / d Re y).
-
 The hand-written C (``compiled_tracker.c`` beside this module) runs, path after path, the very
 steps of the numpy tracker (the Hermite predictor, two Newton corrections on the moving chart, the
 same acceptance and step-size rules, the final Newton iterations, here stopped at a correction of
 rounding size), solving each linear system by Gaussian elimination with partial pivoting in complex
-arithmetic. Rounding differs from numpy's LAPACK solves in the last digits only, so a path ends at
-the same root. Two more entry points polish affine roots by complex Newton (stopped the same way)
-and evaluate the affine system and its Jacobian.
+arithmetic. It evaluates the homotopy H(y, s) = F(y; p0 + s dp) and its Jacobians from the
+system's own quadratic forms, which this module writes into the program as tables of their
+nonzero entries (so the equations stay the ones of :mod:`problem.equilibria.polynomial`, and a
+row's gradient 2 Q_e y shares its products with the row's value y^T Q_e y). Rounding differs
+from numpy's evaluation and LAPACK solves in the last digits only, so a path ends at the same
+root. Two more entry points polish affine roots by complex Newton (stopped the same way) and
+evaluate the affine system and its Jacobian.
 
 The library is built and loaded through :func:`problem.compiled.compile_program` (the signed,
 verified kernel cache), one per robot geometry. Without a C compiler :func:`load_tracker`
@@ -28,10 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import casadi as ca
 import numpy as np
 
-from ..compiled import c_name, compile_program, generate_source
+from ..compiled import c_name, compile_program
 from .polynomial import QuadraticSystem
 from .track_types import TrackSettings
 
@@ -45,60 +42,44 @@ STOPPABLE_CHUNK = 16
 LOOP_FILE = Path(__file__).with_name("compiled_tracker.c")
 
 
-def _pairs(symbol: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Real and imaginary parts of a vector stored as interleaved (re, im) pairs."""
-    return symbol[0::2], symbol[1::2]
-
-
-def _interleaved(real: ca.SX, imag: ca.SX) -> ca.SX:
-    """The dense column of (re, im) pairs of two column vectors."""
-    return ca.densify(ca.vec(ca.horzcat(real, imag).T))
-
-
-def _row_major(matrix: ca.SX) -> ca.SX:
-    """The dense column of a matrix's entries, row by row."""
-    return ca.densify(ca.vec(matrix.T))
-
-
-def homotopy_function(system: QuadraticSystem, name: str) -> ca.Function:
-    """H(y, s) = F(y; p0 + s dp) of ``system`` with dH/dy and dH/ds, as a CasADi Function.
-
-    Inputs: y (W complex), s, p0 (n complex), dp (n complex), taut (n, 1.0 for a taut cable);
-    complex vectors as interleaved (re, im) pairs. Outputs: F (m complex), the real and the
-    imaginary part of dF/dy (m x W, row-major) and dF/ds (m complex). Every subset of the robot
-    shares the forms; ``taut`` picks each cable's row, y^T Q_e y - p_i h^2 or t_i, as in
-    :meth:`QuadraticSystem.evaluate`. A form's row is y . u and its gradient 2 u with u = Q_e y
-    (Q_e symmetric), which costs half of what differentiating y^T Q_e y again would.
-    """
-    m, n = system.n_unknowns, system.n_cables
-    y, s = ca.SX.sym("y", 2 * (m + 1)), ca.SX.sym("s")
-    p0, dp, taut = ca.SX.sym("p0", 2 * n), ca.SX.sym("dp", 2 * n), ca.SX.sym("taut", n)
-    yr, yi = _pairs(y)
-    (p0r, p0i), (dpr, dpi) = _pairs(p0), _pairs(dp)
-    fr, fi, jr, ji = [], [], [], []
+def form_tables(system: QuadraticSystem) -> dict[str, np.ndarray]:
+    """The system's quadratic forms by their nonzero rows: form e's rows are r = FORM_ROWS[e] ..
+    FORM_ROWS[e + 1] - 1, row r is that of unknown ROW_UNKNOWN[r] and holds the values
+    ENTRY_VALUE[k] at the unknowns ENTRY_UNKNOWN[k], k = ROW_ENTRIES[r] .. ROW_ENTRIES[r + 1] - 1.
+    A form's row v gives (Q_e y)_v, which is both half the gradient's entry v and, times y_v, a
+    term of the row's value, so only the nonzero entries are ever multiplied."""
+    form_rows, row_unknown, row_entries, entry_unknown, entry_value = [0], [], [0], [], []
     for form in system.forms:
-        q = ca.sparsify(ca.DM(form))
-        ur, ui = ca.mtimes(q, yr), ca.mtimes(q, yi)  # u = Q y, complex
-        fr.append(ca.dot(yr, ur) - ca.dot(yi, ui))
-        fi.append(ca.dot(yr, ui) + ca.dot(yi, ur))
-        jr.append(2 * ur.T)
-        ji.append(2 * ui.T)
-    hr, hi = yr[m], yi[m]
-    for i, (row, col) in enumerate(zip(system.length_rows, system.tension_columns, strict=True)):
-        pr, pi = p0r[i] + s * dpr[i], p0i[i] + s * dpi[i]  # the row - p_i h^2, its h-derivative - 2 p_i h
-        dh = ca.SX.zeros(1, m + 1)
-        dh[m] = 1.0
-        unit = ca.DM.zeros(1, m + 1)
-        unit[col] = 1.0
-        fr[row] = ca.if_else(taut[i], fr[row] - (pr * (hr * hr - hi * hi) - pi * 2 * hr * hi), yr[col])
-        fi[row] = ca.if_else(taut[i], fi[row] - (pr * 2 * hr * hi + pi * (hr * hr - hi * hi)), yi[col])
-        jr[row] = ca.if_else(taut[i], jr[row] - 2 * (pr * hr - pi * hi) * dh, unit)
-        ji[row] = ca.if_else(taut[i], ji[row] - 2 * (pr * hi + pi * hr) * dh, ca.DM.zeros(1, m + 1))
-    fr, fi = ca.vertcat(*fr), ca.vertcat(*fi)
-    outputs = [_interleaved(fr, fi), _row_major(ca.vertcat(*jr)), _row_major(ca.vertcat(*ji)),
-               _interleaved(ca.jacobian(fr, s), ca.jacobian(fi, s))]
-    return ca.Function(name, [y, s, p0, dp, taut], outputs, ["y", "s", "p0", "dp", "taut"],
-                       ["F", "F_y_re", "F_y_im", "F_s"])
+        for v, row in enumerate(form):
+            (columns,) = np.nonzero(row)
+            if len(columns):
+                row_unknown.append(v)
+                entry_unknown.extend(columns)
+                entry_value.extend(row[columns])
+                row_entries.append(len(entry_unknown))
+        form_rows.append(len(row_unknown))
+    return {"FORM_ROWS": np.array(form_rows), "ROW_UNKNOWN": np.array(row_unknown),
+            "ROW_ENTRIES": np.array(row_entries), "ENTRY_UNKNOWN": np.array(entry_unknown),
+            "ENTRY_VALUE": np.array(entry_value, dtype=float)}
+
+
+def _c_array(name: str, values: np.ndarray) -> str:
+    """A static const int array in C."""
+    return f"static const int {name}[{max(len(values), 1)}] = {{{', '.join(map(str, values.tolist())) or '0'}}};\n"
+
+
+def _products_source(tables: dict[str, np.ndarray]) -> str:
+    """C of ``products``: every form row's (Q_e y)_v, real and imaginary part, as straight-line
+    sums with the forms' values as literals (written to round-trip exactly), which the compiler
+    schedules freely; a loop over the tables' indices costs a third more."""
+    lines = []
+    for row, (first, last) in enumerate(zip(tables["ROW_ENTRIES"][:-1], tables["ROW_ENTRIES"][1:], strict=True)):
+        for out, y in (("ur", "yr"), ("ui", "yi")):
+            terms = " + ".join(f"{float(tables['ENTRY_VALUE'][k])!r} * {y}[{tables['ENTRY_UNKNOWN'][k]}]"
+                               for k in range(first, last))
+            lines.append(f"    {out}[{row}] = {terms};\n")
+    return ("static void products(const double *yr, const double *yi, double *ur, double *ui) {\n"
+            + "".join(lines) + "}\n")
 
 
 def system_digest(system: QuadraticSystem) -> str:
@@ -107,15 +88,17 @@ def system_digest(system: QuadraticSystem) -> str:
     return hashlib.sha256(np.ascontiguousarray(system.forms, dtype=float).tobytes() + layout.tobytes()).hexdigest()[:16]
 
 
-def program_source(system: QuadraticSystem, name: str) -> str:
-    """CasADi's C code of the homotopy function, the system's constants as #defines and the
-    tracking loop of ``LOOP_FILE`` (whose bytes are thus part of the cache key)."""
-    function = homotopy_function(system, name)
+def program_source(system: QuadraticSystem) -> str:
+    """The C program of ``system``'s tracker: its constants as #defines, its forms' rows
+    (:func:`form_tables`) as a function ``products`` and two index tables, and the tracking loop
+    of ``LOOP_FILE`` (whose bytes are thus part of the cache key)."""
+    tables = form_tables(system)
     macros = {"M": system.n_unknowns, "NC": system.n_cables, "FIRST_LENGTH": system.length_rows[0],
-              "FIRST_TENSION": system.first_tension, "HOMOTOPY": name, "HOMOTOPY_WORK": function.sz_w(),
-              "CONVERGED": repr(CONVERGED)}
+              "FIRST_TENSION": system.first_tension, "CONVERGED": repr(CONVERGED),
+              "FORM_ROW_COUNT": len(tables["ROW_UNKNOWN"])}
     defines = "".join(f"#define {macro} {value}\n" for macro, value in macros.items())
-    return generate_source(function) + defines + LOOP_FILE.read_text()
+    indices = _c_array("FORM_ROWS", tables["FORM_ROWS"]) + _c_array("ROW_UNKNOWN", tables["ROW_UNKNOWN"])
+    return defines + indices + _products_source(tables) + LOOP_FILE.read_text()
 
 
 def _settings_array(settings: TrackSettings) -> np.ndarray:
@@ -144,17 +127,19 @@ class TrackerLibrary:
 
     def __post_init__(self) -> None:
         pointer, count = ctypes.c_void_p, ctypes.c_longlong
-        self.library.equilibria_track.argtypes = [count] + [pointer] * 8
+        self.library.equilibria_track.argtypes = [count] + [pointer] * 9
         self.library.equilibria_polish.argtypes = [count, pointer, pointer, pointer, count]
         self.library.equilibria_evaluate.argtypes = [count] + [pointer] * 5
         for entry in (self.library.equilibria_track, self.library.equilibria_polish, self.library.equilibria_evaluate):
             entry.restype = ctypes.c_int
 
     def track(self, starts: np.ndarray, p0: np.ndarray, p1: np.ndarray, taut: np.ndarray, settings: TrackSettings,
-              stop: Callable[[], bool] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Unit-norm endpoints (B, W), success, accepted steps and the s reached of every path.
-        With ``stop``, the paths go in chunks of STOPPABLE_CHUNK and ``stop()`` true before a
-        chunk leaves it and the later ones unfinished (failed, at s = 0)."""
+              stop: Callable[[], bool] | None,
+              tangents: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Unit-norm endpoints (B, W), success, accepted steps and the s reached of every path;
+        ``tangents`` (B, W), the paths' first tangents dy/ds, spare their solves. With ``stop``,
+        the paths go in chunks of STOPPABLE_CHUNK and ``stop()`` true before a chunk leaves it
+        and the later ones unfinished (failed, at s = 0)."""
         y = np.array(starts, dtype=complex, order="C")
         p0 = np.ascontiguousarray(p0, dtype=complex)
         p1 = np.ascontiguousarray(p1, dtype=complex)
@@ -162,8 +147,12 @@ class TrackerLibrary:
         count = len(y)
         rows = (count, self.n_cables)
         _check_shapes(("starts", y, (count, self.width)), ("p0", p0, rows), ("p1", p1, rows), ("taut", taut, rows))
+        arrays = [y, p0, p1, taut]
+        if tangents is not None:
+            arrays.append(np.ascontiguousarray(tangents, dtype=complex))
+            _check_shapes(("tangents", arrays[-1], (count, self.width)))
         reached, steps, success = np.zeros(count), np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.uint8)
-        arrays = (y, p0, p1, taut, reached, steps, success)
+        arrays += [reached, steps, success]
         addresses = [array.ctypes.data for array in arrays]
         config = _settings_array(settings)
         chunk = count if stop is None else STOPPABLE_CHUNK
@@ -172,7 +161,8 @@ class TrackerLibrary:
                 y[first:] /= np.linalg.norm(y[first:], axis=1, keepdims=True)  # unfinished: their starts
                 break
             at = [address + first * array.strides[0] for address, array in zip(addresses, arrays, strict=True)]
-            self.library.equilibria_track(min(chunk, count - first), *at[:4], config.ctypes.data, *at[4:])
+            inputs = at[:5] if tangents is not None else [*at[:4], None]
+            self.library.equilibria_track(min(chunk, count - first), *inputs, config.ctypes.data, *at[-3:])
         return y, success.astype(bool), steps, reached
 
     def polish(self, x: np.ndarray, p: np.ndarray, taut: np.ndarray, iterations: int) -> np.ndarray:
@@ -228,6 +218,6 @@ def load_tracker(system: QuadraticSystem) -> TrackerLibrary | None:
     if key not in _libraries:
         name = c_name("equilibria_homotopy", key)
         purpose = "the all-equilibria oracle tracks its paths in numpy (several times slower)"
-        library = compile_program(name, program_source(system, name), purpose)
+        library = compile_program(name, program_source(system), purpose)
         _libraries[key] = None if library is None else TrackerLibrary(library, system.n_unknowns + 1, system.n_cables)
     return _libraries[key]

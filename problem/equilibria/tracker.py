@@ -122,39 +122,64 @@ def track(
     taut: np.ndarray | None = None,
     stop: Callable[[], bool] | None = None,
     compiled: bool = True,
+    start_tangents: np.ndarray | None = None,
 ) -> PathEnds:
     """Follow every start root y (B, m + 1) of F(.; p0) to a root of F(.; p1); the endpoints
     come back with unit norm. ``p0``, ``p1`` are (n,) or per path (B, n); ``taut`` (B, n) gives
     each path its subset of taut cables (default: the system's); ``stop()`` true before a step
     (compiled: before a chunk of paths) ends the tracking there (the unfinished paths count as
-    failed). ``compiled=False``, or no C compiler, runs the numpy tracker below; BLAS then runs
-    single-threaded: its threads only contend on products this small."""
+    failed). ``start_tangents`` (B, m + 1, n), the :func:`tangent_basis` of these starts, saves
+    each path the solve of its first tangent. ``compiled=False``, or no C compiler, runs the
+    numpy tracker below; BLAS then runs single-threaded: its threads only contend on products
+    this small."""
     count = len(starts)
     n = system.n_cables
     p0 = np.broadcast_to(np.asarray(p0, complex), (count, n))
     p1 = np.broadcast_to(np.asarray(p1, complex), (count, n))
     taut = np.broadcast_to(system.taut_mask if taut is None else taut, (count, n))
+    tangents = None if start_tangents is None else np.einsum("bun,bn->bu", start_tangents, p1 - p0)
     library = load_tracker(system) if compiled else None
     if library is not None:
-        return PathEnds(*library.track(starts, p0, p1, taut, settings, stop))
-    return track_homotopy(_ParameterHomotopy(system, p0, p1, taut), starts, settings, stop)
+        return PathEnds(*library.track(starts, p0, p1, taut, settings, stop, tangents))
+    return track_homotopy(_ParameterHomotopy(system, p0, p1, taut), starts, settings, stop, tangents)
+
+
+def tangent_basis(system: QuadraticSystem, starts: np.ndarray, p0: np.ndarray,
+                  taut: np.ndarray | None = None) -> np.ndarray:
+    """dy/dp (B, m + 1, n) at the start roots y (B, m + 1) of F(.; p0), scaled to unit norm
+    and on their charts conj(y) . y = 1, as the trackers begin: F is linear in p, so the first
+    tangent of a path to any p1 is this times p1 - p0. Computed once for a start system that
+    serves many targets (the oracle's moved starts), it saves every path one solve a target."""
+    y = normalised(np.asarray(starts, complex))
+    count, n = len(y), system.n_cables
+    p0 = np.broadcast_to(np.asarray(p0, complex), (count, n))
+    taut = np.broadcast_to(system.taut_mask if taut is None else taut, (count, n))
+    _, jac = system.evaluate(y, p0, taut)
+    full = np.concatenate([jac, y.conj()[:, None, :]], axis=1)
+    unit = np.eye(n, dtype=complex)
+    columns = [np.concatenate([system.parameter_derivative(y, np.broadcast_to(unit[i], (count, n)), taut),
+                               np.zeros((count, 1))], axis=1) for i in range(n)]
+    with threadpool_limits(limits=1, user_api="blas"):
+        return -batched_solve(full, np.stack(columns, axis=-1))
 
 
 def track_homotopy(hom: Homotopy, starts: np.ndarray, settings: TrackSettings = DEFAULT_SETTINGS,
-                   stop: Callable[[], bool] | None = None) -> PathEnds:
+                   stop: Callable[[], bool] | None = None, tangents: np.ndarray | None = None) -> PathEnds:
     """The numpy tracker, for any :class:`Homotopy`: every path from s = 0 to 1, one step per
-    iteration for all paths at once (BLAS single-threaded); arguments and result as :func:`track`."""
+    iteration for all paths at once (BLAS single-threaded); arguments and result as :func:`track`,
+    ``tangents`` (B, m + 1) the paths' first tangents dy/ds (default: solved for)."""
     with threadpool_limits(limits=1, user_api="blas"):
-        return _track(hom, starts, settings, stop)
+        return _track(hom, starts, settings, stop, tangents)
 
 
-def _track(hom: Homotopy, starts: np.ndarray, settings: TrackSettings, stop: Callable[[], bool] | None) -> PathEnds:
+def _track(hom: Homotopy, starts: np.ndarray, settings: TrackSettings, stop: Callable[[], bool] | None,
+           tangents: np.ndarray | None) -> PathEnds:
     y = normalised(np.asarray(starts, complex))
     count = len(y)
     every = np.arange(count)
     s = np.zeros(count)
     with np.errstate(all="ignore"):
-        _, v = hom.newton(every, y, s, y.conj(), tangent=True)
+        v = hom.newton(every, y, s, y.conj(), tangent=True)[1] if tangents is None else np.array(tangents, complex)
     y_prev, v_prev = np.zeros_like(y), np.zeros_like(y)
     d_prev = np.zeros(count)  # s-distance to the previous point (0: no history yet)
     step = np.full(count, settings.initial_step)
