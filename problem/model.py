@@ -129,6 +129,41 @@ def compiled_deltas(robot: Robot, population: np.ndarray, lengths: np.ndarray) -
     return out
 
 
+#: points per call of :func:`stability_derivatives` (a batch is cut into chunks, the last padded)
+STABILITY_CHUNK = 16
+
+
+def _stability_derivatives_function(robot: Robot) -> ca.Function:
+    """dl/dq and the Lagrangian's Hessian in q (multipliers: z's own forces) of STABILITY_CHUNK
+    columns z at once, a map of this module's CasADi Functions."""
+    cm = casadi_model(robot)
+    z = ca.MX.sym("z", robot.n_unknowns)
+    one = ca.Function("stability_one", [z], [cm.length_jacobian(z), cm.lagrangian_hessian(z, z[6:])])
+    return one.map(STABILITY_CHUNK, "serial")
+
+
+def stability_derivatives(robot: Robot, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """dl/dq (B, n, 6) and the Lagrangian's Hessian in q (B, 6, 6) at the points z (B, 6 + n),
+    the numbers of :func:`evaluate_at` with ``length_jacobian`` and ``lagrangian_hessian`` (the
+    same Functions, evaluated by CasADi's virtual machine) for STABILITY_CHUNK points a call."""
+    kernel = thread_kernel(("stability-derivatives", robot), lambda: _stability_derivatives_function(robot),
+                           compile=False)
+    rows = np.asarray(z, dtype=float).reshape(-1, robot.n_unknowns)
+    n = robot.n_cables
+    jacobians, hessians = np.empty((len(rows), n, 6)), np.empty((len(rows), 6, 6))
+    (packed,) = kernel.inputs
+    for begin in range(0, len(rows), STABILITY_CHUNK):
+        chunk = rows[begin : begin + STABILITY_CHUNK]
+        padded = np.concatenate([chunk, np.repeat(chunk[-1:], STABILITY_CHUNK - len(chunk), axis=0)])
+        packed[:] = padded.ravel()
+        kernel.call()
+        # outputs are column-major (n x 6 CHUNK) and (6 x 6 CHUNK): point k's block is columns 6k..6k+5
+        count = len(chunk)
+        jacobians[begin : begin + count] = kernel.outputs[0].reshape(STABILITY_CHUNK, 6, n)[:count].transpose(0, 2, 1)
+        hessians[begin : begin + count] = kernel.outputs[1].reshape(STABILITY_CHUNK, 6, 6)[:count].transpose(0, 2, 1)
+    return jacobians, hessians
+
+
 def inverse_kinematics(robot: Robot, pose: np.ndarray) -> np.ndarray:
     """Cable lengths for pose ``[X, Y, Z, theta, phi, psi]`` (shape (6,) or (N, 6))."""
     batch, single = _as_batch(pose, 6)

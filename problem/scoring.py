@@ -304,23 +304,43 @@ def stability(robot: Robot, z: np.ndarray, tol: float = 1e-8, lengths: np.ndarra
     z = np.asarray(z, dtype=float)
     if robot.cables.model != "ideal":
         return _energy_stability(robot, z, tol, lengths)
+    return stabilities(robot, z[None], tol)[0]
+
+
+def stabilities(robot: Robot, z: np.ndarray, tol: float = 1e-8) -> list[Stability]:
+    """:func:`stability` of several equilibria z (B, n_unknowns) of an ideal-cable robot.
+
+    The derivatives come from one batched kernel (:func:`problem.model.stability_derivatives`),
+    the SVDs and the eigenvalue problems from one batched LAPACK call each, which runs the same
+    routine on every matrix: a fraction of numpy's per-call cost (the oracle classifies tens of
+    roots a case).
+    """
+    z = np.asarray(z, dtype=float).reshape(-1, robot.n_unknowns)
     with np.errstate(all="ignore"):
-        (dl_dq,) = model.evaluate_at(robot, "length_jacobian", z)
-        (hess,) = model.evaluate_at(robot, "lagrangian_hessian", z, z[6:])
-    if not (np.all(np.isfinite(dl_dq)) and np.all(np.isfinite(hess))):
-        return Stability(float("nan"), DEGENERATE, np.zeros((6, 0)))
-    _, sing, vt = np.linalg.svd(dl_dq)
-    rank_tol = 1e-9 * max(1.0, sing[0])
-    rank = int(np.sum(sing > rank_tol))
-    null = vt[rank:].T
-    if rank < robot.n_cables:
-        return Stability(float("nan"), DEGENERATE, null)
-    if null.shape[1] == 0:
-        return Stability(float("inf"), STABLE, null)
-    eig = float(np.min(np.linalg.eigvalsh(null.T @ hess @ null)))
-    scale = tol * max(1.0, float(np.max(np.abs(hess))))
-    verdict = STABLE if eig > scale else UNSTABLE if eig < -scale else DEGENERATE
-    return Stability(eig, verdict, null)
+        dl_dq, hess = model.stability_derivatives(robot, z)
+    finite = np.all(np.isfinite(dl_dq), axis=(1, 2)) & np.all(np.isfinite(hess), axis=(1, 2))
+    found = [Stability(float("nan"), DEGENERATE, np.zeros((6, 0)))] * len(z)
+    rows = np.flatnonzero(finite)
+    if not len(rows):
+        return found
+    _, sing, vt = np.linalg.svd(dl_dq[rows])
+    ranks = np.sum(sing > 1e-9 * np.maximum(1.0, sing[:, :1]), axis=1)
+    n = robot.n_cables
+    for k in np.flatnonzero(ranks < n):  # dl/dq loses rank
+        found[rows[k]] = Stability(float("nan"), DEGENERATE, vt[k, ranks[k]:].T)
+    full = ranks == n
+    nulls = vt[full, n:].transpose(0, 2, 1)  # (F, 6, 6 - n): the free pose motions
+    if nulls.shape[2] == 0:  # the cables fix the pose geometrically
+        for k, null in zip(rows[full], nulls, strict=True):
+            found[k] = Stability(float("inf"), STABLE, null)
+        return found
+    hessians = hess[rows[full]]
+    lowest = np.linalg.eigvalsh(nulls.transpose(0, 2, 1) @ hessians @ nulls)[:, 0]
+    scales = tol * np.maximum(1.0, np.max(np.abs(hessians), axis=(1, 2)))
+    verdicts = np.where(lowest > scales, STABLE, np.where(lowest < -scales, UNSTABLE, DEGENERATE))
+    for k, eig, verdict, null in zip(rows[full], lowest, verdicts, nulls, strict=True):
+        found[k] = Stability(float(eig), str(verdict), null)
+    return found
 
 
 def _rate_map(angles: np.ndarray) -> np.ndarray:

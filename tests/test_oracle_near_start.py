@@ -30,17 +30,19 @@ def cases(paper) -> list[np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def pairs(paper) -> list[tuple]:
-    """(stored, moved) start systems of every subset of the paper robot with up to 2 slack cables."""
+def anchored(paper) -> dict[int, list[tuple]]:
+    """Per anchor, the (stored, moved) start systems of every subset of the paper robot with up
+    to 2 slack cables."""
     subsets = cable_subsets(paper, MAX_SLACK)
-    return [(start_system(paper, cables), solve.near_start(paper, cables)) for cables in subsets]
+    return {anchor: [(start_system(paper, cables), solve.near_start(paper, cables, anchor)) for cables in subsets]
+            for anchor in range(len(solve.anchor_positions(paper)))}
 
 
-def test_moved_start_systems_hold_all_roots_at_their_parameters(pairs):
-    """Every live subset is moved (none falls back), to complex parameters with its slack
-    entries 0, and keeps msolve's count of distinct roots, each a root of the polynomial system
-    there (evaluated in numpy, not by the compiled code that tracked them)."""
-    for stored, moved in pairs:
+def test_moved_start_systems_hold_all_roots_at_their_parameters(anchored):
+    """At every anchor every live subset is moved (none falls back), to complex parameters with
+    its slack entries 0, and keeps msolve's count of distinct roots, each a root of the
+    polynomial system there (evaluated in numpy, not by the compiled code that tracked them)."""
+    for stored, moved in (pair for pairs in anchored.values() for pair in pairs):
         if stored.degenerate:
             # returned as it is: the same stored data (read from the same file, not recomputed)
             assert moved.degenerate and moved.verified_count == stored.verified_count
@@ -58,12 +60,39 @@ def test_moved_start_systems_hold_all_roots_at_their_parameters(pairs):
         assert (moved.verified_count, moved.trace_passed) == (stored.verified_count, stored.trace_passed)
 
 
-def test_paths_from_the_moved_starts_take_a_third_fewer_steps(pairs, cases):
-    """The point of moving: shorter paths (accepted steps counted, not timed)."""
-    stored, moved = ([pair[k] for pair in pairs] for k in (0, 1))
-    steps = [sum(int(tracked.ends.steps.sum()) for tracked in solve._track_all(starts, cases[1] ** 2, None))
-             for starts in (stored, moved)]
-    assert steps[1] < 2 / 3 * steps[0]
+def test_paths_from_the_moved_starts_take_a_third_fewer_steps(paper, anchored, cases):
+    """The point of moving: shorter paths from the case's nearest anchor (accepted steps counted,
+    not timed), and no fewer than from another anchor on average."""
+    lengths = cases[1]
+    nearest = solve.nearest_anchor(paper, lengths)
+    steps = {anchor: sum(int(tracked.ends.steps.sum())
+                         for tracked in solve._track_all([moved for _, moved in pairs], lengths**2, None))
+             for anchor, pairs in anchored.items()}
+    stored = sum(int(tracked.ends.steps.sum())
+                 for tracked in solve._track_all([stored for stored, _ in anchored[nearest]], lengths**2, None))
+    assert steps[nearest] < 2 / 3 * stored
+    assert steps[nearest] <= np.mean(list(steps.values()))
+
+
+def test_start_tangents_are_the_solved_ones(anchored, cases):
+    """The tangent basis of a moved start system gives each path the first tangent that the
+    tracker would solve for (numpy tracker's own solve, not the basis), and with it the same
+    accepted steps and endpoints."""
+    moved = anchored[0][0][1]
+    starts = solve.homogenise(moved.solutions)
+    target = cases[1] ** 2
+    basis = solve._start_tangents(moved)
+    assert solve._start_tangents(moved) is basis  # once per start system
+    y = tracker.normalised(starts)
+    p0 = np.broadcast_to(moved.parameters, (len(y), 4))
+    hom = tracker._ParameterHomotopy(moved.system, p0, np.broadcast_to(target, p0.shape),
+                                     np.broadcast_to(moved.system.taut_mask, p0.shape))
+    _, solved = hom.newton(np.arange(len(y)), y, np.zeros(len(y)), y.conj(), tangent=True)
+    assert np.allclose(np.einsum("bun,bn->bu", basis, target - p0), solved, rtol=1e-10, atol=1e-10)
+    plain = tracker.track(moved.system, starts, moved.parameters, target, solve.FAST)
+    given = tracker.track(moved.system, starts, moved.parameters, target, solve.FAST, start_tangents=basis)
+    assert np.array_equal(plain.steps, given.steps) and given.success.all()
+    assert np.allclose(plain.points, given.points, atol=1e-9)
 
 
 def _signature(found) -> list[tuple]:
@@ -76,7 +105,7 @@ def test_the_same_equilibria_as_from_the_stored_starts(paper, cases, monkeypatch
     settings give: the same certificates and the same equilibria (as sets: the paths may
     arrive in another order), with the same verdicts."""
     fast = [all_equilibria(paper, lengths) for lengths in cases]
-    monkeypatch.setattr(solve, "near_start", start_system)
+    monkeypatch.setattr(solve, "near_start", lambda robot, cables, anchor: start_system(robot, cables))
     monkeypatch.setattr(solve, "FAST", DEFAULT_SETTINGS)
     for lengths, ours in zip(cases, fast, strict=True):
         reference = all_equilibria(paper, lengths)

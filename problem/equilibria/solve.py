@@ -29,7 +29,7 @@ from .cable_models import oracle_start_system
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets
-from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, track
+from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, tangent_basis, track
 from .units import dimensional_pose, length_scale, nondimensional
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
@@ -45,7 +45,7 @@ SINGULAR_CONDITION = 1e10
 #: tracker's defaults; a path that jumps under them ends on another path's root, which the
 #: duplicate check catches and the CAREFUL second attempt corrects. One final Newton iteration:
 #: the polish that follows (:func:`_polished`) iterates to rounding size anyway
-FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2, final_iterations=1)
+FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2, final_iterations=0)
 #: tracker settings of a second attempt at a subset whose fast tracking looked suspect
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
@@ -58,8 +58,12 @@ SAME_EQUILIBRIUM = 1e-9
 #: system to (:func:`near_start`): far enough off the real lengths, where the roots of two paths
 #: may meet, and near enough for short paths (0.3 to 0.5 measured alike on the paper robot)
 NEAR_START_IMAGINARY = 0.3
-#: seed of :func:`central_parameters` (with each subset's cables)
+#: seed of :func:`anchor_parameters` (with the anchor and each subset's cables)
 NEAR_START_SEED = 2026
+#: the moved start systems sit at the 8 corners of a box inside the robot's sampling box, at
+#: these fractions of its extent along each axis (:func:`anchor_positions`); a case's paths
+#: start from the corner nearest its lengths, half as far as from the centre on average
+ANCHOR_FRACTIONS = (0.2, 0.8)
 #: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
 #: dropped unrefined: refinement moves a polished root by orders of magnitude less
 UNREFINED_MARGIN = 1e-6
@@ -270,9 +274,16 @@ def _count_duplicates(x: np.ndarray) -> int:
 
 def _stability(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> str:
     """The stability verdict of the equilibrium z with ``cables`` taut."""
+    return _stabilities(robot, z[None], cables)[0]
+
+
+def _stabilities(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> list[str]:
+    """The stability verdicts of the equilibria z (B, 6 + n) with ``cables`` taut, in one
+    batch (:func:`problem.scoring.stabilities`): of the robot of the taut cables alone."""
     if len(cables) == robot.n_cables:
-        return scoring.stability(robot, z).classification
-    return scoring.stability(_taut_robot(robot, cables), np.r_[z[:6], z[6:][list(cables)]]).classification
+        return [found.classification for found in scoring.stabilities(robot, z)]
+    taut = np.concatenate([z[:, :6], z[:, 6:][:, list(cables)]], axis=1)
+    return [found.classification for found in scoring.stabilities(_taut_robot(robot, cables), taut)]
 
 
 def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, lengths: np.ndarray,
@@ -294,17 +305,19 @@ def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, length
     kept = np.ones(len(poses), dtype=bool)
     if len(cables) < robot.n_cables:
         kept = feasible & _slack_cables_fit(robot, poses, lengths, cables)
+    indices = np.flatnonzero(kept)
+    verdicts = _stabilities(robot, poses[indices], cables) if len(indices) else []
     return [
         Equilibrium(
-            z=z,
+            z=poses[k],
             taut=tuple(bool(t) for t in taut),
             feasible=bool(feasible[k]),
-            in_bounds=robot.bounds.contains(z),
-            stability=_stability(robot, z, cables),
+            in_bounds=robot.bounds.contains(poses[k]),
+            stability=verdict,
             residual=float(residuals[k]),
             condition=float(conditions[k]),
         )
-        for k, z in enumerate(poses) if kept[k]
+        for k, verdict in zip(indices, verdicts, strict=True)
     ]
 
 
@@ -331,35 +344,60 @@ def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray,
     return bool(fits) if z.ndim == 1 else fits
 
 
-def central_parameters(robot: Robot, system: QuadraticSystem) -> np.ndarray:
-    """Complex squared lengths near those of the centre of the robot's sampling box, for
-    ``system``'s taut cables (0 for the slack ones): the real squares times seeded factors in
-    [0.9, 1.1] and with imaginary parts of NEAR_START_IMAGINARY times 0.7 to 1.3 of them. The seed
-    is the subset's, so every process picks the same generic point."""
-    centre = (robot.sampling_position_min + robot.sampling_position_max) / 2
-    squared = np.sum((robot.anchors - centre - robot.attachments) ** 2, axis=1)
-    rng = np.random.default_rng([NEAR_START_SEED, *system.cables])
+def anchor_positions(robot: Robot) -> np.ndarray:
+    """The platform positions (8, 3) of the moved start systems: the corners of the box at
+    ANCHOR_FRACTIONS of the robot's sampling box along each axis."""
+    low, high = robot.sampling_position_min, robot.sampling_position_max
+    corners = np.array(np.meshgrid(*[ANCHOR_FRACTIONS] * 3, indexing="ij")).reshape(3, -1).T
+    return low + corners * (high - low)
+
+
+@lru_cache(maxsize=64)
+def _anchor_squares(robot: Robot) -> np.ndarray:
+    """The squared cable lengths (8, n) with the platform unrotated at each anchor position
+    (read-only: one array per robot object serves every call)."""
+    offsets = robot.anchors - robot.attachments
+    squares = np.sum((offsets[None] - anchor_positions(robot)[:, None]) ** 2, axis=2)
+    squares.flags.writeable = False
+    return squares
+
+
+def nearest_anchor(robot: Robot, lengths: np.ndarray) -> int:
+    """The anchor (:func:`anchor_positions`) whose squared lengths are nearest, relatively, to
+    those of ``lengths``: the start of a case's paths."""
+    squares = np.asarray(lengths, dtype=float) ** 2
+    return int(np.argmin(np.sum(((_anchor_squares(robot) - squares) / squares) ** 2, axis=1)))
+
+
+def anchor_parameters(robot: Robot, system: QuadraticSystem, anchor: int) -> np.ndarray:
+    """Complex squared lengths near those of anchor position ``anchor``, for ``system``'s taut
+    cables (0 for the slack ones): the real squares times seeded factors in [0.9, 1.1] and with
+    imaginary parts of NEAR_START_IMAGINARY times 0.7 to 1.3 of them. The seed is the anchor's
+    and the subset's, so every process picks the same generic point."""
+    squared = _anchor_squares(robot)[anchor]
+    rng = np.random.default_rng([NEAR_START_SEED, anchor, *system.cables])
     n = robot.n_cables
     moved = squared * rng.uniform(0.9, 1.1, n) * (1.0 + 1j * NEAR_START_IMAGINARY * rng.uniform(0.7, 1.3, n))
     return np.where(system.taut_mask, moved, 0.0)
 
 
-@lru_cache(maxsize=256)
-def near_start(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
-    """The start system of ``cables`` moved, once per robot object and process, to
-    :func:`central_parameters`: its roots tracked there from the stored ones and polished.
+@lru_cache(maxsize=2048)
+def near_start(robot: Robot, cables: tuple[int, ...], anchor: int) -> StartSystem:
+    """The start system of ``cables`` moved, once per robot object, anchor and process, to
+    :func:`anchor_parameters`: its roots tracked there from the stored ones and polished.
 
     The stored start parameters are random (some with negative real parts), while a case's
     squared lengths lie near the robot's own; from the moved start the paths to a case are
-    shorter (40 % fewer steps on the paper robot). Between two generic complex parameters a
-    homotopy loses no root, so when every path ends finite (|h| >= INFINITY_TOLERANCE) at
-    distinct points the moved roots are all the system's roots there, and the start system's
-    certificates (msolve's count, the trace test) carry over; otherwise the stored start
-    system is returned. A degenerate or empty one is returned as it is."""
+    shorter (40 % fewer steps on the paper robot from the sampling box's centre, half as many
+    again from the nearest of the 8 anchors). Between two generic complex parameters a homotopy
+    loses no root, so when every path ends finite (|h| >= INFINITY_TOLERANCE) at distinct points
+    the moved roots are all the system's roots there, and the start system's certificates
+    (msolve's count, the trace test) carry over; otherwise the stored start system is returned.
+    A degenerate or empty one is returned as it is."""
     start = oracle_start_system(robot, cables)
     if start.degenerate or not len(start.solutions) or start.system.elastic:
-        return start  # an elastic system's parameters are lengths, not the squares central_parameters gives
-    target = central_parameters(robot, start.system)
+        return start  # an elastic system's parameters are lengths, not the squares anchor_parameters gives
+    target = anchor_parameters(robot, start.system, anchor)
     ends = track(start.system, homogenise(start.solutions), start.parameters, target)
     if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
         return start
@@ -367,6 +405,25 @@ def near_start(robot: Robot, cables: tuple[int, ...]) -> StartSystem:
     if _count_duplicates(moved):
         return start
     return replace(start, parameters=target, solutions=moved)
+
+
+#: id of a start system -> (that start system, kept so that its id is not reused, and the
+#: tangent basis of its roots); emptied when it holds TANGENT_BASES entries
+_tangent_bases: dict[int, tuple[StartSystem, np.ndarray]] = {}
+TANGENT_BASES = 2048
+
+
+def _start_tangents(start: StartSystem) -> np.ndarray:
+    """The :func:`~problem.equilibria.tracker.tangent_basis` of a start system's roots, once per
+    start system object (:func:`near_start` keeps them): every case then starts its paths
+    without a solve."""
+    known = _tangent_bases.get(id(start))
+    if known is None or known[0] is not start:
+        if len(_tangent_bases) >= TANGENT_BASES:
+            _tangent_bases.clear()
+        basis = tangent_basis(start.system, homogenise(start.solutions), start.parameters)
+        known = _tangent_bases[id(start)] = (start, basis)
+    return known[1]
 
 
 class Tracked(NamedTuple):
@@ -395,9 +452,11 @@ def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarra
     return np.split(x, np.cumsum([len(p) for p in points])[:-1])
 
 
-def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None) -> list[Tracked]:
+def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None,
+               tangents: list[np.ndarray] | None = None) -> list[Tracked]:
     """Track the start roots of every subset to ``target`` in one batch (``stop`` as in
-    :func:`all_equilibria`) and polish the finite ends in one call; per subset."""
+    :func:`all_equilibria`; ``tangents`` the subsets' :func:`_start_tangents`, if known) and
+    polish the finite ends in one call; per subset."""
     offsets = np.cumsum([0] + [len(start.solutions) for start in starts])
     live = [start for start in starts if len(start.solutions)]
     if not live:
@@ -415,6 +474,7 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
             [np.broadcast_to(start.system.taut_mask, shape) for start, shape in zip(live, shapes, strict=True)]
         ),
         stop=stop,
+        start_tangents=None if tangents is None else np.concatenate([basis for basis in tangents if len(basis)]),
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
@@ -557,7 +617,9 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
     subsets = cable_subsets(robot, MAX_SLACK if slack else 0)
     solutions: list[Equilibrium] = []
     certificates: list[Certificate] = []
-    starts = [near_start(robot, cables) for cables in subsets]
+    anchor = nearest_anchor(robot, lengths)
+    starts = [near_start(robot, cables, anchor) for cables in subsets]
+    tangents = [_start_tangents(start) for start in starts]
     stopped = [False]
 
     def stop_and_note() -> bool:
@@ -565,7 +627,7 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
         return stopped[0]
 
     target = starts[0].system.parameters_of(lengths)
-    tracked_per_subset = _track_all(starts, target, None if stop is None else stop_and_note)
+    tracked_per_subset = _track_all(starts, target, None if stop is None else stop_and_note, tangents)
     for start, tracked in zip(starts, tracked_per_subset, strict=True):
         found, certificate = _solve_subset(robot, start, tracked, lengths)
         for root in found:
