@@ -8,6 +8,7 @@ here accepts one vector ``(n_unknowns,)`` or a batch ``(N, n_unknowns)`` and ret
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -129,38 +130,63 @@ def compiled_deltas(robot: Robot, population: np.ndarray, lengths: np.ndarray) -
     return out
 
 
-#: points per call of :func:`stability_derivatives` (a batch is cut into chunks, the last padded)
-STABILITY_CHUNK = 16
+#: points per call of :func:`residuals_at` and :func:`stability_derivatives` (a batch is cut
+#: into chunks, the last padded): one virtual-machine call costs about as much as a point
+POINT_CHUNK = 4
 
 
-def _stability_derivatives_function(robot: Robot) -> ca.Function:
-    """dl/dq and the Lagrangian's Hessian in q (multipliers: z's own forces) of STABILITY_CHUNK
-    columns z at once, a map of this module's CasADi Functions."""
+def _mapped(one: ca.Function) -> ca.Function:
+    """``one`` at POINT_CHUNK points at once: its first input one column a point, the others
+    shared by every point."""
+    points = ca.MX.sym("points", one.size1_in(0), POINT_CHUNK)
+    shared = [ca.MX.sym(one.name_in(k), one.sparsity_in(k)) for k in range(1, one.n_in())]
+    outputs = one.map(POINT_CHUNK, "serial").call([points, *[ca.repmat(arg, 1, POINT_CHUNK) for arg in shared]])
+    return ca.Function(f"{one.name()}_at_points", [points, *shared], outputs)
+
+
+def _at_points(robot: Robot, key: str, one: Callable[[], ca.Function], z: np.ndarray,
+               *shared: np.ndarray) -> list[np.ndarray]:
+    """The outputs (B, rows, columns) of the one-point Function ``one()`` at every row of z
+    (B, n_unknowns), its other inputs ``shared``: through its mapped virtual-machine kernel, the
+    same arithmetic as :func:`evaluate_at` point by point, POINT_CHUNK points a call."""
+    kernel = thread_kernel(("at-points", key, robot), lambda: _mapped(one()), compile=False)
+    rows = np.asarray(z, dtype=float).reshape(-1, robot.n_unknowns)
+    packed, *others = kernel.inputs
+    for buffer, value in zip(others, shared, strict=True):
+        buffer[:] = np.asarray(value, dtype=float).ravel(order="F")
+    function = kernel.function
+    shapes = [(function.size1_out(k), function.size2_out(k) // POINT_CHUNK) for k in range(function.n_out())]
+    outputs = [np.empty((len(rows), r, c)) for r, c in shapes]
+    for begin in range(0, len(rows), POINT_CHUNK):
+        chunk = rows[begin : begin + POINT_CHUNK]
+        count = len(chunk)
+        packed[:] = np.concatenate([chunk, np.repeat(chunk[-1:], POINT_CHUNK - count, axis=0)]).ravel()
+        kernel.call()
+        # an output is column-major (rows x columns POINT_CHUNK): point k's block is its k-th
+        for out, flat, (r, c) in zip(outputs, kernel.outputs, shapes, strict=True):
+            out[begin : begin + count] = flat.reshape(POINT_CHUNK, c, r)[:count].transpose(0, 2, 1)
+    return outputs
+
+
+def residuals_at(robot: Robot, z: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """:func:`residual_at` of every row of z (B, n_unknowns), (B, rows): the same numbers, a
+    few points a call."""
+    (values,) = _at_points(robot, "residual", lambda: casadi_model(robot).residual, z, lengths)
+    return values[:, :, 0]
+
+
+def _stability_one(robot: Robot) -> ca.Function:
+    """dl/dq and the Lagrangian's Hessian in q (multipliers: z's own forces) at one point z."""
     cm = casadi_model(robot)
     z = ca.MX.sym("z", robot.n_unknowns)
-    one = ca.Function("stability_one", [z], [cm.length_jacobian(z), cm.lagrangian_hessian(z, z[6:])])
-    return one.map(STABILITY_CHUNK, "serial")
+    return ca.Function("stability_one", [z], [cm.length_jacobian(z), cm.lagrangian_hessian(z, z[6:])])
 
 
 def stability_derivatives(robot: Robot, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dl/dq (B, n, 6) and the Lagrangian's Hessian in q (B, 6, 6) at the points z (B, 6 + n),
-    the numbers of :func:`evaluate_at` with ``length_jacobian`` and ``lagrangian_hessian`` (the
-    same Functions, evaluated by CasADi's virtual machine) for STABILITY_CHUNK points a call."""
-    kernel = thread_kernel(("stability-derivatives", robot), lambda: _stability_derivatives_function(robot),
-                           compile=False)
-    rows = np.asarray(z, dtype=float).reshape(-1, robot.n_unknowns)
-    n = robot.n_cables
-    jacobians, hessians = np.empty((len(rows), n, 6)), np.empty((len(rows), 6, 6))
-    (packed,) = kernel.inputs
-    for begin in range(0, len(rows), STABILITY_CHUNK):
-        chunk = rows[begin : begin + STABILITY_CHUNK]
-        padded = np.concatenate([chunk, np.repeat(chunk[-1:], STABILITY_CHUNK - len(chunk), axis=0)])
-        packed[:] = padded.ravel()
-        kernel.call()
-        # outputs are column-major (n x 6 CHUNK) and (6 x 6 CHUNK): point k's block is columns 6k..6k+5
-        count = len(chunk)
-        jacobians[begin : begin + count] = kernel.outputs[0].reshape(STABILITY_CHUNK, 6, n)[:count].transpose(0, 2, 1)
-        hessians[begin : begin + count] = kernel.outputs[1].reshape(STABILITY_CHUNK, 6, 6)[:count].transpose(0, 2, 1)
+    the numbers of :func:`evaluate_at` with ``length_jacobian`` and ``lagrangian_hessian``, a few
+    points a call."""
+    jacobians, hessians = _at_points(robot, "stability", lambda: _stability_one(robot), z)
     return jacobians, hessians
 
 

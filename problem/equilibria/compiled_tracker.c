@@ -7,6 +7,7 @@
    rows are r = FORM_ROWS[e] .. FORM_ROWS[e + 1] - 1, row r is that of unknown ROW_UNKNOWN[r], and
    products(yr, yi, ur, ui) sets ur[r] + i ui[r] to that row of Q_e times y = yr + i yi. */
 #include <complex.h>
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -378,9 +379,42 @@ int equilibria_evaluate(long long count, const double *x, const double *p, const
     return 0;
 }
 
+/* Whether every row of the path's system at (y, s = 0) is zero to within its rounding: |F_e| at
+   most 4 eps times the sum of the magnitudes of the row's last terms (y_v (Q_e y)_v and p h^2;
+   a slack row: exactly zero). A Newton correction there is rounding noise. Cancellation inside
+   (Q_e y)_v makes the true rounding larger than this bound, so the test errs on the side of
+   another correction. */
+static int at_rounding(const path *pa, const cplx *y) {
+    double yr[W], yi[W], ur[FORM_ROW_COUNT], ui[FORM_ROW_COUNT];
+    for (int u = 0; u < W; ++u) yr[u] = creal(y[u]), yi[u] = cimag(y[u]);
+    products(yr, yi, ur, ui);
+    for (int e = 0; e < M; ++e) {
+        int cable = e - FIRST_LENGTH, length_row = cable >= 0 && cable < NC;
+        if (length_row && pa->taut[cable] == 0.0) {
+            if (y[FIRST_TENSION + cable] != 0.0) return 0;
+            continue;
+        }
+        double fr = 0.0, fi = 0.0, bound = 0.0;
+        for (int r = FORM_ROWS[e]; r < FORM_ROWS[e + 1]; ++r) {
+            int v = ROW_UNKNOWN[r];
+            double tr = yr[v] * ur[r] - yi[v] * ui[r], ti = yr[v] * ui[r] + yi[v] * ur[r];
+            fr += tr, fi += ti, bound += fabs(tr) + fabs(ti);
+        }
+        if (length_row) {
+            double pr = creal(pa->p0[cable]), pi = cimag(pa->p0[cable]);
+            double h2r = yr[M] * yr[M] - yi[M] * yi[M], h2i = 2.0 * yr[M] * yi[M];
+            double tr = pr * h2r - pi * h2i, ti = pr * h2i + pi * h2r;
+            fr -= tr, fi -= ti, bound += fabs(tr) + fabs(ti);
+        }
+        if (!(fabs(fr) + fabs(fi) <= 4.0 * DBL_EPSILON * bound)) return 0;
+    }
+    return 1;
+}
+
 /* Newton on the affine system (h = 1) of count points x (count x M complex, in place) at the
    squared lengths p (count x NC complex) with their taut cables (count x NC): iterations steps,
-   or fewer once a correction is below CONVERGED relative to sqrt(1 + |x|^2) */
+   or fewer once the point is a root to rounding (at_rounding) or a correction is below CONVERGED
+   relative to sqrt(1 + |x|^2) */
 int equilibria_polish(long long count, double *x, const double *p, const double *taut, long long iterations) {
     FLUSH_SUBNORMALS
     for (long long b = 0; b < count; ++b) {
@@ -392,6 +426,7 @@ int equilibria_polish(long long count, double *x, const double *p, const double 
             columns rhs;
             memcpy(y, xb, sizeof(cplx) * M);
             y[M] = 1.0;
+            if (at_rounding(&pa, y)) break;
             assemble(&pa, y, 0.0, NULL, &a, &rhs);
             solve(M, pa.slack, &a, &rhs);
             double step = 0.0, size = 1.0;

@@ -201,12 +201,13 @@ def _taut_robot(robot: Robot, cables: tuple[int, ...]) -> Robot:
                    **with_cables(robot.cables, robot.pulleys, idx))
 
 
-def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Condition numbers of the affine Jacobians at the points x (B, m) at squared lengths p;
-    at real points and lengths the Jacobians are real, and so is their (cheaper) SVD."""
+def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.ndarray | None = None) -> np.ndarray:
+    """Condition numbers of the affine Jacobians at the points x (B, m) at squared lengths p,
+    each point with its taut cables ``taut`` (B, n; default: the system's); at real points and
+    lengths the Jacobians are real, and so is their (cheaper) SVD."""
     if len(x) == 0:
         return np.zeros(0)
-    jacobians = affine_evaluate(system, x, p)[1]
+    jacobians = affine_evaluate(system, x, p, taut)[1]
     with np.errstate(all="ignore"):
         return np.linalg.cond(jacobians.real if np.isrealobj(x) and np.isrealobj(p) else jacobians)
 
@@ -219,7 +220,8 @@ def taut_rows_columns(robot: Robot, taut: np.ndarray) -> tuple[np.ndarray, np.nd
     if robot.cables.sagging:
         every = np.arange(robot.n_unknowns)
         return every, every
-    return np.r_[np.flatnonzero(taut), robot.n_cables + np.arange(6)], np.r_[0:6, 6 + np.flatnonzero(taut)]
+    cables = np.flatnonzero(taut)
+    return np.concatenate([cables, robot.n_cables + np.arange(6)]), np.concatenate([np.arange(6), 6 + cables])
 
 
 def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
@@ -250,6 +252,15 @@ def _refine(robot: Robot, z: np.ndarray, lengths: np.ndarray, taut: np.ndarray,
     return best[0], float(best[1])
 
 
+@lru_cache(maxsize=8)
+def _projection_direction(width: int) -> tuple[np.ndarray, np.ndarray]:
+    """A fixed unit direction in C^width seen as R^(2 width), split into the parts that multiply
+    the real and the imaginary parts of a point."""
+    direction = np.linspace(1.0, 2.0, 2 * width)
+    direction /= np.linalg.norm(direction)
+    return direction[:width], direction[width:]
+
+
 def _count_duplicates(x: np.ndarray) -> int:
     """Endpoints that coincide with another (each pair counted once): |x_i - x_j| below
     SAME_ROOT x max(1, |x_i|) for i < j. Only pairs whose projections on a fixed unit direction
@@ -257,12 +268,14 @@ def _count_duplicates(x: np.ndarray) -> int:
     sorted by projection and only those pairs are measured."""
     if len(x) < 2:
         return 0
-    pairs = np.concatenate([x.real, x.imag], axis=1)
-    direction = np.linspace(1.0, 2.0, pairs.shape[1])
-    projection = pairs @ (direction / np.linalg.norm(direction))
+    real_part, imaginary_part = _projection_direction(x.shape[1])
+    projection = x.real @ real_part + x.imag @ imaginary_part
     scale = np.maximum(1.0, np.linalg.norm(x, axis=1))
     order = np.argsort(projection)
-    ends = np.searchsorted(projection[order], projection[order] + SAME_ROOT * scale.max(), side="right")
+    reach = SAME_ROOT * scale.max()
+    if not np.any(np.diff(projection[order]) <= reach):  # no two projections that close
+        return 0
+    ends = np.searchsorted(projection[order], projection[order] + reach, side="right")
     counts = ends - np.arange(len(x)) - 1
     if not counts.any():
         return 0
@@ -298,7 +311,7 @@ def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, length
     cables, taut = system.cables, system.taut_mask
     rows, _ = taut_rows_columns(robot, taut)
     poses = z_from_unknowns(system, robot, roots, lengths)
-    residuals = np.array([np.max(np.abs(model.residual_at(robot, z, lengths)[rows])) for z in poses])
+    residuals = np.max(np.abs(model.residuals_at(robot, poses, lengths)[:, rows]), axis=1)
     for k in np.flatnonzero(~(residuals < 1e-14)):
         poses[k], residuals[k] = _refine(robot, poses[k], lengths, taut)
     feasible = np.all(poses[:, 6:] >= -TENSION_TOLERANCE * robot.weight, axis=1)
@@ -495,8 +508,30 @@ def _retracked_if_suspect(start: StartSystem, tracked: Tracked, target: np.ndarr
     return Tracked(ends, x, _count_duplicates(x))
 
 
-def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
-                  lengths: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
+def _real(x: np.ndarray) -> np.ndarray:
+    """Which polished endpoints x (B, m) are real roots: imaginary parts below REAL_TOLERANCE
+    (relative to max(1, |x|))."""
+    return np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
+
+
+def _root_conditions(starts: list[StartSystem], tracked: list[Tracked], lengths: np.ndarray) -> list[np.ndarray]:
+    """The condition numbers of every subset's real roots (:func:`_real`), in the subsets' order:
+    one evaluation and one batch of SVDs for all subsets (they share the unknowns)."""
+    roots = [part.x[_real(part.x)].real for part in tracked]
+    counts = [len(r) for r in roots]
+    if not sum(counts):
+        return [np.zeros(0) for _ in roots]
+    system = starts[0].system
+    taut = np.concatenate([np.broadcast_to(start.system.taut_mask, (count, system.n_cables))
+                           for start, count in zip(starts, counts, strict=True)])
+    conditions = _conditions(system, np.concatenate(roots), system.parameters_of(lengths), taut)
+    return np.split(conditions, np.cumsum(counts)[:-1])
+
+
+def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked, lengths: np.ndarray,
+                  cond: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
+    """The equilibria and the certificate of one subset from its tracked paths, ``cond`` the
+    condition numbers of its real roots (:func:`_root_conditions`)."""
     system = start.system
     ends, x = tracked.ends, tracked.x
     cables = system.cables
@@ -505,12 +540,11 @@ def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked,
     target = system.parameters_of(lengths)
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = _finite(ends)
-    real = np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
+    real = _real(x)
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
     stuck_cond = _conditions(system, dehomogenise(ends.points[failed]), stuck_params)
     roots = x[real].real
-    cond = _conditions(system, roots, target)
     judged = np.ones(len(roots), dtype=bool)
     if len(cables) < robot.n_cables and len(roots):
         judged = ~_far_from_physical(system, roots, lengths)
@@ -628,8 +662,9 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
 
     target = starts[0].system.parameters_of(lengths)
     tracked_per_subset = _track_all(starts, target, None if stop is None else stop_and_note, tangents)
-    for start, tracked in zip(starts, tracked_per_subset, strict=True):
-        found, certificate = _solve_subset(robot, start, tracked, lengths)
+    conditions = _root_conditions(starts, tracked_per_subset, lengths)
+    for start, tracked, cond in zip(starts, tracked_per_subset, conditions, strict=True):
+        found, certificate = _solve_subset(robot, start, tracked, lengths, cond)
         for root in found:
             if not _known(root, solutions):
                 solutions.append(root)
