@@ -126,6 +126,11 @@ class Bounds:
         z = np.asarray(z, dtype=float)
         return bool(np.all(z >= self.lower - tol) and np.all(z <= self.upper + tol))
 
+    def contains_each(self, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """:meth:`contains` of every row of a batch z, shape (B, 6 + n): a boolean array (B,)."""
+        z = np.asarray(z, dtype=float)
+        return np.all((z >= self.lower - tol) & (z <= self.upper + tol), axis=1)
+
     @property
     def width(self) -> np.ndarray:
         """``upper - lower``, the box's extent per unknown."""

@@ -281,7 +281,10 @@ def unknowns_from_z(system: QuadraticSystem, robot: Robot, z: np.ndarray, length
 def rotation_from_columns(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     """R = [r1, r2, r1 x r2] (a proper rotation when r1, r2 are orthonormal): r1, r2 of shape (3,)
     give R (3, 3), a batch (B, 3) gives (B, 3, 3)."""
-    return np.stack([r1, r2, np.cross(r1, r2)], axis=-1)
+    a, b = np.asarray(r1), np.asarray(r2)
+    r3 = np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                   a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)  # r1 x r2, without np.cross's overhead
+    return np.stack([a, b, r3], axis=-1)
 
 
 def euler_candidates(rot: np.ndarray) -> np.ndarray:

@@ -41,11 +41,11 @@ INFINITY_TOLERANCE = 1e-3
 #: condition number of a real root's Jacobian above which the lengths count as degenerate
 SINGULAR_CONDITION = 1e10
 #: tracker settings of a case's paths: from a moved start (:func:`near_start`) the paths are short
-#: and smooth, so a longer first step and a looser predictor take 20 % fewer steps than the
+#: and smooth, so a longer first step and a looser predictor take fewer steps than the
 #: tracker's defaults; a path that jumps under them ends on another path's root, which the
-#: duplicate check catches and the CAREFUL second attempt corrects. One final Newton iteration:
+#: duplicate check catches and the CAREFUL second attempt corrects. No final Newton iteration:
 #: the polish that follows (:func:`_polished`) iterates to rounding size anyway
-FAST = TrackSettings(initial_step=0.2, predictor_tolerance=1e-2, final_iterations=0)
+FAST = TrackSettings(initial_step=0.2, predictor_tolerance=2e-2, final_iterations=0)
 #: tracker settings of a second attempt at a subset whose fast tracking looked suspect
 CAREFUL = TrackSettings(initial_step=0.01, max_step=0.25, predictor_tolerance=1e-5)
 #: slack cables may be this much shorter than their straight-line distance (m), for round-off
@@ -64,6 +64,11 @@ NEAR_START_SEED = 2026
 #: these fractions of its extent along each axis (:func:`anchor_positions`); a case's paths
 #: start from the corner nearest its lengths, half as far as from the centre on average
 ANCHOR_FRACTIONS = (0.2, 0.8)
+#: endpoints farther than this (relative to max(1, |x|)) from the real space and from every
+#: other endpoint of their subset are left unpolished: the tracker's last two corrections at
+#: s = 1 leave an endpoint orders of magnitude closer to its root, so no polish could make it
+#: real or a duplicate (:func:`_worth_polishing`)
+POLISH_RADIUS = 1e-2
 #: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
 #: dropped unrefined: refinement moves a polished root by orders of magnitude less
 UNREFINED_MARGIN = 1e-6
@@ -261,28 +266,46 @@ def _projection_direction(width: int) -> tuple[np.ndarray, np.ndarray]:
     return direction[:width], direction[width:]
 
 
-def _count_duplicates(x: np.ndarray) -> int:
-    """Endpoints that coincide with another (each pair counted once): |x_i - x_j| below
-    SAME_ROOT x max(1, |x_i|) for i < j. Only pairs whose projections on a fixed unit direction
-    are that close can be (the projection does not lengthen distances), so the points are
-    sorted by projection and only those pairs are measured."""
+def _close_pairs(x: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs (i, j), i < j, of points x (B, m) with |x_i - x_j| below tolerance x s_i,
+    s = max(1, |x|). Such a pair's points x / s lie within 2 tolerance of each other (as
+    |s_i - s_j| <= |x_i - x_j|), and so do their projections on a fixed unit direction (which
+    do not lengthen distances): the points are sorted by that projection and only the pairs
+    within 2 tolerance there are measured."""
+    nothing = np.zeros(0, dtype=int), np.zeros(0, dtype=int)
     if len(x) < 2:
-        return 0
+        return nothing
     real_part, imaginary_part = _projection_direction(x.shape[1])
-    projection = x.real @ real_part + x.imag @ imaginary_part
     scale = np.maximum(1.0, np.linalg.norm(x, axis=1))
+    projection = (x.real @ real_part + x.imag @ imaginary_part) / scale
     order = np.argsort(projection)
-    reach = SAME_ROOT * scale.max()
+    reach = 2.0 * tolerance
     if not np.any(np.diff(projection[order]) <= reach):  # no two projections that close
-        return 0
+        return nothing
     ends = np.searchsorted(projection[order], projection[order] + reach, side="right")
     counts = ends - np.arange(len(x)) - 1
-    if not counts.any():
-        return 0
     first = np.repeat(np.arange(len(x)), counts)
     second = first + 1 + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
     i, j = np.minimum(order[first], order[second]), np.maximum(order[first], order[second])
-    return int(np.sum(np.linalg.norm(x[i] - x[j], axis=1) < SAME_ROOT * scale[i]))
+    close = np.linalg.norm(x[i] - x[j], axis=1) < tolerance * scale[i]
+    return i[close], j[close]
+
+
+def _count_duplicates(x: np.ndarray) -> int:
+    """Endpoints that coincide with another (each pair counted once): |x_i - x_j| below
+    SAME_ROOT x max(1, |x_i|) for i < j (:func:`_close_pairs`)."""
+    return len(_close_pairs(x, SAME_ROOT)[0])
+
+
+def _worth_polishing(x: np.ndarray) -> np.ndarray:
+    """Which finite endpoints x (B, m) of one subset a polish could decide anything for: those
+    within POLISH_RADIUS (relative) of the real space or of another endpoint. The others are
+    neither real roots nor duplicates however a polish moves them, as an endpoint lies far
+    closer than that to its root."""
+    worth = np.max(np.abs(x.imag), axis=1, initial=0.0) <= POLISH_RADIUS * np.maximum(1.0, np.linalg.norm(x, axis=1))
+    for side in _close_pairs(x, POLISH_RADIUS):
+        worth[side] = True
+    return worth
 
 
 def _stability(robot: Robot, z: np.ndarray, cables: tuple[int, ...]) -> str:
@@ -320,12 +343,14 @@ def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, length
         kept = feasible & _slack_cables_fit(robot, poses, lengths, cables)
     indices = np.flatnonzero(kept)
     verdicts = _stabilities(robot, poses[indices], cables) if len(indices) else []
+    inside = robot.bounds.contains_each(poses)
+    flags = tuple(bool(t) for t in taut)
     return [
         Equilibrium(
             z=poses[k],
-            taut=tuple(bool(t) for t in taut),
+            taut=flags,
             feasible=bool(feasible[k]),
-            in_bounds=robot.bounds.contains(poses[k]),
+            in_bounds=bool(inside[k]),
             stability=verdict,
             residual=float(residuals[k]),
             condition=float(conditions[k]),
@@ -454,15 +479,19 @@ def _finite(ends: PathEnds) -> np.ndarray:
 
 
 def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarray) -> list[np.ndarray]:
-    """The finite endpoints of every subset polished at ``target`` in one call (each point with
-    its subset's taut cables: the subsets share the unknowns), split per subset."""
+    """The finite endpoints of every subset, those worth it (:func:`_worth_polishing`) polished
+    at ``target`` in one call (each point with its subset's taut cables: the subsets share the
+    unknowns), split per subset."""
     points = [dehomogenise(part.points[_finite(part)]) for part in ends]
-    if not sum(len(p) for p in points):
+    worth = [_worth_polishing(p) for p in points]
+    if not sum(int(w.sum()) for w in worth):
         return points
-    taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (len(p), s.system.n_cables))
-                           for s, p in zip(starts, points, strict=True)])
-    x = polish(starts[0].system, np.concatenate(points), target, taut)
-    return np.split(x, np.cumsum([len(p) for p in points])[:-1])
+    taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (int(w.sum()), s.system.n_cables))
+                           for s, w in zip(starts, worth, strict=True)])
+    x = polish(starts[0].system, np.concatenate([p[w] for p, w in zip(points, worth, strict=True)]), target, taut)
+    for p, w, done in zip(points, worth, np.split(x, np.cumsum([int(w.sum()) for w in worth])[:-1]), strict=True):
+        p[w] = done
+    return points
 
 
 def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None,
@@ -665,9 +694,9 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
     conditions = _root_conditions(starts, tracked_per_subset, lengths)
     for start, tracked, cond in zip(starts, tracked_per_subset, conditions, strict=True):
         found, certificate = _solve_subset(robot, start, tracked, lengths, cond)
-        for root in found:
-            if not _known(root, solutions):
-                solutions.append(root)
+        # a subset's own roots are distinct equilibria unless two of its endpoints coincided
+        earlier = solutions if tracked.duplicates else list(solutions)
+        solutions.extend(root for root in found if not _known(root, earlier))
         certificates.append(certificate)
     message = _degeneracy_message(certificates, solutions)
     return EquilibriumSet(
