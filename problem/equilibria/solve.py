@@ -58,12 +58,17 @@ SAME_EQUILIBRIUM = 1e-9
 #: system to (:func:`near_start`): far enough off the real lengths, where the roots of two paths
 #: may meet, and near enough for short paths (0.3 to 0.5 measured alike on the paper robot)
 NEAR_START_IMAGINARY = 0.3
-#: seed of :func:`anchor_parameters` (with the anchor and each subset's cables)
+#: seed of :func:`anchor_parameters` (with the anchor, the attempt and each subset's cables)
 NEAR_START_SEED = 2026
-#: the moved start systems sit at the 8 corners of a box inside the robot's sampling box, at
-#: these fractions of its extent along each axis (:func:`anchor_positions`); a case's paths
-#: start from the corner nearest its lengths, half as far as from the centre on average
-ANCHOR_FRACTIONS = (0.2, 0.8)
+#: parameter draws per anchor and subset before :func:`near_start` keeps the stored start: at an
+#: anchor where some roots lie far out (the paper robot's high centre: |x| ~ 300), one draw may
+#: leave a path stalled or beyond INFINITY_TOLERANCE where another does not
+MOVE_ATTEMPTS = 3
+#: the moved start systems sit on a 3 x 3 x 3 grid inside the robot's sampling box, at these
+#: fractions of its extent along each axis (:func:`anchor_positions`); a case's paths start from
+#: the grid point nearest its lengths (all-taut, on 30 paper cases: 38 % fewer steps than from
+#: the sampling box's centre alone; from the 8 corners at 0.2 and 0.8 alone, 32 %)
+ANCHOR_FRACTIONS = (0.2, 0.5, 0.8)
 #: endpoints farther than this (relative to max(1, |x|)) from the real space and from every
 #: other endpoint of their subset are left unpolished: the tracker's last two corrections at
 #: s = 1 leave an endpoint orders of magnitude closer to its root, so no polish could make it
@@ -383,16 +388,16 @@ def _slack_cables_fit(robot: Robot, z: np.ndarray, lengths: np.ndarray,
 
 
 def anchor_positions(robot: Robot) -> np.ndarray:
-    """The platform positions (8, 3) of the moved start systems: the corners of the box at
-    ANCHOR_FRACTIONS of the robot's sampling box along each axis."""
+    """The platform positions (27, 3) of the moved start systems: the grid of ANCHOR_FRACTIONS of
+    the robot's sampling box along each axis."""
     low, high = robot.sampling_position_min, robot.sampling_position_max
-    corners = np.array(np.meshgrid(*[ANCHOR_FRACTIONS] * 3, indexing="ij")).reshape(3, -1).T
-    return low + corners * (high - low)
+    grid = np.array(np.meshgrid(*[ANCHOR_FRACTIONS] * 3, indexing="ij")).reshape(3, -1).T
+    return low + grid * (high - low)
 
 
 @lru_cache(maxsize=64)
 def _anchor_squares(robot: Robot) -> np.ndarray:
-    """The squared cable lengths (8, n) with the platform unrotated at each anchor position
+    """The squared cable lengths (27, n) with the platform unrotated at each anchor position
     (read-only: one array per robot object serves every call)."""
     offsets = robot.anchors - robot.attachments
     squares = np.sum((offsets[None] - anchor_positions(robot)[:, None]) ** 2, axis=2)
@@ -407,15 +412,17 @@ def nearest_anchor(robot: Robot, lengths: np.ndarray) -> int:
     return int(np.argmin(np.sum(((_anchor_squares(robot) - squares) / squares) ** 2, axis=1)))
 
 
-def anchor_parameters(robot: Robot, system: QuadraticSystem, anchor: int) -> np.ndarray:
+def anchor_parameters(robot: Robot, system: QuadraticSystem, anchor: int, attempt: int = 0) -> np.ndarray:
     """Complex squared lengths near those of anchor position ``anchor``, for ``system``'s taut
-    cables (0 for the slack ones): the real squares times seeded factors in [0.9, 1.1] and with
-    imaginary parts of NEAR_START_IMAGINARY times 0.7 to 1.3 of them. The seed is the anchor's
-    and the subset's, so every process picks the same generic point."""
+    cables (0 for the slack ones): the real squares times seeded factors in [0.98, 1.02] and
+    with imaginary parts of NEAR_START_IMAGINARY times 0.7 to 1.3 of them (the random imaginary
+    parts make the point generic; the real factors only break the equal lengths of a symmetric
+    robot). The seed is the anchor's, the attempt's and the subset's, so every process picks the
+    same generic point."""
     squared = _anchor_squares(robot)[anchor]
-    rng = np.random.default_rng([NEAR_START_SEED, anchor, *system.cables])
+    rng = np.random.default_rng([NEAR_START_SEED, anchor, attempt, *system.cables])
     n = robot.n_cables
-    moved = squared * rng.uniform(0.9, 1.1, n) * (1.0 + 1j * NEAR_START_IMAGINARY * rng.uniform(0.7, 1.3, n))
+    moved = squared * rng.uniform(0.98, 1.02, n) * (1.0 + 1j * NEAR_START_IMAGINARY * rng.uniform(0.7, 1.3, n))
     return np.where(system.taut_mask, moved, 0.0)
 
 
@@ -426,23 +433,25 @@ def near_start(robot: Robot, cables: tuple[int, ...], anchor: int) -> StartSyste
 
     The stored start parameters are random (some with negative real parts), while a case's
     squared lengths lie near the robot's own; from the moved start the paths to a case are
-    shorter (40 % fewer steps on the paper robot from the sampling box's centre, half as many
-    again from the nearest of the 8 anchors). Between two generic complex parameters a homotopy
+    shorter (40 % fewer steps on the paper robot from the sampling box's centre, 38 % fewer
+    again from the nearest of the 27 anchors). Between two generic complex parameters a homotopy
     loses no root, so when every path ends finite (|h| >= INFINITY_TOLERANCE) at distinct points
     the moved roots are all the system's roots there, and the start system's certificates
-    (msolve's count, the trace test) carry over; otherwise the stored start system is returned.
+    (msolve's count, the trace test) carry over; otherwise the next of MOVE_ATTEMPTS parameter
+    draws is tried, and after the last the stored start system is returned.
     A degenerate or empty one is returned as it is."""
     start = oracle_start_system(robot, cables)
     if start.degenerate or not len(start.solutions) or start.system.elastic:
         return start  # an elastic system's parameters are lengths, not the squares anchor_parameters gives
-    target = anchor_parameters(robot, start.system, anchor)
-    ends = track(start.system, homogenise(start.solutions), start.parameters, target)
-    if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
-        return start
-    moved = polish(start.system, dehomogenise(ends.points), target)
-    if _count_duplicates(moved):
-        return start
-    return replace(start, parameters=target, solutions=moved)
+    for attempt in range(MOVE_ATTEMPTS):
+        target = anchor_parameters(robot, start.system, anchor, attempt)
+        ends = track(start.system, homogenise(start.solutions), start.parameters, target)
+        if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
+            continue
+        moved = polish(start.system, dehomogenise(ends.points), target)
+        if not _count_duplicates(moved):
+            return replace(start, parameters=target, solutions=moved)
+    return start
 
 
 #: id of a start system -> (that start system, kept so that its id is not reused, and the
