@@ -115,11 +115,12 @@ class QuadraticSystem:
         """The columns of the k-th per-cable block of unknowns (0: t, then lambda, s, phi)."""
         return self.tension_columns + k * self.n_cables
 
-    def scaled_forces(self, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    def scaled_forces(self, x: np.ndarray, lengths: np.ndarray, taut: np.ndarray | None = None) -> np.ndarray:
         """f_i / (m g) (B, n) at affine points x (B, m) for given lengths (n,): t_i l_i (ideal),
-        phi_i (elastic); 0 for the slack cables."""
+        phi_i (elastic); 0 for the slack cables (``taut``: (n,) or per point (B, n); default:
+        this subset's)."""
         forces = x[:, self._block(3)] if self.elastic else x[:, self.tension_columns] * lengths
-        return np.where(self.taut_mask, forces, 0.0)
+        return np.where(self.taut_mask if taut is None else taut, forces, 0.0)
 
     def squared_distances(self, x: np.ndarray) -> np.ndarray:
         """|L_i|^2 (B, n) of every cable at real affine points x (B, m): the anchor-to-attachment

@@ -302,13 +302,26 @@ def _count_duplicates(x: np.ndarray) -> int:
     return len(_close_pairs(x, SAME_ROOT)[0])
 
 
-def _worth_polishing(x: np.ndarray) -> np.ndarray:
+def _subset_pairs(points: list[np.ndarray], tolerance: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`_close_pairs` of each subset's points (the subsets share the unknowns), found in one
+    search over all of them: the pairs within a subset, indexed within it."""
+    counts = [len(p) for p in points]
+    if sum(counts) < 2:
+        return [(np.zeros(0, dtype=int), np.zeros(0, dtype=int)) for _ in points]
+    first = np.cumsum([0] + counts)[:-1]
+    label = np.repeat(np.arange(len(points)), counts)
+    i, j = _close_pairs(np.concatenate(points), tolerance)
+    i, j = i[label[i] == label[j]], j[label[i] == label[j]]
+    return [(i[label[i] == k] - first[k], j[label[i] == k] - first[k]) for k in range(len(points))]
+
+
+def _worth_polishing(x: np.ndarray, pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Which finite endpoints x (B, m) of one subset a polish could decide anything for: those
-    within POLISH_RADIUS (relative) of the real space or of another endpoint. The others are
-    neither real roots nor duplicates however a polish moves them, as an endpoint lies far
-    closer than that to its root."""
+    within POLISH_RADIUS (relative) of the real space or of another endpoint (``pairs``, the
+    subset's :func:`_close_pairs` at POLISH_RADIUS). The others are neither real roots nor
+    duplicates however a polish moves them, as an endpoint lies far closer than that to its root."""
     worth = np.max(np.abs(x.imag), axis=1, initial=0.0) <= POLISH_RADIUS * np.maximum(1.0, np.linalg.norm(x, axis=1))
-    for side in _close_pairs(x, POLISH_RADIUS):
+    for side in pairs:
         worth[side] = True
     return worth
 
@@ -364,15 +377,16 @@ def _equilibria(robot: Robot, system: QuadraticSystem, roots: np.ndarray, length
     ]
 
 
-def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Which real roots x (B, m) of a subset with slack cables miss feasibility by more than
-    UNREFINED_MARGIN: a tension below 0 or a slack cable stretched. Judged on x itself, before
-    the poses are formed and refined (refinement moves a polished root by orders of magnitude
-    less), from the weight-scaled forces f_i / (m g) and the squared distances |L_i|^2 that the
-    system gives (:meth:`QuadraticSystem.scaled_forces`, :meth:`QuadraticSystem.squared_distances`)."""
-    negative = np.any(system.scaled_forces(x, lengths) < -(TENSION_TOLERANCE + UNREFINED_MARGIN), axis=1)
+def _far_from_physical(system: QuadraticSystem, x: np.ndarray, lengths: np.ndarray, taut: np.ndarray) -> np.ndarray:
+    """Which real roots x (B, m) of subsets with slack cables (each root's taut cables ``taut``,
+    (B, n)) miss feasibility by more than UNREFINED_MARGIN: a tension below 0 or a slack cable
+    stretched. Judged on x itself, before the poses are formed and refined (refinement moves a
+    polished root by orders of magnitude less), from the weight-scaled forces f_i / (m g) and
+    the squared distances |L_i|^2 that the system gives (:meth:`QuadraticSystem.scaled_forces`,
+    :meth:`QuadraticSystem.squared_distances`)."""
+    negative = np.any(system.scaled_forces(x, lengths, taut) < -(TENSION_TOLERANCE + UNREFINED_MARGIN), axis=1)
     distances = np.sqrt(np.maximum(system.squared_distances(x), 0.0))
-    stretched = (distances > lengths + SLACK_TOLERANCE + UNREFINED_MARGIN) & ~system.taut_mask
+    stretched = (distances > lengths + SLACK_TOLERANCE + UNREFINED_MARGIN) & ~taut
     return negative | np.any(stretched, axis=1)
 
 
@@ -492,7 +506,7 @@ def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarra
     at ``target`` in one call (each point with its subset's taut cables: the subsets share the
     unknowns), split per subset."""
     points = [dehomogenise(part.points[_finite(part)]) for part in ends]
-    worth = [_worth_polishing(p) for p in points]
+    worth = [_worth_polishing(p, pairs) for p, pairs in zip(points, _subset_pairs(points, POLISH_RADIUS), strict=True)]
     if not sum(int(w.sum()) for w in worth):
         return points
     taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (int(w.sum()), s.system.n_cables))
@@ -529,8 +543,9 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
-    tracked = [Tracked(part, x, _count_duplicates(x))
-               for part, x in zip(split, _polished(starts, split, target), strict=True)]
+    polished = _polished(starts, split, target)
+    tracked = [Tracked(part, x, len(pairs[0]))
+               for part, x, pairs in zip(split, polished, _subset_pairs(polished, SAME_ROOT), strict=True)]
     if stop is not None and stop():
         return tracked
     return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, tracked, strict=True)]
@@ -552,40 +567,49 @@ def _real(x: np.ndarray) -> np.ndarray:
     return np.max(np.abs(x.imag), axis=1, initial=0.0) < REAL_TOLERANCE * np.maximum(1.0, np.linalg.norm(x, axis=1))
 
 
-def _root_conditions(starts: list[StartSystem], tracked: list[Tracked], lengths: np.ndarray) -> list[np.ndarray]:
-    """The condition numbers of every subset's real roots (:func:`_real`), in the subsets' order:
-    one evaluation and one batch of SVDs for all subsets (they share the unknowns)."""
+class RealRoots(NamedTuple):
+    """One subset's real roots (:func:`_real`), their condition numbers and which of them are
+    judged further (not :func:`_far_from_physical`; all of them when every cable is taut)."""
+
+    x: np.ndarray
+    conditions: np.ndarray
+    judged: np.ndarray
+
+
+def _real_roots(starts: list[StartSystem], tracked: list[Tracked], lengths: np.ndarray) -> list[RealRoots]:
+    """Every subset's :class:`RealRoots`, in the subsets' order: one evaluation, one batch of
+    SVDs and one feasibility pass for all subsets (they share the unknowns)."""
     roots = [part.x[_real(part.x)].real for part in tracked]
     counts = [len(r) for r in roots]
     if not sum(counts):
-        return [np.zeros(0) for _ in roots]
+        return [RealRoots(r, np.zeros(0), np.ones(0, dtype=bool)) for r in roots]
     system = starts[0].system
     taut = np.concatenate([np.broadcast_to(start.system.taut_mask, (count, system.n_cables))
                            for start, count in zip(starts, counts, strict=True)])
-    conditions = _conditions(system, np.concatenate(roots), system.parameters_of(lengths), taut)
-    return np.split(conditions, np.cumsum(counts)[:-1])
+    x = np.concatenate(roots)
+    splits = np.cumsum(counts)[:-1]
+    conditions = np.split(_conditions(system, x, system.parameters_of(lengths), taut), splits)
+    far = np.split(_far_from_physical(system, x, lengths, taut), splits)
+    return [RealRoots(r, c, ~f | start.system.taut_mask.all())
+            for r, c, f, start in zip(roots, conditions, far, starts, strict=True)]
 
 
 def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked, lengths: np.ndarray,
-                  cond: np.ndarray) -> tuple[list[Equilibrium], Certificate]:
-    """The equilibria and the certificate of one subset from its tracked paths, ``cond`` the
-    condition numbers of its real roots (:func:`_root_conditions`)."""
+                  real_roots: RealRoots) -> tuple[list[Equilibrium], Certificate]:
+    """The equilibria and the certificate of one subset from its tracked paths and its real
+    roots (:func:`_real_roots`)."""
     system = start.system
-    ends, x = tracked.ends, tracked.x
+    ends = tracked.ends
     cables = system.cables
     if start.degenerate:
         return [], Certificate(cables, 0, 0, 0, 0, 0, 0, float("inf"), degenerate_system=True)
     target = system.parameters_of(lengths)
     at_infinity = np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE
     finite = _finite(ends)
-    real = _real(x)
     failed = ~ends.success & ~at_infinity
     stuck_params = start.parameters + ends.reached[failed, None] * (target - start.parameters)
     stuck_cond = _conditions(system, dehomogenise(ends.points[failed]), stuck_params)
-    roots = x[real].real
-    judged = np.ones(len(roots), dtype=bool)
-    if len(cables) < robot.n_cables and len(roots):
-        judged = ~_far_from_physical(system, roots, lengths)
+    roots, cond, judged = real_roots
     found = _equilibria(robot, system, roots[judged], lengths, cond[judged])
     certificate = Certificate(
         cables=cables,
@@ -594,7 +618,7 @@ def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked, lengths: n
         paths_at_infinity=int(np.sum(at_infinity)),
         duplicate_endpoints=tracked.duplicates,
         complex_count=int(np.sum(finite)),
-        real_count=int(np.sum(real)),
+        real_count=len(roots),
         max_condition=float(np.max(cond, initial=0.0)),
         failed_singular=int(np.sum(stuck_cond > SINGULAR_CONDITION)),
         start_roots_verified=start.verified_count,
@@ -700,9 +724,9 @@ def _scaled_equilibria(robot: Robot, lengths: np.ndarray, slack: bool,
 
     target = starts[0].system.parameters_of(lengths)
     tracked_per_subset = _track_all(starts, target, None if stop is None else stop_and_note, tangents)
-    conditions = _root_conditions(starts, tracked_per_subset, lengths)
-    for start, tracked, cond in zip(starts, tracked_per_subset, conditions, strict=True):
-        found, certificate = _solve_subset(robot, start, tracked, lengths, cond)
+    real_roots = _real_roots(starts, tracked_per_subset, lengths)
+    for start, tracked, roots in zip(starts, tracked_per_subset, real_roots, strict=True):
+        found, certificate = _solve_subset(robot, start, tracked, lengths, roots)
         # a subset's own roots are distinct equilibria unless two of its endpoints coincided
         earlier = solutions if tracked.duplicates else list(solutions)
         solutions.extend(root for root in found if not _known(root, earlier))
