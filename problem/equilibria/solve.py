@@ -271,18 +271,21 @@ def _projection_direction(width: int) -> tuple[np.ndarray, np.ndarray]:
     return direction[:width], direction[width:]
 
 
-def _close_pairs(x: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+def _close_pairs(x: np.ndarray, tolerance: float, groups: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The pairs (i, j), i < j, of points x (B, m) with |x_i - x_j| below tolerance x s_i,
-    s = max(1, |x|). Such a pair's points x / s lie within 2 tolerance of each other (as
-    |s_i - s_j| <= |x_i - x_j|), and so do their projections on a fixed unit direction (which
-    do not lengthen distances): the points are sorted by that projection and only the pairs
-    within 2 tolerance there are measured."""
+    s = max(1, |x|) (and, with ``groups`` (B,) of ints, in the same group). Such a pair's points
+    x / s lie within 2 tolerance of each other (as |s_i - s_j| <= |x_i - x_j|), and so do their
+    projections on a fixed unit direction (which do not lengthen distances, and lie in [-1, 1]):
+    the points are sorted by that projection, shifted by 4 per group, and only the pairs within
+    2 tolerance there are measured."""
     nothing = np.zeros(0, dtype=int), np.zeros(0, dtype=int)
     if len(x) < 2:
         return nothing
     real_part, imaginary_part = _projection_direction(x.shape[1])
     scale = np.maximum(1.0, np.linalg.norm(x, axis=1))
     projection = (x.real @ real_part + x.imag @ imaginary_part) / scale
+    if groups is not None:
+        projection = projection + 4.0 * groups
     order = np.argsort(projection)
     reach = 2.0 * tolerance
     if not np.any(np.diff(projection[order]) <= reach):  # no two projections that close
@@ -304,14 +307,13 @@ def _count_duplicates(x: np.ndarray) -> int:
 
 def _subset_pairs(points: list[np.ndarray], tolerance: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """:func:`_close_pairs` of each subset's points (the subsets share the unknowns), found in one
-    search over all of them: the pairs within a subset, indexed within it."""
+    search over all of them, grouped by subset: the pairs within a subset, indexed within it."""
     counts = [len(p) for p in points]
     if sum(counts) < 2:
         return [(np.zeros(0, dtype=int), np.zeros(0, dtype=int)) for _ in points]
     first = np.cumsum([0] + counts)[:-1]
     label = np.repeat(np.arange(len(points)), counts)
-    i, j = _close_pairs(np.concatenate(points), tolerance)
-    i, j = i[label[i] == label[j]], j[label[i] == label[j]]
+    i, j = _close_pairs(np.concatenate(points), tolerance, label)
     return [(i[label[i] == k] - first[k], j[label[i] == k] - first[k]) for k in range(len(points))]
 
 
