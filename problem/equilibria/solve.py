@@ -503,20 +503,29 @@ def _finite(ends: PathEnds) -> np.ndarray:
     return ends.success & (np.abs(ends.points[:, -1]) >= INFINITY_TOLERANCE)
 
 
-def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarray) -> list[np.ndarray]:
+def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarray) -> list[tuple[np.ndarray, int]]:
     """The finite endpoints of every subset, those worth it (:func:`_worth_polishing`) polished
     at ``target`` in one call (each point with its subset's taut cables: the subsets share the
-    unknowns), split per subset."""
+    unknowns), and how many of them coincide (:func:`_count_duplicates`), per subset. Two
+    polished endpoints within SAME_ROOT were within POLISH_RADIUS before (a polish moves a point
+    by far less), so only the pairs found for the polish are measured again."""
     points = [dehomogenise(part.points[_finite(part)]) for part in ends]
-    worth = [_worth_polishing(p, pairs) for p, pairs in zip(points, _subset_pairs(points, POLISH_RADIUS), strict=True)]
-    if not sum(int(w.sum()) for w in worth):
-        return points
-    taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (int(w.sum()), s.system.n_cables))
-                           for s, w in zip(starts, worth, strict=True)])
-    x = polish(starts[0].system, np.concatenate([p[w] for p, w in zip(points, worth, strict=True)]), target, taut)
-    for p, w, done in zip(points, worth, np.split(x, np.cumsum([int(w.sum()) for w in worth])[:-1]), strict=True):
-        p[w] = done
-    return points
+    pairs = _subset_pairs(points, POLISH_RADIUS)
+    worth = [_worth_polishing(p, near) for p, near in zip(points, pairs, strict=True)]
+    if sum(int(w.sum()) for w in worth):
+        taut = np.concatenate([np.broadcast_to(s.system.taut_mask, (int(w.sum()), s.system.n_cables))
+                               for s, w in zip(starts, worth, strict=True)])
+        x = polish(starts[0].system, np.concatenate([p[w] for p, w in zip(points, worth, strict=True)]), target, taut)
+        for p, w, done in zip(points, worth, np.split(x, np.cumsum([int(w.sum()) for w in worth])[:-1]), strict=True):
+            p[w] = done
+    return [(p, _coinciding(p, near)) for p, near in zip(points, pairs, strict=True)]
+
+
+def _coinciding(x: np.ndarray, pairs: tuple[np.ndarray, np.ndarray]) -> int:
+    """How many of the candidate ``pairs`` (i, j) of points x are one root: |x_i - x_j| below
+    SAME_ROOT x max(1, |x_i|), as :func:`_count_duplicates` measures."""
+    i, j = pairs
+    return int(np.sum(np.linalg.norm(x[i] - x[j], axis=1) < SAME_ROOT * np.maximum(1.0, np.linalg.norm(x[i], axis=1))))
 
 
 def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None,
@@ -545,9 +554,8 @@ def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[],
     )
     split = [PathEnds(ends.points[a:b], ends.success[a:b], ends.steps[a:b], ends.reached[a:b])
              for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
-    polished = _polished(starts, split, target)
-    tracked = [Tracked(part, x, len(pairs[0]))
-               for part, x, pairs in zip(split, polished, _subset_pairs(polished, SAME_ROOT), strict=True)]
+    tracked = [Tracked(part, x, duplicates)
+               for part, (x, duplicates) in zip(split, _polished(starts, split, target), strict=True)]
     if stop is not None and stop():
         return tracked
     return [_retracked_if_suspect(start, part, target) for start, part in zip(starts, tracked, strict=True)]
@@ -559,8 +567,8 @@ def _retracked_if_suspect(start: StartSystem, tracked: Tracked, target: np.ndarr
     if tracked.ends.success.all() and tracked.duplicates == 0:
         return tracked
     ends = track(start.system, homogenise(start.solutions), start.parameters, target, CAREFUL)
-    (x,) = _polished([start], [ends], target)
-    return Tracked(ends, x, _count_duplicates(x))
+    ((x, duplicates),) = _polished([start], [ends], target)
+    return Tracked(ends, x, duplicates)
 
 
 def _real(x: np.ndarray) -> np.ndarray:
