@@ -40,6 +40,8 @@ REAL_TOLERANCE = 1e-8
 INFINITY_TOLERANCE = 1e-3
 #: condition number of a real root's Jacobian above which the lengths count as degenerate
 SINGULAR_CONDITION = 1e10
+#: real roots' condition numbers up to this come from the eigenvalues of J^T J (:func:`_real_conditions`)
+GRAM_CONDITION = 1e4
 #: tracker settings of a case's paths: from a moved start (:func:`near_start`) the paths are short
 #: and smooth, so a longer first step and a looser predictor take fewer steps than the
 #: tracker's defaults; a path that jumps under them ends on another path's root, which the
@@ -71,9 +73,9 @@ MOVE_ATTEMPTS = 3
 ANCHOR_FRACTIONS = (0.2, 0.5, 0.8)
 #: endpoints farther than this (relative to max(1, |x|)) from the real space and from every
 #: other endpoint of their subset are left unpolished: the tracker's last two corrections at
-#: s = 1 leave an endpoint orders of magnitude closer to its root, so no polish could make it
-#: real or a duplicate (:func:`_worth_polishing`)
-POLISH_RADIUS = 1e-2
+#: s = 1 leave an endpoint orders of magnitude closer to its root (the paper case's 140: at most
+#: 2e-7, median 1e-12), so no polish could make it real or a duplicate (:func:`_worth_polishing`)
+POLISH_RADIUS = 1e-3
 #: a slack-cable root this far (relative to m g, and in m) from feasible before its refinement is
 #: dropped unrefined: refinement moves a polished root by orders of magnitude less
 UNREFINED_MARGIN = 1e-6
@@ -219,7 +221,21 @@ def _conditions(system: QuadraticSystem, x: np.ndarray, p: np.ndarray, taut: np.
         return np.zeros(0)
     jacobians = affine_evaluate(system, x, p, taut)[1]
     with np.errstate(all="ignore"):
-        return np.linalg.cond(jacobians.real if np.isrealobj(x) and np.isrealobj(p) else jacobians)
+        if np.isrealobj(x) and np.isrealobj(p):
+            return _real_conditions(jacobians.real)
+        return np.linalg.cond(jacobians)
+
+
+def _real_conditions(jacobians: np.ndarray) -> np.ndarray:
+    """Condition numbers (2-norm) of real square matrices J (B, m, m): sqrt(lambda_max /
+    lambda_min) of J^T J where that is at most GRAM_CONDITION (its relative error, about
+    cond^2 eps, is then below 1e-8), for half the cost of an SVD; the SVD's for the others."""
+    eigenvalues = np.linalg.eigvalsh(np.swapaxes(jacobians, 1, 2) @ jacobians)
+    conditions = np.sqrt(eigenvalues[:, -1] / eigenvalues[:, 0])
+    exact = ~(conditions <= GRAM_CONDITION)  # larger, or not a number (a rounded-negative lambda_min)
+    if exact.any():
+        conditions[exact] = np.linalg.cond(jacobians[exact])
+    return conditions
 
 
 def taut_rows_columns(robot: Robot, taut: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -599,9 +615,11 @@ def _real_roots(starts: list[StartSystem], tracked: list[Tracked], lengths: np.n
     x = np.concatenate(roots)
     splits = np.cumsum(counts)[:-1]
     conditions = np.split(_conditions(system, x, system.parameters_of(lengths), taut), splits)
-    far = np.split(_far_from_physical(system, x, lengths, taut), splits)
-    return [RealRoots(r, c, ~f | start.system.taut_mask.all())
-            for r, c, f, start in zip(roots, conditions, far, starts, strict=True)]
+    slack = ~np.all(taut, axis=1)
+    far = np.zeros(len(x), dtype=bool)
+    if slack.any():
+        far[slack] = _far_from_physical(system, x[slack], lengths, taut[slack])
+    return [RealRoots(r, c, ~f) for r, c, f in zip(roots, conditions, np.split(far, splits), strict=True)]
 
 
 def _solve_subset(robot: Robot, start: StartSystem, tracked: Tracked, lengths: np.ndarray,
