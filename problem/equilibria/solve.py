@@ -29,7 +29,7 @@ from .cable_models import oracle_start_system
 from .monodromy import SAME_ROOT, StartSystem, dehomogenise, homogenise
 from .polynomial import QuadraticSystem, check_supported, z_from_unknowns
 from .startdata import MAX_SLACK, cable_subsets
-from .tracker import PathEnds, TrackSettings, affine_evaluate, polish, tangent_basis, track
+from .tracker import DEFAULT_SETTINGS, PathEnds, TrackSettings, affine_evaluate, polish, tangent_basis, track
 from .units import dimensional_pose, length_scale, nondimensional
 
 #: a root counts as real when its largest imaginary part is below this (relative to |x|)
@@ -458,10 +458,17 @@ def anchor_parameters(robot: Robot, system: QuadraticSystem, anchor: int, attemp
     return np.where(system.taut_mask, moved, 0.0)
 
 
+def _centre_anchor(robot: Robot) -> int:
+    """The anchor at the middle of the grid (:func:`anchor_positions`): the sampling box's centre."""
+    positions = anchor_positions(robot)
+    return int(np.argmin(np.linalg.norm(positions - positions.mean(axis=0), axis=1)))
+
+
 @lru_cache(maxsize=2048)
 def near_start(robot: Robot, cables: tuple[int, ...], anchor: int) -> StartSystem:
     """The start system of ``cables`` moved, once per robot object, anchor and process, to
-    :func:`anchor_parameters`: its roots tracked there from the stored ones and polished.
+    :func:`anchor_parameters`: its roots tracked there and polished, from the stored ones to
+    the centre anchor, and from the centre's (a short path, tracked FAST) to any other anchor.
 
     The stored start parameters are random (some with negative real parts), while a case's
     squared lengths lie near the robot's own; from the moved start the paths to a case are
@@ -470,20 +477,40 @@ def near_start(robot: Robot, cables: tuple[int, ...], anchor: int) -> StartSyste
     loses no root, so when every path ends finite (|h| >= INFINITY_TOLERANCE) at distinct points
     the moved roots are all the system's roots there, and the start system's certificates
     (msolve's count, the trace test) carry over; otherwise the next of MOVE_ATTEMPTS parameter
-    draws is tried, and after the last the stored start system is returned.
+    draws is tried (from the stored roots), and after the last the stored start system is
+    returned; so is it at every anchor when the centre's move failed (on robots whose start
+    roots reach beyond INFINITY_TOLERANCE at every anchor, camera4's four taut cables for one).
     A degenerate or empty one is returned as it is."""
     start = oracle_start_system(robot, cables)
     if start.degenerate or not len(start.solutions) or start.system.elastic:
         return start  # an elastic system's parameters are lengths, not the squares anchor_parameters gives
+    centre = _centre_anchor(robot)
+    base = start if anchor == centre else near_start(robot, cables, centre)
+    if anchor != centre and base is start:
+        return start  # the stored roots did not move to the centre: they would not move here either
     for attempt in range(MOVE_ATTEMPTS):
         target = anchor_parameters(robot, start.system, anchor, attempt)
-        ends = track(start.system, homogenise(start.solutions), start.parameters, target)
-        if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
-            continue
-        moved = polish(start.system, dehomogenise(ends.points), target)
-        if not _count_duplicates(moved):
+        moved = None
+        if base is not start:  # a short path from the centre, tracked FAST
+            moved = _moved(base, target, FAST, _start_tangents(base))
+        if moved is None:
+            moved = _moved(start, target, DEFAULT_SETTINGS, None)
+        if moved is not None:
             return replace(start, parameters=target, solutions=moved)
     return start
+
+
+def _moved(start: StartSystem, target: np.ndarray, settings: TrackSettings,
+           tangents: np.ndarray | None) -> np.ndarray | None:
+    """The roots of ``start`` tracked to the parameters ``target`` (with ``settings`` and the
+    start tangents ``tangents``, if known) and polished, or None when a path fails, ends beyond
+    INFINITY_TOLERANCE or two end at one root."""
+    ends = track(start.system, homogenise(start.solutions), start.parameters, target, settings,
+                 start_tangents=tangents)
+    if not ends.success.all() or np.any(np.abs(ends.points[:, -1]) < INFINITY_TOLERANCE):
+        return None
+    moved = polish(start.system, dehomogenise(ends.points), target)
+    return None if _count_duplicates(moved) else moved
 
 
 #: id of a start system -> (that start system, kept so that its id is not reused, and the
