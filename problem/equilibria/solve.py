@@ -1,11 +1,13 @@
 """``all_equilibria(robot, lengths)``: every equilibrium for the given cable lengths.
 
 The stored start roots (:mod:`problem.equilibria.startdata`) of the all-taut system and of every
-subset with one or two slack cables are tracked to the target squared lengths by a parameter
-homotopy (:mod:`problem.equilibria.tracker`), all subsets in one batch. Finite endpoints are
-polished by complex Newton; real ones become poses z (Euler angles from the rotation, the alias
-inside the angle bounds where one exists) and are refined by Newton on the taut cables' rows of
-the model's residual through its compiled single-point kernels (:func:`problem.model.residual_at`).
+subset with one or two slack cables, moved once per process to the point of a grid in the robot's
+sampling box nearest the target (:func:`near_start`), are tracked to the target squared lengths
+by a parameter homotopy (:mod:`problem.equilibria.tracker`), all subsets in one batch. Finite
+endpoints near the real space or near each other are polished by complex Newton; real ones
+become poses z (Euler angles from the rotation, the alias inside the angle bounds where one
+exists) and are refined by Newton on the taut cables' rows of the model's residual through its
+compiled single-point kernels (:func:`problem.model.residual_at`).
 The result carries a certificate: paths tracked / failed / at infinity, duplicate endpoints (a
 sign of path jumping), the largest residual and condition number, so that a gap is reported,
 never hidden.
