@@ -88,6 +88,37 @@ static cplx reciprocal(double re, double im) {
     return CMPLX(x * t, -z * t);
 }
 
+/* The cable whose length row equation e is, or -1 */
+static inline int length_cable(int e) {
+    int cable = e - FIRST_LENGTH;
+    return cable >= 0 && cable < NC ? cable : -1;
+}
+
+/* The value of equation e, a form's row (not a slack cable's), at y with u = Q_e y from
+   products: y . u, less p h^2 for a length row (p = pr + i pi). Where a_re is given, the row's
+   gradient 2 u goes there and to a_im, in the path's column order (at_col); where bound is, the
+   sum of the magnitudes of the value's last terms (at_rounding's scale of its rounding). Inlined,
+   so each caller gets the loop it needs. */
+static inline cplx form_row(int e, const double *yr, const double *yi, const double *ur, const double *ui,
+                            double pr, double pi, const int *at_col, double *a_re, double *a_im, double *bound) {
+    double fr = 0.0, fi = 0.0, size = 0.0;
+    for (int r = FORM_ROWS[e]; r < FORM_ROWS[e + 1]; ++r) {
+        int v = ROW_UNKNOWN[r];
+        double tr = yr[v] * ur[r] - yi[v] * ui[r], ti = yr[v] * ui[r] + yi[v] * ur[r];
+        if (a_re) a_re[at_col[v]] = 2.0 * ur[r], a_im[at_col[v]] = 2.0 * ui[r];
+        fr += tr, fi += ti;
+        if (bound) size += fabs(tr) + fabs(ti);
+    }
+    if (length_cable(e) >= 0) {
+        double h2r = yr[M] * yr[M] - yi[M] * yi[M], h2i = 2.0 * yr[M] * yi[M];
+        double tr = pr * h2r - pi * h2i, ti = pr * h2i + pi * h2r;
+        fr -= tr, fi -= ti;
+        if (bound) size += fabs(tr) + fabs(ti);
+    }
+    if (bound) *bound = size;
+    return CMPLX(fr, fi);
+}
+
 /* The homotopy's matrix and right-hand sides at (y, s) in the path's order: [dF/dy; chart]
    and [F, dF/ds; chart . y - 1, 0] (chart NULL: the affine system, its last row and column
    unused). A taut cable's row is y^T Q_e y - p h^2 with p = p0 + s dp: its gradient is
@@ -100,30 +131,26 @@ static void assemble(const path *pa, const cplx *y, double s, const cplx *chart,
     products(yr, yi, ur, ui);
     memset(a, 0, sizeof *a);
     for (int i = 0; i < M; ++i) {
-        int e = pa->row[i], cable = e - FIRST_LENGTH, length_row = cable >= 0 && cable < NC;
-        double *a_re = a->re[i], *a_im = a->im[i], fr = 0.0, fi = 0.0, dr = 0.0, di = 0.0;
-        if (length_row && pa->taut[cable] == 0.0) {
+        int e = pa->row[i], cable = length_cable(e);
+        double *a_re = a->re[i], *a_im = a->im[i], pr = 0.0, pi = 0.0, dr = 0.0, di = 0.0;
+        if (cable >= 0 && pa->taut[cable] == 0.0) {
             int t = FIRST_TENSION + cable;
             a_re[pa->at_col[t]] = 1.0;
             b->re[i][0] = yr[t], b->im[i][0] = yi[t];
             b->re[i][1] = b->im[i][1] = 0.0;
             continue;
         }
-        for (int r = FORM_ROWS[e]; r < FORM_ROWS[e + 1]; ++r) {
-            int v = ROW_UNKNOWN[r], j = pa->at_col[v];
-            a_re[j] = 2.0 * ur[r], a_im[j] = 2.0 * ui[r];
-            fr += yr[v] * ur[r] - yi[v] * ui[r], fi += yr[v] * ui[r] + yi[v] * ur[r];
-        }
-        if (length_row) {
-            double pr = creal(pa->p0[cable]) + s * creal(pa->dp[cable]), pi = cimag(pa->p0[cable]) + s * cimag(pa->dp[cable]);
+        if (cable >= 0)
+            pr = creal(pa->p0[cable]) + s * creal(pa->dp[cable]), pi = cimag(pa->p0[cable]) + s * cimag(pa->dp[cable]);
+        cplx value = form_row(e, yr, yi, ur, ui, pr, pi, pa->at_col, a_re, a_im, NULL);
+        if (cable >= 0) {
             double hr = yr[M], hi = yi[M], h2r = hr * hr - hi * hi, h2i = 2.0 * hr * hi;
             int j = pa->at_col[M];
-            fr -= pr * h2r - pi * h2i, fi -= pr * h2i + pi * h2r;
             a_re[j] -= 2.0 * (pr * hr - pi * hi), a_im[j] -= 2.0 * (pr * hi + pi * hr);
             dr = -(creal(pa->dp[cable]) * h2r - cimag(pa->dp[cable]) * h2i);
             di = -(creal(pa->dp[cable]) * h2i + cimag(pa->dp[cable]) * h2r);
         }
-        b->re[i][0] = fr, b->im[i][0] = fi;
+        b->re[i][0] = creal(value), b->im[i][0] = cimag(value);
         b->re[i][1] = dr, b->im[i][1] = di;
     }
     if (chart) {
@@ -337,7 +364,7 @@ static void track_path(const settings *st, const path *pa, cplx *y, const cplx *
 
 /* count paths: y (count x W complex, starts in, unit-norm endpoints out), p0, p1 (count x NC
    complex), taut (count x NC), the first tangents (count x W complex, or NULL: solved for), the
-   settings (10 doubles); per path the s reached, the accepted steps and success */
+   settings (9 doubles); per path the s reached, the accepted steps and success */
 int equilibria_track(long long count, double *y, const double *p0, const double *p1, const double *taut,
                      const double *tangents, const double *config, double *reached, long long *steps,
                      unsigned char *success) {
@@ -389,24 +416,14 @@ static int at_rounding(const path *pa, const cplx *y) {
     for (int u = 0; u < W; ++u) yr[u] = creal(y[u]), yi[u] = cimag(y[u]);
     products(yr, yi, ur, ui);
     for (int e = 0; e < M; ++e) {
-        int cable = e - FIRST_LENGTH, length_row = cable >= 0 && cable < NC;
-        if (length_row && pa->taut[cable] == 0.0) {
+        int cable = length_cable(e);
+        if (cable >= 0 && pa->taut[cable] == 0.0) {
             if (y[FIRST_TENSION + cable] != 0.0) return 0;
             continue;
         }
-        double fr = 0.0, fi = 0.0, bound = 0.0;
-        for (int r = FORM_ROWS[e]; r < FORM_ROWS[e + 1]; ++r) {
-            int v = ROW_UNKNOWN[r];
-            double tr = yr[v] * ur[r] - yi[v] * ui[r], ti = yr[v] * ui[r] + yi[v] * ur[r];
-            fr += tr, fi += ti, bound += fabs(tr) + fabs(ti);
-        }
-        if (length_row) {
-            double pr = creal(pa->p0[cable]), pi = cimag(pa->p0[cable]);
-            double h2r = yr[M] * yr[M] - yi[M] * yi[M], h2i = 2.0 * yr[M] * yi[M];
-            double tr = pr * h2r - pi * h2i, ti = pr * h2i + pi * h2r;
-            fr -= tr, fi -= ti, bound += fabs(tr) + fabs(ti);
-        }
-        if (!(fabs(fr) + fabs(fi) <= 4.0 * DBL_EPSILON * bound)) return 0;
+        double bound, pr = cable >= 0 ? creal(pa->p0[cable]) : 0.0, pi = cable >= 0 ? cimag(pa->p0[cable]) : 0.0;
+        cplx value = form_row(e, yr, yi, ur, ui, pr, pi, NULL, NULL, NULL, &bound);
+        if (!(fabs(creal(value)) + fabs(cimag(value)) <= 4.0 * DBL_EPSILON * bound)) return 0;
     }
     return 1;
 }

@@ -313,8 +313,13 @@ def _close_pairs(x: np.ndarray, tolerance: float, groups: np.ndarray | None = No
     first = np.repeat(np.arange(len(x)), counts)
     second = first + 1 + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
     i, j = np.minimum(order[first], order[second]), np.maximum(order[first], order[second])
-    close = np.linalg.norm(x[i] - x[j], axis=1) < tolerance * scale[i]
+    close = _closer_than(x, i, j, tolerance)
     return i[close], j[close]
+
+
+def _closer_than(x: np.ndarray, i: np.ndarray, j: np.ndarray, tolerance: float) -> np.ndarray:
+    """Which pairs (i, j) of points x lie closer than tolerance x max(1, |x_i|)."""
+    return np.linalg.norm(x[i] - x[j], axis=1) < tolerance * np.maximum(1.0, np.linalg.norm(x[i], axis=1))
 
 
 def _count_duplicates(x: np.ndarray) -> int:
@@ -569,8 +574,7 @@ def _polished(starts: list[StartSystem], ends: list[PathEnds], target: np.ndarra
 def _coinciding(x: np.ndarray, pairs: tuple[np.ndarray, np.ndarray]) -> int:
     """How many of the candidate ``pairs`` (i, j) of points x are one root: |x_i - x_j| below
     SAME_ROOT x max(1, |x_i|), as :func:`_count_duplicates` measures."""
-    i, j = pairs
-    return int(np.sum(np.linalg.norm(x[i] - x[j], axis=1) < SAME_ROOT * np.maximum(1.0, np.linalg.norm(x[i], axis=1))))
+    return int(np.sum(_closer_than(x, *pairs, SAME_ROOT)))
 
 
 def _track_all(starts: list[StartSystem], target: np.ndarray, stop: Callable[[], bool] | None,
