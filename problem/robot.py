@@ -123,8 +123,7 @@ class Bounds:
         bool
             True when every component is within [lower - tol, upper + tol].
         """
-        z = np.asarray(z, dtype=float)
-        return bool(np.all(z >= self.lower - tol) and np.all(z <= self.upper + tol))
+        return bool(self.contains_each(np.asarray(z, dtype=float)[None], tol)[0])
 
     def contains_each(self, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """:meth:`contains` of every row of a batch z, shape (B, 6 + n): a boolean array (B,)."""
